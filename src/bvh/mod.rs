@@ -1,0 +1,197 @@
+//! The ray-casting core: an obvhs BVH over the shading mesh's triangles, closest hit (polygon
+//! id, distance, barycentrics) and occlusion queries. Used by the diffuse precompute (shadow
+//! rays) and by the tracer; knows nothing of cameras, frames or the GPU.
+//!
+//! Robustness (PLATFORM.md): obvhs' CWBVH raises the box entry distance to 1e-4, so a hit
+//! nearer than that to the origin can be missed. BVH2 has no such gap. For CWBVH every query is
+//! started [`CWBVH_PULLBACK`] behind its origin and the interval shifted by as much, which
+//! restores the near hits in exact arithmetic; hits behind the true origin are excluded by the
+//! shifted `tmin`.
+
+use std::time::{Duration, Instant};
+
+use glam::{Vec2, Vec3, Vec3A};
+use obvhs::bvh2::Bvh2;
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::{Ray, RayHit};
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+use serde::{Deserialize, Serialize};
+
+use crate::diffuse::ShadingMesh;
+use crate::ids::PolygonId;
+use crate::scene::{Scene, NO_MIRROR};
+
+/// Distance a CWBVH query starts behind its origin (twice obvhs' 1e-4 box epsilon).
+pub const CWBVH_PULLBACK: f32 = 2e-4;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum BvhKind {
+    /// Binary BVH (PLOC + reinsertion), no near-hit gap. The default: as fast as CWBVH on this
+    /// machine's coherent rays (see benches/README.md).
+    #[default]
+    Bvh2,
+    /// Compressed wide BVH8 (SIMD traversal).
+    Cwbvh,
+}
+
+enum Tree {
+    Bvh2(Bvh2),
+    Cwbvh(CwBvh),
+}
+
+/// A closest hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    /// Index into the shading mesh's triangles.
+    pub triangle: u32,
+    pub polygon: PolygonId,
+    /// Barycentrics (b1, b2) of the hit: point = (1 − b1 − b2)·v0 + b1·v1 + b2·v2.
+    pub bary: Vec2,
+}
+
+pub struct SceneBvh {
+    kind: BvhKind,
+    tree: Tree,
+    /// Triangles in BVH primitive order (so leaves index them directly).
+    tris: Vec<Triangle>,
+    /// BVH primitive slot → shading-mesh triangle.
+    slot_triangle: Vec<u32>,
+    /// BVH primitive slot → polygon id.
+    slot_polygon: Vec<u32>,
+    /// BVH primitive slot → mirror index or NO_MIRROR.
+    slot_mirror: Vec<u32>,
+    pub build_time: Duration,
+}
+
+impl SceneBvh {
+    pub fn build(scene: &Scene, mesh: &ShadingMesh, kind: BvhKind) -> SceneBvh {
+        let start = Instant::now();
+        let tris: Vec<Triangle> = (0..mesh.triangles.len())
+            .map(|t| {
+                let [a, b, c] = mesh.triangle_points(t);
+                Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
+            })
+            .collect();
+        let mut core = Duration::default();
+        let (tree, indices) = match kind {
+            BvhKind::Bvh2 => {
+                let b = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut core);
+                let idx = b.primitive_indices.clone();
+                (Tree::Bvh2(b), idx)
+            }
+            BvhKind::Cwbvh => {
+                let b = obvhs::cwbvh::builder::build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut core);
+                let idx = b.primitive_indices.clone();
+                (Tree::Cwbvh(b), idx)
+            }
+        };
+        let ordered: Vec<Triangle> = indices.iter().map(|&i| tris[i as usize]).collect();
+        let slot_polygon: Vec<u32> = indices.iter().map(|&i| mesh.triangle_polygon[i as usize].0).collect();
+        let slot_mirror = slot_polygon.iter().map(|&p| scene.polygon_mirror[(p - 1) as usize]).collect();
+        SceneBvh { kind, tree, tris: ordered, slot_triangle: indices, slot_polygon, slot_mirror, build_time: start.elapsed() }
+    }
+
+    pub fn kind(&self) -> BvhKind {
+        self.kind
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// Closest hit along `origin + t·dir` for t ∈ [tmin, tmax], ignoring the polygons of mirror
+    /// `skip_mirror` (pass [`NO_MIRROR`] to skip nothing). `dir` need not be unit length; t is in
+    /// its units.
+    #[inline]
+    pub fn closest_hit(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32, skip_mirror: u32) -> Option<Hit> {
+        let (o, shift) = self.query_origin(origin, dir);
+        let ray = Ray::new(o, dir.into(), tmin + shift, tmax + shift);
+        let mut hit = RayHit::none();
+        let found = match &self.tree {
+            Tree::Bvh2(b) => b.ray_traverse(ray, &mut hit, |r, slot| self.intersect(r, slot, skip_mirror)),
+            Tree::Cwbvh(b) => b.ray_traverse(ray, &mut hit, |r, slot| self.intersect(r, slot, skip_mirror)),
+        };
+        if !found {
+            return None;
+        }
+        let slot = hit.primitive_id as usize;
+        let t = hit.t - shift;
+        let tri = &self.tris[slot];
+        let p = Vec3A::from(origin) + Vec3A::from(dir) * t;
+        Some(Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), bary: barycentrics(tri, p) })
+    }
+
+    /// Is anything other than polygon `skip` hit for t ∈ [tmin, tmax]?
+    #[inline]
+    pub fn occluded(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32, skip: PolygonId) -> bool {
+        if tmax <= tmin {
+            return false;
+        }
+        let (o, shift) = self.query_origin(origin, dir);
+        let ray = Ray::new(o, dir.into(), tmin + shift, tmax + shift);
+        let f = |r: &Ray, slot: usize| if self.slot_polygon[slot] == skip.0 { f32::INFINITY } else { self.tris[slot].intersect(r) };
+        let miss = match &self.tree {
+            Tree::Bvh2(b) => b.ray_traverse_miss(ray, f),
+            Tree::Cwbvh(b) => b.ray_traverse_miss(ray, f),
+        };
+        !miss
+    }
+
+    #[inline(always)]
+    fn query_origin(&self, origin: Vec3, dir: Vec3) -> (Vec3A, f32) {
+        match self.kind {
+            BvhKind::Bvh2 => (origin.into(), 0.0),
+            BvhKind::Cwbvh => {
+                let len = dir.length();
+                let shift = CWBVH_PULLBACK / len;
+                ((origin - dir * shift).into(), shift)
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn intersect(&self, ray: &Ray, slot: usize, skip_mirror: u32) -> f32 {
+        if skip_mirror != NO_MIRROR && self.slot_mirror[slot] == skip_mirror {
+            return f32::INFINITY;
+        }
+        self.tris[slot].intersect(ray)
+    }
+
+    /// Brute force over every triangle: the reference the BVH is tested against.
+    pub fn closest_hit_brute_force(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32, skip_mirror: u32) -> Option<Hit> {
+        let ray = Ray::new(origin.into(), dir.into(), tmin, tmax);
+        let mut best: Option<(f32, usize)> = None;
+        for slot in 0..self.tris.len() {
+            let t = self.intersect(&ray, slot, skip_mirror);
+            if t.is_finite() && best.is_none_or(|(bt, _)| t < bt) {
+                best = Some((t, slot));
+            }
+        }
+        best.map(|(t, slot)| {
+            let p = Vec3A::from(origin) + Vec3A::from(dir) * t;
+            Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), bary: barycentrics(&self.tris[slot], p) }
+        })
+    }
+}
+
+/// Barycentrics (b1, b2) of point `p` (assumed on the triangle's plane).
+fn barycentrics(tri: &Triangle, p: Vec3A) -> Vec2 {
+    let e1 = tri.v1 - tri.v0;
+    let e2 = tri.v2 - tri.v0;
+    let d = p - tri.v0;
+    let d11 = e1.dot(e1);
+    let d12 = e1.dot(e2);
+    let d22 = e2.dot(e2);
+    let d1 = d.dot(e1);
+    let d2 = d.dot(e2);
+    let denom = d11 * d22 - d12 * d12;
+    if denom.abs() < f32::MIN_POSITIVE {
+        return Vec2::ZERO;
+    }
+    let b1 = (d22 * d1 - d12 * d2) / denom;
+    let b2 = (d11 * d2 - d12 * d1) / denom;
+    Vec2::new(b1, b2).clamp(Vec2::ZERO, Vec2::ONE)
+}

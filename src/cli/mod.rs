@@ -1,0 +1,53 @@
+//! The `mirrorvis` command line. Each subcommand is a thin layer over the library; errors are
+//! printed with their context and give a non-zero exit code, never a panic.
+
+mod camera_args;
+mod scene_cmd;
+mod trace_cmd;
+
+use clap::{Parser, Subcommand};
+
+pub use camera_args::CameraArgs;
+
+#[derive(Parser, Debug)]
+#[command(name = "mirrorvis", version, about = "Walkthrough rendering with planar mirrors (Hua & Peng 2000), verified against a ray tracer")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Summarise a scene; optionally export it as OBJ in polygon-id order.
+    Scene(scene_cmd::SceneArgs),
+    /// Ray-trace a ground-truth frame (colour EXR + PNG, ID layers EXR, stats.json).
+    Trace(trace_cmd::TraceArgs),
+}
+
+/// Runs the CLI and returns the process exit code.
+pub fn main() -> i32 {
+    init_logging();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    let result = match cli.command {
+        Command::Scene(a) => scene_cmd::run(a),
+        Command::Trace(a) => trace_cmd::run(a),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
+        }
+    }
+}
+
+/// A logger, so that wgpu's and our `log::warn!`/`error!` reports are never silent.
+pub fn init_logging() {
+    let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).format_timestamp(None).try_init();
+}

@@ -1,0 +1,86 @@
+use std::path::PathBuf;
+
+use clap::Args;
+use serde::Serialize;
+
+use super::CameraArgs;
+use crate::bvh::BvhKind;
+use crate::error::Result;
+use crate::geometry::Camera;
+use crate::output::{write_frame, write_json};
+use crate::tracer::{trace_frame, TraceStats};
+use crate::world::{PrepareOptions, PrepareReport, World};
+
+#[derive(Args, Debug)]
+pub struct TraceArgs {
+    pub manifest: PathBuf,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Maximum number of mirror bounces.
+    #[arg(long, default_value_t = 3)]
+    pub depth: u32,
+    /// BVH kind.
+    #[arg(long, value_enum, default_value_t = BvhKind::Bvh2)]
+    pub bvh: BvhKind,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct TraceReport<'a> {
+    tool: &'static str,
+    version: &'static str,
+    scene: &'a str,
+    content_hash: &'a str,
+    view: &'a str,
+    camera: &'a Camera,
+    depth: u32,
+    bvh_triangles: usize,
+    prepare: &'a PrepareReport,
+    trace: &'a TraceStats,
+    layers: Vec<LayerSummary>,
+}
+
+#[derive(Serialize)]
+struct LayerSummary {
+    layer: usize,
+    covered_pixels: usize,
+    distinct_ids: usize,
+}
+
+pub fn run(a: TraceArgs) -> Result<()> {
+    let scene = crate::scene::load_scene(&a.manifest)?;
+    let (camera, view) = a.camera.camera(&scene)?;
+    let world = World::prepare(scene, &PrepareOptions { bvh: a.bvh, ..Default::default() })?;
+    let (frame, stats) = trace_frame(&world, &camera, a.depth);
+    write_frame(&a.out, &frame)?;
+    let layers = frame
+        .ids
+        .iter()
+        .enumerate()
+        .map(|(k, ids)| {
+            let set: std::collections::BTreeSet<u32> = ids.iter().copied().filter(|&i| i != 0).collect();
+            LayerSummary { layer: k, covered_pixels: ids.iter().filter(|&&i| i != 0).count(), distinct_ids: set.len() }
+        })
+        .collect();
+    let report = TraceReport {
+        tool: "mirrorvis trace",
+        version: env!("CARGO_PKG_VERSION"),
+        scene: &world.scene.name,
+        content_hash: world.scene.content_hash(),
+        view: &view,
+        camera: &camera,
+        depth: a.depth,
+        bvh_triangles: world.bvh.triangle_count(),
+        prepare: &world.prepare,
+        trace: &stats,
+        layers,
+    };
+    write_json(&a.out.join("stats.json"), &report)?;
+    eprintln!(
+        "traced {}x{} ({} rays) in {:.3} s: {:.2} Mrays/s on {} threads -> {}",
+        camera.width, camera.height, stats.rays, stats.seconds, stats.mrays_per_second, stats.threads, a.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,17 @@
+//! mirrorvis: a real-time walkthrough renderer with global planar-mirror reflections
+//! (Hua & Peng 2000) and the ray tracer that measures it. See ARCHITECTURE.md.
+
+pub mod bvh;
+pub mod cli;
+pub mod diffuse;
+pub mod error;
+pub mod geometry;
+pub mod ids;
+pub mod output;
+pub mod scene;
+pub mod tracer;
+pub mod util;
+pub mod world;
+
+pub use error::{Error, Result};
+pub use world::{PrepareOptions, World};

@@ -1,0 +1,138 @@
+//! Frame files, written atomically: `color.exr` (linear RGB), `color.png` (sRGB), `ids.exr`
+//! (one u32 channel per ID layer: `layer0`, `layer1`, …) and `stats.json`; and reading them back.
+
+use std::path::Path;
+
+use exr::prelude::*;
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+use crate::tracer::Frame;
+use crate::util::{write_atomic, write_atomic_with};
+
+/// sRGB transfer function of a linear value, clamped to [0, 1].
+pub fn linear_to_srgb(v: f32) -> f32 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// The frame's colour as 8-bit sRGB, row-major RGB.
+pub fn srgb8(frame: &Frame) -> Vec<u8> {
+    frame.color.iter().flat_map(|c| c.to_array().map(|v| (linear_to_srgb(v) * 255.0 + 0.5) as u8)).collect()
+}
+
+pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+    let mut bytes = Vec::new();
+    {
+        use image::ImageEncoder;
+        let enc = image::codecs::png::PngEncoder::new(&mut bytes);
+        enc.write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+            .map_err(|e| Error::Image { path: path.to_path_buf(), message: e.to_string() })?;
+    }
+    write_atomic(path, &bytes)
+}
+
+fn exr_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Image { path: path.to_path_buf(), message: e.to_string() }
+}
+
+pub fn write_color_exr(path: &Path, frame: &Frame) -> Result<()> {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let channel = |name: &str, k: usize| AnyChannel::new(name, FlatSamples::F32(frame.color.iter().map(|c| c[k]).collect()));
+    let channels = AnyChannels::sort(vec![channel("R", 0), channel("G", 1), channel("B", 2)].into_iter().collect());
+    let image = Image::from_channels((w, h), channels);
+    write_atomic_with(path, |file| image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other))
+}
+
+pub fn write_ids_exr(path: &Path, frame: &Frame) -> Result<()> {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let channels = frame.ids.iter().enumerate().map(|(k, ids)| AnyChannel::new(format!("layer{k}").as_str(), FlatSamples::U32(ids.clone()))).collect();
+    let image = Image::from_channels((w, h), AnyChannels::sort(channels));
+    write_atomic_with(path, |file| image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other))
+}
+
+/// Writes the frame's image files into `dir` (created if needed).
+pub fn write_frame(dir: &Path, frame: &Frame) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_color_exr(&dir.join("color.exr"), frame)?;
+    write_png_rgb8(&dir.join("color.png"), frame.width, frame.height, &srgb8(frame))?;
+    write_ids_exr(&dir.join("ids.exr"), frame)
+}
+
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::Usage(e.to_string()))?;
+    write_atomic(path, (text + "\n").as_bytes())
+}
+
+fn read_channels(path: &Path) -> Result<(usize, usize, Vec<(String, FlatSamples)>)> {
+    if !path.is_file() {
+        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "file not found")));
+    }
+    let image = read().no_deep_data().largest_resolution_level().all_channels().first_valid_layer().all_attributes().from_file(path).map_err(|e| exr_err(path, e))?;
+    let size = image.layer_data.size;
+    let chans = image.layer_data.channel_data.list.into_iter().map(|c| (c.name.to_string(), c.sample_data)).collect();
+    Ok((size.0, size.1, chans))
+}
+
+/// Reads a frame written by [`write_frame`] (colour from `color.exr`, layers from `ids.exr`).
+pub fn read_frame(dir: &Path) -> Result<Frame> {
+    let cpath = dir.join("color.exr");
+    let (w, h, chans) = read_channels(&cpath)?;
+    let get = |name: &str| -> Result<Vec<f32>> {
+        let (_, s) = chans.iter().find(|(n, _)| n == name).ok_or_else(|| exr_err(&cpath, format!("no channel {name}")))?;
+        Ok(s.values_as_f32().collect())
+    };
+    let (r, g, b) = (get("R")?, get("G")?, get("B")?);
+    let color = (0..w * h).map(|i| Vec3::new(r[i], g[i], b[i])).collect();
+    let ipath = dir.join("ids.exr");
+    let (iw, ih, mut ichans) = read_channels(&ipath)?;
+    if (iw, ih) != (w, h) {
+        return Err(exr_err(&ipath, format!("size {iw}x{ih} differs from color.exr's {w}x{h}")));
+    }
+    ichans.sort_by_key(|(n, _)| n.trim_start_matches("layer").parse::<u32>().unwrap_or(u32::MAX));
+    let mut ids = Vec::new();
+    for (k, (name, s)) in ichans.into_iter().enumerate() {
+        if name != format!("layer{k}") {
+            return Err(exr_err(&ipath, format!("unexpected channel '{name}' (want layer{k})")));
+        }
+        match s {
+            FlatSamples::U32(v) => ids.push(v),
+            _ => return Err(exr_err(&ipath, format!("channel {name} is not u32"))),
+        }
+    }
+    if ids.is_empty() {
+        return Err(exr_err(&ipath, "no ID layers"));
+    }
+    Ok(Frame { width: w as u32, height: h as u32, color, ids })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_files_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let frame = Frame {
+            width: 3,
+            height: 2,
+            color: (0..6).map(|i| Vec3::new(i as f32 * 0.1, 0.5, 2.0)).collect(),
+            ids: vec![vec![1, 2, 3, 4, 5, u32::MAX], vec![0, 0, 7, 0, 0, 9]],
+        };
+        write_frame(dir.path(), &frame).unwrap();
+        let back = read_frame(dir.path()).unwrap();
+        assert_eq!(back, frame);
+        assert!(dir.path().join("color.png").is_file());
+    }
+
+    #[test]
+    fn missing_frame_names_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let e = read_frame(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("color.exr"), "{e}");
+    }
+}

@@ -1,0 +1,268 @@
+//! Turning a manifest into a validated [`Scene`]: geometry, mirror fitting, views.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use glam::{Vec2, Vec3};
+
+use super::manifest::{Manifest, MirrorSpec, ViewSpecToml};
+use super::model::*;
+use crate::error::{Error, Result};
+use crate::geometry::{Aabb, Plane, Rect3};
+use crate::ids::PolygonId;
+
+/// Reads and validates the scene manifest at `path`.
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    let manifest = Manifest::read(path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    build_scene(&manifest, dir, Some(path))
+}
+
+/// Builds a scene from a parsed manifest; relative paths resolve against `dir`.
+pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Scene> {
+    let manifest_path = source.map(Path::to_path_buf).unwrap_or_else(|| dir.join("scene.toml"));
+    let field_err = |field: &str, message: String| Error::Manifest { path: manifest_path.clone(), message: format!("{field}: {message}") };
+    let mut soup = match (&m.geometry.obj, &m.geometry.generator) {
+        (Some(obj), None) => super::obj::load_obj(&dir.join(obj))?,
+        (None, Some(gen)) => super::generate::generate(gen, &m.geometry.params).map_err(|e| field_err("geometry.generator", e))?,
+        _ => return Err(field_err("geometry", "give exactly one of `obj` or `generator`".into())),
+    };
+    let scale = m.geometry.scale.unwrap_or(1.0);
+    let translate = Vec3::from_array(m.geometry.translate.unwrap_or([0.0; 3]));
+    if !(scale.is_finite() && scale > 0.0) || !translate.is_finite() {
+        return Err(field_err("geometry.scale/translate", "must be finite (and scale positive)".into()));
+    }
+    let to_world = |p: Vec3| p * scale + translate;
+    if scale != 1.0 || translate != Vec3::ZERO {
+        for p in &mut soup.positions {
+            *p = to_world(*p);
+        }
+    }
+    if let Some((i, p)) = soup.positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+        return Err(Error::scene(&m.name, format!("vertex {} has a non-finite coordinate {p}", i + 1)));
+    }
+    if soup.polygon_count() == 0 {
+        return Err(Error::scene(&m.name, "the scene is empty (no polygons)"));
+    }
+    // Mirrors given as quads become new polygons after the file's own.
+    let mut selections: Vec<(String, &MirrorSpec, Vec<PolygonId>)> = Vec::new();
+    for (k, spec) in m.mirrors.iter().enumerate() {
+        let field = format!("mirrors[{k}] '{}'", spec.name);
+        if !(spec.reflectance > 0.0 && spec.reflectance <= 1.0) {
+            return Err(field_err(&format!("{field}.reflectance"), format!("{} is outside (0, 1]", spec.reflectance)));
+        }
+        let n_sel = [spec.object.is_some(), spec.material.is_some(), spec.polygons.is_some(), spec.quad.is_some()].iter().filter(|b| **b).count();
+        if n_sel != 1 {
+            return Err(field_err(&field, "give exactly one of `object`, `material`, `polygons` or `quad`".into()));
+        }
+        let ids: Vec<PolygonId> = if let Some(obj) = &spec.object {
+            let Some(o) = soup.objects.iter().position(|n| n == obj) else {
+                return Err(field_err(&format!("{field}.object"), format!("no object named '{obj}' (objects: {})", list(&soup.objects))));
+            };
+            (0..soup.polygon_count()).filter(|&i| soup.object[i] == o as u32).map(PolygonId::from_index).collect()
+        } else if let Some(mat) = &spec.material {
+            let names: Vec<String> = soup.materials.iter().map(|(n, _)| n.clone()).collect();
+            let Some(mi) = names.iter().position(|n| n == mat) else {
+                return Err(field_err(&format!("{field}.material"), format!("no material named '{mat}' (materials: {})", list(&names))));
+            };
+            (0..soup.polygon_count()).filter(|&i| soup.material[i] == mi as u32).map(PolygonId::from_index).collect()
+        } else if let Some(ps) = &spec.polygons {
+            for &p in ps {
+                if p == 0 || p as usize > soup.polygon_count() {
+                    return Err(field_err(&format!("{field}.polygons"), format!("polygon id {p} is not in 1..={}", soup.polygon_count())));
+                }
+            }
+            ps.iter().map(|&p| PolygonId(p)).collect()
+        } else {
+            let q = spec.quad.unwrap();
+            let pts: Vec<Vec3> = q.iter().map(|c| to_world(Vec3::from_array(*c))).collect();
+            if pts.iter().any(|p| !p.is_finite()) {
+                return Err(field_err(&format!("{field}.quad"), "has a non-finite corner".into()));
+            }
+            let albedo = Vec3::from_array(spec.albedo.unwrap_or([0.9; 3]));
+            let mat = soup.material(&format!("mirror:{}", spec.name), albedo);
+            let obj = soup.object(&format!("mirror:{}", spec.name));
+            vec![PolygonId(soup.push_polygon(&pts, mat, obj))]
+        };
+        if ids.is_empty() {
+            return Err(field_err(&field, "selects no polygons".into()));
+        }
+        selections.push((field, spec, ids));
+    }
+    let bounds = Aabb::from_points(&soup.positions);
+    let diag = bounds.diagonal().max(1e-30);
+    let mut scene = Scene {
+        name: m.name.clone(),
+        source: source.map(Path::to_path_buf),
+        polygon_offsets: std::mem::take(&mut soup.offsets),
+        polygon_vertices: std::mem::take(&mut soup.vertices),
+        polygon_material: std::mem::take(&mut soup.material),
+        polygon_object: std::mem::take(&mut soup.object),
+        objects: std::mem::take(&mut soup.objects),
+        materials: soup.materials.iter().map(|(n, a)| Material { name: n.clone(), albedo: *a }).collect(),
+        positions: std::mem::take(&mut soup.positions),
+        mirrors: Vec::new(),
+        polygon_mirror: Vec::new(),
+        lights: Vec::new(),
+        shading: Shading {
+            ambient: Vec3::from_array(m.shading.ambient),
+            background: Vec3::from_array(m.shading.background),
+            subdivision: m.shading.subdivision.unwrap_or(diag / 50.0),
+            two_sided: m.shading.two_sided,
+        },
+        view_region: bounds,
+        bake: BakeDensities::default(),
+        views: BTreeMap::new(),
+        paths: BTreeMap::new(),
+        bounds,
+        near: m.near.unwrap_or(diag * 1e-4),
+        content_hash: String::new(),
+    };
+    scene.polygon_mirror = vec![NO_MIRROR; scene.polygon_count()];
+    let tol = m.planarity_tolerance * diag;
+    for (field, spec, ids) in selections {
+        let groups: Vec<(String, Vec<PolygonId>)> = if spec.each_polygon {
+            ids.iter().enumerate().map(|(k, id)| (format!("{}-{}", spec.name, k + 1), vec![*id])).collect()
+        } else {
+            vec![(spec.name.clone(), ids)]
+        };
+        for (name, ids) in groups {
+            let hint = spec.normal_hint.map(Vec3::from_array);
+            let mirror = fit_mirror(&scene, &name, spec.reflectance, ids, tol, hint).map_err(|e| field_err(&field, e))?;
+            let index = scene.mirrors.len() as u32;
+            for id in &mirror.polygon_ids {
+                if scene.polygon_mirror[id.index()] != NO_MIRROR {
+                    return Err(field_err(&field, format!("polygon {} already belongs to mirror '{}'", id.0, scene.mirrors[scene.polygon_mirror[id.index()] as usize].name)));
+                }
+                scene.polygon_mirror[id.index()] = index;
+            }
+            scene.mirrors.push(mirror);
+        }
+    }
+    for (k, l) in m.lights.iter().enumerate() {
+        let light = PointLight { position: to_world(Vec3::from_array(l.position)), intensity: Vec3::from_array(l.intensity) * scale * scale };
+        if !light.position.is_finite() || !light.intensity.is_finite() || light.intensity.min_element() < 0.0 {
+            return Err(field_err(&format!("lights[{k}]"), "position and intensity must be finite, intensity non-negative".into()));
+        }
+        scene.lights.push(light);
+    }
+    let s = &scene.shading;
+    if !(s.subdivision.is_finite() && s.subdivision > 0.0) || !s.ambient.is_finite() || !s.background.is_finite() {
+        return Err(field_err("shading", "ambient, background must be finite and subdivision positive".into()));
+    }
+    if let Some(r) = &m.view_region {
+        let (a, b) = (to_world(Vec3::from_array(r.min)), to_world(Vec3::from_array(r.max)));
+        if !a.is_finite() || !b.is_finite() || a.cmpgt(b).any() {
+            return Err(field_err("view_region", format!("min {a} must be finite and not above max {b}")));
+        }
+        scene.view_region = Aabb::new(a, b);
+    }
+    let b = &m.bake;
+    scene.bake = BakeDensities {
+        cells: b.cells.unwrap_or(scene.bake.cells),
+        face_grid: b.face_grid.unwrap_or(scene.bake.face_grid),
+        mirror_grid: b.mirror_grid.unwrap_or(scene.bake.mirror_grid),
+        patch_grid: b.patch_grid.unwrap_or(scene.bake.patch_grid),
+    };
+    if scene.bake.cells.contains(&0) || [scene.bake.face_grid, scene.bake.mirror_grid, scene.bake.patch_grid].contains(&0) {
+        return Err(field_err("bake", "every density must be at least 1".into()));
+    }
+    for (name, v) in &m.views {
+        let spec = view_spec(v, &to_world).map_err(|e| field_err(&format!("views.{name}"), e))?;
+        scene.views.insert(name.clone(), spec);
+    }
+    for (name, p) in &m.paths {
+        if p.keyframes.len() < 2 || p.frames < 2 {
+            return Err(field_err(&format!("paths.{name}"), "needs at least 2 keyframes and 2 frames".into()));
+        }
+        let keyframes = p.keyframes.iter().map(|k| view_spec(k, &to_world)).collect::<Result<Vec<_>, _>>().map_err(|e| field_err(&format!("paths.{name}"), e))?;
+        scene.paths.insert(name.clone(), CameraPath { keyframes, frames: p.frames });
+    }
+    if !(scene.near > 0.0 && scene.near.is_finite()) {
+        return Err(field_err("near", "must be positive".into()));
+    }
+    scene.content_hash = scene.compute_content_hash();
+    Ok(scene)
+}
+
+fn list(names: &[String]) -> String {
+    let mut s: Vec<&str> = names.iter().map(String::as_str).take(12).collect();
+    if names.len() > 12 {
+        s.push("…");
+    }
+    s.join(", ")
+}
+
+fn view_spec(v: &ViewSpecToml, to_world: &impl Fn(Vec3) -> Vec3) -> Result<ViewSpec, String> {
+    let vfov = match v.hfov {
+        Some(h) => {
+            let aspect = v.hfov_aspect.unwrap_or(4.0 / 3.0);
+            2.0 * ((h.to_radians() * 0.5).tan() / aspect).atan().to_degrees()
+        }
+        None => v.vfov,
+    };
+    let spec = ViewSpec { eye: to_world(Vec3::from_array(v.eye)), target: to_world(Vec3::from_array(v.target)), up: Vec3::from_array(v.up), vfov_deg: vfov };
+    let cam = crate::geometry::Camera { eye: spec.eye, target: spec.target, up: spec.up, vfov_deg: vfov, width: 1, height: 1, near: 1.0 };
+    cam.validate()?;
+    Ok(spec)
+}
+
+/// Fits a plane to the polygons, checks coplanarity, and computes the mirror rectangle.
+fn fit_mirror(scene: &Scene, name: &str, reflectance: f32, ids: Vec<PolygonId>, tol: f32, hint: Option<Vec3>) -> Result<Mirror, String> {
+    let mut vector_area = Vec3::ZERO;
+    let mut area = 0.0f32;
+    let mut weighted = Vec3::ZERO;
+    // Centroid relative to a reference vertex, for precision far from the origin.
+    let reference = scene.polygon_points(ids[0]).next().unwrap();
+    for &id in &ids {
+        let pts: Vec<Vec3> = scene.polygon_points(id).collect();
+        let va = super::model::vector_area(&pts);
+        vector_area += va;
+        let a = va.length();
+        area += a;
+        let c = pts.iter().map(|p| *p - reference).sum::<Vec3>() / pts.len() as f32;
+        weighted += c * a;
+    }
+    if area <= 1e-12 * scene.bounds.diagonal().powi(2) || vector_area.length() <= 1e-6 * area {
+        return Err(format!("mirror '{name}' has zero area (or its polygons cancel out)"));
+    }
+    let mut normal = vector_area.normalize();
+    if let Some(h) = hint {
+        if normal.dot(h) < 0.0 {
+            normal = -normal;
+        }
+    }
+    let point = reference + weighted / area;
+    let plane = Plane::new(point, normal);
+    for &id in &ids {
+        for p in scene.polygon_points(id) {
+            let d = plane.signed_distance(p).abs();
+            if d > tol {
+                return Err(format!("mirror '{name}' is not planar: polygon {} has a vertex {d:.3e} from the fitted plane (tolerance {tol:.3e})", id.0));
+            }
+        }
+    }
+    // Rectangle axes: along the longest edge of the largest polygon, projected into the plane.
+    let largest = *ids.iter().max_by(|a, b| scene.polygon_vector_area(**a).length().total_cmp(&scene.polygon_vector_area(**b).length())).unwrap();
+    let pts: Vec<Vec3> = scene.polygon_points(largest).collect();
+    let mut edge = Vec3::ZERO;
+    for i in 0..pts.len() {
+        let e = pts[(i + 1) % pts.len()] - pts[i];
+        if e.length() > edge.length() {
+            edge = e;
+        }
+    }
+    let u = (edge - edge.dot(normal) * normal).normalize();
+    let v = normal.cross(u);
+    let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+    for &id in &ids {
+        for p in scene.polygon_points(id) {
+            let d = p - point;
+            let st = Vec2::new(d.dot(u), d.dot(v));
+            lo = lo.min(st);
+            hi = hi.max(st);
+        }
+    }
+    let rect = Rect3::new(point + lo.x * u + lo.y * v, u * (hi.x - lo.x), v * (hi.y - lo.y));
+    Ok(Mirror { name: name.to_string(), reflectance, plane, rect, polygon_ids: ids, area })
+}

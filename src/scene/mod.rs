@@ -1,0 +1,13 @@
+//! Scenes: the manifest, OBJ loading, generated scenes, mirror fitting, and export.
+
+pub mod builder;
+pub mod export;
+pub mod generate;
+pub mod load;
+pub mod manifest;
+pub mod model;
+pub mod obj;
+pub mod summary;
+
+pub use load::{build_scene, load_scene};
+pub use model::*;

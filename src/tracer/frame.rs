@@ -1,0 +1,138 @@
+//! Ground-truth frames: one ray per pixel centre, mirror bounces to a maximum depth,
+//! `L = (1 − k_r)·D + k_r·L_reflected`; ID layers (layer k = polygon seen at bounce k).
+
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::geometry::Camera;
+use crate::ids::BACKGROUND;
+use crate::scene::NO_MIRROR;
+use crate::world::World;
+
+/// A rendered frame (from the tracer or the GPU): linear colour and ID layers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGB, row-major from the top row.
+    pub color: Vec<Vec3>,
+    /// `ids[k][pixel]`: polygon seen at bounce k (layer 0 = direct), 0 = nothing.
+    pub ids: Vec<Vec<u32>>,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct TraceStats {
+    pub rays: u64,
+    pub seconds: f64,
+    pub mrays_per_second: f64,
+    pub threads: usize,
+}
+
+/// Traces one camera path; writes the polygon seen at each bounce into `layers` (which must
+/// be zeroed, length = max_depth + 1) and returns the radiance and the number of rays cast.
+#[inline]
+pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32, max_depth: u32, layers: &mut [u32]) -> (Vec3, u32) {
+    let scene = &world.scene;
+    let background = scene.shading.background;
+    let mut radiance = Vec3::ZERO;
+    let mut weight = 1.0f32;
+    let mut skip = NO_MIRROR;
+    let mut rays = 0;
+    for depth in 0..=max_depth {
+        rays += 1;
+        let Some(hit) = world.bvh.closest_hit(origin, dir, tmin, f32::INFINITY, skip) else {
+            layers[depth as usize] = BACKGROUND;
+            radiance += weight * background;
+            break;
+        };
+        layers[depth as usize] = hit.polygon.0;
+        let diffuse = world.diffuse_at(hit.triangle, hit.bary);
+        match scene.mirror_of(hit.polygon) {
+            // Only the front (normal) side reflects; the back of a mirror is plain diffuse.
+            Some(m) if dir.dot(scene.mirrors[m].plane.normal) < 0.0 => {
+                let mirror = &scene.mirrors[m];
+                let kr = mirror.reflectance;
+                radiance += weight * (1.0 - kr) * diffuse;
+                weight *= kr;
+                if depth == max_depth {
+                    radiance += weight * background;
+                    break;
+                }
+                // Robust bounce: restart on the hit point with t ≥ 0, excluding the whole
+                // (planar) mirror, so rounding can neither re-hit it nor skip what touches it.
+                origin += dir * hit.t;
+                dir = mirror.plane.reflect_dir(dir);
+                skip = m as u32;
+                tmin = 0.0;
+            }
+            _ => {
+                radiance += weight * diffuse;
+                break;
+            }
+        }
+    }
+    (radiance, rays)
+}
+
+/// Renders the ground-truth frame of `camera` with up to `max_depth` mirror bounces.
+pub fn trace_frame(world: &World, camera: &Camera, max_depth: u32) -> (Frame, TraceStats) {
+    let start = Instant::now();
+    let (w, h) = (camera.width, camera.height);
+    let layers = max_depth as usize + 1;
+    let basis = camera.basis();
+    const TILE: u32 = 16;
+    let tiles_x = w.div_ceil(TILE);
+    let tiles_y = h.div_ceil(TILE);
+    // Tiles keep neighbouring rays together (coherent traversal); each tile is one task.
+    let tiles: Vec<(Vec<Vec3>, Vec<u32>, u64)> = (0..tiles_x * tiles_y)
+        .into_par_iter()
+        .map(|tile| {
+            let (tx, ty) = (tile % tiles_x, tile / tiles_x);
+            let (x0, y0) = (tx * TILE, ty * TILE);
+            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+            let n = ((x1 - x0) * (y1 - y0)) as usize;
+            let mut color = Vec::with_capacity(n);
+            let mut ids = vec![0u32; n * layers];
+            let mut rays = 0u64;
+            let mut k = 0;
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let ndc = crate::geometry::pixel_center_ndc(x, y, w, h);
+                    let ray = camera.ray_through_ndc(&basis, ndc);
+                    // The near plane clips by view depth: t·(dir·forward) ≥ near.
+                    let tmin = camera.near / ray.dir.dot(basis.forward);
+                    let (c, r) = trace_path(world, ray.origin, ray.dir, tmin, max_depth, &mut ids[k * layers..(k + 1) * layers]);
+                    color.push(c);
+                    rays += r as u64;
+                    k += 1;
+                }
+            }
+            (color, ids, rays)
+        })
+        .collect();
+    let mut frame = Frame { width: w, height: h, color: vec![Vec3::ZERO; (w * h) as usize], ids: vec![vec![0; (w * h) as usize]; layers] };
+    let mut rays = 0;
+    for (tile, (color, ids, r)) in tiles.into_iter().enumerate() {
+        let tile = tile as u32;
+        let (x0, y0) = ((tile % tiles_x) * TILE, (tile / tiles_x) * TILE);
+        let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+        let mut k = 0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = (y * w + x) as usize;
+                frame.color[p] = color[k];
+                for l in 0..layers {
+                    frame.ids[l][p] = ids[k * layers + l];
+                }
+                k += 1;
+            }
+        }
+        rays += r;
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let stats = TraceStats { rays, seconds, mrays_per_second: rays as f64 / seconds.max(1e-9) / 1e6, threads: rayon::current_num_threads() };
+    (frame, stats)
+}

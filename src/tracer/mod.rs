@@ -1,0 +1,10 @@
+//! The ground truth: an exact ray tracer over the BVH (mirror reflections to a maximum depth,
+//! the shading model of CONVENTIONS.md) and from-region visibility by ray sampling.
+//!
+//! Architecture invariant: the tracer never depends on the GPU module.
+
+pub mod frame;
+pub mod region;
+
+pub use frame::{trace_frame, trace_path, Frame, TraceStats};
+pub use region::{visible_from_region, Region, RegionQuery, RegionVisibility};

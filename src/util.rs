@@ -1,0 +1,192 @@
+//! Small shared utilities: a seeded RNG, atomic file writes, content hashing.
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// SplitMix64-seeded PCG32: small, fast, deterministic on every platform.
+#[derive(Clone, Debug)]
+pub struct Rng {
+    state: u64,
+    inc: u64,
+}
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        let mut s = seed;
+        let mut splitmix = || {
+            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        };
+        let state = splitmix();
+        let inc = splitmix() | 1;
+        let mut rng = Rng { state, inc };
+        rng.next_u32();
+        rng
+    }
+
+    /// A stream derived from `seed` and an index, so parallel work stays deterministic.
+    pub fn for_stream(seed: u64, stream: u64) -> Self {
+        Rng::new(seed ^ stream.wrapping_mul(0xA24B_AED4_963E_E407).rotate_left(17))
+    }
+
+    pub fn next_u32(&mut self) -> u32 {
+        let old = self.state;
+        self.state = old.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(self.inc);
+        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
+        let rot = (old >> 59) as u32;
+        xorshifted.rotate_right(rot)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn next_f32(&mut self) -> f32 {
+        (self.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range_f32(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.next_f32()
+    }
+
+    /// Uniform integer in [0, n).
+    pub fn below(&mut self, n: u32) -> u32 {
+        ((self.next_u32() as u64 * n as u64) >> 32) as u32
+    }
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename,
+/// so a crash never leaves a half-written output.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |file| file.write_all(bytes))
+}
+
+/// Like [`write_atomic`] but the content is produced by a writer callback.
+pub fn write_atomic_with(
+    path: &Path,
+    produce: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{file_name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp)?;
+        produce(&mut file)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(path, e));
+    }
+    Ok(())
+}
+
+/// Streaming 128-bit content hash (xxh3), used to key caches and databases to a scene.
+pub struct ContentHasher(xxhash_rust::xxh3::Xxh3);
+
+impl Default for ContentHasher {
+    fn default() -> Self {
+        ContentHasher(xxhash_rust::xxh3::Xxh3::new())
+    }
+}
+
+impl ContentHasher {
+    pub fn bytes(&mut self, b: &[u8]) -> &mut Self {
+        self.0.update(&(b.len() as u64).to_le_bytes());
+        self.0.update(b);
+        self
+    }
+    pub fn f32s(&mut self, v: &[f32]) -> &mut Self {
+        self.0.update(&(v.len() as u64).to_le_bytes());
+        for x in v {
+            self.0.update(&x.to_bits().to_le_bytes());
+        }
+        self
+    }
+    pub fn u32s(&mut self, v: &[u32]) -> &mut Self {
+        self.0.update(&(v.len() as u64).to_le_bytes());
+        for x in v {
+            self.0.update(&x.to_le_bytes());
+        }
+        self
+    }
+    pub fn str(&mut self, s: &str) -> &mut Self {
+        self.bytes(s.as_bytes())
+    }
+    pub fn finish_hex(&self) -> String {
+        format!("{:032x}", self.0.digest128())
+    }
+}
+
+/// Parses "WxH".
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| Error::Usage(format!("--size '{s}': expected WIDTHxHEIGHT, e.g. 640x480")))?;
+    let w: u32 = w.trim().parse().map_err(|_| Error::Usage(format!("--size '{s}': bad width")))?;
+    let h: u32 = h.trim().parse().map_err(|_| Error::Usage(format!("--size '{s}': bad height")))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(Error::Usage(format!("--size '{s}': each side must be in 1..=16384")));
+    }
+    Ok((w, h))
+}
+
+/// Parses "x,y,z" into a finite vector.
+pub fn parse_vec3(flag: &str, s: &str) -> Result<glam::Vec3> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || Error::Usage(format!("{flag} '{s}': expected three finite numbers x,y,z"));
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let mut v = [0.0f32; 3];
+    for (i, p) in parts.iter().enumerate() {
+        v[i] = p.trim().parse().map_err(|_| bad())?;
+        if !v[i].is_finite() {
+            return Err(bad());
+        }
+    }
+    Ok(glam::Vec3::from_array(v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rng_is_deterministic_and_uniform_enough() {
+        let mut a = Rng::new(7);
+        let mut b = Rng::new(7);
+        let xs: Vec<f32> = (0..10_000).map(|_| a.next_f32()).collect();
+        let ys: Vec<f32> = (0..10_000).map(|_| b.next_f32()).collect();
+        assert_eq!(xs, ys);
+        let mean = xs.iter().sum::<f32>() / xs.len() as f32;
+        assert!((mean - 0.5).abs() < 0.02, "mean {mean}");
+        assert!(xs.iter().all(|x| (0.0..1.0).contains(x)));
+        assert_ne!(Rng::new(8).next_u32(), Rng::new(7).next_u32());
+    }
+
+    #[test]
+    fn write_atomic_replaces_whole_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.txt");
+        write_atomic(&p, b"first").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"second");
+        let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(leftovers.len(), 1, "temporary file left behind");
+    }
+
+    #[test]
+    fn parse_size_rejects_garbage() {
+        assert_eq!(parse_size("640x480").unwrap(), (640, 480));
+        assert!(parse_size("640").is_err());
+        assert!(parse_size("0x10").is_err());
+        assert!(parse_vec3("--eye", "1,nan,2").is_err());
+        assert!(parse_vec3("--eye", "1,2").is_err());
+    }
+}
