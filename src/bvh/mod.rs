@@ -132,7 +132,7 @@ impl SceneBvh {
         }
         let (o, shift) = self.query_origin(origin, dir);
         let ray = Ray::new(o, dir.into(), tmin + shift, tmax + shift);
-        let f = |r: &Ray, slot: usize| if self.slot_polygon[slot] == skip.0 { f32::INFINITY } else { self.tris[slot].intersect(r) };
+        let f = |r: &Ray, slot: usize| if self.slot_polygon[slot] == skip.0 { f32::INFINITY } else { intersect_triangle(&self.tris[slot], r) };
         let miss = match &self.tree {
             Tree::Bvh2(b) => b.ray_traverse_miss(ray, f),
             Tree::Cwbvh(b) => b.ray_traverse_miss(ray, f),
@@ -157,7 +157,7 @@ impl SceneBvh {
         if skip_mirror != NO_MIRROR && self.slot_mirror[slot] == skip_mirror {
             return f32::INFINITY;
         }
-        self.tris[slot].intersect(ray)
+        intersect_triangle(&self.tris[slot], ray)
     }
 
     /// Brute force over every triangle: the reference the BVH is tested against.
@@ -175,6 +175,37 @@ impl SceneBvh {
             Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), bary: barycentrics(&self.tris[slot], p) }
         })
     }
+}
+
+/// Barycentric slack of [`intersect_triangle`]: edges are widened by this share of the triangle
+/// so that a ray through an edge shared by two triangles hits at least one of them (plain
+/// Möller–Trumbore can miss both through rounding: a "leak").
+pub const EDGE_SLACK: f32 = 1e-6;
+
+/// Möller–Trumbore with slightly widened edges (watertight in practice, see [`EDGE_SLACK`]);
+/// returns t in [ray.tmin, ray.tmax] or infinity.
+#[inline(always)]
+pub fn intersect_triangle(tri: &Triangle, ray: &Ray) -> f32 {
+    let e1 = tri.v0 - tri.v1;
+    let e2 = tri.v2 - tri.v0;
+    let n = e1.cross(e2);
+    let c = tri.v0 - ray.origin;
+    let r = ray.direction.cross(c);
+    let det = n.dot(ray.direction);
+    if det == 0.0 {
+        return f32::INFINITY;
+    }
+    let inv_det = 1.0 / det;
+    let u = r.dot(e2) * inv_det;
+    let v = r.dot(e1) * inv_det;
+    let w = 1.0 - u - v;
+    if u >= -EDGE_SLACK && v >= -EDGE_SLACK && w >= -EDGE_SLACK {
+        let t = n.dot(c) * inv_det;
+        if t >= ray.tmin && t <= ray.tmax {
+            return t;
+        }
+    }
+    f32::INFINITY
 }
 
 /// Barycentrics (b1, b2) of point `p` (assumed on the triangle's plane).

@@ -30,7 +30,7 @@ struct Piece {
 impl ShadingMesh {
     pub fn build(scene: &Scene, max_edge: f32) -> ShadingMesh {
         let pieces: Vec<(PolygonId, Vec3, Piece)> = scene
-            .polygon_ids()
+            .drawn_polygon_ids()
             .collect::<Vec<_>>()
             .par_iter()
             .map(|&id| {

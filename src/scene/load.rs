@@ -103,6 +103,7 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         positions: std::mem::take(&mut soup.positions),
         mirrors: Vec::new(),
         polygon_mirror: Vec::new(),
+        polygon_hidden: Vec::new(),
         lights: Vec::new(),
         shading: Shading {
             ambient: Vec3::from_array(m.shading.ambient),
@@ -119,6 +120,24 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         content_hash: String::new(),
     };
     scene.polygon_mirror = vec![NO_MIRROR; scene.polygon_count()];
+    scene.polygon_hidden = vec![false; scene.polygon_count()];
+    for &p in &m.geometry.hide_polygons {
+        if p == 0 || p as usize > scene.polygon_count() {
+            return Err(field_err("geometry.hide_polygons", format!("polygon id {p} is not in 1..={}", scene.polygon_count())));
+        }
+        scene.polygon_hidden[p as usize - 1] = true;
+    }
+    for (name, spec) in &m.materials {
+        let albedo = Vec3::from_array(spec.albedo);
+        let Some(mat) = scene.materials.iter_mut().find(|mat| &mat.name == name) else {
+            let names: Vec<String> = scene.materials.iter().map(|m| m.name.clone()).collect();
+            return Err(field_err(&format!("materials.{name}"), format!("no such material (materials: {})", list(&names))));
+        };
+        if !albedo.is_finite() || albedo.min_element() < 0.0 {
+            return Err(field_err(&format!("materials.{name}.albedo"), "must be finite and non-negative".into()));
+        }
+        mat.albedo = albedo;
+    }
     let tol = m.planarity_tolerance * diag;
     for (field, spec, ids) in selections {
         let groups: Vec<(String, Vec<PolygonId>)> = if spec.each_polygon {
@@ -131,6 +150,9 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
             let mirror = fit_mirror(&scene, &name, spec.reflectance, ids, tol, hint).map_err(|e| field_err(&field, e))?;
             let index = scene.mirrors.len() as u32;
             for id in &mirror.polygon_ids {
+                if scene.polygon_hidden[id.index()] {
+                    return Err(field_err(&field, format!("polygon {} is hidden (geometry.hide_polygons) and cannot be a mirror", id.0)));
+                }
                 if scene.polygon_mirror[id.index()] != NO_MIRROR {
                     return Err(field_err(&field, format!("polygon {} already belongs to mirror '{}'", id.0, scene.mirrors[scene.polygon_mirror[id.index()] as usize].name)));
                 }

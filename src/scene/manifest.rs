@@ -25,6 +25,9 @@ pub struct Manifest {
     pub views: BTreeMap<String, ViewSpecToml>,
     #[serde(default)]
     pub paths: BTreeMap<String, PathSpec>,
+    /// Albedo overrides by material name (e.g. for MTL materials whose Kd is 0).
+    #[serde(default)]
+    pub materials: BTreeMap<String, MaterialSpec>,
     /// Camera near plane; default 1e-4 × the scene's bounding diagonal.
     pub near: Option<f32>,
     /// A mirror's vertices may leave its fitted plane by this share of the scene diagonal.
@@ -48,6 +51,9 @@ pub struct GeometrySpec {
     /// Uniform scale then translation applied to the loaded geometry (stress tests use it).
     pub scale: Option<f32>,
     pub translate: Option<[f32; 3]>,
+    /// Polygons kept for their ids but neither drawn nor traced (e.g. a duplicated face).
+    #[serde(default)]
+    pub hide_polygons: Vec<u32>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -70,6 +76,12 @@ pub struct MirrorSpec {
     pub each_polygon: bool,
     /// Flip the fitted normal so that it points along this direction.
     pub normal_hint: Option<[f32; 3]>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    pub albedo: [f32; 3],
 }
 
 #[derive(Debug, Clone, Deserialize)]

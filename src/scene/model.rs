@@ -95,6 +95,8 @@ pub struct Scene {
     pub mirrors: Vec<Mirror>,
     /// Per polygon index: the index of its mirror, or [`NO_MIRROR`].
     pub polygon_mirror: Vec<u32>,
+    /// Per polygon index: kept for its id but not drawn or traced.
+    pub polygon_hidden: Vec<bool>,
     pub lights: Vec<PointLight>,
     pub shading: Shading,
     pub view_region: Aabb,
@@ -129,6 +131,17 @@ impl Scene {
         (1..=self.polygon_count() as u32).map(PolygonId)
     }
 
+    /// How far beyond a mirror's plane reflected geometry must lie to be seen in it: one
+    /// millionth of the scene's diagonal (both pipelines clip there).
+    pub fn mirror_clip_epsilon(&self) -> f32 {
+        self.bounds.diagonal() * 1e-6
+    }
+
+    /// Polygons that are drawn and traced (all but the manifest's hidden ones).
+    pub fn drawn_polygon_ids(&self) -> impl Iterator<Item = PolygonId> + '_ {
+        self.polygon_ids().filter(|id| !self.polygon_hidden[id.index()])
+    }
+
     /// Newell normal (length = twice the area... divided by two: the vector area).
     pub fn polygon_vector_area(&self, id: PolygonId) -> Vec3 {
         let pts: Vec<Vec3> = self.polygon_points(id).collect();
@@ -146,7 +159,7 @@ impl Scene {
     /// Fan triangulation of every polygon, in polygon order: (vertex indices, polygon id).
     pub fn triangles(&self) -> Vec<([u32; 3], PolygonId)> {
         let mut out = Vec::with_capacity(self.polygon_vertices.len());
-        for id in self.polygon_ids() {
+        for id in self.drawn_polygon_ids() {
             let p = self.polygon(id);
             for k in 1..p.len() - 1 {
                 out.push(([p[0], p[k], p[k + 1]], id));
@@ -166,6 +179,7 @@ impl Scene {
         h.str("mirrorvis-scene-v1");
         h.f32s(&self.positions.iter().flat_map(|p| p.to_array()).collect::<Vec<_>>());
         h.u32s(&self.polygon_offsets).u32s(&self.polygon_vertices).u32s(&self.polygon_material);
+        h.u32s(&self.polygon_hidden.iter().enumerate().filter(|(_, h)| **h).map(|(i, _)| i as u32).collect::<Vec<_>>());
         for m in &self.materials {
             h.str(&m.name).f32s(&m.albedo.to_array());
         }

@@ -66,7 +66,7 @@ pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32,
                 origin += dir * hit.t;
                 dir = mirror.plane.reflect_dir(dir);
                 skip = m as u32;
-                tmin = 0.0;
+                tmin = beyond_mirror_tmin(world, &mirror.plane, origin, dir);
             }
             _ => {
                 radiance += weight * diffuse;
@@ -75,6 +75,19 @@ pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32,
         }
     }
     (radiance, rays)
+}
+
+/// Start of a reflected ray: only what lies beyond the mirror plane by
+/// [`crate::scene::Scene::mirror_clip_epsilon`] counts (the same clip the rasteriser applies), so
+/// coplanar duplicates never show and what touches the mirror is not skipped.
+#[inline]
+pub fn beyond_mirror_tmin(world: &World, plane: &crate::geometry::Plane, origin: Vec3, dir: Vec3) -> f32 {
+    let eps = world.scene.mirror_clip_epsilon();
+    let towards = dir.dot(plane.normal);
+    if towards <= 0.0 {
+        return 0.0;
+    }
+    ((eps - plane.signed_distance(origin)) / towards).max(0.0)
 }
 
 /// Renders the ground-truth frame of `camera` with up to `max_depth` mirror bounces.

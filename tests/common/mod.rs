@@ -1,0 +1,49 @@
+//! Helpers shared by the integration tests (not part of the public API).
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use mirrorvis::{PrepareOptions, World};
+
+pub fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+}
+
+/// Every bundled scene manifest.
+pub fn all_manifests() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(scenes_dir())
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.unwrap().path().join("scene.toml");
+            p.is_file().then_some(p)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+pub fn manifest(name: &str) -> PathBuf {
+    scenes_dir().join(name).join("scene.toml")
+}
+
+pub fn no_cache() -> PrepareOptions {
+    PrepareOptions { cache_dir: None, ..Default::default() }
+}
+
+pub fn world(name: &str) -> World {
+    World::load(&manifest(name), &no_cache()).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Writes `files` (name, content) and `scene.toml` into a temporary folder.
+pub fn temp_scene(manifest: &str, files: &[(&str, &str)]) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text) in files {
+        std::fs::write(dir.path().join(name), text).unwrap();
+    }
+    let p = dir.path().join("scene.toml");
+    std::fs::write(&p, manifest).unwrap();
+    (dir, p)
+}
+
+/// A unit quad OBJ (one face) plus whatever extra lines.
+pub const QUAD_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nf 1 2 3 4\n";
