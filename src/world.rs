@@ -40,6 +40,7 @@ pub struct PrepareReport {
     pub mesh_vertices: usize,
     pub mesh_seconds: f64,
     pub bvh_kind: BvhKind,
+    pub bvh_triangles: usize,
     pub bvh_seconds: f64,
     pub diffuse_seconds: f64,
     pub diffuse_cached: bool,
@@ -50,7 +51,7 @@ impl World {
         let t0 = Instant::now();
         let mesh = ShadingMesh::build(&scene, scene.shading.subdivision);
         let mesh_seconds = t0.elapsed().as_secs_f64();
-        let bvh = SceneBvh::build(&scene, &mesh, options.bvh);
+        let bvh = SceneBvh::build(&scene, options.bvh);
         let t1 = Instant::now();
         let key = cache::diffuse_key(scene.content_hash(), mesh.positions.len());
         let mut cached = None;
@@ -79,6 +80,7 @@ impl World {
             mesh_vertices: mesh.positions.len(),
             mesh_seconds,
             bvh_kind: options.bvh,
+            bvh_triangles: bvh.triangle_count(),
             bvh_seconds: bvh.build_time.as_secs_f64(),
             diffuse_seconds: t1.elapsed().as_secs_f64(),
             diffuse_cached,
@@ -94,10 +96,8 @@ impl World {
     /// Diffuse radiance at a hit, interpolated with its barycentrics (the same values the
     /// rasteriser interpolates perspective-correctly).
     #[inline]
-    pub fn diffuse_at(&self, triangle: u32, bary: glam::Vec2) -> Vec3 {
-        let [a, b, c] = self.mesh.triangles[triangle as usize];
-        let d = &self.vertex_diffuse;
-        d[a as usize] * (1.0 - bary.x - bary.y) + d[b as usize] * bary.x + d[c as usize] * bary.y
+    pub fn diffuse_at(&self, hit: &crate::bvh::Hit) -> Vec3 {
+        self.mesh.interpolate(&self.scene, hit.polygon, hit.fan, hit.bary, &self.vertex_diffuse)
     }
 
     pub fn prepare_time(&self) -> Duration {

@@ -52,12 +52,12 @@ fn closest_hit_equals_brute_force_on_every_scene_and_kind() {
     for m in common::all_manifests() {
         let world = World::load(&m, &common::no_cache()).unwrap();
         // Brute force costs rays × triangles: fewer rays on the big scenes.
-        let rays = (40_000_000 / world.mesh.triangles.len().max(1)).clamp(200, 2000);
+        let rays = (40_000_000 / world.bvh.triangle_count().max(1)).clamp(200, 2000);
         // CWBVH is offered for comparison only: on staircase2 it fails obvhs' own validation
         // (tree depth ≥ its fixed traversal stack of 32), so it is not tested there.
         let kinds: &[BvhKind] = if world.scene.name == "staircase2" { &[BvhKind::Bvh2] } else { &[BvhKind::Bvh2, BvhKind::Cwbvh] };
         for &kind in kinds {
-            let bvh = SceneBvh::build(&world.scene, &world.mesh, kind);
+            let bvh = SceneBvh::build(&world.scene, kind);
             let (agree, ties) = check(&world, &bvh, rays, 11);
             assert_eq!(agree + ties, rays);
             assert!(ties * 100 <= rays, "{}: too many ties {ties}", world.scene.name);
@@ -69,7 +69,7 @@ fn closest_hit_equals_brute_force_on_every_scene_and_kind() {
 fn cwbvh_finds_hits_nearer_than_its_box_epsilon() {
     // Rays starting 1e-5 in front of a wall (below obvhs' CWBVH 1e-4 box epsilon) must hit it.
     let w = common::world("box-door");
-    let bvh = SceneBvh::build(&w.scene, &w.mesh, BvhKind::Cwbvh);
+    let bvh = SceneBvh::build(&w.scene, BvhKind::Cwbvh);
     let d = Vec3::new(0.1, 0.05, -1.0).normalize();
     for gap in [1e-3f32, 1e-4, 3e-5, 1e-5] {
         let o = Vec3::new(2.0, 1.0, gap); // room A's z = 0 wall, looking at it
@@ -92,10 +92,13 @@ fn barycentrics_reconstruct_the_hit_point() {
         let o = Vec3::new(rng.range_f32(1.0, 47.0), rng.range_f32(0.5, 3.5), rng.range_f32(1.0, 31.0));
         let d = random_dir(&mut rng);
         if let Some(h) = w.bvh.closest_hit(o, d, 0.0, f32::INFINITY, NO_MIRROR) {
-            let [a, b, c] = w.mesh.triangle_points(h.triangle as usize);
+            let pts: Vec<Vec3> = w.scene.polygon_points(h.polygon).collect();
+            let (a, b, c) = (pts[0], pts[h.fan as usize + 1], pts[h.fan as usize + 2]);
             let p = a * (1.0 - h.bary.x - h.bary.y) + b * h.bary.x + c * h.bary.y;
             assert!((p - (o + d * h.t)).length() < 1e-3, "{p} vs {}", o + d * h.t);
-            assert_eq!(w.mesh.triangle_polygon[h.triangle as usize], h.polygon);
+            // The shading-mesh lookup lands on the same point.
+            let q = w.mesh.interpolate(&w.scene, h.polygon, h.fan, h.bary, &w.mesh.positions);
+            assert!((q - p).length() < 1e-3, "{q} vs {p}");
             checked += 1;
         }
     }

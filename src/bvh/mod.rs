@@ -18,7 +18,6 @@ use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 use serde::{Deserialize, Serialize};
 
-use crate::diffuse::ShadingMesh;
 use crate::ids::PolygonId;
 use crate::scene::{Scene, NO_MIRROR};
 
@@ -45,9 +44,11 @@ enum Tree {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
     pub t: f32,
-    /// Index into the shading mesh's triangles.
+    /// Index into [`Scene::triangles`].
     pub triangle: u32,
     pub polygon: PolygonId,
+    /// Which fan triangle of the polygon: (p0, p_{fan+1}, p_{fan+2}).
+    pub fan: u32,
     /// Barycentrics (b1, b2) of the hit: point = (1 − b1 − b2)·v0 + b1·v1 + b2·v2.
     pub bary: Vec2,
 }
@@ -57,8 +58,12 @@ pub struct SceneBvh {
     tree: Tree,
     /// Triangles in BVH primitive order (so leaves index them directly).
     tris: Vec<Triangle>,
-    /// BVH primitive slot → shading-mesh triangle.
+    /// The same, with edges and normal precomputed for intersection.
+    pre: Vec<PreTriangle>,
+    /// BVH primitive slot → index into `Scene::triangles`.
     slot_triangle: Vec<u32>,
+    /// BVH primitive slot → fan index within its polygon.
+    slot_fan: Vec<u32>,
     /// BVH primitive slot → polygon id.
     slot_polygon: Vec<u32>,
     /// BVH primitive slot → mirror index or NO_MIRROR.
@@ -67,31 +72,46 @@ pub struct SceneBvh {
 }
 
 impl SceneBvh {
-    pub fn build(scene: &Scene, mesh: &ShadingMesh, kind: BvhKind) -> SceneBvh {
+    /// Builds over the scene's own polygons (fan-triangulated), not the finer shading mesh:
+    /// the same geometry, several times fewer triangles (staircase2: 31k instead of 155k).
+    pub fn build(scene: &Scene, kind: BvhKind) -> SceneBvh {
         let start = Instant::now();
-        let tris: Vec<Triangle> = (0..mesh.triangles.len())
-            .map(|t| {
-                let [a, b, c] = mesh.triangle_points(t);
-                Triangle { v0: a.into(), v1: b.into(), v2: c.into() }
-            })
-            .collect();
+        let scene_tris = scene.triangles();
+        let mut fan_of = Vec::with_capacity(scene_tris.len());
+        let mut last = PolygonId(0);
+        let mut k = 0;
+        for (_, id) in &scene_tris {
+            if *id != last {
+                last = *id;
+                k = 0;
+            }
+            fan_of.push(k);
+            k += 1;
+        }
+        let p = |v: u32| Vec3A::from(scene.positions[v as usize]);
+        let tris: Vec<Triangle> = scene_tris.iter().map(|([a, b, c], _)| Triangle { v0: p(*a), v1: p(*b), v2: p(*c) }).collect();
         let mut core = Duration::default();
+        // The highest-quality preset: 2.6× faster traversal than `medium_build` on paper-hall
+        // for a build that stays well under a second on these scenes (benches/README.md).
+        let params = BvhBuildParams::very_slow_build();
         let (tree, indices) = match kind {
             BvhKind::Bvh2 => {
-                let b = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut core);
+                let b = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, params, &mut core);
                 let idx = b.primitive_indices.clone();
                 (Tree::Bvh2(b), idx)
             }
             BvhKind::Cwbvh => {
-                let b = obvhs::cwbvh::builder::build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut core);
+                let b = obvhs::cwbvh::builder::build_cwbvh_from_tris(&tris, params, &mut core);
                 let idx = b.primitive_indices.clone();
                 (Tree::Cwbvh(b), idx)
             }
         };
         let ordered: Vec<Triangle> = indices.iter().map(|&i| tris[i as usize]).collect();
-        let slot_polygon: Vec<u32> = indices.iter().map(|&i| mesh.triangle_polygon[i as usize].0).collect();
+        let slot_polygon: Vec<u32> = indices.iter().map(|&i| scene_tris[i as usize].1 .0).collect();
+        let slot_fan = indices.iter().map(|&i| fan_of[i as usize]).collect();
         let slot_mirror = slot_polygon.iter().map(|&p| scene.polygon_mirror[(p - 1) as usize]).collect();
-        SceneBvh { kind, tree, tris: ordered, slot_triangle: indices, slot_polygon, slot_mirror, build_time: start.elapsed() }
+        let pre = ordered.iter().map(PreTriangle::new).collect();
+        SceneBvh { kind, tree, tris: ordered, pre, slot_triangle: indices, slot_fan, slot_polygon, slot_mirror, build_time: start.elapsed() }
     }
 
     pub fn kind(&self) -> BvhKind {
@@ -105,7 +125,7 @@ impl SceneBvh {
     /// Closest hit along `origin + t·dir` for t ∈ [tmin, tmax], ignoring the polygons of mirror
     /// `skip_mirror` (pass [`NO_MIRROR`] to skip nothing). `dir` need not be unit length; t is in
     /// its units.
-    #[inline]
+    #[inline(always)]
     pub fn closest_hit(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32, skip_mirror: u32) -> Option<Hit> {
         let (o, shift) = self.query_origin(origin, dir);
         let ray = Ray::new(o, dir.into(), tmin + shift, tmax + shift);
@@ -121,7 +141,7 @@ impl SceneBvh {
         let t = hit.t - shift;
         let tri = &self.tris[slot];
         let p = Vec3A::from(origin) + Vec3A::from(dir) * t;
-        Some(Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), bary: barycentrics(tri, p) })
+        Some(Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), fan: self.slot_fan[slot], bary: barycentrics(tri, p) })
     }
 
     /// Is anything other than polygon `skip` hit for t ∈ [tmin, tmax]?
@@ -132,7 +152,7 @@ impl SceneBvh {
         }
         let (o, shift) = self.query_origin(origin, dir);
         let ray = Ray::new(o, dir.into(), tmin + shift, tmax + shift);
-        let f = |r: &Ray, slot: usize| if self.slot_polygon[slot] == skip.0 { f32::INFINITY } else { intersect_triangle(&self.tris[slot], r) };
+        let f = |r: &Ray, slot: usize| if self.slot_polygon[slot] == skip.0 { f32::INFINITY } else { self.pre[slot].intersect(r) };
         let miss = match &self.tree {
             Tree::Bvh2(b) => b.ray_traverse_miss(ray, f),
             Tree::Cwbvh(b) => b.ray_traverse_miss(ray, f),
@@ -157,7 +177,7 @@ impl SceneBvh {
         if skip_mirror != NO_MIRROR && self.slot_mirror[slot] == skip_mirror {
             return f32::INFINITY;
         }
-        intersect_triangle(&self.tris[slot], ray)
+        self.pre[slot].intersect(ray)
     }
 
     /// Brute force over every triangle: the reference the BVH is tested against.
@@ -172,7 +192,7 @@ impl SceneBvh {
         }
         best.map(|(t, slot)| {
             let p = Vec3A::from(origin) + Vec3A::from(dir) * t;
-            Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), bary: barycentrics(&self.tris[slot], p) }
+            Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), fan: self.slot_fan[slot], bary: barycentrics(&self.tris[slot], p) }
         })
     }
 }
@@ -181,6 +201,46 @@ impl SceneBvh {
 /// so that a ray through an edge shared by two triangles hits at least one of them (plain
 /// Möller–Trumbore can miss both through rounding: a "leak").
 pub const EDGE_SLACK: f32 = 1e-6;
+
+/// A triangle prepared for intersection: `v0`, the edges `v0 − v1`, `v2 − v0` and their cross
+/// product (what Möller–Trumbore would otherwise recompute per test).
+#[derive(Clone, Copy, Debug)]
+struct PreTriangle {
+    v0: Vec3A,
+    e1: Vec3A,
+    e2: Vec3A,
+    n: Vec3A,
+}
+
+impl PreTriangle {
+    fn new(t: &Triangle) -> Self {
+        let e1 = t.v0 - t.v1;
+        let e2 = t.v2 - t.v0;
+        PreTriangle { v0: t.v0, e1, e2, n: e1.cross(e2) }
+    }
+
+    /// Same arithmetic as [`intersect_triangle`].
+    #[inline(always)]
+    fn intersect(&self, ray: &Ray) -> f32 {
+        let c = self.v0 - ray.origin;
+        let r = ray.direction.cross(c);
+        let det = self.n.dot(ray.direction);
+        if det == 0.0 {
+            return f32::INFINITY;
+        }
+        let inv_det = 1.0 / det;
+        let u = r.dot(self.e2) * inv_det;
+        let v = r.dot(self.e1) * inv_det;
+        let w = 1.0 - u - v;
+        if u >= -EDGE_SLACK && v >= -EDGE_SLACK && w >= -EDGE_SLACK {
+            let t = self.n.dot(c) * inv_det;
+            if t >= ray.tmin && t <= ray.tmax {
+                return t;
+            }
+        }
+        f32::INFINITY
+    }
+}
 
 /// Möller–Trumbore with slightly widened edges (watertight in practice, see [`EDGE_SLACK`]);
 /// returns t in [ray.tmin, ray.tmax] or infinity.
@@ -213,16 +273,13 @@ fn barycentrics(tri: &Triangle, p: Vec3A) -> Vec2 {
     let e1 = tri.v1 - tri.v0;
     let e2 = tri.v2 - tri.v0;
     let d = p - tri.v0;
-    let d11 = e1.dot(e1);
-    let d12 = e1.dot(e2);
-    let d22 = e2.dot(e2);
-    let d1 = d.dot(e1);
-    let d2 = d.dot(e2);
-    let denom = d11 * d22 - d12 * d12;
-    if denom.abs() < f32::MIN_POSITIVE {
+    let n = e1.cross(e2);
+    let nn = n.length_squared();
+    if nn < f32::MIN_POSITIVE {
         return Vec2::ZERO;
     }
-    let b1 = (d22 * d1 - d12 * d2) / denom;
-    let b2 = (d11 * d2 - d12 * d1) / denom;
+    // Signed sub-triangle areas over the whole (stable for slivers, unlike the normal equations).
+    let b1 = d.cross(e2).dot(n) / nn;
+    let b2 = e1.cross(d).dot(n) / nn;
     Vec2::new(b1, b2).clamp(Vec2::ZERO, Vec2::ONE)
 }

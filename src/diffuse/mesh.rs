@@ -20,11 +20,30 @@ pub struct ShadingMesh {
     pub vertex_polygon: Vec<PolygonId>,
     pub triangles: Vec<[u32; 3]>,
     pub triangle_polygon: Vec<PolygonId>,
+    /// Per polygon index: how its shading vertices are laid out (for [`ShadingMesh::interpolate`]).
+    layouts: Vec<Layout>,
+    /// Fan-triangle blocks `(first vertex, splits)` of polygons that are not quads.
+    fan_blocks: Vec<(u32, u32)>,
+}
+
+/// How a polygon's shading vertices are laid out.
+#[derive(Clone, Copy, Debug, Default)]
+enum Layout {
+    /// Hidden polygon: no vertices.
+    #[default]
+    None,
+    /// A quad's (nu + 1) × (nv + 1) bilinear grid starting at `base`.
+    Grid { base: u32, nu: u32, nv: u32 },
+    /// Fan triangle k (of p0, p_{k+1}, p_{k+2}) is `fan_blocks[first + k]`.
+    Fan { first: u32 },
 }
 
 struct Piece {
     positions: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
+    /// (nu, nv) for a quad grid, or per fan triangle (first local vertex, splits).
+    grid: Option<(u32, u32)>,
+    fans: Vec<(u32, u32)>,
 }
 
 impl ShadingMesh {
@@ -39,9 +58,17 @@ impl ShadingMesh {
                 (id, n, subdivide_polygon(&pts, max_edge))
             })
             .collect();
-        let mut mesh = ShadingMesh::default();
+        let mut mesh = ShadingMesh { layouts: vec![Layout::None; scene.polygon_count()], ..Default::default() };
         for (id, n, piece) in pieces {
             let base = mesh.positions.len() as u32;
+            mesh.layouts[id.index()] = match piece.grid {
+                Some((nu, nv)) => Layout::Grid { base, nu, nv },
+                None => {
+                    let first = mesh.fan_blocks.len() as u32;
+                    mesh.fan_blocks.extend(piece.fans.iter().map(|&(v, k)| (base + v, k)));
+                    Layout::Fan { first }
+                }
+            };
             mesh.positions.extend_from_slice(&piece.positions);
             mesh.normals.extend(std::iter::repeat(n).take(piece.positions.len()));
             mesh.vertex_polygon.extend(std::iter::repeat(id).take(piece.positions.len()));
@@ -51,6 +78,43 @@ impl ShadingMesh {
             }
         }
         mesh
+    }
+
+    /// Interpolates per-vertex `values` at a point of polygon `polygon` given by fan triangle
+    /// `fan` (p0, p_{fan+1}, p_{fan+2}) and barycentrics (b1, b2) in it, exactly as the
+    /// rasteriser interpolates the shading mesh: the sub-triangle containing the point is found
+    /// analytically, then its vertex values are blended linearly.
+    pub fn interpolate(&self, scene: &Scene, polygon: PolygonId, fan: u32, b: glam::Vec2, values: &[Vec3]) -> Vec3 {
+        let blend = |a: u32, b_: u32, c: u32, w1: f32, w2: f32| values[a as usize] * (1.0 - w1 - w2) + values[b_ as usize] * w1 + values[c as usize] * w2;
+        match self.layouts[polygon.index()] {
+            Layout::None => Vec3::ZERO,
+            Layout::Grid { base, nu, nv } => {
+                let (s, t) = quad_param(scene, polygon, fan, b);
+                let (x, y) = (s * nu as f32, t * nv as f32);
+                let i = (x.floor() as i64).clamp(0, nu as i64 - 1) as u32;
+                let j = (y.floor() as i64).clamp(0, nv as i64 - 1) as u32;
+                let (fs, ft) = ((x - i as f32).clamp(0.0, 1.0), (y - j as f32).clamp(0.0, 1.0));
+                let at = |i: u32, j: u32| base + j * (nu + 1) + i;
+                if fs >= ft {
+                    blend(at(i, j), at(i + 1, j), at(i + 1, j + 1), fs - ft, ft)
+                } else {
+                    blend(at(i, j), at(i + 1, j + 1), at(i, j + 1), fs, ft - fs)
+                }
+            }
+            Layout::Fan { first } => {
+                let (vbase, k) = self.fan_blocks[(first + fan) as usize];
+                let (x, y) = (b.x * k as f32, b.y * k as f32);
+                let r = (y.floor() as i64).clamp(0, k as i64 - 1) as u32;
+                let i = (x.floor() as i64).clamp(0, (k - 1 - r) as i64) as u32;
+                let (fx, fy) = ((x - i as f32).max(0.0), (y - r as f32).max(0.0));
+                let at = |r: u32, i: u32| vbase + r * (k + 1) - r * r.saturating_sub(1) / 2 + i;
+                if fx + fy <= 1.0 || i + r + 1 >= k {
+                    blend(at(r, i), at(r, i + 1), at(r + 1, i), fx.min(1.0), fy.min(1.0 - fx.min(1.0)))
+                } else {
+                    blend(at(r, i + 1), at(r + 1, i + 1), at(r + 1, i), fy - 1.0 + fx, 1.0 - fx)
+                }
+            }
+        }
     }
 
     pub fn triangle_points(&self, t: usize) -> [Vec3; 3] {
@@ -86,16 +150,18 @@ fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
                 triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
             }
         }
-        return Piece { positions, triangles };
+        return Piece { positions, triangles, grid: Some((nu, nv)), fans: Vec::new() };
     }
     // Otherwise: fan triangulation, each triangle split uniformly into k² triangles.
     let mut positions = Vec::new();
     let mut triangles = Vec::new();
+    let mut fans = Vec::new();
     for f in 1..pts.len() - 1 {
         let (a, b, c) = (pts[0], pts[f], pts[f + 1]);
         let longest = (b - a).length().max((c - b).length()).max((a - c).length());
         let k = splits(longest, max_edge);
         let base = positions.len() as u32;
+        fans.push((base, k));
         // Row r has k - r + 1 points: a + (i/k)(b - a) + (r/k)(c - a).
         let mut row_start = Vec::with_capacity(k as usize + 1);
         for r in 0..=k {
@@ -126,12 +192,85 @@ fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
             }
         }
     }
-    Piece { positions, triangles }
+    Piece { positions, triangles, grid: None, fans }
+}
+
+/// Bilinear parameters (s, t) of a point of quad `polygon` given in fan-triangle barycentrics.
+/// Exact for parallelograms; otherwise refined by Newton steps on the bilinear map.
+fn quad_param(scene: &Scene, polygon: PolygonId, fan: u32, b: glam::Vec2) -> (f32, f32) {
+    let p: Vec<Vec3> = scene.polygon_points(polygon).collect();
+    // Fan 0 is (p0, p1, p2), fan 1 is (p0, p2, p3); for a parallelogram p2 = p1 + p3 − p0.
+    let (mut s, mut t) = if fan == 0 { (b.x + b.y, b.y) } else { (b.x, b.x + b.y) };
+    let target = if fan == 0 { p[0] + b.x * (p[1] - p[0]) + b.y * (p[2] - p[0]) } else { p[0] + b.x * (p[2] - p[0]) + b.y * (p[3] - p[0]) };
+    let skew = p[2] - p[1] - p[3] + p[0];
+    if skew.length_squared() > 1e-12 * (p[2] - p[0]).length_squared() {
+        for _ in 0..4 {
+            let a = p[0].lerp(p[3], t);
+            let bb = p[1].lerp(p[2], t);
+            let f = a.lerp(bb, s) - target;
+            let ds = bb - a;
+            let dt = (p[3] - p[0]).lerp(p[2] - p[1], s);
+            // Least squares on the 3-D residual: solve [ds dt]·(δs, δt) = −f.
+            let (a11, a12, a22) = (ds.dot(ds), ds.dot(dt), dt.dot(dt));
+            let det = a11 * a22 - a12 * a12;
+            if det.abs() < 1e-20 {
+                break;
+            }
+            let (r1, r2) = (-f.dot(ds), -f.dot(dt));
+            s += (a22 * r1 - a12 * r2) / det;
+            t += (a11 * r2 - a12 * r1) / det;
+        }
+    }
+    (s.clamp(0.0, 1.0), t.clamp(0.0, 1.0))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::builder::PolygonSoup;
+    use crate::util::Rng;
+
+    /// Interpolating the vertex positions must give back the point itself: the lookup finds the
+    /// right sub-triangle and the right weights.
+    #[test]
+    fn interpolate_positions_reconstructs_points() {
+        let mut soup = PolygonSoup::new();
+        let (m, o) = (soup.material("m", Vec3::ONE), soup.object("o"));
+        soup.quad(Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0), m, o);
+        soup.push_polygon(&[Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.5, 1.0, 0.2), Vec3::new(2.7, 1.1, 1.9), Vec3::new(-0.2, 1.0, 1.5)], m, o);
+        soup.push_polygon(&[Vec3::new(5.0, 0.0, 0.0), Vec3::new(7.0, 0.0, 0.0), Vec3::new(6.0, 2.0, 0.0)], m, o);
+        let pent: Vec<Vec3> = (0..5).map(|k| { let a = k as f32 * std::f32::consts::TAU / 5.0; Vec3::new(10.0 + 2.0 * a.cos(), 2.0 * a.sin(), 0.0) }).collect();
+        soup.push_polygon(&pent, m, o);
+        let text = "name = \"t\"\n[geometry]\ngenerator = \"box-door\"\n";
+        let manifest = crate::scene::manifest::Manifest::from_str(text, std::path::Path::new("t.toml")).unwrap();
+        let mut scene = crate::scene::build_scene(&manifest, std::path::Path::new("."), None).unwrap();
+        scene.positions = soup.positions.clone();
+        scene.polygon_offsets = soup.offsets.clone();
+        scene.polygon_vertices = soup.vertices.clone();
+        scene.polygon_material = soup.material.clone();
+        scene.polygon_object = soup.object.clone();
+        scene.polygon_mirror = vec![crate::scene::NO_MIRROR; 4];
+        scene.polygon_hidden = vec![false; 4];
+        let mesh = ShadingMesh::build(&scene, 0.37);
+        let mut rng = Rng::new(3);
+        for id in scene.polygon_ids() {
+            let pts: Vec<Vec3> = scene.polygon_points(id).collect();
+            let planar = id.0 != 2;
+            for _ in 0..500 {
+                let fan = rng.below(pts.len() as u32 - 2);
+                let (mut b1, mut b2) = (rng.next_f32(), rng.next_f32());
+                if b1 + b2 > 1.0 {
+                    (b1, b2) = (1.0 - b1, 1.0 - b2);
+                }
+                let (a, b, c) = (pts[0], pts[fan as usize + 1], pts[fan as usize + 2]);
+                let p = a * (1.0 - b1 - b2) + b * b1 + c * b2;
+                let q = mesh.interpolate(&scene, id, fan, glam::Vec2::new(b1, b2), &mesh.positions);
+                // A skewed quad's grid is not the fan's plane: allow the surfaces' distance.
+                let tol = if planar { 1e-4 } else { 0.06 };
+                assert!((p - q).length() < tol, "polygon {}: {p} vs {q}", id.0);
+            }
+        }
+    }
 
     fn area(p: &Piece) -> f32 {
         p.triangles.iter().map(|t| (p.positions[t[1] as usize] - p.positions[t[0] as usize]).cross(p.positions[t[2] as usize] - p.positions[t[0] as usize]).length() * 0.5).sum()

@@ -33,7 +33,7 @@ pub struct TraceStats {
 
 /// Traces one camera path; writes the polygon seen at each bounce into `layers` (which must
 /// be zeroed, length = max_depth + 1) and returns the radiance and the number of rays cast.
-#[inline]
+#[inline(always)]
 pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32, max_depth: u32, layers: &mut [u32]) -> (Vec3, u32) {
     let scene = &world.scene;
     let background = scene.shading.background;
@@ -49,7 +49,7 @@ pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32,
             break;
         };
         layers[depth as usize] = hit.polygon.0;
-        let diffuse = world.diffuse_at(hit.triangle, hit.bary);
+        let diffuse = world.diffuse_at(&hit);
         match scene.mirror_of(hit.polygon) {
             // Only the front (normal) side reflects; the back of a mirror is plain diffuse.
             Some(m) if dir.dot(scene.mirrors[m].plane.normal) < 0.0 => {
@@ -95,43 +95,19 @@ pub fn trace_frame(world: &World, camera: &Camera, max_depth: u32) -> (Frame, Tr
     let start = Instant::now();
     let (w, h) = (camera.width, camera.height);
     let layers = max_depth as usize + 1;
-    let basis = camera.basis();
-    const TILE: u32 = 16;
     let tiles_x = w.div_ceil(TILE);
     let tiles_y = h.div_ceil(TILE);
     // Tiles keep neighbouring rays together (coherent traversal); each tile is one task.
-    let tiles: Vec<(Vec<Vec3>, Vec<u32>, u64)> = (0..tiles_x * tiles_y)
+    let tiles: Vec<TileResult> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|tile| {
-            let (tx, ty) = (tile % tiles_x, tile / tiles_x);
-            let (x0, y0) = (tx * TILE, ty * TILE);
-            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
-            let n = ((x1 - x0) * (y1 - y0)) as usize;
-            let mut color = Vec::with_capacity(n);
-            let mut ids = vec![0u32; n * layers];
-            let mut rays = 0u64;
-            let mut k = 0;
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let ndc = crate::geometry::pixel_center_ndc(x, y, w, h);
-                    let ray = camera.ray_through_ndc(&basis, ndc);
-                    // The near plane clips by view depth: t·(dir·forward) ≥ near.
-                    let tmin = camera.near / ray.dir.dot(basis.forward);
-                    let (c, r) = trace_path(world, ray.origin, ray.dir, tmin, max_depth, &mut ids[k * layers..(k + 1) * layers]);
-                    color.push(c);
-                    rays += r as u64;
-                    k += 1;
-                }
-            }
-            (color, ids, rays)
+            trace_tile(&TileJob { world, camera, max_depth, tile, tiles_x })
         })
         .collect();
     let mut frame = Frame { width: w, height: h, color: vec![Vec3::ZERO; (w * h) as usize], ids: vec![vec![0; (w * h) as usize]; layers] };
     let mut rays = 0;
     for (tile, (color, ids, r)) in tiles.into_iter().enumerate() {
-        let tile = tile as u32;
-        let (x0, y0) = ((tile % tiles_x) * TILE, (tile / tiles_x) * TILE);
-        let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+        let (x0, y0, x1, y1) = tile_bounds(tile as u32, tiles_x, w, h);
         let mut k = 0;
         for y in y0..y1 {
             for x in x0..x1 {
@@ -148,4 +124,53 @@ pub fn trace_frame(world: &World, camera: &Camera, max_depth: u32) -> (Frame, Tr
     let seconds = start.elapsed().as_secs_f64();
     let stats = TraceStats { rays, seconds, mrays_per_second: rays as f64 / seconds.max(1e-9) / 1e6, threads: rayon::current_num_threads() };
     (frame, stats)
+}
+
+const TILE: u32 = 16;
+
+type TileResult = (Vec<Vec3>, Vec<u32>, u64);
+
+struct TileJob<'a> {
+    world: &'a World,
+    camera: &'a Camera,
+    max_depth: u32,
+    tile: u32,
+    tiles_x: u32,
+}
+
+fn tile_bounds(tile: u32, tiles_x: u32, w: u32, h: u32) -> (u32, u32, u32, u32) {
+    let (x0, y0) = ((tile % tiles_x) * TILE, (tile / tiles_x) * TILE);
+    (x0, y0, (x0 + TILE).min(w), (y0 + TILE).min(h))
+}
+
+fn trace_tile(job: &TileJob) -> TileResult {
+    let camera = job.camera;
+    let (w, h) = (camera.width, camera.height);
+    let layers = job.max_depth as usize + 1;
+    let basis = camera.basis();
+    let (x0, y0, x1, y1) = tile_bounds(job.tile, job.tiles_x, w, h);
+    let n = ((x1 - x0) * (y1 - y0)) as usize;
+    let mut color = Vec::with_capacity(n);
+    let mut ids = vec![0u32; n * layers];
+    let mut rays = 0u64;
+    let mut k = 0;
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let ndc = crate::geometry::pixel_center_ndc(x, y, w, h);
+            let ray = camera.ray_through_ndc(&basis, ndc);
+            // The near plane clips by view depth: t·(dir·forward) ≥ near.
+            let tmin = camera.near / ray.dir.dot(basis.forward);
+            let (c, r) = trace_path(job.world, ray.origin, ray.dir, tmin, job.max_depth, &mut ids[k * layers..(k + 1) * layers]);
+            color.push(c);
+            rays += r as u64;
+            k += 1;
+        }
+    }
+    (color, ids, rays)
+}
+
+/// Closest hits of many rays on the calling thread (what `examples/dump_rays.rs` times against
+/// Embree).
+pub fn closest_hits(world: &World, rays: &[crate::geometry::Ray]) -> Vec<Option<crate::bvh::Hit>> {
+    rays.iter().map(|r| world.bvh.closest_hit(r.origin, r.dir, 0.0, f32::INFINITY, NO_MIRROR)).collect()
 }
