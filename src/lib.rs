@@ -3,9 +3,11 @@
 
 pub mod bvh;
 pub mod cli;
+pub mod compare;
 pub mod diffuse;
 pub mod error;
 pub mod geometry;
+pub mod gpu;
 pub mod ids;
 pub mod output;
 pub mod scene;

@@ -2,6 +2,8 @@
 //! printed with their context and give a non-zero exit code, never a panic.
 
 mod camera_args;
+mod compare_cmd;
+mod render_cmd;
 mod scene_cmd;
 mod trace_cmd;
 
@@ -22,6 +24,10 @@ pub enum Command {
     Scene(scene_cmd::SceneArgs),
     /// Ray-trace a ground-truth frame (colour EXR + PNG, ID layers EXR, stats.json).
     Trace(trace_cmd::TraceArgs),
+    /// Rasterise a frame on the GPU (wgpu): brute-force or frustum-culled planar mirrors.
+    Render(render_cmd::RenderArgs),
+    /// Compare two frame folders: ID mismatches per layer, FLIP, PSNR, difference images.
+    Compare(compare_cmd::CompareArgs),
 }
 
 /// Runs the CLI and returns the process exit code.
@@ -37,6 +43,8 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Scene(a) => scene_cmd::run(a),
         Command::Trace(a) => trace_cmd::run(a),
+        Command::Render(a) => render_cmd::run(a),
+        Command::Compare(a) => compare_cmd::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -119,6 +119,30 @@ impl Camera {
         self.projection() * self.view()
     }
 
+    /// The same matrix computed in f64 (composed with reflections before one rounding to f32,
+    /// which keeps scenes far from the origin usable).
+    pub fn view_projection_f64(&self) -> glam::DMat4 {
+        let eye = self.eye.as_dvec3();
+        let forward = (self.target.as_dvec3() - eye).normalize();
+        let right = forward.cross(self.up.as_dvec3()).normalize();
+        let up = right.cross(forward);
+        let view = glam::DMat4::from_cols(
+            glam::DVec4::new(right.x, up.x, -forward.x, 0.0),
+            glam::DVec4::new(right.y, up.y, -forward.y, 0.0),
+            glam::DVec4::new(right.z, up.z, -forward.z, 0.0),
+            glam::DVec4::new(-right.dot(eye), -up.dot(eye), forward.dot(eye), 1.0),
+        );
+        let f = 1.0 / (self.vfov_deg as f64).to_radians().mul_add(0.5, 0.0).tan();
+        let aspect = self.width as f64 / self.height as f64;
+        let proj = glam::DMat4::from_cols(
+            glam::DVec4::new(f / aspect, 0.0, 0.0, 0.0),
+            glam::DVec4::new(0.0, f, 0.0, 0.0),
+            glam::DVec4::new(0.0, 0.0, 0.0, -1.0),
+            glam::DVec4::new(0.0, 0.0, self.near as f64, 0.0),
+        );
+        proj * view
+    }
+
     /// Distance of `p` along the view direction (what the near plane clips).
     pub fn view_depth(&self, p: Vec3) -> f32 {
         (p - self.eye).dot(self.basis().forward)

@@ -1,0 +1,155 @@
+//! Comparing two frames (CONVENTIONS.md's error measures): per ID layer the mismatch rate and
+//! its explained/unexplained split, FLIP mean and percentiles and PSNR on colour, and
+//! difference images. A library API (tests and users' CI call it) behind `mirrorvis compare`.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::output::{srgb8, write_png_rgb8};
+use crate::tracer::Frame;
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct LayerComparison {
+    pub layer: usize,
+    pub pixels: usize,
+    pub mismatched: usize,
+    /// Mismatches whose expected id appears in the 3 × 3 neighbourhood of the tested image.
+    pub explained: usize,
+    pub unexplained: usize,
+    pub mismatch_rate: f64,
+    pub unexplained_rate: f64,
+}
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct FrameComparison {
+    pub width: u32,
+    pub height: u32,
+    pub layers: Vec<LayerComparison>,
+    pub flip_mean: f64,
+    pub flip_p95: f64,
+    pub flip_p99: f64,
+    /// PSNR of the sRGB 8-bit colour images, in dB (infinite when equal).
+    pub psnr_db: f64,
+}
+
+impl FrameComparison {
+    pub fn max_unexplained_rate(&self) -> f64 {
+        self.layers.iter().map(|l| l.unexplained_rate).fold(0.0, f64::max)
+    }
+}
+
+/// Compares `test` against `reference`. Layers missing on one side count as all-zero ids.
+pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison> {
+    if (reference.width, reference.height) != (test.width, test.height) {
+        return Err(Error::Usage(format!("frames differ in size: {}x{} vs {}x{}", reference.width, reference.height, test.width, test.height)));
+    }
+    let (w, h) = (reference.width as usize, reference.height as usize);
+    let n = w * h;
+    let zeros = vec![0u32; n];
+    let layers = reference.ids.len().max(test.ids.len());
+    let mut out = Vec::with_capacity(layers);
+    for k in 0..layers {
+        let r = reference.ids.get(k).unwrap_or(&zeros);
+        let t = test.ids.get(k).unwrap_or(&zeros);
+        let (mut mismatched, mut explained) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                if r[i] == t[i] {
+                    continue;
+                }
+                mismatched += 1;
+                let found = (y.saturating_sub(1)..(y + 2).min(h)).any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| t[yy * w + xx] == r[i]));
+                if found {
+                    explained += 1;
+                }
+            }
+        }
+        let unexplained = mismatched - explained;
+        out.push(LayerComparison { layer: k, pixels: n, mismatched, explained, unexplained, mismatch_rate: mismatched as f64 / n as f64, unexplained_rate: unexplained as f64 / n as f64 });
+    }
+    let (a, b) = (srgb8(reference), srgb8(test));
+    let mse = a.iter().zip(&b).map(|(x, y)| (*x as f64 - *y as f64).powi(2)).sum::<f64>() / a.len() as f64;
+    let psnr_db = if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0f64 * 255.0 / mse).log10() };
+    let (flip_mean, flip_p95, flip_p99, _) = flip(&a, &b, reference.width, reference.height);
+    Ok(FrameComparison { width: reference.width, height: reference.height, layers: out, flip_mean, flip_p95, flip_p99, psnr_db })
+}
+
+/// NVIDIA FLIP between two sRGB images: (mean, p95, p99, per-pixel error image as RGB8 heat map).
+fn flip(a: &[u8], b: &[u8], w: u32, h: u32) -> (f64, f64, f64, Vec<u8>) {
+    let ra = nv_flip::FlipImageRgb8::with_data(w, h, a);
+    let rb = nv_flip::FlipImageRgb8::with_data(w, h, b);
+    let err = nv_flip::flip(ra, rb, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let mut pool = nv_flip::FlipPool::from_image(&err);
+    let heat = err.apply_color_lut(&nv_flip::magma_lut()).to_vec();
+    (pool.mean() as f64, pool.get_percentile(0.95, true) as f64, pool.get_percentile(0.99, true) as f64, heat)
+}
+
+/// Writes `difference.png` (FLIP heat map) and `ids-difference-layer<k>.png` (black: equal,
+/// yellow: explained mismatch, red: unexplained) into `dir`.
+pub fn write_difference_images(reference: &Frame, test: &Frame, dir: &Path) -> Result<()> {
+    let (w, h) = (reference.width, reference.height);
+    let (_, _, _, heat) = flip(&srgb8(reference), &srgb8(test), w, h);
+    write_png_rgb8(&dir.join("difference.png"), w, h, &heat)?;
+    let n = (w * h) as usize;
+    let zeros = vec![0u32; n];
+    for k in 0..reference.ids.len().max(test.ids.len()) {
+        let r = reference.ids.get(k).unwrap_or(&zeros);
+        let t = test.ids.get(k).unwrap_or(&zeros);
+        let (wu, hu) = (w as usize, h as usize);
+        let mut img = vec![0u8; n * 3];
+        for y in 0..hu {
+            for x in 0..wu {
+                let i = y * wu + x;
+                if r[i] == t[i] {
+                    let v = if r[i] == 0 { 0 } else { 40 };
+                    img[3 * i..3 * i + 3].copy_from_slice(&[v, v, v]);
+                    continue;
+                }
+                let found = (y.saturating_sub(1)..(y + 2).min(hu)).any(|yy| (x.saturating_sub(1)..(x + 2).min(wu)).any(|xx| t[yy * wu + xx] == r[i]));
+                img[3 * i..3 * i + 3].copy_from_slice(if found { &[255, 200, 0] } else { &[255, 0, 0] });
+            }
+        }
+        write_png_rgb8(&dir.join(format!("ids-difference-layer{k}.png")), w, h, &img)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    fn frame(ids: Vec<u32>, c: f32) -> Frame {
+        Frame { width: 4, height: 4, color: vec![Vec3::splat(c); 16], ids: vec![ids] }
+    }
+
+    #[test]
+    fn explained_and_unexplained_mismatches() {
+        let mut a = vec![1u32; 16];
+        a[5] = 2; // the reference sees 2 at (1, 1)
+        let mut b = vec![1u32; 16];
+        b[6] = 2; // the test sees it one pixel to the right: explained at (1,1), and (2,1) too
+        let c = compare_frames(&frame(a.clone(), 0.5), &frame(b, 0.5)).unwrap();
+        assert_eq!(c.layers[0].mismatched, 2);
+        assert_eq!(c.layers[0].unexplained, 0);
+        let mut d = vec![1u32; 16];
+        d[5] = 9;
+        let c = compare_frames(&frame(a, 0.5), &frame(d, 0.5)).unwrap();
+        assert_eq!((c.layers[0].mismatched, c.layers[0].unexplained), (1, 1));
+        assert!((c.layers[0].unexplained_rate - 1.0 / 16.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn identical_frames_have_zero_error() {
+        let f = frame(vec![3; 16], 0.25);
+        let c = compare_frames(&f, &f).unwrap();
+        assert_eq!(c.max_unexplained_rate(), 0.0);
+        assert!(c.psnr_db.is_infinite());
+        assert!(c.flip_mean.abs() < 1e-6);
+        let g = frame(vec![3; 16], 0.9);
+        assert!(compare_frames(&f, &g).unwrap().flip_mean > 0.1);
+    }
+}

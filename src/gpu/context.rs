@@ -1,0 +1,90 @@
+//! A headless wgpu device chosen from the environment (`WGPU_BACKEND=vulkan|gl`).
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+
+/// What adapter a frame was drawn on; reported in every output file.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct AdapterReport {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub driver: String,
+    pub timestamps: bool,
+    pub depth_format: String,
+}
+
+pub struct GpuContext {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter: wgpu::Adapter,
+    pub report: AdapterReport,
+    pub depth_format: wgpu::TextureFormat,
+}
+
+const NO_ADAPTER_HELP: &str = "no GPU adapter found. Without a GPU, install Mesa's CPU drivers: \
+    `apt-get install mesa-vulkan-drivers libvulkan1` (Vulkan, lavapipe) or \
+    `apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri` (GL, llvmpipe); \
+    WGPU_BACKEND=vulkan|gl picks one";
+
+impl GpuContext {
+    /// The adapter the environment asks for (`WGPU_BACKEND`), else the default one.
+    pub fn new() -> Result<GpuContext> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle().with_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            ..Default::default()
+        }))
+        .map_err(|e| Error::Gpu(format!("{NO_ADAPTER_HELP} ({e})")))?;
+        GpuContext::from_adapter(adapter)
+    }
+
+    /// One context per adapter present on each of the given backends (tests run on all).
+    pub fn all(backends: wgpu::Backends) -> Vec<Result<GpuContext>> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends, ..wgpu::InstanceDescriptor::new_without_display_handle() });
+        pollster::block_on(instance.enumerate_adapters(backends)).into_iter().map(GpuContext::from_adapter).collect()
+    }
+
+    pub fn from_adapter(adapter: wgpu::Adapter) -> Result<GpuContext> {
+        let info = adapter.get_info();
+        let features = adapter.features();
+        let mut required = wgpu::Features::empty();
+        let timestamps = features.contains(wgpu::Features::TIMESTAMP_QUERY);
+        if timestamps {
+            required |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        // Reversed-Z wants a float depth buffer; fall back to 24-bit where D32S8 is missing.
+        let depth_format = if features.contains(wgpu::Features::DEPTH32FLOAT_STENCIL8) {
+            required |= wgpu::Features::DEPTH32FLOAT_STENCIL8;
+            wgpu::TextureFormat::Depth32FloatStencil8
+        } else {
+            wgpu::TextureFormat::Depth24PlusStencil8
+        };
+        let limits = wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits());
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("mirrorvis"),
+            required_features: required,
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .map_err(|e| Error::Gpu(format!("adapter '{}' ({:?}) refused a device: {e}", info.name, info.backend)))?;
+        device.on_uncaptured_error(std::sync::Arc::new(|e| log::error!("wgpu: {e}")));
+        let report = AdapterReport {
+            name: info.name.clone(),
+            backend: format!("{:?}", info.backend).to_lowercase(),
+            device_type: format!("{:?}", info.device_type),
+            driver: format!("{} {}", info.driver, info.driver_info).trim().to_string(),
+            timestamps,
+            depth_format: format!("{depth_format:?}"),
+        };
+        Ok(GpuContext { device, queue, adapter, report, depth_format })
+    }
+
+    /// Waits for all submitted work.
+    pub fn wait(&self) {
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+    }
+}
