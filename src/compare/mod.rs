@@ -2,6 +2,8 @@
 //! its explained/unexplained split, FLIP mean and percentiles and PSNR on colour, and
 //! difference images. A library API (tests and users' CI call it) behind `mirrorvis compare`.
 
+pub mod tolerance;
+
 use std::path::Path;
 
 use serde::Serialize;
@@ -75,6 +77,24 @@ pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison
     let psnr_db = if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0f64 * 255.0 / mse).log10() };
     let (flip_mean, flip_p95, flip_p99, _) = flip(&a, &b, reference.width, reference.height);
     Ok(FrameComparison { width: reference.width, height: reference.height, layers: out, flip_mean, flip_p95, flip_p99, psnr_db })
+}
+
+/// The unexplained mismatches of one layer: (x, y, expected id, actual id).
+pub fn unexplained_pixels(reference: &Frame, test: &Frame, layer: usize) -> Vec<(u32, u32, u32, u32)> {
+    let (w, h) = (reference.width as usize, reference.height as usize);
+    let zeros = vec![0u32; w * h];
+    let r = reference.ids.get(layer).unwrap_or(&zeros);
+    let t = test.ids.get(layer).unwrap_or(&zeros);
+    let mut out = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if r[i] != t[i] && !(y.saturating_sub(1)..(y + 2).min(h)).any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| t[yy * w + xx] == r[i])) {
+                out.push((x as u32, y as u32, r[i], t[i]));
+            }
+        }
+    }
+    out
 }
 
 /// NVIDIA FLIP between two sRGB images: (mean, p95, p99, per-pixel error image as RGB8 heat map).

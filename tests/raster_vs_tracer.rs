@@ -1,0 +1,65 @@
+//! The point of the raster core: on every adapter present (lavapipe, llvmpipe), brute-force GPU
+//! frames equal the ray tracer's within the tolerances declared beside each scene, and frustum
+//! culling never changes an image.
+
+mod common;
+
+use mirrorvis::compare::tolerance::Tolerances;
+use mirrorvis::compare::{compare_frames, write_difference_images};
+use mirrorvis::geometry::Camera;
+use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
+use mirrorvis::tracer::trace_frame;
+
+fn adapters() -> Vec<GpuContext> {
+    let all: Vec<GpuContext> = GpuContext::all(wgpu::Backends::VULKAN | wgpu::Backends::GL).into_iter().filter_map(|c| c.map_err(|e| eprintln!("adapter skipped: {e}")).ok()).collect();
+    assert!(!all.is_empty(), "no GPU adapter: install mesa-vulkan-drivers (see .ci/run)");
+    all
+}
+
+#[test]
+fn brute_matches_tracer_on_every_scene_view_and_adapter() {
+    let mut report = Vec::new();
+    let mut failures = Vec::new();
+    for manifest in common::all_manifests() {
+        let world = mirrorvis::World::load(&manifest, &common::no_cache()).unwrap();
+        let tol_path = manifest.with_file_name("tolerances.toml");
+        let tolerances = Tolerances::read(&tol_path).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!world.scene.views.is_empty(), "{}: no named views to test", world.scene.name);
+        for ctx in adapters() {
+            let adapter = format!("{} ({})", ctx.report.name, ctx.report.backend);
+            let mut renderer = Renderer::new(ctx, &world).unwrap();
+            for (name, v) in &world.scene.views {
+                let tol = tolerances.raster_vs_tracer.iter().find(|t| t.applies_to(name)).unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
+                let cam = Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width: tol.size[0], height: tol.size[1], near: world.scene.near };
+                let (reference, _) = trace_frame(&world, &cam, tol.depth);
+                let (frame, stats) = renderer.render(&cam, tol.depth, RasterMode::Brute).unwrap();
+                let c = compare_frames(&reference, &frame).unwrap();
+                let worst = c.max_unexplained_rate();
+                report.push(format!("{:<20} {:<14} {:<34} unexplained {:.2e}  mismatch {:?}  FLIP {:.4}  paths {}", world.scene.name, name, adapter, worst, c.layers.iter().map(|l| format!("{:.1e}", l.mismatch_rate)).collect::<Vec<_>>(), c.flip_mean, stats.mirror_paths));
+                if worst > tol.max_unexplained_id_mismatch || c.flip_mean > tol.max_flip_mean {
+                    let dir = std::env::temp_dir().join(format!("mirrorvis-raster-fail-{}-{name}-{}", world.scene.name, renderer.ctx.report.backend));
+                    std::fs::create_dir_all(&dir).unwrap();
+                    mirrorvis::output::write_frame(&dir.join("actual"), &frame).unwrap();
+                    mirrorvis::output::write_frame(&dir.join("expected"), &reference).unwrap();
+                    write_difference_images(&reference, &frame, &dir).unwrap();
+                    failures.push(format!("{} / {name} / {adapter}: unexplained {worst:.2e} (max {}), FLIP {:.4} (max {}); images in {}", world.scene.name, tol.max_unexplained_id_mismatch, c.flip_mean, tol.max_flip_mean, dir.display()));
+                }
+                // Frustum culling must not change a single id.
+                let (culled, cstats) = renderer.render(&cam, tol.depth, RasterMode::Frustum).unwrap();
+                assert_eq!(culled.ids, frame.ids, "{} / {name} / {adapter}: frustum changed the ids", world.scene.name);
+                assert!(cstats.triangles_direct + cstats.triangles_reflected <= stats.triangles_direct + stats.triangles_reflected);
+            }
+        }
+    }
+    println!("{}", report.join("\n"));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn missing_or_empty_tolerances_fail() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("tolerances.toml");
+    assert!(Tolerances::read(&p).unwrap_err().to_string().contains("tolerances.toml"));
+    std::fs::write(&p, "raster_vs_tracer = []\n").unwrap();
+    assert!(Tolerances::read(&p).unwrap_err().to_string().contains("empty"));
+}
