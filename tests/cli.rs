@@ -86,3 +86,40 @@ fn bad_invocations_fail_cleanly() {
     let out = mirrorvis().args(["trace"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn render_without_an_adapter_names_the_driver_package() {
+    let dir = tempfile::tempdir().unwrap();
+    // No Metal on Linux: the environment asks for a backend that has no adapter here.
+    let out = mirrorvis().env("WGPU_BACKEND", "metal").args(["render", "--view", "front", "--size", "32x24", "--out"]).arg(dir.path()).arg(common::manifest("mirror-45")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("no GPU adapter") && err.contains("mesa-vulkan-drivers"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn render_and_compare_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let (t, r, d) = (dir.path().join("t"), dir.path().join("r"), dir.path().join("diff"));
+    let m = common::manifest("two-mirrors");
+    assert!(mirrorvis().args(["trace", "--view", "oblique", "--size", "96x64", "--depth", "2", "--out"]).arg(&t).arg(&m).status().unwrap().success());
+    let out = mirrorvis().args(["render", "--view", "oblique", "--size", "96x64", "--depth", "2", "--mode", "frustum", "--out"]).arg(&r).arg(&m).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("stats.json")).unwrap()).unwrap();
+    assert!(stats["adapter"]["name"].as_str().unwrap().len() > 1);
+    assert!(stats["raster"]["triangles_reflected"].as_u64().unwrap() > 0);
+    let json = dir.path().join("c.json");
+    let out = mirrorvis().arg("compare").arg(&t).arg(&r).arg("--json").arg(&json).arg("--diff").arg(&d).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let c: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(c["layers"].as_array().unwrap().len(), 3);
+    assert!(c["layers"][0]["unexplained_rate"].as_f64().unwrap() <= 1e-3);
+    for f in ["difference.png", "ids-difference-layer0.png", "ids-difference-layer2.png"] {
+        assert!(d.join(f).is_file(), "{f}");
+    }
+    // A missing frame folder is named.
+    let out = mirrorvis().arg("compare").arg(dir.path().join("nope")).arg(&r).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope"));
+}

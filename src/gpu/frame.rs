@@ -333,6 +333,32 @@ impl Renderer {
 
     /// Renders `camera` with up to `depth` bounces and reads the frame back.
     pub fn render(&mut self, camera: &Camera, depth: u32, mode: RasterMode) -> Result<(Frame, RasterStats)> {
+        let mut stats = self.draw(camera, depth, mode)?;
+        let rb = Instant::now();
+        let frame = self.read_back(depth)?;
+        stats.readback_seconds = rb.elapsed().as_secs_f64();
+        Ok((frame, stats))
+    }
+
+    /// Reads back the last drawn frame: `depth + 1` ID layers and the composited colour.
+    pub fn read_back(&self, depth: u32) -> Result<Frame> {
+        let t = self.targets.as_ref().ok_or_else(|| Error::Gpu("nothing drawn yet".into()))?;
+        let size = t.size;
+        let n = (size.0 * size.1) as usize;
+        let mut ids = Vec::with_capacity(depth as usize + 1);
+        for k in 0..=depth as usize {
+            let bytes = read_texture_layer(&self.ctx, &t.layers[k].ids, 0, 8)?;
+            let v: &[u32] = bytemuck::cast_slice(&bytes);
+            ids.push((0..n).map(|i| v[2 * i]).collect::<Vec<u32>>());
+        }
+        let cbytes = read_texture_layer(&self.ctx, &t.color, 0, 16)?;
+        let c: &[f32] = bytemuck::cast_slice(&cbytes);
+        let color = (0..n).map(|i| Vec3::new(c[4 * i], c[4 * i + 1], c[4 * i + 2])).collect();
+        Ok(Frame { width: size.0, height: size.1, color, ids })
+    }
+
+    /// Draws `camera` with up to `depth` bounces and waits for the GPU; no readback.
+    pub fn draw(&mut self, camera: &Camera, depth: u32, mode: RasterMode) -> Result<RasterStats> {
         if depth as usize >= MAX_LAYERS {
             return Err(Error::Usage(format!("--depth {depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1)));
         }
@@ -537,18 +563,6 @@ impl Renderer {
             }
             read.unmap();
         }
-        let rb = Instant::now();
-        let n = (size.0 * size.1) as usize;
-        let mut ids = Vec::with_capacity(levels);
-        for k in 0..levels {
-            let bytes = read_texture_layer(&self.ctx, &t.layers[k].ids, 0, 8)?;
-            let v: &[u32] = bytemuck::cast_slice(&bytes);
-            ids.push((0..n).map(|i| v[2 * i]).collect::<Vec<u32>>());
-        }
-        let cbytes = read_texture_layer(&self.ctx, &t.color, 0, 16)?;
-        let c: &[f32] = bytemuck::cast_slice(&cbytes);
-        let color = (0..n).map(|i| Vec3::new(c[4 * i], c[4 * i + 1], c[4 * i + 2])).collect();
-        stats.readback_seconds = rb.elapsed().as_secs_f64();
-        Ok((Frame { width: size.0, height: size.1, color, ids }, stats))
+        Ok(stats)
     }
 }

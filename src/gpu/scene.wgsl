@@ -38,7 +38,9 @@ struct FsOut {
 @fragment
 fn fs_main(in: VsOut) -> FsOut {
     // Only what lies beyond the mirror plane is seen in the mirror (the tracer's rule).
-    if (dot(draw.clip_plane.xyz, in.world) + draw.clip_plane.w < 0.0) {
+    // A mirror never sees itself (the tracer skips its polygons too): exact, where the plane
+    // test alone is at the mercy of rounding far from the origin.
+    if (dot(draw.clip_plane.xyz, in.world) + draw.clip_plane.w < 0.0 || (draw.params.y != 0u && in.ids.y == draw.params.y)) {
         discard;
     }
     var out: FsOut;

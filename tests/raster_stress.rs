@@ -1,0 +1,91 @@
+//! Numerical stress of the raster path against the tracer: the same scene translated far from
+//! the origin and scaled, an eye very close to a mirror plane, grazing views of a mirror.
+//! Cases that pass are asserted; the measured rates of all are printed (ARCHITECTURE.md keeps
+//! the table).
+
+mod common;
+
+use glam::Vec3;
+use mirrorvis::compare::compare_frames;
+use mirrorvis::geometry::Camera;
+use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
+use mirrorvis::tracer::trace_frame;
+use mirrorvis::World;
+
+fn renderer(world: &World) -> Renderer {
+    let ctx = GpuContext::all(wgpu::Backends::VULKAN | wgpu::Backends::GL).into_iter().find_map(|c| c.ok()).expect("no GPU adapter: install mesa-vulkan-drivers (see .ci/run)");
+    Renderer::new(ctx, world).unwrap()
+}
+
+fn transformed(generator_manifest: &str, scale: f32, translate: f32) -> (tempfile::TempDir, World) {
+    let text = std::fs::read_to_string(common::manifest(generator_manifest)).unwrap();
+    let text = text.replacen("[geometry]\n", &format!("[geometry]\nscale = {scale}\ntranslate = [{translate}, {translate}, {translate}]\n"), 1);
+    let (dir, p) = common::temp_scene(&text, &[]);
+    let w = World::load(&p, &common::no_cache()).unwrap();
+    (dir, w)
+}
+
+/// (worst unexplained rate over layers, FLIP mean) of brute raster vs tracer.
+fn error(world: &World, r: &mut Renderer, cam: &Camera, depth: u32) -> (f64, f64) {
+    let (reference, _) = trace_frame(world, cam, depth);
+    let (frame, _) = r.render(cam, depth, RasterMode::Brute).unwrap();
+    let c = compare_frames(&reference, &frame).unwrap();
+    (c.max_unexplained_rate(), c.flip_mean)
+}
+
+#[test]
+fn translated_and_scaled_scenes() {
+    let mut rows = Vec::new();
+    for (scale, translate, must_pass) in [(1.0, 0.0, true), (1e-2, 0.0, true), (1e3, 0.0, true), (1.0, 1e3, true), (1.0, 1e5, false)] {
+        let (_d, w) = transformed("two-mirrors", scale, translate);
+        let mut r = renderer(&w);
+        let v = &w.scene.views["oblique"];
+        let cam = Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width: 320, height: 240, near: w.scene.near };
+        let (unexplained, flip) = error(&w, &mut r, &cam, 3);
+        rows.push(format!("two-mirrors scale {scale:e} translate {translate:e}: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
+        if must_pass {
+            assert!(unexplained <= 1e-4 && flip <= 0.02, "{}", rows.last().unwrap());
+        }
+    }
+    println!("{}", rows.join("\n"));
+}
+
+#[test]
+fn eye_close_to_the_mirror_plane() {
+    let w = common::world("mirror-45");
+    let mut r = renderer(&w);
+    let n = Vec3::new(1.0, 0.0, 1.0).normalize();
+    let mut rows = Vec::new();
+    for (d, must_pass) in [(1e-1f32, true), (1e-2, true), (1e-3, true), (1e-4, true)] {
+        // In front of the mirror's centre, looking along the mirror at 30° to its plane.
+        let eye = Vec3::new(0.0, 0.3, 0.0) + n * d;
+        let along = Vec3::new(1.0, 0.0, -1.0).normalize();
+        let target = eye + along * 3f32.sqrt() - n;
+        let cam = Camera { eye, target, up: Vec3::Y, vfov_deg: 60.0, width: 320, height: 240, near: w.scene.near.min(d * 0.5) };
+        let (unexplained, flip) = error(&w, &mut r, &cam, 2);
+        rows.push(format!("mirror-45 eye {d:e} from the plane: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
+        if must_pass {
+            assert!(unexplained <= 1e-4 && flip <= 0.02, "{}", rows.last().unwrap());
+        }
+    }
+    println!("{}", rows.join("\n"));
+}
+
+#[test]
+fn grazing_views_of_the_floor_mirror() {
+    let w = common::world("paper-hall");
+    let mut r = renderer(&w);
+    let mut rows = Vec::new();
+    for (height, must_pass) in [(1.0f32, true), (0.2, true), (0.05, true), (0.01, true)] {
+        // Standing at the floor mirror's edge, looking across it towards the wall mirror.
+        let eye = Vec3::new(24.0, height, 12.0);
+        let target = Vec3::new(24.0, height * 0.5, 0.0);
+        let cam = Camera { eye, target, up: Vec3::Y, vfov_deg: 50.0, width: 320, height: 240, near: w.scene.near };
+        let (unexplained, flip) = error(&w, &mut r, &cam, 3);
+        rows.push(format!("paper-hall grazing, eye {height} m above the floor mirror: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
+        if must_pass {
+            assert!(unexplained <= 1e-4 && flip <= 0.02, "{}", rows.last().unwrap());
+        }
+    }
+    println!("{}", rows.join("\n"));
+}
