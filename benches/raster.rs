@@ -2,7 +2,6 @@
 //! time without readback; triangles drawn are printed). `cargo bench --bench raster`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
 use mirrorvis::{PrepareOptions, World};
 
@@ -16,7 +15,7 @@ fn raster(c: &mut Criterion) {
     g.sample_size(10);
     for view in ["library", "hall-wall", "mirror-close"] {
         let v = &world.scene.views[view];
-        let cam = Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width: 1024, height: 768, near: world.scene.near };
+        let cam = v.camera(1024, 768, world.scene.near);
         for mode in [RasterMode::Brute, RasterMode::Frustum] {
             let s = r.draw(&cam, 3, mode).unwrap();
             eprintln!("{view} {mode:?}: {} direct + {} reflected triangles, {} mirror paths, {} draw calls", s.triangles_direct, s.triangles_reflected, s.mirror_paths, s.draw_calls);

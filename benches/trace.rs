@@ -14,8 +14,7 @@ fn world(name: &str, bvh: BvhKind) -> World {
 }
 
 fn camera(w: &World, view: &str, width: u32, height: u32) -> Camera {
-    let v = &w.scene.views[view];
-    Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width, height, near: w.scene.near }
+    w.scene.views[view].camera(width, height, w.scene.near)
 }
 
 fn frames(c: &mut Criterion) {

@@ -7,7 +7,6 @@
 use std::io::Write;
 use std::time::Instant;
 
-use mirrorvis::geometry::Camera;
 use mirrorvis::{PrepareOptions, World};
 
 fn main() {
@@ -23,7 +22,7 @@ fn main() {
     });
     let v = world.scene.views.get(&args[2]).expect("no such view");
     let (w, h) = mirrorvis::util::parse_size(&args[3]).unwrap();
-    let cam = Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width: w, height: h, near: world.scene.near };
+    let cam = v.camera(w, h, world.scene.near);
     let out = std::path::Path::new(&args[4]);
     std::fs::create_dir_all(out).unwrap();
     // 16 × 16 tiles, the order the tracer uses (Embree gets the very same order).

@@ -40,7 +40,7 @@ fn translated_and_scaled_scenes() {
         let (_d, w) = transformed("two-mirrors", scale, translate);
         let mut r = renderer(&w);
         let v = &w.scene.views["oblique"];
-        let cam = Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width: 320, height: 240, near: w.scene.near };
+        let cam = v.camera(320, 240, w.scene.near);
         let (unexplained, flip) = error(&w, &mut r, &cam, 3);
         rows.push(format!("two-mirrors scale {scale:e} translate {translate:e}: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
         if must_pass {

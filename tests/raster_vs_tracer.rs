@@ -6,7 +6,6 @@ mod common;
 
 use mirrorvis::compare::tolerance::Tolerances;
 use mirrorvis::compare::{compare_frames, write_difference_images};
-use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
 use mirrorvis::tracer::trace_frame;
 
@@ -30,7 +29,7 @@ fn brute_matches_tracer_on_every_scene_view_and_adapter() {
             let mut renderer = Renderer::new(ctx, &world).unwrap();
             for (name, v) in &world.scene.views {
                 let tol = tolerances.raster_vs_tracer.iter().find(|t| t.applies_to(name)).unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
-                let cam = Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width: tol.size[0], height: tol.size[1], near: world.scene.near };
+                let cam = v.camera(tol.size[0], tol.size[1], world.scene.near);
                 let (reference, _) = trace_frame(&world, &cam, tol.depth);
                 let (frame, stats) = renderer.render(&cam, tol.depth, RasterMode::Brute).unwrap();
                 let c = compare_frames(&reference, &frame).unwrap();

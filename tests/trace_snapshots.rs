@@ -5,7 +5,6 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use mirrorvis::geometry::Camera;
 use mirrorvis::tracer::trace_frame;
 use serde::Serialize;
 
@@ -22,7 +21,7 @@ fn paper_hall_views_id_summaries() {
     let w = common::world("paper-hall");
     let mut all = BTreeMap::new();
     for (name, v) in &w.scene.views {
-        let cam = Camera { eye: v.eye, target: v.target, up: v.up, vfov_deg: v.vfov_deg, width: 160, height: 120, near: w.scene.near };
+        let cam = v.camera(160, 120, w.scene.near);
         let (frame, _) = trace_frame(&w, &cam, 3);
         let (again, _) = trace_frame(&w, &cam, 3);
         assert_eq!(frame, again, "tracer not deterministic on {name}");

@@ -5,9 +5,8 @@ use serde::Serialize;
 
 use super::CameraArgs;
 use crate::error::Result;
-use crate::geometry::Camera;
 use crate::gpu::{AdapterReport, GpuContext, RasterMode, RasterStats, Renderer};
-use crate::output::{write_frame, write_json};
+use crate::output::{write_frame, write_json, FrameHeader};
 use crate::world::{PrepareOptions, World};
 
 #[derive(Args, Debug)]
@@ -27,12 +26,8 @@ pub struct RenderArgs {
 
 #[derive(Serialize)]
 struct RenderReport<'a> {
-    tool: &'static str,
-    version: &'static str,
-    scene: &'a str,
-    content_hash: &'a str,
-    view: &'a str,
-    camera: &'a Camera,
+    #[serde(flatten)]
+    header: FrameHeader<'a>,
     adapter: &'a AdapterReport,
     raster: &'a RasterStats,
     scene_triangles: u32,
@@ -49,12 +44,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let (frame, stats) = renderer.render(&camera, a.depth, a.mode)?;
     write_frame(&a.out, &frame)?;
     let report = RenderReport {
-        tool: "mirrorvis render",
-        version: env!("CARGO_PKG_VERSION"),
-        scene: &world.scene.name,
-        content_hash: world.scene.content_hash(),
-        view: &view,
-        camera: &camera,
+        header: FrameHeader::new("mirrorvis render", &world.scene, &view, &camera),
         adapter: &renderer.ctx.report,
         raster: &stats,
         scene_triangles: renderer.scene.triangle_count,

@@ -6,8 +6,7 @@ use serde::Serialize;
 use super::CameraArgs;
 use crate::bvh::BvhKind;
 use crate::error::Result;
-use crate::geometry::Camera;
-use crate::output::{write_frame, write_json};
+use crate::output::{write_frame, write_json, FrameHeader};
 use crate::tracer::{trace_frame, TraceStats};
 use crate::world::{PrepareOptions, PrepareReport, World};
 
@@ -29,12 +28,8 @@ pub struct TraceArgs {
 
 #[derive(Serialize)]
 struct TraceReport<'a> {
-    tool: &'static str,
-    version: &'static str,
-    scene: &'a str,
-    content_hash: &'a str,
-    view: &'a str,
-    camera: &'a Camera,
+    #[serde(flatten)]
+    header: FrameHeader<'a>,
     depth: u32,
     bvh_triangles: usize,
     prepare: &'a PrepareReport,
@@ -65,12 +60,7 @@ pub fn run(a: TraceArgs) -> Result<()> {
         })
         .collect();
     let report = TraceReport {
-        tool: "mirrorvis trace",
-        version: env!("CARGO_PKG_VERSION"),
-        scene: &world.scene.name,
-        content_hash: world.scene.content_hash(),
-        view: &view,
-        camera: &camera,
+        header: FrameHeader::new("mirrorvis trace", &world.scene, &view, &camera),
         depth: a.depth,
         bvh_triangles: world.bvh.triangle_count(),
         prepare: &world.prepare,

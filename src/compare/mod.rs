@@ -63,8 +63,7 @@ pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison
                     continue;
                 }
                 mismatched += 1;
-                let found = (y.saturating_sub(1)..(y + 2).min(h)).any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| t[yy * w + xx] == r[i]));
-                if found {
+                if in_neighbourhood(t, w, h, x, y, r[i]) {
                     explained += 1;
                 }
             }
@@ -79,6 +78,12 @@ pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison
     Ok(FrameComparison { width: reference.width, height: reference.height, layers: out, flip_mean, flip_p95, flip_p99, psnr_db })
 }
 
+/// Does `id` appear in the 3 × 3 neighbourhood of (x, y) in `ids` (CONVENTIONS.md's
+/// "explained" mismatch)?
+fn in_neighbourhood(ids: &[u32], w: usize, h: usize, x: usize, y: usize, id: u32) -> bool {
+    (y.saturating_sub(1)..(y + 2).min(h)).any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| ids[yy * w + xx] == id))
+}
+
 /// The unexplained mismatches of one layer: (x, y, expected id, actual id).
 pub fn unexplained_pixels(reference: &Frame, test: &Frame, layer: usize) -> Vec<(u32, u32, u32, u32)> {
     let (w, h) = (reference.width as usize, reference.height as usize);
@@ -89,7 +94,7 @@ pub fn unexplained_pixels(reference: &Frame, test: &Frame, layer: usize) -> Vec<
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
-            if r[i] != t[i] && !(y.saturating_sub(1)..(y + 2).min(h)).any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| t[yy * w + xx] == r[i])) {
+            if r[i] != t[i] && !in_neighbourhood(t, w, h, x, y, r[i]) {
                 out.push((x as u32, y as u32, r[i], t[i]));
             }
         }
@@ -128,7 +133,7 @@ pub fn write_difference_images(reference: &Frame, test: &Frame, dir: &Path) -> R
                     img[3 * i..3 * i + 3].copy_from_slice(&[v, v, v]);
                     continue;
                 }
-                let found = (y.saturating_sub(1)..(y + 2).min(hu)).any(|yy| (x.saturating_sub(1)..(x + 2).min(wu)).any(|xx| t[yy * wu + xx] == r[i]));
+                let found = in_neighbourhood(t, wu, hu, x, y, r[i]);
                 img[3 * i..3 * i + 3].copy_from_slice(if found { &[255, 200, 0] } else { &[255, 0, 0] });
             }
         }

@@ -70,8 +70,8 @@ impl ShadingMesh {
                 }
             };
             mesh.positions.extend_from_slice(&piece.positions);
-            mesh.normals.extend(std::iter::repeat(n).take(piece.positions.len()));
-            mesh.vertex_polygon.extend(std::iter::repeat(id).take(piece.positions.len()));
+            mesh.normals.extend(std::iter::repeat_n(n, piece.positions.len()));
+            mesh.vertex_polygon.extend(std::iter::repeat_n(id, piece.positions.len()));
             for t in piece.triangles {
                 mesh.triangles.push([base + t[0], base + t[1], base + t[2]]);
                 mesh.triangle_polygon.push(id);

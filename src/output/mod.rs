@@ -63,6 +63,23 @@ pub fn write_frame(dir: &Path, frame: &Frame) -> Result<()> {
     write_ids_exr(&dir.join("ids.exr"), frame)
 }
 
+/// What every frame's `stats.json` starts with: which tool, scene and camera made it.
+#[derive(serde::Serialize)]
+pub struct FrameHeader<'a> {
+    pub tool: &'static str,
+    pub version: &'static str,
+    pub scene: &'a str,
+    pub content_hash: &'a str,
+    pub view: &'a str,
+    pub camera: &'a crate::geometry::Camera,
+}
+
+impl<'a> FrameHeader<'a> {
+    pub fn new(tool: &'static str, scene: &'a crate::scene::Scene, view: &'a str, camera: &'a crate::geometry::Camera) -> Self {
+        FrameHeader { tool, version: env!("CARGO_PKG_VERSION"), scene: &scene.name, content_hash: scene.content_hash(), view, camera }
+    }
+}
+
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     let text = serde_json::to_string_pretty(value).map_err(|e| Error::Usage(e.to_string()))?;
     write_atomic(path, (text + "\n").as_bytes())

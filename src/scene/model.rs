@@ -71,6 +71,13 @@ pub struct ViewSpec {
     pub vfov_deg: f32,
 }
 
+impl ViewSpec {
+    /// This view as a camera of the given image size and near plane.
+    pub fn camera(&self, width: u32, height: u32, near: f32) -> crate::geometry::Camera {
+        crate::geometry::Camera { eye: self.eye, target: self.target, up: self.up, vfov_deg: self.vfov_deg, width, height, near }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CameraPath {
     pub keyframes: Vec<ViewSpec>,
