@@ -1,6 +1,7 @@
 //! mirrorvis: a real-time walkthrough renderer with global planar-mirror reflections
 //! (Hua & Peng 2000) and the ray tracer that measures it. See ARCHITECTURE.md.
 
+pub mod bake;
 pub mod bvh;
 pub mod cli;
 pub mod compare;
