@@ -123,3 +123,32 @@ fn render_and_compare_end_to_end() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope"));
 }
+
+#[test]
+fn bake_and_inspect_and_reject_a_corrupted_or_stale_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("bd.pvs");
+    let m = common::manifest("box-door");
+    let out = mirrorvis().args(["bake", "--preset", "fast", "--source", "ray", "--out"]).arg(&db).arg(&m).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("bd.pvs.json")).unwrap()).unwrap();
+    assert_eq!(report["cells"], 4);
+    assert!(report["renders_per_second"].as_f64().unwrap() > 0.0);
+    let out = mirrorvis().arg("inspect").arg(&db).arg("--manifest").arg(&m).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("samples"));
+    // Stale: checked against another scene.
+    let out = mirrorvis().arg("inspect").arg(&db).arg("--manifest").arg(common::manifest("mirror-45")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("stale"));
+    // Corrupted: one flipped byte in the middle.
+    let mut bytes = std::fs::read(&db).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x40;
+    std::fs::write(&db, &bytes).unwrap();
+    let out = mirrorvis().arg("inspect").arg(&db).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("bd.pvs") && (err.contains("checksum") || err.contains("FMAP")), "{err}");
+    assert!(!err.contains("panicked"));
+}

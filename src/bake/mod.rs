@@ -1,9 +1,17 @@
 //! The precomputation of the paper (ALGORITHM.md §2–§4), in progress: view cells and their
-//! view boxes, face patches, and the ID sources (GPU ID buffer or ray tracer) that the F and G
-//! bakes sample. See the issue list for what is still to come (beams, G, the database).
+//! view boxes, face patches, the ID sources (GPU ID buffer or ray tracer), map F sampled to
+//! convergence, and the PVS database file. Still to come: incident mirror beams and map G.
 
 pub mod cells;
+pub mod database;
+pub mod direct;
 pub mod id_source;
+pub mod params;
+pub mod run;
 
 pub use cells::{CellGrid, Face, FACES};
+pub use database::PvsDatabase;
+pub use direct::{bake_cell, CellPvs};
 pub use id_source::{GpuIdSource, IdSource, RayIdSource};
+pub use params::{BakeParams, Preset};
+pub use run::{bake, BakeReport};

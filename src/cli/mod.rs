@@ -1,6 +1,7 @@
 //! The `mirrorvis` command line. Each subcommand is a thin layer over the library; errors are
 //! printed with their context and give a non-zero exit code, never a panic.
 
+mod bake_cmd;
 mod camera_args;
 mod compare_cmd;
 mod render_cmd;
@@ -28,6 +29,10 @@ pub enum Command {
     Render(render_cmd::RenderArgs),
     /// Compare two frame folders: ID mismatches per layer, FLIP, PSNR, difference images.
     Compare(compare_cmd::CompareArgs),
+    /// Bake the PVS database (map F so far) with GPU ID buffers or rays.
+    Bake(bake_cmd::BakeArgs),
+    /// Print a PVS database's parameters and per-cell statistics.
+    Inspect(bake_cmd::InspectArgs),
 }
 
 /// Runs the CLI and returns the process exit code.
@@ -45,6 +50,8 @@ pub fn main() -> i32 {
         Command::Trace(a) => trace_cmd::run(a),
         Command::Render(a) => render_cmd::run(a),
         Command::Compare(a) => compare_cmd::run(a),
+        Command::Bake(a) => bake_cmd::run(a),
+        Command::Inspect(a) => bake_cmd::inspect(a),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,222 @@
+//! The PVS database file: one per bake.
+//!
+//! Layout (little endian): magic `MIRRORVS`, format version (u32), then sections, each
+//! `tag (u32) · length (u64) · payload · xxh3-128 of the payload (u128)`:
+//! - `HEAD`: JSON with the scene's content hash, every bake parameter, the cell grid, the ID
+//!   source and per-stage timings;
+//! - `FMAP`: per cell `samples u32 · renders u32`, then per patch a length-prefixed
+//!   serialized roaring bitmap of polygon ids.
+//!
+//! Roaring bitmaps because PVS sets are sets of small integers with long runs (ids are file
+//! order, and neighbouring polygons are seen together): they compress runs and sparse sets
+//! alike, union fast at runtime, and have a stable, documented serialization.
+//! Written atomically; loading checks magic, version, every checksum and the scene hash, so a
+//! truncated, corrupted or stale file is an error, never a wrong PVS.
+
+use std::path::Path;
+
+use roaring::RoaringBitmap;
+use serde::{Deserialize, Serialize};
+
+use super::cells::CellGrid;
+use super::direct::CellPvs;
+use super::params::BakeParams;
+use crate::error::{Error, Result};
+use crate::geometry::Aabb;
+use crate::util::write_atomic;
+
+pub const MAGIC: &[u8; 8] = b"MIRRORVS";
+pub const FORMAT_VERSION: u32 = 1;
+const TAG_HEAD: u32 = u32::from_le_bytes(*b"HEAD");
+const TAG_FMAP: u32 = u32::from_le_bytes(*b"FMAP");
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatabaseHeader {
+    pub scene: String,
+    pub scene_hash: String,
+    pub params: BakeParams,
+    pub region: Aabb,
+    /// Which ID source baked it (`gpu` or `ray`). Timings live in the JSON sidecar, not here,
+    /// so the same inputs give the same file byte for byte.
+    pub source: String,
+    pub renders: u64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct PvsDatabase {
+    pub header: DatabaseHeader,
+    pub cells: Vec<CellPvs>,
+}
+
+impl PvsDatabase {
+    pub fn grid(&self) -> CellGrid {
+        CellGrid::new(self.header.region, self.header.params.cells)
+    }
+
+    pub fn encode(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        let head = serde_json::to_vec(&self.header).expect("header serializes");
+        section(&mut out, TAG_HEAD, &head);
+        let mut f = Vec::new();
+        f.extend_from_slice(&(self.cells.len() as u32).to_le_bytes());
+        for c in &self.cells {
+            f.extend_from_slice(&c.samples.to_le_bytes());
+            f.extend_from_slice(&c.renders.to_le_bytes());
+            f.extend_from_slice(&(c.patches.len() as u32).to_le_bytes());
+            for p in &c.patches {
+                let mut b = Vec::with_capacity(p.serialized_size());
+                p.serialize_into(&mut b).expect("writing to a Vec cannot fail");
+                f.extend_from_slice(&(b.len() as u32).to_le_bytes());
+                f.extend_from_slice(&b);
+            }
+        }
+        section(&mut out, TAG_FMAP, &f);
+        out
+    }
+
+    pub fn write(&self, path: &Path) -> Result<()> {
+        write_atomic(path, &self.encode())
+    }
+
+    /// Decodes and validates a database; `path` only names the file in errors.
+    pub fn decode(bytes: &[u8], path: &Path) -> Result<PvsDatabase> {
+        let err = |m: String| Error::Cache { path: path.to_path_buf(), message: m };
+        let mut r = Reader { bytes, pos: 0 };
+        let magic = r.take(8).map_err(|_| err("truncated: no header (not a mirrorvis PVS database?)".into()))?;
+        if magic != MAGIC {
+            return Err(err("bad magic: not a mirrorvis PVS database".into()));
+        }
+        let version = r.u32().map_err(|_| err("truncated in the header".into()))?;
+        if version != FORMAT_VERSION {
+            return Err(err(format!("format version {version}, this build reads version {FORMAT_VERSION}: re-bake")));
+        }
+        let head = r.section(TAG_HEAD, "HEAD").map_err(err)?;
+        let header: DatabaseHeader = serde_json::from_slice(head).map_err(|e| err(format!("section HEAD: {e}")))?;
+        header.params.validate().map_err(|e| err(format!("section HEAD: {e}")))?;
+        let fmap = r.section(TAG_FMAP, "FMAP").map_err(err)?;
+        let mut f = Reader { bytes: fmap, pos: 0 };
+        let fe = |m: &str| err(format!("section FMAP: {m}"));
+        let n = f.u32().map_err(|_| fe("truncated"))? as usize;
+        let expected_cells = (header.params.cells[0] as u64 * header.params.cells[1] as u64 * header.params.cells[2] as u64) as usize;
+        if n != expected_cells {
+            return Err(fe(&format!("{n} cells, the header's grid has {expected_cells}")));
+        }
+        let mut cells = Vec::with_capacity(n.min(1 << 20));
+        for c in 0..n {
+            let samples = f.u32().map_err(|_| fe("truncated"))?;
+            let renders = f.u32().map_err(|_| fe("truncated"))?;
+            let np = f.u32().map_err(|_| fe("truncated"))? as usize;
+            if np != header.params.patches_per_cell() {
+                return Err(fe(&format!("cell {c} has {np} patches, expected {}", header.params.patches_per_cell())));
+            }
+            let mut patches = Vec::with_capacity(np);
+            for p in 0..np {
+                let len = f.u32().map_err(|_| fe("truncated"))? as usize;
+                let b = f.take(len).map_err(|_| fe("truncated"))?;
+                let bm = RoaringBitmap::deserialize_from(b).map_err(|e| fe(&format!("cell {c} patch {p}: {e}")))?;
+                patches.push(bm);
+            }
+            cells.push(CellPvs { samples, renders, patches });
+        }
+        if f.pos != fmap.len() {
+            return Err(fe("trailing bytes"));
+        }
+        Ok(PvsDatabase { header, cells })
+    }
+
+    /// Reads `path` and checks that it was baked from the scene with `scene_hash`.
+    pub fn read(path: &Path, scene_hash: &str) -> Result<PvsDatabase> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let db = PvsDatabase::decode(&bytes, path)?;
+        if db.header.scene_hash != scene_hash {
+            return Err(Error::Cache { path: path.to_path_buf(), message: format!("stale: baked for scene hash {}, the manifest now hashes to {scene_hash}: re-bake", db.header.scene_hash) });
+        }
+        Ok(db)
+    }
+}
+
+fn section(out: &mut Vec<u8>, tag: u32, payload: &[u8]) {
+    out.extend_from_slice(&tag.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(payload);
+    out.extend_from_slice(&xxhash_rust::xxh3::xxh3_128(payload).to_le_bytes());
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> std::result::Result<&'a [u8], ()> {
+        let end = self.pos.checked_add(n).ok_or(())?;
+        let s = self.bytes.get(self.pos..end).ok_or(())?;
+        self.pos = end;
+        Ok(s)
+    }
+    fn u32(&mut self) -> std::result::Result<u32, ()> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn section(&mut self, tag: u32, name: &str) -> std::result::Result<&'a [u8], String> {
+        let t = self.u32().map_err(|_| format!("truncated before section {name}"))?;
+        if t != tag {
+            return Err(format!("expected section {name}, found tag {t:#010x}"));
+        }
+        let len = self.take(8).map_err(|_| format!("section {name}: truncated length"))?;
+        let len = u64::from_le_bytes(len.try_into().unwrap());
+        let len = usize::try_from(len).map_err(|_| format!("section {name}: absurd length"))?;
+        let payload = self.take(len).map_err(|_| format!("section {name}: truncated ({len} bytes announced)"))?;
+        let sum = self.take(16).map_err(|_| format!("section {name}: truncated checksum"))?;
+        if xxhash_rust::xxh3::xxh3_128(payload).to_le_bytes() != sum {
+            return Err(format!("section {name}: checksum mismatch (corrupted)"));
+        }
+        Ok(payload)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn db(sets: Vec<Vec<u32>>, cells: u32) -> PvsDatabase {
+        let params = BakeParams { cells: [cells, 1, 1], face_grid: 1, face_res: 4, min_samples: 1, max_samples: 2, stop_after: 1, box_scale: 3.0, seed: 9 };
+        let header = DatabaseHeader { scene: "t".into(), scene_hash: "abc".into(), params, region: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE), source: "ray".into(), renders: 12 };
+        let cells = (0..cells as usize)
+            .map(|c| CellPvs { samples: c as u32, renders: 6 * c as u32, patches: (0..6).map(|p| sets.get((c * 6 + p) % sets.len().max(1)).map(|v| v.iter().copied().collect()).unwrap_or_default()).collect() })
+            .collect();
+        PvsDatabase { header, cells }
+    }
+
+    proptest! {
+        #[test]
+        fn round_trip(sets in prop::collection::vec(prop::collection::vec(1u32..100_000, 0..50), 1..8), cells in 1u32..4) {
+            let d = db(sets, cells);
+            let back = PvsDatabase::decode(&d.encode(), Path::new("x.pvs")).unwrap();
+            prop_assert_eq!(back, d);
+        }
+
+        #[test]
+        fn any_single_byte_flip_or_truncation_is_an_error(at in 0usize..10_000, flip in 1u8..=255, cut in 0usize..10_000) {
+            let bytes = db(vec![vec![1, 5, 9], vec![70_000]], 2).encode();
+            let mut bad = bytes.clone();
+            let at = at % bad.len();
+            bad[at] ^= flip;
+            prop_assert!(PvsDatabase::decode(&bad, Path::new("x.pvs")).is_err());
+            let cut = cut % bytes.len();
+            prop_assert!(PvsDatabase::decode(&bytes[..cut], Path::new("x.pvs")).is_err());
+        }
+    }
+
+    #[test]
+    fn stale_hash_is_reported() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.pvs");
+        db(vec![vec![1]], 1).write(&p).unwrap();
+        assert!(PvsDatabase::read(&p, "abc").is_ok());
+        let e = PvsDatabase::read(&p, "abd").unwrap_err().to_string();
+        assert!(e.contains("stale") && e.contains("a.pvs"), "{e}");
+    }
+}

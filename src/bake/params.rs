@@ -1,0 +1,64 @@
+//! Bake parameters and the presets (`paper` = the paper's densities).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BakeParams {
+    pub cells: [u32; 3],
+    /// Face patches per view-box face side (g).
+    pub face_grid: u32,
+    /// ID-buffer resolution per face side (g·s).
+    pub face_res: u32,
+    pub min_samples: u32,
+    pub max_samples: u32,
+    /// A face stops being sampled after this many consecutive eye points added nothing.
+    pub stop_after: u32,
+    /// View box = cell scaled by this (ALGORITHM.md §2, k ≥ 1).
+    pub box_scale: f32,
+    pub seed: u64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's densities: the manifest's cells (10 × 10), 10 × 10 patches, 8 px per patch.
+    Paper,
+    /// Quick look: 4 px per patch, few samples.
+    Fast,
+    /// 16 px per patch, many samples.
+    Dense,
+}
+
+impl BakeParams {
+    pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32) -> BakeParams {
+        let (px, min, max, k) = match preset {
+            Preset::Paper => (8, 8, 64, 4),
+            Preset::Fast => (4, 4, 16, 2),
+            Preset::Dense => (16, 16, 256, 8),
+        };
+        BakeParams { cells, face_grid, face_res: face_grid * px, min_samples: min, max_samples: max, stop_after: k, box_scale: 3.0, seed: 1 }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Usage(m));
+        if self.cells.contains(&0) || self.face_grid == 0 {
+            return bad("--cells and --face-grid must be at least 1".into());
+        }
+        if self.face_res == 0 || self.face_res % self.face_grid != 0 || self.face_res > 4096 {
+            return bad(format!("--face-res {} must be a multiple of --face-grid {} (at most 4096)", self.face_res, self.face_grid));
+        }
+        if self.min_samples == 0 || self.min_samples > self.max_samples {
+            return bad(format!("--min-samples {} must be in 1..=--max-samples {}", self.min_samples, self.max_samples));
+        }
+        if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
+            return bad(format!("box scale {} must be at least 1", self.box_scale));
+        }
+        Ok(())
+    }
+
+    pub fn patches_per_cell(&self) -> usize {
+        6 * (self.face_grid * self.face_grid) as usize
+    }
+}

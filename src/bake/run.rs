@@ -1,0 +1,74 @@
+//! A whole bake: every view cell's F, with a progress bar, per-stage timings and the database.
+
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+use super::cells::CellGrid;
+use super::database::{DatabaseHeader, PvsDatabase};
+use super::direct::bake_cell;
+use super::id_source::IdSource;
+use super::params::BakeParams;
+use crate::error::Result;
+use crate::world::World;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BakeReport {
+    pub scene: String,
+    pub source: String,
+    pub params: BakeParams,
+    pub cells: usize,
+    pub samples: u64,
+    pub renders: u64,
+    pub direct_seconds: f64,
+    pub renders_per_second: f64,
+    pub seconds_per_cell: f64,
+    /// What the scene did not need (and was therefore not computed).
+    pub skipped: Vec<String>,
+    pub database_bytes: usize,
+    pub distinct_polygons_in_pvs: u64,
+}
+
+pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_progress: bool) -> Result<(PvsDatabase, BakeReport)> {
+    params.validate()?;
+    let scene = &world.scene;
+    let grid = CellGrid::new(scene.view_region, params.cells);
+    let near = scene.near;
+    let bar = if show_progress { ProgressBar::new(grid.cell_count() as u64) } else { ProgressBar::hidden() };
+    bar.set_style(ProgressStyle::with_template("bake F {bar:30} {pos}/{len} cells  {msg}  eta {eta}").unwrap());
+    let start = Instant::now();
+    let mut cells = Vec::with_capacity(grid.cell_count());
+    let (mut samples, mut renders) = (0u64, 0u64);
+    for cell in 0..grid.cell_count() {
+        let pvs = bake_cell(source, &grid, cell, params, near)?;
+        samples += pvs.samples as u64;
+        renders += pvs.renders as u64;
+        cells.push(pvs);
+        bar.set_message(format!("{samples} samples, {:.0} renders/s", renders as f64 / start.elapsed().as_secs_f64().max(1e-9)));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let direct_seconds = start.elapsed().as_secs_f64();
+    let mut skipped = Vec::new();
+    if scene.mirrors.is_empty() {
+        skipped.push("no mirrors: no incident beams and no map G".into());
+    }
+    let db = PvsDatabase { header: DatabaseHeader { scene: scene.name.clone(), scene_hash: scene.content_hash().to_string(), params: *params, region: scene.view_region, source: source.name().into(), renders }, cells };
+    let union = db.cells.iter().fold(roaring::RoaringBitmap::new(), |a, c| a | c.union());
+    let report = BakeReport {
+        scene: scene.name.clone(),
+        source: source.name().into(),
+        params: *params,
+        cells: grid.cell_count(),
+        samples,
+        renders,
+        direct_seconds,
+        renders_per_second: renders as f64 / direct_seconds.max(1e-9),
+        seconds_per_cell: direct_seconds / grid.cell_count() as f64,
+        skipped,
+        database_bytes: db.encode().len(),
+        distinct_polygons_in_pvs: union.len(),
+    };
+    Ok((db, report))
+}

@@ -1,0 +1,123 @@
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::bake::{bake, BakeParams, GpuIdSource, IdSource, Preset, PvsDatabase, RayIdSource};
+use crate::error::{Error, Result};
+use crate::gpu::GpuContext;
+use crate::output::write_json;
+use crate::world::{PrepareOptions, World};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Source {
+    Gpu,
+    Ray,
+}
+
+#[derive(Args, Debug)]
+pub struct BakeArgs {
+    pub manifest: PathBuf,
+    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    pub preset: Preset,
+    /// View cells NxMxK (default: the manifest's).
+    #[arg(long)]
+    pub cells: Option<String>,
+    /// Face patches per view-box face side (default: the manifest's).
+    #[arg(long)]
+    pub face_grid: Option<u32>,
+    /// ID-buffer resolution per face side (a multiple of the face grid).
+    #[arg(long)]
+    pub face_res: Option<u32>,
+    #[arg(long)]
+    pub min_samples: Option<u32>,
+    #[arg(long)]
+    pub max_samples: Option<u32>,
+    #[arg(long, value_enum, default_value_t = Source::Gpu)]
+    pub source: Source,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The database file; the report goes to FILE.json beside it.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn run(a: BakeArgs) -> Result<()> {
+    let world = World::load(&a.manifest, &PrepareOptions::default())?;
+    let s = &world.scene;
+    let cells = match &a.cells {
+        Some(c) => {
+            let v: Vec<u32> = c.split(['x', 'X']).map(|p| p.trim().parse().map_err(|_| Error::Usage(format!("--cells '{c}': expected NxMxK")))).collect::<Result<_>>()?;
+            <[u32; 3]>::try_from(v).map_err(|_| Error::Usage(format!("--cells '{c}': expected NxMxK")))?
+        }
+        None => s.bake.cells,
+    };
+    let mut params = BakeParams::preset(a.preset, cells, a.face_grid.unwrap_or(s.bake.face_grid));
+    if a.face_grid.is_some() && a.face_res.is_none() {
+        params.face_res = params.face_grid * BakeParams::preset(a.preset, cells, 1).face_res;
+    }
+    if let Some(r) = a.face_res {
+        params.face_res = r;
+    }
+    if let Some(m) = a.min_samples {
+        params.min_samples = m;
+    }
+    if let Some(m) = a.max_samples {
+        params.max_samples = m;
+    }
+    params.seed = a.seed;
+    params.validate()?;
+    let mut gpu;
+    let mut ray;
+    let source: &mut dyn IdSource = match a.source {
+        Source::Gpu => {
+            gpu = GpuIdSource::new(GpuContext::new()?, &world)?;
+            &mut gpu
+        }
+        Source::Ray => {
+            ray = RayIdSource { world: &world };
+            &mut ray
+        }
+    };
+    let (db, report) = bake(&world, &params, source, true)?;
+    db.write(&a.out)?;
+    let mut sidecar = a.out.clone().into_os_string();
+    sidecar.push(".json");
+    write_json(std::path::Path::new(&sidecar), &report)?;
+    eprintln!(
+        "baked {} cells ({} samples, {} renders) with the {} source in {:.2} s ({:.0} renders/s, {:.3} s per cell); {} bytes -> {}",
+        report.cells, report.samples, report.renders, report.source, report.direct_seconds, report.renders_per_second, report.seconds_per_cell, report.database_bytes, a.out.display()
+    );
+    for s in &report.skipped {
+        eprintln!("skipped: {s}");
+    }
+    let _ = PvsDatabase::decode(&db.encode(), &a.out)?;
+    Ok(())
+}
+
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    pub database: PathBuf,
+    /// Check the database against this manifest's scene hash.
+    #[arg(long)]
+    pub manifest: Option<PathBuf>,
+}
+
+pub fn inspect(a: InspectArgs) -> Result<()> {
+    let bytes = std::fs::read(&a.database).map_err(|e| Error::io(&a.database, e))?;
+    let db = PvsDatabase::decode(&bytes, &a.database)?;
+    if let Some(m) = &a.manifest {
+        let scene = crate::scene::load_scene(m)?;
+        PvsDatabase::read(&a.database, scene.content_hash())?;
+        println!("matches {} ({})", m.display(), scene.content_hash());
+    }
+    let h = &db.header;
+    println!("{}: {} bytes, scene {} (hash {}), source {}", a.database.display(), bytes.len(), h.scene, h.scene_hash, h.source);
+    println!("params {}", serde_json::to_string(&h.params).unwrap_or_default());
+    println!("cell  samples  renders  |union|  largest patch  empty patches");
+    for (i, c) in db.cells.iter().enumerate() {
+        let largest = c.patches.iter().map(|p| p.len()).max().unwrap_or(0);
+        let empty = c.patches.iter().filter(|p| p.is_empty()).count();
+        println!("{i:>4}  {:>7}  {:>7}  {:>7}  {largest:>13}  {empty:>13}", c.samples, c.renders, c.union().len());
+    }
+    Ok(())
+}

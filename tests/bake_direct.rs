@@ -1,0 +1,85 @@
+//! Map F on the analytic box-door scene, bake determinism, and GPU- against ray-sourced bakes.
+
+mod common;
+
+use glam::Vec3;
+use mirrorvis::bake::{bake, BakeParams, CellGrid, GpuIdSource, Preset, PvsDatabase, RayIdSource};
+use mirrorvis::geometry::Rect3;
+use mirrorvis::gpu::GpuContext;
+use mirrorvis::ids::PolygonId;
+use mirrorvis::tracer::{visible_from_region, Region, RegionQuery};
+
+fn params(world: &mirrorvis::World) -> BakeParams {
+    BakeParams::preset(Preset::Fast, world.scene.bake.cells, world.scene.bake.face_grid)
+}
+
+#[test]
+fn box_door_cell_sees_room_b_through_the_door_and_nothing_provably_hidden() {
+    let w = common::world("box-door");
+    let p = params(&w);
+    let (db, report) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
+    assert!(report.skipped.iter().any(|s| s.contains("no mirrors")));
+    let s = &w.scene;
+    let object = |id: u32| s.objects[s.polygon_object[PolygonId(id).index()] as usize].clone();
+    let grid = CellGrid::new(s.view_region, p.cells);
+    for cell in 0..grid.cell_count() {
+        let union = db.cells[cell].union();
+        // Provably hidden from room A: room B's face of the divider.
+        assert!(union.iter().all(|id| object(id) != "divider_b"), "cell {cell}");
+        // What dense rays from the cell through the door see in room B is (nearly all) in F.
+        let door = Rect3::new(Vec3::new(1.5, 0.0, 4.05), Vec3::X, Vec3::Y * 2.0);
+        let vis = visible_from_region(&w, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target: door, rays: 20_000, seed: 3, beyond: None });
+        let (mut total, mut missed) = (0u32, 0u32);
+        for (id, n) in &vis.hits {
+            if object(id.0) == "b_walls" {
+                total += n;
+                if !union.contains(id.0) {
+                    missed += n;
+                }
+            }
+        }
+        assert!(total > 10_000, "cell {cell}: {total}");
+        // By weight: the chance that a random ray through the door sees a polygon F lacks.
+        assert!((missed as f64) < 0.01 * total as f64, "cell {cell}: missed {missed} of {total}");
+    }
+}
+
+#[test]
+fn same_seed_same_file_and_a_different_seed_differs() {
+    let w = common::world("two-mirrors");
+    let p = params(&w);
+    let (a, _) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
+    let (b, _) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
+    assert_eq!(a.encode(), b.encode());
+    let (c, _) = bake(&w, &BakeParams { seed: 2, ..p }, &mut RayIdSource { world: &w }, false).unwrap();
+    assert_ne!(a.encode(), c.encode());
+    // And it reads back, checked against the scene hash.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.pvs");
+    a.write(&path).unwrap();
+    assert_eq!(PvsDatabase::read(&path, w.scene.content_hash()).unwrap(), a);
+}
+
+#[test]
+fn gpu_and_ray_bakes_agree() {
+    for scene in ["box-door", "veach-ajar"] {
+        let w = common::world(scene);
+        let mut p = params(&w);
+        p.cells = [2, 1, 2];
+        let (ray, _) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
+        let mut gpu_source = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &w).unwrap();
+        let (gpu, _) = bake(&w, &p, &mut gpu_source, false).unwrap();
+        let (mut both, mut only_ray, mut only_gpu) = (0u64, 0u64, 0u64);
+        for (a, b) in ray.cells.iter().zip(&gpu.cells) {
+            for (pa, pb) in a.patches.iter().zip(&b.patches) {
+                both += (pa & pb).len();
+                only_ray += (pa - pb).len();
+                only_gpu += (pb - pa).len();
+            }
+        }
+        let differ = (only_ray + only_gpu) as f64 / (both + only_ray + only_gpu) as f64;
+        println!("{scene}: patch entries in both {both}, ray only {only_ray}, gpu only {only_gpu}: {:.2} % differ", differ * 100.0);
+        // Same eye points and resolution: the sets differ only by sub-pixel edge decisions.
+        assert!(differ < 0.02, "{scene}: {differ}");
+    }
+}
