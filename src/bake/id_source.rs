@@ -45,16 +45,34 @@ impl IdSource for RayIdSource<'_> {
     }
 }
 
-/// The GPU ID buffer: the scene's own polygons (not the shading mesh) uploaded once, many
-/// renders per submission into reused targets, one readback per batch.
+/// The GPU ID buffer: the scene's own polygons (not the shading mesh) uploaded once; a batch of
+/// renders goes into one atlas in one pass (a viewport each), with one readback.
 pub struct GpuIdSource {
     ctx: GpuContext,
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     vertices: wgpu::Buffer,
-    vertex_count: u32,
+    /// Triangle chunks (first vertex, vertex count, bounds), spatially sorted, for culling
+    /// each face's frustum.
+    chunks: Vec<(u32, u32, crate::geometry::Aabb)>,
     targets: Vec<(wgpu::Texture, wgpu::Texture)>,
     size: (u32, u32),
+    /// Triangles submitted so far (after culling).
+    pub triangles_drawn: u64,
+}
+
+/// Triangles per culling chunk of the bake's vertex buffer.
+const CHUNK_TRIANGLES: usize = 128;
+
+fn morton3(x: u32, y: u32, z: u32) -> u32 {
+    fn spread(mut v: u32) -> u32 {
+        v &= 0x3ff;
+        v = (v | (v << 16)) & 0x0300_00ff;
+        v = (v | (v << 8)) & 0x0300_f00f;
+        v = (v | (v << 4)) & 0x030c_30c3;
+        (v | (v << 2)) & 0x0924_9249
+    }
+    spread(x) | (spread(y) << 1) | (spread(z) << 2)
 }
 
 /// Renders per submission (a batch larger than this is split).
@@ -84,7 +102,30 @@ impl GpuIdSource {
         let scene = &world.scene;
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let verts: Vec<IdVertex> = scene.triangles().iter().flat_map(|(t, id)| t.map(|v| IdVertex { position: scene.positions[v as usize].to_array(), id: id.0 })).collect();
+        // Triangles in Morton order of their centroids, so that chunks are compact in space and
+        // a face frustum keeps only the chunks it can see. (Draw order only matters for exact
+        // depth ties between coplanar duplicates.)
+        let mut tris = scene.triangles();
+        let b = scene.bounds;
+        let extent = b.size().max(glam::Vec3::splat(1e-30));
+        let key = |t: &[u32; 3]| {
+            let c = (scene.positions[t[0] as usize] + scene.positions[t[1] as usize] + scene.positions[t[2] as usize]) / 3.0;
+            let q = ((c - b.min) / extent * 1023.0).clamp(glam::Vec3::ZERO, glam::Vec3::splat(1023.0));
+            morton3(q.x as u32, q.y as u32, q.z as u32)
+        };
+        tris.sort_by_cached_key(|(t, _)| key(t));
+        let verts: Vec<IdVertex> = tris.iter().flat_map(|(t, id)| t.map(|v| IdVertex { position: scene.positions[v as usize].to_array(), id: id.0 })).collect();
+        let chunks = verts
+            .chunks(3 * CHUNK_TRIANGLES)
+            .enumerate()
+            .map(|(k, vs)| {
+                let mut bounds = crate::geometry::Aabb::EMPTY;
+                for v in vs {
+                    bounds.grow(glam::Vec3::from_array(v.position));
+                }
+                ((k * 3 * CHUNK_TRIANGLES) as u32, vs.len() as u32, bounds)
+            })
+            .collect();
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("bake id"), source: wgpu::ShaderSource::Wgsl(SHADER.into()) });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -111,7 +152,7 @@ impl GpuIdSource {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("bake ID pipeline on '{}': {e}", ctx.report.name)));
         }
-        Ok(GpuIdSource { ctx, pipeline, layout, vertices, vertex_count: verts.len() as u32, targets: Vec::new(), size: (0, 0) })
+        Ok(GpuIdSource { ctx, pipeline, layout, vertices, chunks, targets: Vec::new(), size: (0, 0), triangles_drawn: 0 })
     }
 
     fn ensure_targets(&mut self, size: (u32, u32), n: usize) {
@@ -146,11 +187,16 @@ impl IdSource for GpuIdSource {
     fn render_batch(&mut self, frusta: &[OffAxisFrustum]) -> Result<Vec<Vec<u32>>> {
         let mut out = Vec::with_capacity(frusta.len());
         for batch in frusta.chunks(GPU_BATCH) {
-            let size = (batch[0].width, batch[0].height);
-            if batch.iter().any(|f| (f.width, f.height) != size) {
+            let (w, h) = (batch[0].width, batch[0].height);
+            if batch.iter().any(|f| (f.width, f.height) != (w, h)) {
                 return Err(Error::Usage("one ID batch must share one resolution".into()));
             }
-            self.ensure_targets(size, batch.len());
+            // One atlas, one render pass (a viewport per face), one copy: on CPU drivers the
+            // per-pass and per-copy overhead, not the triangles, is what a small render costs.
+            let cols = (batch.len() as f64).sqrt().ceil() as u32;
+            let rows = (batch.len() as u32).div_ceil(cols);
+            let atlas = (cols * w, rows * h);
+            self.ensure_targets(atlas, 1);
             let device = &self.ctx.device;
             let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
             let mut uniforms = vec![0u8; 256 * batch.len()];
@@ -164,34 +210,55 @@ impl IdSource for GpuIdSource {
                 layout: &self.layout,
                 entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &ubuf, offset: 0, size: wgpu::BufferSize::new(64) }) }],
             });
-            let row = size.0 * 4;
+            let row = atlas.0 * 4;
             let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-            let image_bytes = (padded * size.1) as u64;
-            let readback = device.create_buffer(&wgpu::BufferDescriptor { label: Some("bake readback"), size: image_bytes * batch.len() as u64, usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ, mapped_at_creation: false });
+            let readback = device.create_buffer(&wgpu::BufferDescriptor { label: Some("bake readback"), size: (padded * atlas.1) as u64, usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ, mapped_at_creation: false });
             let mut enc = device.create_command_encoder(&Default::default());
-            for (k, (color, depth)) in self.targets.iter().take(batch.len()).enumerate() {
+            let (color, depth) = &self.targets[0];
+            {
                 let cv = color.create_view(&Default::default());
                 let dv = depth.create_view(&Default::default());
-                {
-                    let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                        label: Some("bake id"),
-                        color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &cv, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store } })],
-                        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &dv, depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }), stencil_ops: None }),
-                        timestamp_writes: None,
-                        occlusion_query_set: None,
-                        multiview_mask: None,
-                    });
-                    pass.set_pipeline(&self.pipeline);
+                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("bake id"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &cv, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store } })],
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &dv, depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }), stencil_ops: None }),
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_vertex_buffer(0, self.vertices.slice(..));
+                for (k, f) in batch.iter().enumerate() {
+                    let (cx, cy) = ((k as u32 % cols) * w, (k as u32 / cols) * h);
+                    pass.set_viewport(cx as f32, cy as f32, w as f32, h as f32, 0.0, 1.0);
+                    pass.set_scissor_rect(cx, cy, w, h);
                     pass.set_bind_group(0, &group, &[(256 * k) as u32]);
-                    pass.set_vertex_buffer(0, self.vertices.slice(..));
-                    pass.draw(0..self.vertex_count, 0..1);
+                    let planes = crate::gpu::upload::frustum_planes(&f.clip_from_world().as_dmat4());
+                    let mut run: Option<(u32, u32)> = None;
+                    for &(first, count, ref bounds) in &self.chunks {
+                        if crate::gpu::upload::box_outside(&planes, bounds) {
+                            continue;
+                        }
+                        self.triangles_drawn += (count / 3) as u64;
+                        run = match run {
+                            Some((s0, c0)) if s0 + c0 == first => Some((s0, c0 + count)),
+                            Some((s0, c0)) => {
+                                pass.draw(s0..s0 + c0, 0..1);
+                                Some((first, count))
+                            }
+                            None => Some((first, count)),
+                        };
+                    }
+                    if let Some((s0, c0)) = run {
+                        pass.draw(s0..s0 + c0, 0..1);
+                    }
                 }
-                enc.copy_texture_to_buffer(
-                    wgpu::TexelCopyTextureInfo { texture: color, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
-                    wgpu::TexelCopyBufferInfo { buffer: &readback, layout: wgpu::TexelCopyBufferLayout { offset: image_bytes * k as u64, bytes_per_row: Some(padded), rows_per_image: Some(size.1) } },
-                    wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
-                );
             }
+            enc.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo { texture: color, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+                wgpu::TexelCopyBufferInfo { buffer: &readback, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(atlas.1) } },
+                wgpu::Extent3d { width: atlas.0, height: atlas.1, depth_or_array_layers: 1 },
+            );
             self.ctx.queue.submit([enc.finish()]);
             let slice = readback.slice(..);
             slice.map_async(wgpu::MapMode::Read, |_| {});
@@ -200,11 +267,14 @@ impl IdSource for GpuIdSource {
                 return Err(Error::Gpu(format!("bake ID render on '{}': {e}", self.ctx.report.name)));
             }
             let data = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("bake readback: {e:?}")))?;
+            let texels: &[u32] = bytemuck::cast_slice(&data);
+            let stride = (padded / 4) as usize;
             for k in 0..batch.len() {
-                let mut img = Vec::with_capacity((size.0 * size.1) as usize);
-                for y in 0..size.1 {
-                    let start = (image_bytes * k as u64 + (y * padded) as u64) as usize;
-                    img.extend_from_slice(bytemuck::cast_slice::<u8, u32>(&data[start..start + row as usize]));
+                let (cx, cy) = ((k as u32 % cols) * w, (k as u32 / cols) * h);
+                let mut img = Vec::with_capacity((w * h) as usize);
+                for y in 0..h {
+                    let start = (cy + y) as usize * stride + cx as usize;
+                    img.extend_from_slice(&texels[start..start + w as usize]);
                 }
                 out.push(img);
             }

@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use super::context::GpuContext;
 use super::readback::read_texture_layer;
-use super::upload::{box_outside, GpuScene, GpuVertex};
+use super::upload::{box_outside, frustum_planes, GpuScene, GpuVertex};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
 use crate::tracer::Frame;
@@ -137,13 +137,6 @@ fn mat_f32(m: DMat4) -> [[f32; 4]; 4] {
     m.as_mat4().to_cols_array_2d()
 }
 
-/// Frustum planes (n·x + d ≥ 0 inside) of a reversed-Z infinite clip matrix: left, right,
-/// bottom, top, near.
-fn frustum_planes(clip: &DMat4) -> Vec<[f64; 4]> {
-    let r = |i: usize| glam::DVec4::new(clip.x_axis[i], clip.y_axis[i], clip.z_axis[i], clip.w_axis[i]);
-    let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
-    [r3 + r0, r3 - r0, r3 + r1, r3 - r1, r3 - r2].iter().map(|p| p.to_array()).collect()
-}
 
 impl Renderer {
     pub fn new(ctx: GpuContext, world: &World) -> Result<Renderer> {

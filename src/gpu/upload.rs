@@ -77,3 +77,11 @@ pub fn box_outside(planes: &[[f64; 4]], b: &Aabb) -> bool {
         p[0] * c.x as f64 + p[1] * c.y as f64 + p[2] * c.z as f64 + p[3] < 0.0
     })
 }
+
+/// Frustum planes (n·x + d ≥ 0 inside) of a reversed-Z infinite clip matrix: left, right,
+/// bottom, top, near.
+pub fn frustum_planes(clip: &glam::DMat4) -> Vec<[f64; 4]> {
+    let r = |i: usize| glam::DVec4::new(clip.x_axis[i], clip.y_axis[i], clip.z_axis[i], clip.w_axis[i]);
+    let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+    [r3 + r0, r3 - r0, r3 + r1, r3 - r1, r3 - r2].iter().map(|p| p.to_array()).collect()
+}
