@@ -3,6 +3,7 @@
 mod common;
 
 use glam::Vec3;
+use mirrorvis::bake::mirrors::MirrorLayout;
 use mirrorvis::bake::{bake, BakeParams, CellGrid, GpuIdSource, Preset, PvsDatabase, RayIdSource};
 use mirrorvis::geometry::Rect3;
 use mirrorvis::gpu::GpuContext;
@@ -10,14 +11,19 @@ use mirrorvis::ids::PolygonId;
 use mirrorvis::tracer::{visible_from_region, Region, RegionQuery};
 
 fn params(world: &mirrorvis::World) -> BakeParams {
-    BakeParams::preset(Preset::Fast, world.scene.bake.cells, world.scene.bake.face_grid)
+    let b = world.scene.bake;
+    BakeParams::preset(Preset::Fast, b.cells, b.face_grid, b.mirror_grid, b.patch_grid)
+}
+
+fn ray<'w>(w: &'w mirrorvis::World, p: &BakeParams) -> RayIdSource<'w> {
+    RayIdSource::new(w, MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid))
 }
 
 #[test]
 fn box_door_cell_sees_room_b_through_the_door_and_nothing_provably_hidden() {
     let w = common::world("box-door");
     let p = params(&w);
-    let (db, report) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
+    let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
     assert!(report.skipped.iter().any(|s| s.contains("no mirrors")));
     let s = &w.scene;
     let object = |id: u32| s.objects[s.polygon_object[PolygonId(id).index()] as usize].clone();
@@ -48,10 +54,10 @@ fn box_door_cell_sees_room_b_through_the_door_and_nothing_provably_hidden() {
 fn same_seed_same_file_and_a_different_seed_differs() {
     let w = common::world("two-mirrors");
     let p = params(&w);
-    let (a, _) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
-    let (b, _) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
+    let (a, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+    let (b, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
     assert_eq!(a.encode(), b.encode());
-    let (c, _) = bake(&w, &BakeParams { seed: 2, ..p }, &mut RayIdSource { world: &w }, false).unwrap();
+    let (c, _) = bake(&w, &BakeParams { seed: 2, ..p }, &mut ray(&w, &p), false).unwrap();
     assert_ne!(a.encode(), c.encode());
     // And it reads back, checked against the scene hash.
     let dir = tempfile::tempdir().unwrap();
@@ -62,16 +68,16 @@ fn same_seed_same_file_and_a_different_seed_differs() {
 
 #[test]
 fn gpu_and_ray_bakes_agree() {
-    for scene in ["box-door", "veach-ajar"] {
+    for scene in ["box-door", "veach-ajar", "mirror-45"] {
         let w = common::world(scene);
         let mut p = params(&w);
         p.cells = [2, 1, 2];
-        let (ray, _) = bake(&w, &p, &mut RayIdSource { world: &w }, false).unwrap();
-        let mut gpu_source = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &w).unwrap();
+        let (ray, _) = bake(&w, &p, &mut self::ray(&w, &p), false).unwrap();
+        let mut gpu_source = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &w, MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid)).unwrap();
         let (gpu, _) = bake(&w, &p, &mut gpu_source, false).unwrap();
         let (mut both, mut only_ray, mut only_gpu) = (0u64, 0u64, 0u64);
         for (a, b) in ray.cells.iter().zip(&gpu.cells) {
-            for (pa, pb) in a.patches.iter().zip(&b.patches) {
+            for (pa, pb) in a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)) {
                 both += (pa & pb).len();
                 only_ray += (pa - pb).len();
                 only_gpu += (pb - pa).len();
@@ -82,4 +88,29 @@ fn gpu_and_ray_bakes_agree() {
         // Same eye points and resolution: the sets differ only by sub-pixel edge decisions.
         assert!(differ < 0.02, "{scene}: {differ}");
     }
+}
+
+#[test]
+fn mirror_cells_replace_the_mirror_and_record_incident_beams() {
+    let w = common::world("mirror-45");
+    let p = params(&w);
+    let layout = MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid);
+    let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+    assert_eq!(report.mirrors_seen, vec!["mirror".to_string()]);
+    assert!(report.incident_beams > 0);
+    for (c, cell) in db.cells.iter().enumerate() {
+        let union = cell.union();
+        // The view region is in front of the mirror: it is seen as cells, never as polygon 1.
+        assert!(!union.contains(1), "cell {c}");
+        let cells_seen: Vec<_> = union.iter().filter_map(|id| layout.decode(id)).collect();
+        assert!(cells_seen.len() > 10, "cell {c}: {}", cells_seen.len());
+        // Every patch that sees a mirror cell has a beam for that cell, and only for cells it sees.
+        for (patch, beams) in cell.patches.iter().zip(&cell.beams) {
+            let seen: std::collections::BTreeSet<_> = patch.iter().filter_map(|id| layout.decode(id)).map(|m| (m.i, m.j)).collect();
+            let beamed: std::collections::BTreeSet<_> = beams.iter().map(|b| layout.decode_beam(b).0).map(|m| (m.i, m.j)).collect();
+            assert_eq!(seen, beamed, "cell {c}");
+        }
+    }
+    // A database round trip keeps the beams.
+    assert_eq!(PvsDatabase::decode(&db.encode(), std::path::Path::new("m.pvs")).unwrap(), db);
 }

@@ -4,6 +4,7 @@
 
 mod common;
 
+use mirrorvis::bake::mirrors::MirrorLayout;
 use mirrorvis::bake::{CellGrid, GpuIdSource, IdSource, RayIdSource, FACES};
 use mirrorvis::compare::compare_frames;
 use mirrorvis::geometry::OffAxisFrustum;
@@ -16,7 +17,7 @@ fn as_frame(ids: Vec<u32>, w: u32, h: u32) -> Frame {
 
 #[test]
 fn gpu_and_ray_id_sources_agree_on_view_box_faces() {
-    for scene in ["box-door", "paper-hall", "veach-ajar"] {
+    for scene in ["box-door", "paper-hall", "veach-ajar", "mirror-45"] {
         let w = common::world(scene);
         let grid = CellGrid::new(w.scene.view_region, w.scene.bake.cells);
         let res = 64;
@@ -32,8 +33,9 @@ fn gpu_and_ray_id_sources_agree_on_view_box_faces() {
             }
         }
         let ctx = GpuContext::new().expect("a GPU adapter (mesa-vulkan-drivers)");
-        let mut gpu = GpuIdSource::new(ctx, &w).unwrap();
-        let mut ray = RayIdSource { world: &w };
+        let layout = MirrorLayout::new(&w.scene, 10, 5);
+        let mut gpu = GpuIdSource::new(ctx, &w, layout).unwrap();
+        let mut ray = RayIdSource::new(&w, layout);
         let a = gpu.render_batch(&frusta).unwrap();
         let b = ray.render_batch(&frusta).unwrap();
         let (mut mismatched, mut unexplained, mut pixels) = (0, 0, 0);

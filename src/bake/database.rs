@@ -29,6 +29,7 @@ pub const MAGIC: &[u8; 8] = b"MIRRORVS";
 pub const FORMAT_VERSION: u32 = 1;
 const TAG_HEAD: u32 = u32::from_le_bytes(*b"HEAD");
 const TAG_FMAP: u32 = u32::from_le_bytes(*b"FMAP");
+const TAG_BEAM: u32 = u32::from_le_bytes(*b"BEAM");
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DatabaseHeader {
@@ -64,15 +65,14 @@ impl PvsDatabase {
         for c in &self.cells {
             f.extend_from_slice(&c.samples.to_le_bytes());
             f.extend_from_slice(&c.renders.to_le_bytes());
-            f.extend_from_slice(&(c.patches.len() as u32).to_le_bytes());
-            for p in &c.patches {
-                let mut b = Vec::with_capacity(p.serialized_size());
-                p.serialize_into(&mut b).expect("writing to a Vec cannot fail");
-                f.extend_from_slice(&(b.len() as u32).to_le_bytes());
-                f.extend_from_slice(&b);
-            }
+            put_sets(&mut f, &c.patches);
         }
         section(&mut out, TAG_FMAP, &f);
+        let mut b = Vec::new();
+        for c in &self.cells {
+            put_sets(&mut b, &c.beams);
+        }
+        section(&mut out, TAG_BEAM, &b);
         out
     }
 
@@ -107,21 +107,25 @@ impl PvsDatabase {
         for c in 0..n {
             let samples = f.u32().map_err(|_| fe("truncated"))?;
             let renders = f.u32().map_err(|_| fe("truncated"))?;
-            let np = f.u32().map_err(|_| fe("truncated"))? as usize;
-            if np != header.params.patches_per_cell() {
-                return Err(fe(&format!("cell {c} has {np} patches, expected {}", header.params.patches_per_cell())));
-            }
-            let mut patches = Vec::with_capacity(np);
-            for p in 0..np {
-                let len = f.u32().map_err(|_| fe("truncated"))? as usize;
-                let b = f.take(len).map_err(|_| fe("truncated"))?;
-                let bm = RoaringBitmap::deserialize_from(b).map_err(|e| fe(&format!("cell {c} patch {p}: {e}")))?;
-                patches.push(bm);
-            }
-            cells.push(CellPvs { samples, renders, patches });
+            let patches = get_sets(&mut f, Some(header.params.patches_per_cell())).map_err(|m| fe(&format!("cell {c}: {m}")))?;
+            cells.push(CellPvs { samples, renders, patches, beams: Vec::new() });
         }
         if f.pos != fmap.len() {
             return Err(fe("trailing bytes"));
+        }
+        let beam = r.section(TAG_BEAM, "BEAM").map_err(err)?;
+        let mut b = Reader { bytes: beam, pos: 0 };
+        for (c, cell) in cells.iter_mut().enumerate() {
+            cell.beams = get_sets(&mut b, None).map_err(|m| err(format!("section BEAM: cell {c}: {m}")))?;
+            if !cell.beams.is_empty() && cell.beams.len() != cell.patches.len() {
+                return Err(err(format!("section BEAM: cell {c} has {} beam lists for {} patches", cell.beams.len(), cell.patches.len())));
+            }
+        }
+        if b.pos != beam.len() {
+            return Err(err("section BEAM: trailing bytes".into()));
+        }
+        if r.pos != bytes.len() {
+            return Err(err("trailing bytes after the last section".into()));
         }
         Ok(PvsDatabase { header, cells })
     }
@@ -135,6 +139,36 @@ impl PvsDatabase {
         }
         Ok(db)
     }
+}
+
+/// A count, then length-prefixed serialized roaring bitmaps.
+fn put_sets(out: &mut Vec<u8>, sets: &[RoaringBitmap]) {
+    out.extend_from_slice(&(sets.len() as u32).to_le_bytes());
+    for p in sets {
+        let mut b = Vec::with_capacity(p.serialized_size());
+        p.serialize_into(&mut b).expect("writing to a Vec cannot fail");
+        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
+        out.extend_from_slice(&b);
+    }
+}
+
+fn get_sets(r: &mut Reader, expected: Option<usize>) -> std::result::Result<Vec<RoaringBitmap>, String> {
+    let n = r.u32().map_err(|_| "truncated".to_string())? as usize;
+    if let Some(e) = expected {
+        if n != e {
+            return Err(format!("{n} sets, expected {e}"));
+        }
+    }
+    if n > r.bytes.len() {
+        return Err(format!("{n} sets cannot fit in the section"));
+    }
+    let mut sets = Vec::with_capacity(n);
+    for p in 0..n {
+        let len = r.u32().map_err(|_| "truncated".to_string())? as usize;
+        let b = r.take(len).map_err(|_| "truncated".to_string())?;
+        sets.push(RoaringBitmap::deserialize_from(b).map_err(|e| format!("set {p}: {e}"))?);
+    }
+    Ok(sets)
 }
 
 fn section(out: &mut Vec<u8>, tag: u32, payload: &[u8]) {
@@ -182,10 +216,14 @@ mod tests {
     use proptest::prelude::*;
 
     fn db(sets: Vec<Vec<u32>>, cells: u32) -> PvsDatabase {
-        let params = BakeParams { cells: [cells, 1, 1], face_grid: 1, face_res: 4, min_samples: 1, max_samples: 2, stop_after: 1, box_scale: 3.0, seed: 9 };
+        let params = BakeParams { cells: [cells, 1, 1], face_grid: 1, face_res: 4, min_samples: 1, max_samples: 2, stop_after: 1, box_scale: 3.0, mirror_grid: 10, patch_grid: 5, seed: 9 };
         let header = DatabaseHeader { scene: "t".into(), scene_hash: "abc".into(), params, region: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE), source: "ray".into(), renders: 12 };
         let cells = (0..cells as usize)
-            .map(|c| CellPvs { samples: c as u32, renders: 6 * c as u32, patches: (0..6).map(|p| sets.get((c * 6 + p) % sets.len().max(1)).map(|v| v.iter().copied().collect()).unwrap_or_default()).collect() })
+            .map(|c| {
+                let patches: Vec<RoaringBitmap> = (0..6).map(|p| sets.get((c * 6 + p) % sets.len().max(1)).map(|v| v.iter().copied().collect()).unwrap_or_default()).collect();
+                let beams = if c % 2 == 0 { patches.iter().rev().cloned().collect() } else { Vec::new() };
+                CellPvs { samples: c as u32, renders: 6 * c as u32, patches, beams }
+            })
             .collect();
         PvsDatabase { header, cells }
     }

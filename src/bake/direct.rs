@@ -7,7 +7,9 @@ use roaring::RoaringBitmap;
 
 use super::cells::{CellGrid, FACES};
 use super::id_source::IdSource;
+use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
+use crate::scene::Scene;
 use crate::error::Result;
 use crate::geometry::OffAxisFrustum;
 use crate::util::Rng;
@@ -19,8 +21,12 @@ pub struct CellPvs {
     pub samples: u32,
     /// Face renders made (converged faces are no longer rendered).
     pub renders: u32,
-    /// `patches[face * g² + j * g + i]`: patch (i, j) of the face image (j = image row).
+    /// `patches[face * g² + j * g + i]`: patch (i, j) of the face image (j = image row):
+    /// polygon ids and mirror-cell ids seen through it.
     pub patches: Vec<RoaringBitmap>,
+    /// Per patch, the incident beams its pixels see: [`MirrorLayout::beam_code`]s of
+    /// (mirror cell, front half-box patch). Empty for scenes without mirrors.
+    pub beams: Vec<RoaringBitmap>,
 }
 
 impl CellPvs {
@@ -49,14 +55,16 @@ pub fn eye_point(bounds: &crate::geometry::Aabb, k: u32, shift: Vec3) -> Vec3 {
 }
 
 /// Bakes F for one cell with `source`; eye points are drawn in batches.
-pub fn bake_cell(source: &mut dyn IdSource, grid: &CellGrid, cell: usize, params: &BakeParams, near: f32) -> Result<CellPvs> {
+pub fn bake_cell(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayout, grid: &CellGrid, cell: usize, params: &BakeParams) -> Result<CellPvs> {
+    let near = scene.near;
     let g = params.face_grid;
     let s = params.face_res / g;
     let bounds = grid.cell_bounds(cell);
     let vbox = grid.view_box(cell, params.box_scale);
     let mut rng = Rng::for_stream(params.seed, cell as u64);
     let shift = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
-    let mut pvs = CellPvs { samples: 0, renders: 0, patches: vec![RoaringBitmap::new(); params.patches_per_cell()] };
+    let beams_wanted = !scene.mirrors.is_empty();
+    let mut pvs = CellPvs { samples: 0, renders: 0, patches: vec![RoaringBitmap::new(); params.patches_per_cell()], beams: vec![RoaringBitmap::new(); if beams_wanted { params.patches_per_cell() } else { 0 }] };
     // Per face: consecutive eye points that added nothing.
     let mut idle = [0u32; 6];
     let per_batch = (super::id_source::GPU_BATCH / 6).max(1) as u32;
@@ -78,7 +86,7 @@ pub fn bake_cell(source: &mut dyn IdSource, grid: &CellGrid, cell: usize, params
         }
         let images = source.render_batch(&frusta)?;
         for (k, chunk) in images.chunks(active.len()).enumerate() {
-            for (img, &f) in chunk.iter().zip(&active) {
+            for ((img, &f), frustum) in chunk.iter().zip(&active).zip(&frusta[k * active.len()..]) {
                 let mut grew = false;
                 for (p, &id) in img.iter().enumerate() {
                     if id == 0 {
@@ -87,6 +95,16 @@ pub fn bake_cell(source: &mut dyn IdSource, grid: &CellGrid, cell: usize, params
                     let (x, y) = (p as u32 % params.face_res, p as u32 / params.face_res);
                     let patch = f * (g * g) as usize + ((y / s) * g + x / s) as usize;
                     grew |= pvs.patches[patch].insert(id);
+                    // A mirror cell: the incident beam (cell, front patch of the pixel's line).
+                    if let Some(c) = layout.decode(id) {
+                        let mirror = &scene.mirrors[c.mirror as usize];
+                        let ray = frustum.pixel_ray(x, y);
+                        if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
+                            if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
+                                grew |= pvs.beams[patch].insert(layout.beam_code(c, front));
+                            }
+                        }
+                    }
                 }
                 idle[f] = if grew { 0 } else { idle[f] + 1 };
                 pvs.renders += 1;

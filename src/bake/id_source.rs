@@ -12,15 +12,25 @@ use crate::gpu::GpuContext;
 use crate::scene::NO_MIRROR;
 use crate::world::World;
 
+use super::mirrors::MirrorLayout;
+
 pub trait IdSource {
     fn name(&self) -> &'static str;
     /// The ID image (row-major from the top row, polygon ids, 0 = nothing) of each frustum.
     fn render_batch(&mut self, frusta: &[OffAxisFrustum]) -> Result<Vec<Vec<u32>>>;
 }
 
-/// One ray per pixel centre, first hit at or beyond the near plane.
+/// One ray per pixel centre, first hit at or beyond the near plane; a mirror seen from its
+/// front side shows its mirror-cell id.
 pub struct RayIdSource<'w> {
     pub world: &'w World,
+    pub mirrors: MirrorLayout,
+}
+
+impl<'w> RayIdSource<'w> {
+    pub fn new(world: &'w World, mirrors: MirrorLayout) -> Self {
+        RayIdSource { world, mirrors }
+    }
 }
 
 impl IdSource for RayIdSource<'_> {
@@ -37,7 +47,12 @@ impl IdSource for RayIdSource<'_> {
                     .map(|i| {
                         let r = f.pixel_ray(i % f.width, i / f.width);
                         let tmin = f.near_t(&r);
-                        self.world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, NO_MIRROR).map_or(0, |h| h.polygon.0)
+                        let Some(h) = self.world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, NO_MIRROR) else { return 0 };
+                        let scene = &self.world.scene;
+                        match scene.mirror_of(h.polygon) {
+                            Some(m) if r.dir.dot(scene.mirrors[m].plane.normal) < 0.0 => self.mirrors.cell_id(self.mirrors.cell_at(&scene.mirrors[m], m as u32, r.origin + r.dir * h.t)),
+                            _ => h.polygon.0,
+                        }
                     })
                     .collect()
             })
@@ -52,6 +67,7 @@ pub struct GpuIdSource {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     vertices: wgpu::Buffer,
+    mirror_table: wgpu::Buffer,
     /// Triangle chunks (first vertex, vertex count, bounds), spatially sorted, for culling
     /// each face's frustum.
     chunks: Vec<(u32, u32, crate::geometry::Aabb)>,
@@ -82,23 +98,46 @@ pub const GPU_BATCH: usize = 24;
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct IdVertex {
     position: [f32; 3],
-    id: u32,
+    /// Polygon id and mirror index + 1 (0: not a mirror).
+    id: [u32; 2],
 }
 
+// Mirror polygons seen from the front write their mirror cell's id (the layout's rule, as in
+// `MirrorLayout::cell_at`): per mirror the rectangle origin, u/|u|², v/|v|² and the normal.
 const SHADER: &str = r#"
-@group(0) @binding(0) var<uniform> clip_from_world: mat4x4<f32>;
-struct VsOut { @builtin(position) position: vec4<f32>, @location(0) @interpolate(flat) id: u32 };
-@vertex fn vs_main(@location(0) p: vec3<f32>, @location(1) id: u32) -> VsOut {
+struct Draw { clip_from_world: mat4x4<f32>, eye: vec4<f32> };
+struct Mirrors { params: vec4<u32>, rects: array<vec4<f32>, 256> };
+@group(0) @binding(0) var<uniform> draw: Draw;
+@group(0) @binding(1) var<uniform> mirrors: Mirrors;
+struct VsOut { @builtin(position) position: vec4<f32>, @location(0) world: vec3<f32>, @location(1) @interpolate(flat) id: vec2<u32> };
+@vertex fn vs_main(@location(0) p: vec3<f32>, @location(1) id: vec2<u32>) -> VsOut {
     var o: VsOut;
-    o.position = clip_from_world * vec4<f32>(p, 1.0);
+    o.position = draw.clip_from_world * vec4<f32>(p, 1.0);
+    o.world = p;
     o.id = id;
     return o;
 }
-@fragment fn fs_main(in: VsOut) -> @location(0) u32 { return in.id; }
+@fragment fn fs_main(in: VsOut) -> @location(0) u32 {
+    if (in.id.y == 0u) { return in.id.x; }
+    let m = in.id.y - 1u;
+    let origin = mirrors.rects[4u * m].xyz;
+    let normal = mirrors.rects[4u * m + 3u].xyz;
+    if (dot(draw.eye.xyz - origin, normal) <= 0.0) { return in.id.x; }
+    let n = mirrors.params.y;
+    let d = in.world - origin;
+    let s = dot(d, mirrors.rects[4u * m + 1u].xyz);
+    let t = dot(d, mirrors.rects[4u * m + 2u].xyz);
+    let i = u32(clamp(floor(s * f32(n)), 0.0, f32(n - 1u)));
+    let j = u32(clamp(floor(t * f32(n)), 0.0, f32(n - 1u)));
+    return mirrors.params.x + m * n * n + j * n + i;
+}
 "#;
 
 impl GpuIdSource {
-    pub fn new(ctx: GpuContext, world: &World) -> Result<GpuIdSource> {
+    pub fn new(ctx: GpuContext, world: &World, mirrors: MirrorLayout) -> Result<GpuIdSource> {
+        if world.scene.mirrors.len() > 64 {
+            return Err(Error::Gpu(format!("the GPU ID source supports 64 mirrors, the scene has {}", world.scene.mirrors.len())));
+        }
         let scene = &world.scene;
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -114,7 +153,18 @@ impl GpuIdSource {
             morton3(q.x as u32, q.y as u32, q.z as u32)
         };
         tris.sort_by_cached_key(|(t, _)| key(t));
-        let verts: Vec<IdVertex> = tris.iter().flat_map(|(t, id)| t.map(|v| IdVertex { position: scene.positions[v as usize].to_array(), id: id.0 })).collect();
+        let verts: Vec<IdVertex> = tris.iter().flat_map(|(t, id)| t.map(|v| IdVertex { position: scene.positions[v as usize].to_array(), id: [id.0, scene.mirror_of(*id).map_or(0, |m| m as u32 + 1)] })).collect();
+        let mut table = vec![0f32; 4 + 256 * 4];
+        table[0] = f32::from_bits(mirrors.base_id);
+        table[1] = f32::from_bits(mirrors.mirror_grid);
+        for (m, mi) in scene.mirrors.iter().enumerate() {
+            let r = &mi.rect;
+            let rows = [r.origin.extend(0.0), (r.u / r.u.length_squared()).extend(0.0), (r.v / r.v.length_squared()).extend(0.0), mi.plane.normal.extend(0.0)];
+            for (k, row) in rows.iter().enumerate() {
+                table[4 + (4 * m + k) * 4..4 + (4 * m + k) * 4 + 4].copy_from_slice(&row.to_array());
+            }
+        }
+        let mirror_table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake mirrors"), contents: bytemuck::cast_slice(&table), usage: wgpu::BufferUsages::UNIFORM });
         let chunks = verts
             .chunks(3 * CHUNK_TRIANGLES)
             .enumerate()
@@ -130,7 +180,10 @@ impl GpuIdSource {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("bake id"), source: wgpu::ShaderSource::Wgsl(SHADER.into()) });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("bake id"),
-            entries: &[wgpu::BindGroupLayoutEntry { binding: 0, visibility: wgpu::ShaderStages::VERTEX, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(64) }, count: None }],
+            entries: &[
+                wgpu::BindGroupLayoutEntry { binding: 0, visibility: wgpu::ShaderStages::VERTEX_FRAGMENT, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(80) }, count: None },
+                wgpu::BindGroupLayoutEntry { binding: 1, visibility: wgpu::ShaderStages::FRAGMENT, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None }, count: None },
+            ],
         });
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("bake id"), bind_group_layouts: &[Some(&layout)], immediate_size: 0 });
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -140,7 +193,7 @@ impl GpuIdSource {
                 module: &module,
                 entry_point: Some("vs_main"),
                 compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout { array_stride: 16, step_mode: wgpu::VertexStepMode::Vertex, attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32] })],
+                buffers: &[Some(wgpu::VertexBufferLayout { array_stride: 20, step_mode: wgpu::VertexStepMode::Vertex, attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32x2] })],
             },
             primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
             depth_stencil: Some(wgpu::DepthStencilState { format: wgpu::TextureFormat::Depth32Float, depth_write_enabled: Some(true), depth_compare: Some(wgpu::CompareFunction::Greater), stencil: Default::default(), bias: Default::default() }),
@@ -152,7 +205,7 @@ impl GpuIdSource {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("bake ID pipeline on '{}': {e}", ctx.report.name)));
         }
-        Ok(GpuIdSource { ctx, pipeline, layout, vertices, chunks, targets: Vec::new(), size: (0, 0), triangles_drawn: 0 })
+        Ok(GpuIdSource { ctx, pipeline, layout, vertices, mirror_table, chunks, targets: Vec::new(), size: (0, 0), triangles_drawn: 0 })
     }
 
     fn ensure_targets(&mut self, size: (u32, u32), n: usize) {
@@ -203,12 +256,16 @@ impl IdSource for GpuIdSource {
             for (k, f) in batch.iter().enumerate() {
                 let m = f.clip_from_world().to_cols_array();
                 uniforms[256 * k..256 * k + 64].copy_from_slice(bytemuck::cast_slice(&m));
+                uniforms[256 * k + 64..256 * k + 80].copy_from_slice(bytemuck::cast_slice(&f.eye.extend(1.0).to_array()));
             }
             let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake frusta"), contents: &uniforms, usage: wgpu::BufferUsages::UNIFORM });
             let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("bake frusta"),
                 layout: &self.layout,
-                entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &ubuf, offset: 0, size: wgpu::BufferSize::new(64) }) }],
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &ubuf, offset: 0, size: wgpu::BufferSize::new(80) }) },
+                    wgpu::BindGroupEntry { binding: 1, resource: self.mirror_table.as_entire_binding() },
+                ],
             });
             let row = atlas.0 * 4;
             let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;

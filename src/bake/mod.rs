@@ -6,6 +6,7 @@ pub mod cells;
 pub mod database;
 pub mod direct;
 pub mod id_source;
+pub mod mirrors;
 pub mod params;
 pub mod run;
 

@@ -17,6 +17,9 @@ pub struct BakeParams {
     pub stop_after: u32,
     /// View box = cell scaled by this (ALGORITHM.md §2, k ≥ 1).
     pub box_scale: f32,
+    /// Mirror cells per mirror side (n_q) and half-box patches per face side (n_p).
+    pub mirror_grid: u32,
+    pub patch_grid: u32,
     pub seed: u64,
 }
 
@@ -32,19 +35,19 @@ pub enum Preset {
 }
 
 impl BakeParams {
-    pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32) -> BakeParams {
+    pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
         let (px, min, max, k) = match preset {
             Preset::Paper => (8, 8, 64, 4),
             Preset::Fast => (4, 4, 16, 2),
             Preset::Dense => (16, 16, 256, 8),
         };
-        BakeParams { cells, face_grid, face_res: face_grid * px, min_samples: min, max_samples: max, stop_after: k, box_scale: 3.0, seed: 1 }
+        BakeParams { cells, face_grid, face_res: face_grid * px, min_samples: min, max_samples: max, stop_after: k, box_scale: 3.0, mirror_grid, patch_grid, seed: 1 }
     }
 
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::Usage(m));
-        if self.cells.contains(&0) || self.face_grid == 0 {
-            return bad("--cells and --face-grid must be at least 1".into());
+        if self.cells.contains(&0) || self.face_grid == 0 || self.mirror_grid == 0 || self.patch_grid == 0 || self.mirror_grid > 256 || self.patch_grid > 64 {
+            return bad("--cells, --face-grid, --mirror-grid (≤ 256) and --patch-grid (≤ 64) must be at least 1".into());
         }
         if self.face_res == 0 || self.face_res % self.face_grid != 0 || self.face_res > 4096 {
             return bad(format!("--face-res {} must be a multiple of --face-grid {} (at most 4096)", self.face_res, self.face_grid));

@@ -9,6 +9,7 @@ use super::cells::CellGrid;
 use super::database::{DatabaseHeader, PvsDatabase};
 use super::direct::bake_cell;
 use super::id_source::IdSource;
+use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
 use crate::error::Result;
 use crate::world::World;
@@ -28,20 +29,24 @@ pub struct BakeReport {
     pub skipped: Vec<String>,
     pub database_bytes: usize,
     pub distinct_polygons_in_pvs: u64,
+    /// Distinct incident beams recorded over all cells.
+    pub incident_beams: u64,
+    /// Mirrors that some cell sees (the only ones map G will need).
+    pub mirrors_seen: Vec<String>,
 }
 
 pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_progress: bool) -> Result<(PvsDatabase, BakeReport)> {
     params.validate()?;
     let scene = &world.scene;
     let grid = CellGrid::new(scene.view_region, params.cells);
-    let near = scene.near;
+    let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
     let bar = if show_progress { ProgressBar::new(grid.cell_count() as u64) } else { ProgressBar::hidden() };
     bar.set_style(ProgressStyle::with_template("bake F {bar:30} {pos}/{len} cells  {msg}  eta {eta}").unwrap());
     let start = Instant::now();
     let mut cells = Vec::with_capacity(grid.cell_count());
     let (mut samples, mut renders) = (0u64, 0u64);
     for cell in 0..grid.cell_count() {
-        let pvs = bake_cell(source, &grid, cell, params, near)?;
+        let pvs = bake_cell(source, scene, &layout, &grid, cell, params)?;
         samples += pvs.samples as u64;
         renders += pvs.renders as u64;
         cells.push(pvs);
@@ -50,12 +55,22 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
     }
     bar.finish_and_clear();
     let direct_seconds = start.elapsed().as_secs_f64();
-    let mut skipped = Vec::new();
+    let mut skipped: Vec<String> = Vec::new();
     if scene.mirrors.is_empty() {
         skipped.push("no mirrors: no incident beams and no map G".into());
     }
     let db = PvsDatabase { header: DatabaseHeader { scene: scene.name.clone(), scene_hash: scene.content_hash().to_string(), params: *params, region: scene.view_region, source: source.name().into(), renders }, cells };
     let union = db.cells.iter().fold(roaring::RoaringBitmap::new(), |a, c| a | c.union());
+    let beams = db.cells.iter().flat_map(|c| c.beams.iter()).fold(roaring::RoaringBitmap::new(), |a, b| a | b);
+    let mut seen = vec![false; scene.mirrors.len()];
+    for code in &beams {
+        seen[layout.decode_beam(code).0.mirror as usize] = true;
+    }
+    for (m, s) in seen.iter().enumerate() {
+        if !s {
+            skipped.push(format!("mirror '{}' is seen from no cell: no map G for it", scene.mirrors[m].name));
+        }
+    }
     let report = BakeReport {
         scene: scene.name.clone(),
         source: source.name().into(),
@@ -68,7 +83,9 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         seconds_per_cell: direct_seconds / grid.cell_count() as f64,
         skipped,
         database_bytes: db.encode().len(),
-        distinct_polygons_in_pvs: union.len(),
+        distinct_polygons_in_pvs: union.iter().filter(|&id| id < layout.base_id).count() as u64,
+        incident_beams: beams.len(),
+        mirrors_seen: scene.mirrors.iter().zip(&seen).filter(|(_, s)| **s).map(|(m, _)| m.name.clone()).collect(),
     };
     Ok((db, report))
 }

@@ -28,6 +28,12 @@ pub struct BakeArgs {
     /// ID-buffer resolution per face side (a multiple of the face grid).
     #[arg(long)]
     pub face_res: Option<u32>,
+    /// Mirror cells per mirror side (default: the manifest's).
+    #[arg(long)]
+    pub mirror_grid: Option<u32>,
+    /// Half-box patches per face side (default: the manifest's).
+    #[arg(long)]
+    pub patch_grid: Option<u32>,
     #[arg(long)]
     pub min_samples: Option<u32>,
     #[arg(long)]
@@ -51,10 +57,7 @@ pub fn run(a: BakeArgs) -> Result<()> {
         }
         None => s.bake.cells,
     };
-    let mut params = BakeParams::preset(a.preset, cells, a.face_grid.unwrap_or(s.bake.face_grid));
-    if a.face_grid.is_some() && a.face_res.is_none() {
-        params.face_res = params.face_grid * BakeParams::preset(a.preset, cells, 1).face_res;
-    }
+    let mut params = BakeParams::preset(a.preset, cells, a.face_grid.unwrap_or(s.bake.face_grid), a.mirror_grid.unwrap_or(s.bake.mirror_grid), a.patch_grid.unwrap_or(s.bake.patch_grid));
     if let Some(r) = a.face_res {
         params.face_res = r;
     }
@@ -66,15 +69,16 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     params.seed = a.seed;
     params.validate()?;
+    let layout = crate::bake::mirrors::MirrorLayout::new(&world.scene, params.mirror_grid, params.patch_grid);
     let mut gpu;
     let mut ray;
     let source: &mut dyn IdSource = match a.source {
         Source::Gpu => {
-            gpu = GpuIdSource::new(GpuContext::new()?, &world)?;
+            gpu = GpuIdSource::new(GpuContext::new()?, &world, layout)?;
             &mut gpu
         }
         Source::Ray => {
-            ray = RayIdSource { world: &world };
+            ray = RayIdSource::new(&world, layout);
             &mut ray
         }
     };
@@ -113,11 +117,12 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
     let h = &db.header;
     println!("{}: {} bytes, scene {} (hash {}), source {}", a.database.display(), bytes.len(), h.scene, h.scene_hash, h.source);
     println!("params {}", serde_json::to_string(&h.params).unwrap_or_default());
-    println!("cell  samples  renders  |union|  largest patch  empty patches");
+    println!("cell  samples  renders  |union|  largest patch  empty patches  beams");
     for (i, c) in db.cells.iter().enumerate() {
         let largest = c.patches.iter().map(|p| p.len()).max().unwrap_or(0);
         let empty = c.patches.iter().filter(|p| p.is_empty()).count();
-        println!("{i:>4}  {:>7}  {:>7}  {:>7}  {largest:>13}  {empty:>13}", c.samples, c.renders, c.union().len());
+        let beams = c.beams.iter().fold(roaring::RoaringBitmap::new(), |a, b| a | b).len();
+        println!("{i:>4}  {:>7}  {:>7}  {:>7}  {largest:>13}  {empty:>13}  {beams:>5}", c.samples, c.renders, c.union().len());
     }
     Ok(())
 }
