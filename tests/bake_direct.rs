@@ -68,7 +68,7 @@ fn same_seed_same_file_and_a_different_seed_differs() {
 
 #[test]
 fn gpu_and_ray_bakes_agree() {
-    for scene in ["box-door", "veach-ajar", "mirror-45"] {
+    for scene in ["box-door", "veach-ajar", "mirror-45", "two-mirrors"] {
         let w = common::world(scene);
         let mut p = params(&w);
         p.cells = [2, 1, 2];
@@ -76,8 +76,10 @@ fn gpu_and_ray_bakes_agree() {
         let mut gpu_source = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &w, MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid)).unwrap();
         let (gpu, _) = bake(&w, &p, &mut gpu_source, false).unwrap();
         let (mut both, mut only_ray, mut only_gpu) = (0u64, 0u64, 0u64);
-        for (a, b) in ray.cells.iter().zip(&gpu.cells) {
-            for (pa, pb) in a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)) {
+        let f_pairs = ray.cells.iter().zip(&gpu.cells).flat_map(|(a, b)| a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)));
+        let g_pairs = ray.mirrors.iter().zip(&gpu.mirrors).flat_map(|(a, b)| a.sets.iter().zip(&b.sets));
+        {
+            for (pa, pb) in f_pairs.chain(g_pairs) {
                 both += (pa & pb).len();
                 only_ray += (pa - pb).len();
                 only_gpu += (pb - pa).len();
@@ -113,4 +115,50 @@ fn mirror_cells_replace_the_mirror_and_record_incident_beams() {
     }
     // A database round trip keeps the beams.
     assert_eq!(PvsDatabase::decode(&db.encode(), std::path::Path::new("m.pvs")).unwrap(), db);
+}
+
+#[test]
+fn map_g_holds_what_rays_see_through_each_mirror_cell() {
+    use mirrorvis::tracer::{visible_from_region, Region, RegionQuery};
+    for scene in ["mirror-45", "two-mirrors"] {
+        let w = common::world(scene);
+        let p = params(&w);
+        let layout = MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid);
+        let (db, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+        let (mut total, mut missed) = (0u64, 0u64);
+        for (m, g) in db.mirrors.iter().enumerate() {
+            assert!(g.baked, "{scene}: mirror {m} is seen, so G is baked");
+            let mirror = &w.scene.mirrors[m];
+            // A seeded sample of (back patch, mirror cell) beams, each with dense random rays.
+            let mut rng = mirrorvis::util::Rng::new(5 + m as u64);
+            for _ in 0..40 {
+                let patch = rng.below(layout.patches_per_half_box());
+                let (i, j) = (rng.below(layout.mirror_grid), rng.below(layout.mirror_grid));
+                let cell = mirror.rect.sub_rect(i, j, layout.mirror_grid, layout.mirror_grid);
+                let q = RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, patch)), target: cell, rays: 2000, seed: rng.next_u32() as u64, beyond: Some((mirror.plane, m as u32)) };
+                let vis = visible_from_region(&w, &q);
+                let set = g.set(&layout, patch, i, j);
+                for (id, n) in &vis.hits {
+                    // The ray source shows other mirrors as mirror cells: compare polygons only.
+                    if w.scene.mirror_of(*id).is_some() {
+                        continue;
+                    }
+                    total += *n as u64;
+                    if !set.contains(id.0) {
+                        missed += *n as u64;
+                    }
+                }
+            }
+        }
+        let rate = missed as f64 / total.max(1) as f64;
+        println!("{scene}: G miss rate by weight {rate:.4} over {total} ray hits");
+        assert!(total > 1000 && rate < 0.02, "{scene}: {rate} of {total}");
+    }
+    // Mirrors that face each other see each other in G: two-mirrors' G of mirror a holds cells of b.
+    let w = common::world("two-mirrors");
+    let p = params(&w);
+    let layout = MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid);
+    let (db, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+    let sees_b = db.mirrors[0].sets.iter().flat_map(|s| s.iter()).filter_map(|id| layout.decode(id)).any(|c| c.mirror == 1);
+    assert!(sees_b);
 }

@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::cells::CellGrid;
 use super::direct::CellPvs;
 use super::params::BakeParams;
+use super::reflected::MirrorPvs;
 use crate::error::{Error, Result};
 use crate::geometry::Aabb;
 use crate::util::write_atomic;
@@ -30,6 +31,7 @@ pub const FORMAT_VERSION: u32 = 1;
 const TAG_HEAD: u32 = u32::from_le_bytes(*b"HEAD");
 const TAG_FMAP: u32 = u32::from_le_bytes(*b"FMAP");
 const TAG_BEAM: u32 = u32::from_le_bytes(*b"BEAM");
+const TAG_GMAP: u32 = u32::from_le_bytes(*b"GMAP");
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DatabaseHeader {
@@ -47,6 +49,8 @@ pub struct DatabaseHeader {
 pub struct PvsDatabase {
     pub header: DatabaseHeader,
     pub cells: Vec<CellPvs>,
+    /// Map G, one entry per scene mirror (unbaked for mirrors no cell sees).
+    pub mirrors: Vec<MirrorPvs>,
 }
 
 impl PvsDatabase {
@@ -73,6 +77,17 @@ impl PvsDatabase {
             put_sets(&mut b, &c.beams);
         }
         section(&mut out, TAG_BEAM, &b);
+        let mut g = Vec::new();
+        g.extend_from_slice(&(self.mirrors.len() as u32).to_le_bytes());
+        for m in &self.mirrors {
+            g.push(m.baked as u8);
+            g.extend_from_slice(&(m.samples.len() as u32).to_le_bytes());
+            for s in &m.samples {
+                g.extend_from_slice(&s.to_le_bytes());
+            }
+            put_sets(&mut g, &m.sets);
+        }
+        section(&mut out, TAG_GMAP, &g);
         out
     }
 
@@ -124,10 +139,39 @@ impl PvsDatabase {
         if b.pos != beam.len() {
             return Err(err("section BEAM: trailing bytes".into()));
         }
+        let gmap = r.section(TAG_GMAP, "GMAP").map_err(err)?;
+        let mut g = Reader { bytes: gmap, pos: 0 };
+        let ge = |m: String| err(format!("section GMAP: {m}"));
+        let n = g.u32().map_err(|_| ge("truncated".into()))? as usize;
+        if n > gmap.len() {
+            return Err(ge(format!("{n} mirrors cannot fit")));
+        }
+        let mut mirrors = Vec::with_capacity(n);
+        for m in 0..n {
+            let baked = match g.take(1).map_err(|_| ge("truncated".into()))?[0] {
+                0 => false,
+                1 => true,
+                b => return Err(ge(format!("mirror {m}: bad flag {b}"))),
+            };
+            let ns = g.u32().map_err(|_| ge("truncated".into()))? as usize;
+            if ns > gmap.len() {
+                return Err(ge(format!("mirror {m}: {ns} sample counts cannot fit")));
+            }
+            let samples = (0..ns).map(|_| g.u32()).collect::<std::result::Result<Vec<_>, _>>().map_err(|_| ge("truncated".into()))?;
+            let sets = get_sets(&mut g, None).map_err(|e| ge(format!("mirror {m}: {e}")))?;
+            let want = (5 * header.params.patch_grid * header.params.patch_grid) as usize;
+            if baked && (samples.len() != want || sets.len() != want * (header.params.mirror_grid * header.params.mirror_grid) as usize) {
+                return Err(ge(format!("mirror {m}: {} patches and {} sets do not match the parameters", samples.len(), sets.len())));
+            }
+            mirrors.push(MirrorPvs { baked, samples, sets });
+        }
+        if g.pos != gmap.len() {
+            return Err(ge("trailing bytes".into()));
+        }
         if r.pos != bytes.len() {
             return Err(err("trailing bytes after the last section".into()));
         }
-        Ok(PvsDatabase { header, cells })
+        Ok(PvsDatabase { header, cells, mirrors })
     }
 
     /// Reads `path` and checks that it was baked from the scene with `scene_hash`.
@@ -225,7 +269,10 @@ mod tests {
                 CellPvs { samples: c as u32, renders: 6 * c as u32, patches, beams }
             })
             .collect();
-        PvsDatabase { header, cells }
+        let params = header.params;
+        let per = (5 * params.patch_grid * params.patch_grid) as usize;
+        let mirrors = vec![MirrorPvs::unbaked(), MirrorPvs { baked: true, samples: vec![3; per], sets: (0..per * 100).map(|k| if k % 7 == 0 { [k as u32 + 1].into_iter().collect() } else { RoaringBitmap::new() }).collect() }];
+        PvsDatabase { header, cells, mirrors }
     }
 
     proptest! {

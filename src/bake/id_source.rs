@@ -18,6 +18,9 @@ pub trait IdSource {
     fn name(&self) -> &'static str;
     /// The ID image (row-major from the top row, polygon ids, 0 = nothing) of each frustum.
     fn render_batch(&mut self, frusta: &[OffAxisFrustum]) -> Result<Vec<Vec<u32>>>;
+    /// Leave this mirror's polygons out of the following renders (map G renders through a
+    /// mirror's own rectangle; ALGORITHM.md §3 excludes the mirror itself).
+    fn set_skip_mirror(&mut self, mirror: Option<u32>);
 }
 
 /// One ray per pixel centre, first hit at or beyond the near plane; a mirror seen from its
@@ -25,17 +28,22 @@ pub trait IdSource {
 pub struct RayIdSource<'w> {
     pub world: &'w World,
     pub mirrors: MirrorLayout,
+    skip: u32,
 }
 
 impl<'w> RayIdSource<'w> {
     pub fn new(world: &'w World, mirrors: MirrorLayout) -> Self {
-        RayIdSource { world, mirrors }
+        RayIdSource { world, mirrors, skip: NO_MIRROR }
     }
 }
 
 impl IdSource for RayIdSource<'_> {
     fn name(&self) -> &'static str {
         "ray"
+    }
+
+    fn set_skip_mirror(&mut self, mirror: Option<u32>) {
+        self.skip = mirror.unwrap_or(NO_MIRROR);
     }
 
     fn render_batch(&mut self, frusta: &[OffAxisFrustum]) -> Result<Vec<Vec<u32>>> {
@@ -47,7 +55,7 @@ impl IdSource for RayIdSource<'_> {
                     .map(|i| {
                         let r = f.pixel_ray(i % f.width, i / f.width);
                         let tmin = f.near_t(&r);
-                        let Some(h) = self.world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, NO_MIRROR) else { return 0 };
+                        let Some(h) = self.world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, self.skip) else { return 0 };
                         let scene = &self.world.scene;
                         match scene.mirror_of(h.polygon) {
                             Some(m) if r.dir.dot(scene.mirrors[m].plane.normal) < 0.0 => self.mirrors.cell_id(self.mirrors.cell_at(&scene.mirrors[m], m as u32, r.origin + r.dir * h.t)),
@@ -75,6 +83,8 @@ pub struct GpuIdSource {
     size: (u32, u32),
     /// Triangles submitted so far (after culling).
     pub triangles_drawn: u64,
+    /// Mirror index + 1 whose polygons are discarded (0: none).
+    skip: u32,
 }
 
 /// Triangles per culling chunk of the bake's vertex buffer.
@@ -105,7 +115,7 @@ struct IdVertex {
 // Mirror polygons seen from the front write their mirror cell's id (the layout's rule, as in
 // `MirrorLayout::cell_at`): per mirror the rectangle origin, u/|u|², v/|v|² and the normal.
 const SHADER: &str = r#"
-struct Draw { clip_from_world: mat4x4<f32>, eye: vec4<f32> };
+struct Draw { clip_from_world: mat4x4<f32>, eye: vec4<f32>, params: vec4<u32> };
 struct Mirrors { params: vec4<u32>, rects: array<vec4<f32>, 256> };
 @group(0) @binding(0) var<uniform> draw: Draw;
 @group(0) @binding(1) var<uniform> mirrors: Mirrors;
@@ -118,6 +128,7 @@ struct VsOut { @builtin(position) position: vec4<f32>, @location(0) world: vec3<
     return o;
 }
 @fragment fn fs_main(in: VsOut) -> @location(0) u32 {
+    if (draw.params.x != 0u && in.id.y == draw.params.x) { discard; }
     if (in.id.y == 0u) { return in.id.x; }
     let m = in.id.y - 1u;
     let origin = mirrors.rects[4u * m].xyz;
@@ -181,7 +192,7 @@ impl GpuIdSource {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("bake id"),
             entries: &[
-                wgpu::BindGroupLayoutEntry { binding: 0, visibility: wgpu::ShaderStages::VERTEX_FRAGMENT, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(80) }, count: None },
+                wgpu::BindGroupLayoutEntry { binding: 0, visibility: wgpu::ShaderStages::VERTEX_FRAGMENT, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(96) }, count: None },
                 wgpu::BindGroupLayoutEntry { binding: 1, visibility: wgpu::ShaderStages::FRAGMENT, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None }, count: None },
             ],
         });
@@ -205,7 +216,7 @@ impl GpuIdSource {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("bake ID pipeline on '{}': {e}", ctx.report.name)));
         }
-        Ok(GpuIdSource { ctx, pipeline, layout, vertices, mirror_table, chunks, targets: Vec::new(), size: (0, 0), triangles_drawn: 0 })
+        Ok(GpuIdSource { ctx, pipeline, layout, vertices, mirror_table, chunks, targets: Vec::new(), size: (0, 0), triangles_drawn: 0, skip: 0 })
     }
 
     fn ensure_targets(&mut self, size: (u32, u32), n: usize) {
@@ -237,6 +248,10 @@ impl IdSource for GpuIdSource {
         "gpu"
     }
 
+    fn set_skip_mirror(&mut self, mirror: Option<u32>) {
+        self.skip = mirror.map_or(0, |m| m + 1);
+    }
+
     fn render_batch(&mut self, frusta: &[OffAxisFrustum]) -> Result<Vec<Vec<u32>>> {
         let mut out = Vec::with_capacity(frusta.len());
         for batch in frusta.chunks(GPU_BATCH) {
@@ -257,13 +272,14 @@ impl IdSource for GpuIdSource {
                 let m = f.clip_from_world().to_cols_array();
                 uniforms[256 * k..256 * k + 64].copy_from_slice(bytemuck::cast_slice(&m));
                 uniforms[256 * k + 64..256 * k + 80].copy_from_slice(bytemuck::cast_slice(&f.eye.extend(1.0).to_array()));
+                uniforms[256 * k + 80..256 * k + 84].copy_from_slice(&self.skip.to_le_bytes());
             }
             let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake frusta"), contents: &uniforms, usage: wgpu::BufferUsages::UNIFORM });
             let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("bake frusta"),
                 layout: &self.layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &ubuf, offset: 0, size: wgpu::BufferSize::new(80) }) },
+                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &ubuf, offset: 0, size: wgpu::BufferSize::new(96) }) },
                     wgpu::BindGroupEntry { binding: 1, resource: self.mirror_table.as_entire_binding() },
                 ],
             });

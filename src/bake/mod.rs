@@ -1,6 +1,6 @@
 //! The precomputation of the paper (ALGORITHM.md §2–§4), in progress: view cells and their
 //! view boxes, face patches, the ID sources (GPU ID buffer or ray tracer), map F sampled to
-//! convergence, and the PVS database file. Still to come: incident mirror beams and map G.
+//! convergence with the incident mirror beams, map G per mirror seen, and the PVS database.
 
 pub mod cells;
 pub mod database;
@@ -8,6 +8,7 @@ pub mod direct;
 pub mod id_source;
 pub mod mirrors;
 pub mod params;
+pub mod reflected;
 pub mod run;
 
 pub use cells::{CellGrid, Face, FACES};
@@ -15,4 +16,5 @@ pub use database::PvsDatabase;
 pub use direct::{bake_cell, CellPvs};
 pub use id_source::{GpuIdSource, IdSource, RayIdSource};
 pub use params::{BakeParams, Preset};
+pub use reflected::{bake_mirror, MirrorPvs};
 pub use run::{bake, BakeReport};

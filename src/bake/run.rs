@@ -23,6 +23,8 @@ pub struct BakeReport {
     pub samples: u64,
     pub renders: u64,
     pub direct_seconds: f64,
+    pub mirror_seconds: f64,
+    pub mirror_renders: u64,
     pub renders_per_second: f64,
     pub seconds_per_cell: f64,
     /// What the scene did not need (and was therefore not computed).
@@ -59,18 +61,27 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
     if scene.mirrors.is_empty() {
         skipped.push("no mirrors: no incident beams and no map G".into());
     }
-    let db = PvsDatabase { header: DatabaseHeader { scene: scene.name.clone(), scene_hash: scene.content_hash().to_string(), params: *params, region: scene.view_region, source: source.name().into(), renders }, cells };
-    let union = db.cells.iter().fold(roaring::RoaringBitmap::new(), |a, c| a | c.union());
-    let beams = db.cells.iter().flat_map(|c| c.beams.iter()).fold(roaring::RoaringBitmap::new(), |a, b| a | b);
+    let union = cells.iter().fold(roaring::RoaringBitmap::new(), |a, c| a | c.union());
+    let beams = cells.iter().flat_map(|c| c.beams.iter()).fold(roaring::RoaringBitmap::new(), |a, b| a | b);
     let mut seen = vec![false; scene.mirrors.len()];
     for code in &beams {
         seen[layout.decode_beam(code).0.mirror as usize] = true;
     }
+    let g_start = Instant::now();
+    let mut mirrors = Vec::with_capacity(scene.mirrors.len());
+    let mut mirror_renders = 0u64;
     for (m, s) in seen.iter().enumerate() {
         if !s {
             skipped.push(format!("mirror '{}' is seen from no cell: no map G for it", scene.mirrors[m].name));
+            mirrors.push(super::reflected::MirrorPvs::unbaked());
+            continue;
         }
+        let g = super::reflected::bake_mirror(source, scene, &layout, m as u32, params)?;
+        mirror_renders += g.samples.iter().map(|&n| n as u64).sum::<u64>();
+        mirrors.push(g);
     }
+    let mirror_seconds = g_start.elapsed().as_secs_f64();
+    let db = PvsDatabase { header: DatabaseHeader { scene: scene.name.clone(), scene_hash: scene.content_hash().to_string(), params: *params, region: scene.view_region, source: source.name().into(), renders: renders + mirror_renders }, cells, mirrors };
     let report = BakeReport {
         scene: scene.name.clone(),
         source: source.name().into(),
@@ -79,7 +90,9 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         samples,
         renders,
         direct_seconds,
-        renders_per_second: renders as f64 / direct_seconds.max(1e-9),
+        mirror_seconds,
+        mirror_renders,
+        renders_per_second: (renders + mirror_renders) as f64 / (direct_seconds + mirror_seconds).max(1e-9),
         seconds_per_cell: direct_seconds / grid.cell_count() as f64,
         skipped,
         database_bytes: db.encode().len(),

@@ -88,8 +88,19 @@ pub fn run(a: BakeArgs) -> Result<()> {
     sidecar.push(".json");
     write_json(std::path::Path::new(&sidecar), &report)?;
     eprintln!(
-        "baked {} cells ({} samples, {} renders) with the {} source in {:.2} s ({:.0} renders/s, {:.3} s per cell); {} bytes -> {}",
-        report.cells, report.samples, report.renders, report.source, report.direct_seconds, report.renders_per_second, report.seconds_per_cell, report.database_bytes, a.out.display()
+        "baked {} cells ({} samples, {} renders) in {:.2} s and {} mirrors ({} renders) in {:.2} s with the {} source ({:.0} renders/s, {:.3} s per cell); {} bytes -> {}",
+        report.cells,
+        report.samples,
+        report.renders,
+        report.direct_seconds,
+        report.mirrors_seen.len(),
+        report.mirror_renders,
+        report.mirror_seconds,
+        report.source,
+        report.renders_per_second,
+        report.seconds_per_cell,
+        report.database_bytes,
+        a.out.display()
     );
     for s in &report.skipped {
         eprintln!("skipped: {s}");
@@ -123,6 +134,13 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         let empty = c.patches.iter().filter(|p| p.is_empty()).count();
         let beams = c.beams.iter().fold(roaring::RoaringBitmap::new(), |a, b| a | b).len();
         println!("{i:>4}  {:>7}  {:>7}  {:>7}  {largest:>13}  {empty:>13}  {beams:>5}", c.samples, c.renders, c.union().len());
+    }
+    println!("mirror  baked  renders  non-empty sets  largest set");
+    for (m, g) in db.mirrors.iter().enumerate() {
+        let renders: u32 = g.samples.iter().sum();
+        let nonempty = g.sets.iter().filter(|s| !s.is_empty()).count();
+        let largest = g.sets.iter().map(|s| s.len()).max().unwrap_or(0);
+        println!("{m:>6}  {:>5}  {renders:>7}  {nonempty:>14}  {largest:>11}", g.baked);
     }
     Ok(())
 }

@@ -1,0 +1,101 @@
+//! Map G (ALGORITHM.md §3): per mirror and back half-box patch p, per mirror cell q, the
+//! polygons seen first along the reflected beam B_r(q, p) beyond the mirror plane. Baked like
+//! F with the roles swapped: eye points on p, the mirror rectangle as the image plane (near
+//! plane just beyond the mirror plane), the mirror itself excluded; pixel block q is cell q.
+
+use glam::{Vec2, Vec3};
+use roaring::RoaringBitmap;
+
+use super::id_source::IdSource;
+use super::mirrors::MirrorLayout;
+use super::params::BakeParams;
+use crate::error::Result;
+use crate::geometry::OffAxisFrustum;
+use crate::scene::Scene;
+use crate::util::Rng;
+
+/// G of one mirror.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MirrorPvs {
+    /// False for a mirror no view cell sees (nothing computed, nothing stored).
+    pub baked: bool,
+    /// Eye points rendered per back patch.
+    pub samples: Vec<u32>,
+    /// `sets[p * n_q² + j * n_q + i]` = F_m[(i, j), p].
+    pub sets: Vec<RoaringBitmap>,
+}
+
+impl MirrorPvs {
+    pub fn unbaked() -> Self {
+        MirrorPvs { baked: false, samples: Vec::new(), sets: Vec::new() }
+    }
+
+    pub fn set(&self, layout: &MirrorLayout, patch: u32, i: u32, j: u32) -> &RoaringBitmap {
+        &self.sets[(patch * layout.cells_per_mirror() + j * layout.mirror_grid + i) as usize]
+    }
+}
+
+fn halton2(k: u32, shift: Vec2) -> Vec2 {
+    fn h(mut i: u32, b: u32) -> f32 {
+        let (mut f, mut r) = (1.0f32, 0.0f32);
+        while i > 0 {
+            f /= b as f32;
+            r += f * (i % b) as f32;
+            i /= b;
+        }
+        r
+    }
+    (Vec2::new(h(k + 1, 2), h(k + 1, 3)) + shift).fract()
+}
+
+pub fn bake_mirror(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayout, m: u32, params: &BakeParams) -> Result<MirrorPvs> {
+    let mirror = &scene.mirrors[m as usize];
+    let nq = layout.mirror_grid;
+    let s = (params.face_res / params.face_grid).max(1);
+    let res = nq * s;
+    let eps = scene.mirror_clip_epsilon();
+    let patches = layout.patches_per_half_box();
+    let mut out = MirrorPvs { baked: true, samples: vec![0; patches as usize], sets: vec![RoaringBitmap::new(); (patches * layout.cells_per_mirror()) as usize] };
+    source.set_skip_mirror(Some(m));
+    let batch = super::id_source::GPU_BATCH as u32;
+    for p in 0..patches {
+        let rect = layout.back_patch_rect(mirror, p);
+        let mut rng = Rng::for_stream(params.seed ^ 0x6d69_7272_6f72, (m as u64) << 32 | p as u64);
+        let shift = Vec2::new(rng.next_f32(), rng.next_f32());
+        let mut idle = 0;
+        let mut k = 0;
+        while k < params.max_samples && (k < params.min_samples || idle < params.stop_after) {
+            let n = batch.min(params.max_samples - k);
+            let frusta: Vec<OffAxisFrustum> = (0..n)
+                .map(|i| {
+                    let st = halton2(k + i, shift) * 0.998 + 0.001;
+                    let eye: Vec3 = rect.point_at(st.x, st.y);
+                    let mut f = OffAxisFrustum { eye, rect: mirror.rect, width: res, height: res, near: 0.0 };
+                    // Only what lies beyond the mirror plane counts.
+                    f.near = f.plane_distance() + eps;
+                    f
+                })
+                .collect();
+            for img in source.render_batch(&frusta)? {
+                let mut grew = false;
+                for (px, &id) in img.iter().enumerate() {
+                    if id == 0 {
+                        continue;
+                    }
+                    let (x, y) = (px as u32 % res, px as u32 / res);
+                    // Row 0 is the rectangle's far (t = 1) edge.
+                    let (i, j) = (x / s, nq - 1 - y / s);
+                    grew |= out.sets[(p * layout.cells_per_mirror() + j * nq + i) as usize].insert(id);
+                }
+                idle = if grew { 0 } else { idle + 1 };
+                k += 1;
+                out.samples[p as usize] += 1;
+                if k >= params.min_samples && idle >= params.stop_after {
+                    break;
+                }
+            }
+        }
+    }
+    source.set_skip_mirror(None);
+    Ok(out)
+}
