@@ -35,18 +35,20 @@ impl CellPvs {
     }
 }
 
+/// The radical inverse of `i` in base `b` (the Halton sequence's coordinate).
+pub fn halton(mut i: u32, b: u32) -> f32 {
+    let (mut f, mut r) = (1.0f32, 0.0f32);
+    while i > 0 {
+        f /= b as f32;
+        r += f * (i % b) as f32;
+        i /= b;
+    }
+    r
+}
+
 /// Stratified eye points in a cell: a Halton (2, 3, 5) sequence with a seeded random shift
 /// (Cranley–Patterson), so any prefix is well spread and the same seed gives the same points.
 pub fn eye_point(bounds: &crate::geometry::Aabb, k: u32, shift: Vec3) -> Vec3 {
-    fn halton(mut i: u32, b: u32) -> f32 {
-        let (mut f, mut r) = (1.0f32, 0.0f32);
-        while i > 0 {
-            f /= b as f32;
-            r += f * (i % b) as f32;
-            i /= b;
-        }
-        r
-    }
     let h = Vec3::new(halton(k + 1, 2), halton(k + 1, 3), halton(k + 1, 5));
     let u = (h + shift).fract();
     // Stay a hair inside the cell.

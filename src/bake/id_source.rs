@@ -226,18 +226,7 @@ impl GpuIdSource {
         }
         let d = &self.ctx.device;
         while self.targets.len() < n {
-            let mk = |format, usage| {
-                d.create_texture(&wgpu::TextureDescriptor {
-                    label: Some("bake target"),
-                    size: wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage,
-                    view_formats: &[],
-                })
-            };
+            let mk = |format, usage| crate::gpu::frame::texture(d, "bake target", size, format, usage);
             self.targets.push((mk(wgpu::TextureFormat::R32Uint, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC), mk(wgpu::TextureFormat::Depth32Float, wgpu::TextureUsages::RENDER_ATTACHMENT)));
         }
     }

@@ -35,17 +35,10 @@ impl MirrorPvs {
     }
 }
 
+/// Stratified points on a back patch: Halton (2, 3) with a seeded shift, as for cells.
 fn halton2(k: u32, shift: Vec2) -> Vec2 {
-    fn h(mut i: u32, b: u32) -> f32 {
-        let (mut f, mut r) = (1.0f32, 0.0f32);
-        while i > 0 {
-            f /= b as f32;
-            r += f * (i % b) as f32;
-            i /= b;
-        }
-        r
-    }
-    (Vec2::new(h(k + 1, 2), h(k + 1, 3)) + shift).fract()
+    use super::direct::halton;
+    (Vec2::new(halton(k + 1, 2), halton(k + 1, 3)) + shift).fract()
 }
 
 pub fn bake_mirror(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayout, m: u32, params: &BakeParams) -> Result<MirrorPvs> {
