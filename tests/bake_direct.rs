@@ -162,3 +162,20 @@ fn map_g_holds_what_rays_see_through_each_mirror_cell() {
     let sees_b = db.mirrors[0].sets.iter().flat_map(|s| s.iter()).filter_map(|id| layout.decode(id)).any(|c| c.mirror == 1);
     assert!(sees_b);
 }
+
+#[test]
+fn unwalkable_cells_are_not_sampled_and_are_reported() {
+    let text = std::fs::read_to_string(common::manifest("box-door")).unwrap();
+    // Mark room A's far half (z > 2) unwalkable: two of the four cells.
+    let text = text.replace("[bake]\n", "[bake]\nunwalkable = [{ min = [0, 0, 2.0], max = [4, 3, 4] }]\n");
+    let (_d, path) = common::temp_scene(&text, &[]);
+    let w = mirrorvis::World::load(&path, &common::no_cache()).unwrap();
+    assert_eq!(w.scene.unwalkable.len(), 1);
+    let p = params(&w);
+    let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+    let baked: Vec<bool> = db.cells.iter().map(|c| c.is_baked()).collect();
+    assert_eq!(baked.iter().filter(|b| !**b).count(), 2, "{baked:?}");
+    assert!(db.cells.iter().filter(|c| !c.is_baked()).all(|c| c.union().is_empty() && c.renders == 0));
+    assert!(report.skipped.iter().any(|s| s.contains("2 view cells marked unwalkable")), "{:?}", report.skipped);
+    assert_ne!(w.scene.content_hash(), common::world("box-door").scene.content_hash());
+}

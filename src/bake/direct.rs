@@ -30,6 +30,17 @@ pub struct CellPvs {
 }
 
 impl CellPvs {
+    /// A cell that was not sampled (unwalkable): zero samples, empty sets.
+    pub fn skipped(params: &BakeParams, with_beams: bool) -> CellPvs {
+        let n = params.patches_per_cell();
+        CellPvs { samples: 0, renders: 0, patches: vec![RoaringBitmap::new(); n], beams: vec![RoaringBitmap::new(); if with_beams { n } else { 0 }] }
+    }
+
+    /// Was this cell sampled? (Skipped cells have no samples.)
+    pub fn is_baked(&self) -> bool {
+        self.samples > 0
+    }
+
     pub fn union(&self) -> RoaringBitmap {
         self.patches.iter().fold(RoaringBitmap::new(), |a, b| a | b)
     }

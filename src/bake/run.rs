@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::cells::CellGrid;
 use super::database::{DatabaseHeader, PvsDatabase};
-use super::direct::bake_cell;
+use super::direct::{bake_cell, CellPvs};
 use super::id_source::IdSource;
 use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
@@ -47,7 +47,16 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
     let start = Instant::now();
     let mut cells = Vec::with_capacity(grid.cell_count());
     let (mut samples, mut renders) = (0u64, 0u64);
+    let mut unwalkable = 0;
     for cell in 0..grid.cell_count() {
+        // A skipped cell keeps zero samples and empty sets: the walkthrough falls back there.
+        let centre = grid.cell_bounds(cell).center();
+        if scene.unwalkable.iter().any(|u| u.contains(centre)) {
+            unwalkable += 1;
+            cells.push(CellPvs::skipped(params, !scene.mirrors.is_empty()));
+            bar.inc(1);
+            continue;
+        }
         let pvs = bake_cell(source, scene, &layout, &grid, cell, params)?;
         samples += pvs.samples as u64;
         renders += pvs.renders as u64;
@@ -58,6 +67,9 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
     bar.finish_and_clear();
     let direct_seconds = start.elapsed().as_secs_f64();
     let mut skipped: Vec<String> = Vec::new();
+    if unwalkable > 0 {
+        skipped.push(format!("{unwalkable} view cells marked unwalkable: not sampled"));
+    }
     if scene.mirrors.is_empty() {
         skipped.push("no mirrors: no incident beams and no map G".into());
     }

@@ -113,6 +113,7 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         },
         view_region: bounds,
         bake: BakeDensities::default(),
+        unwalkable: Vec::new(),
         views: BTreeMap::new(),
         paths: BTreeMap::new(),
         bounds,
@@ -178,6 +179,13 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
             return Err(field_err("view_region", format!("min {a} must be finite and not above max {b}")));
         }
         scene.view_region = Aabb::new(a, b);
+    }
+    for (k, r) in m.bake.unwalkable.iter().enumerate() {
+        let (a, b) = (to_world(Vec3::from_array(r.min)), to_world(Vec3::from_array(r.max)));
+        if !a.is_finite() || !b.is_finite() || a.cmpgt(b).any() {
+            return Err(field_err(&format!("bake.unwalkable[{k}]"), format!("min {a} must be finite and not above max {b}")));
+        }
+        scene.unwalkable.push(Aabb::new(a, b));
     }
     let b = &m.bake;
     scene.bake = BakeDensities {

@@ -125,6 +125,10 @@ pub struct RegionSpec {
 #[serde(deny_unknown_fields)]
 pub struct BakeSpec {
     pub cells: Option<[u32; 3]>,
+    /// Boxes where the eye never goes (inside furniture, behind locked doors): the view
+    /// cells whose centre lies in one are not sampled.
+    #[serde(default)]
+    pub unwalkable: Vec<RegionSpec>,
     pub face_grid: Option<u32>,
     pub mirror_grid: Option<u32>,
     pub patch_grid: Option<u32>,

@@ -108,6 +108,8 @@ pub struct Scene {
     pub shading: Shading,
     pub view_region: Aabb,
     pub bake: BakeDensities,
+    /// Manifest-marked regions the eye never enters (`bake.unwalkable`).
+    pub unwalkable: Vec<Aabb>,
     pub views: BTreeMap<String, ViewSpec>,
     pub paths: BTreeMap<String, CameraPath>,
     pub bounds: Aabb,
@@ -202,6 +204,9 @@ impl Scene {
         h.f32s(&s.ambient.to_array()).f32s(&s.background.to_array()).f32s(&[s.subdivision]);
         h.bytes(&[s.two_sided as u8]);
         h.f32s(&self.view_region.min.to_array()).f32s(&self.view_region.max.to_array());
+        for u in &self.unwalkable {
+            h.f32s(&u.min.to_array()).f32s(&u.max.to_array());
+        }
         let b = &self.bake;
         h.u32s(&[b.cells[0], b.cells[1], b.cells[2], b.face_grid, b.mirror_grid, b.patch_grid]);
         h.finish_hex()
