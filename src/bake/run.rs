@@ -80,6 +80,8 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         seen[layout.decode_beam(code).0.mirror as usize] = true;
     }
     let g_start = Instant::now();
+    let gbar = if show_progress { ProgressBar::new(seen.iter().filter(|s| **s).count() as u64) } else { ProgressBar::hidden() };
+    gbar.set_style(ProgressStyle::with_template("bake G {bar:30} {pos}/{len} mirrors  {msg}  eta {eta}").unwrap());
     let mut mirrors = Vec::with_capacity(scene.mirrors.len());
     let mut mirror_renders = 0u64;
     for (m, s) in seen.iter().enumerate() {
@@ -91,7 +93,10 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         let g = super::reflected::bake_mirror(source, scene, &layout, m as u32, params)?;
         mirror_renders += g.samples.iter().map(|&n| n as u64).sum::<u64>();
         mirrors.push(g);
+        gbar.set_message(format!("{mirror_renders} renders, {:.0} renders/s", mirror_renders as f64 / g_start.elapsed().as_secs_f64().max(1e-9)));
+        gbar.inc(1);
     }
+    gbar.finish_and_clear();
     let mirror_seconds = g_start.elapsed().as_secs_f64();
     let db = PvsDatabase { header: DatabaseHeader { scene: scene.name.clone(), scene_hash: scene.content_hash().to_string(), params: *params, region: scene.view_region, source: source.name().into(), renders: renders + mirror_renders }, cells, mirrors };
     let report = BakeReport {
