@@ -10,12 +10,15 @@ use crate::world::{PrepareOptions, World};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Source {
+    /// GPU ID buffers (wgpu).
     Gpu,
+    /// One ray per pixel centre (the tracer's BVH).
     Ray,
 }
 
 #[derive(Args, Debug)]
 pub struct BakeArgs {
+    /// The scene manifest.
     pub manifest: PathBuf,
     #[arg(long, value_enum, default_value_t = Preset::Paper)]
     pub preset: Preset,
@@ -34,12 +37,15 @@ pub struct BakeArgs {
     /// Half-box patches per face side (default: the manifest's).
     #[arg(long)]
     pub patch_grid: Option<u32>,
+    /// Eye points per cell (and per back patch) before convergence may stop sampling.
     #[arg(long)]
     pub min_samples: Option<u32>,
+    /// Eye points per cell (and per back patch) at most.
     #[arg(long)]
     pub max_samples: Option<u32>,
     #[arg(long, value_enum, default_value_t = Source::Gpu)]
     pub source: Source,
+    /// Seed of the eye-point sampling (same seed, same file).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// The database file; the report goes to FILE.json beside it.

@@ -29,7 +29,7 @@ pub enum Command {
     Render(render_cmd::RenderArgs),
     /// Compare two frame folders: ID mismatches per layer, FLIP, PSNR, difference images.
     Compare(compare_cmd::CompareArgs),
-    /// Bake the PVS database (map F so far) with GPU ID buffers or rays.
+    /// Bake the PVS database (map F with incident beams, map G) with GPU ID buffers or rays.
     Bake(bake_cmd::BakeArgs),
     /// Print a PVS database's parameters and per-cell statistics.
     Inspect(bake_cmd::InspectArgs),
