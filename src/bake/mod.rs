@@ -8,6 +8,7 @@ pub mod direct;
 pub mod id_source;
 pub mod mirrors;
 pub mod params;
+pub mod quadtree;
 pub mod reflected;
 pub mod run;
 
