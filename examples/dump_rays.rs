@@ -64,7 +64,7 @@ fn main() {
     pool.install(|| {
         for _ in 0..12 {
             let t0 = Instant::now();
-            hits = mirrorvis::tracer::closest_hits(&world, &rays).iter().filter(|h| h.is_some()).count();
+            hits = rays.iter().filter(|r| world.bvh.closest_hit(r.origin, r.dir, 0.0, f32::INFINITY, mirrorvis::scene::NO_MIRROR).is_some()).count();
             best = best.min(t0.elapsed().as_secs_f64());
         }
     });

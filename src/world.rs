@@ -2,7 +2,7 @@
 //! per-vertex diffuse component. What the tracer reads and what the GPU pipeline uploads.
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use glam::Vec3;
 use serde::Serialize;
@@ -96,11 +96,7 @@ impl World {
     /// Diffuse radiance at a hit, interpolated with its barycentrics (the same values the
     /// rasteriser interpolates perspective-correctly).
     #[inline]
-    pub fn diffuse_at(&self, hit: &crate::bvh::Hit) -> Vec3 {
-        self.mesh.interpolate(&self.scene, hit.polygon, hit.fan, hit.bary, &self.vertex_diffuse)
-    }
-
-    pub fn prepare_time(&self) -> Duration {
-        Duration::from_secs_f64(self.prepare.mesh_seconds + self.prepare.bvh_seconds + self.prepare.diffuse_seconds)
+    pub fn diffuse_at(&self, hit: &crate::bvh::Hit, point: Vec3) -> Vec3 {
+        self.mesh.interpolate(&self.scene, hit.polygon, hit.fan, self.bvh.barycentrics(hit, point), &self.vertex_diffuse)
     }
 }

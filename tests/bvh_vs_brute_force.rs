@@ -94,10 +94,11 @@ fn barycentrics_reconstruct_the_hit_point() {
         if let Some(h) = w.bvh.closest_hit(o, d, 0.0, f32::INFINITY, NO_MIRROR) {
             let pts: Vec<Vec3> = w.scene.polygon_points(h.polygon).collect();
             let (a, b, c) = (pts[0], pts[h.fan as usize + 1], pts[h.fan as usize + 2]);
-            let p = a * (1.0 - h.bary.x - h.bary.y) + b * h.bary.x + c * h.bary.y;
+            let bary = w.bvh.barycentrics(&h, o + d * h.t);
+            let p = a * (1.0 - bary.x - bary.y) + b * bary.x + c * bary.y;
             assert!((p - (o + d * h.t)).length() < 1e-3, "{p} vs {}", o + d * h.t);
             // The shading-mesh lookup lands on the same point.
-            let q = w.mesh.interpolate(&w.scene, h.polygon, h.fan, h.bary, &w.mesh.positions);
+            let q = w.mesh.interpolate(&w.scene, h.polygon, h.fan, bary, &w.mesh.positions);
             assert!((q - p).length() < 1e-3, "{q} vs {p}");
             checked += 1;
         }

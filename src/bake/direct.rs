@@ -122,7 +122,6 @@ pub fn bake_cell(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayout
                 idle[f] = if grew { 0 } else { idle[f] + 1 };
                 pvs.renders += 1;
             }
-            let _ = k;
             pvs.samples += 1;
         }
     }

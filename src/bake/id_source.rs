@@ -79,10 +79,8 @@ pub struct GpuIdSource {
     /// Triangle chunks (first vertex, vertex count, bounds), spatially sorted, for culling
     /// each face's frustum.
     chunks: Vec<(u32, u32, crate::geometry::Aabb)>,
-    targets: Vec<(wgpu::Texture, wgpu::Texture)>,
-    size: (u32, u32),
-    /// Triangles submitted so far (after culling).
-    pub triangles_drawn: u64,
+    /// The atlas (ids, depth), reused while the batch shape stays the same.
+    target: Option<(wgpu::Texture, wgpu::Texture)>,
     /// Mirror index + 1 whose polygons are discarded (0: none).
     skip: u32,
 }
@@ -216,19 +214,16 @@ impl GpuIdSource {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("bake ID pipeline on '{}': {e}", ctx.report.name)));
         }
-        Ok(GpuIdSource { ctx, pipeline, layout, vertices, mirror_table, chunks, targets: Vec::new(), size: (0, 0), triangles_drawn: 0, skip: 0 })
+        Ok(GpuIdSource { ctx, pipeline, layout, vertices, mirror_table, chunks, target: None, skip: 0 })
     }
 
-    fn ensure_targets(&mut self, size: (u32, u32), n: usize) {
-        if self.size != size {
-            self.targets.clear();
-            self.size = size;
+    fn ensure_target(&mut self, size: (u32, u32)) {
+        if self.target.as_ref().is_some_and(|(t, _)| (t.width(), t.height()) == size) {
+            return;
         }
         let d = &self.ctx.device;
-        while self.targets.len() < n {
-            let mk = |format, usage| crate::gpu::frame::texture(d, "bake target", size, format, usage);
-            self.targets.push((mk(wgpu::TextureFormat::R32Uint, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC), mk(wgpu::TextureFormat::Depth32Float, wgpu::TextureUsages::RENDER_ATTACHMENT)));
-        }
+        let mk = |format, usage| crate::gpu::frame::texture(d, "bake atlas", size, format, usage);
+        self.target = Some((mk(wgpu::TextureFormat::R32Uint, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC), mk(wgpu::TextureFormat::Depth32Float, wgpu::TextureUsages::RENDER_ATTACHMENT)));
     }
 }
 
@@ -253,7 +248,7 @@ impl IdSource for GpuIdSource {
             let cols = (batch.len() as f64).sqrt().ceil() as u32;
             let rows = (batch.len() as u32).div_ceil(cols);
             let atlas = (cols * w, rows * h);
-            self.ensure_targets(atlas, 1);
+            self.ensure_target(atlas);
             let device = &self.ctx.device;
             let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
             let mut uniforms = vec![0u8; 256 * batch.len()];
@@ -276,7 +271,7 @@ impl IdSource for GpuIdSource {
             let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
             let readback = device.create_buffer(&wgpu::BufferDescriptor { label: Some("bake readback"), size: (padded * atlas.1) as u64, usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ, mapped_at_creation: false });
             let mut enc = device.create_command_encoder(&Default::default());
-            let (color, depth) = &self.targets[0];
+            let (color, depth) = self.target.as_ref().expect("ensured above");
             {
                 let cv = color.create_view(&Default::default());
                 let dv = depth.create_view(&Default::default());
@@ -301,7 +296,6 @@ impl IdSource for GpuIdSource {
                         if crate::gpu::upload::box_outside(&planes, bounds) {
                             continue;
                         }
-                        self.triangles_drawn += (count / 3) as u64;
                         run = match run {
                             Some((s0, c0)) if s0 + c0 == first => Some((s0, c0 + count)),
                             Some((s0, c0)) => {

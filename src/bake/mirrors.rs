@@ -4,7 +4,7 @@
 //! n_p × n_p patches. An incident beam (q, p') is the mirror cell a viewer ray hits and the
 //! front patch its line leaves the half-box through.
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::scene::{Mirror, Scene};
@@ -143,11 +143,6 @@ impl MirrorLayout {
         };
         crate::geometry::Rect3::new(origin + du * fa + dv * fb, du / g as f32, dv / g as f32)
     }
-}
-
-/// Parameters (s, t) ∈ [0, 1]² of a point on the mirror rectangle.
-pub fn mirror_param(mirror: &Mirror, p: Vec3) -> Vec2 {
-    mirror.rect.param_of(p)
 }
 
 #[cfg(test)]

@@ -29,6 +29,7 @@ pub struct BakeReport {
     pub seconds_per_cell: f64,
     /// What the scene did not need (and was therefore not computed).
     pub skipped: Vec<String>,
+    /// Size of the encoded file; set by whoever encodes it ([`PvsDatabase::encode`] once).
     pub database_bytes: usize,
     pub distinct_polygons_in_pvs: u64,
     /// Distinct incident beams recorded over all cells.
@@ -112,7 +113,7 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         renders_per_second: (renders + mirror_renders) as f64 / (direct_seconds + mirror_seconds).max(1e-9),
         seconds_per_cell: direct_seconds / grid.cell_count() as f64,
         skipped,
-        database_bytes: db.encode().len(),
+        database_bytes: 0,
         distinct_polygons_in_pvs: union.iter().filter(|&id| id < layout.base_id).count() as u64,
         incident_beams: beams.len(),
         mirrors_seen: scene.mirrors.iter().zip(&seen).filter(|(_, s)| **s).map(|(m, _)| m.name.clone()).collect(),

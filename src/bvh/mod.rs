@@ -49,16 +49,16 @@ pub struct Hit {
     pub polygon: PolygonId,
     /// Which fan triangle of the polygon: (p0, p_{fan+1}, p_{fan+2}).
     pub fan: u32,
-    /// Barycentrics (b1, b2) of the hit: point = (1 − b1 − b2)·v0 + b1·v1 + b2·v2.
-    pub bary: Vec2,
+    /// BVH primitive slot, for [`SceneBvh::barycentrics`] (computed only where shading needs
+    /// it, not on every id-only query of the bake and the region sampler).
+    slot: u32,
 }
 
 pub struct SceneBvh {
     kind: BvhKind,
     tree: Tree,
-    /// Triangles in BVH primitive order (so leaves index them directly).
-    tris: Vec<Triangle>,
-    /// The same, with edges and normal precomputed for intersection.
+    /// Triangles in BVH primitive order (so leaves index them directly), with edges and normal
+    /// precomputed for intersection.
     pre: Vec<PreTriangle>,
     /// BVH primitive slot → index into `Scene::triangles`.
     slot_triangle: Vec<u32>,
@@ -91,8 +91,8 @@ impl SceneBvh {
         let p = |v: u32| Vec3A::from(scene.positions[v as usize]);
         let tris: Vec<Triangle> = scene_tris.iter().map(|([a, b, c], _)| Triangle { v0: p(*a), v1: p(*b), v2: p(*c) }).collect();
         let mut core = Duration::default();
-        // The highest-quality preset: 2.6× faster traversal than `medium_build` on paper-hall
-        // for a build that stays well under a second on these scenes (benches/README.md).
+        // The highest-quality preset: much faster traversal than `medium_build` on paper-hall
+        // for a build that stays well under a second here (benches/README.md says how measured).
         let params = BvhBuildParams::very_slow_build();
         let (tree, indices) = match kind {
             BvhKind::Bvh2 => {
@@ -106,12 +106,11 @@ impl SceneBvh {
                 (Tree::Cwbvh(b), idx)
             }
         };
-        let ordered: Vec<Triangle> = indices.iter().map(|&i| tris[i as usize]).collect();
+        let pre = indices.iter().map(|&i| PreTriangle::new(&tris[i as usize])).collect();
         let slot_polygon: Vec<u32> = indices.iter().map(|&i| scene_tris[i as usize].1 .0).collect();
         let slot_fan = indices.iter().map(|&i| fan_of[i as usize]).collect();
         let slot_mirror = slot_polygon.iter().map(|&p| scene.polygon_mirror[(p - 1) as usize]).collect();
-        let pre = ordered.iter().map(PreTriangle::new).collect();
-        SceneBvh { kind, tree, tris: ordered, pre, slot_triangle: indices, slot_fan, slot_polygon, slot_mirror, build_time: start.elapsed() }
+        SceneBvh { kind, tree, pre, slot_triangle: indices, slot_fan, slot_polygon, slot_mirror, build_time: start.elapsed() }
     }
 
     pub fn kind(&self) -> BvhKind {
@@ -119,7 +118,7 @@ impl SceneBvh {
     }
 
     pub fn triangle_count(&self) -> usize {
-        self.tris.len()
+        self.pre.len()
     }
 
     /// Closest hit along `origin + t·dir` for t ∈ [tmin, tmax], ignoring the polygons of mirror
@@ -137,11 +136,7 @@ impl SceneBvh {
         if !found {
             return None;
         }
-        let slot = hit.primitive_id as usize;
-        let t = hit.t - shift;
-        let tri = &self.tris[slot];
-        let p = Vec3A::from(origin) + Vec3A::from(dir) * t;
-        Some(Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), fan: self.slot_fan[slot], bary: barycentrics(tri, p) })
+        Some(self.hit(hit.primitive_id as usize, hit.t - shift))
     }
 
     /// Is anything other than polygon `skip` hit for t ∈ [tmin, tmax]?
@@ -184,21 +179,40 @@ impl SceneBvh {
     pub fn closest_hit_brute_force(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32, skip_mirror: u32) -> Option<Hit> {
         let ray = Ray::new(origin.into(), dir.into(), tmin, tmax);
         let mut best: Option<(f32, usize)> = None;
-        for slot in 0..self.tris.len() {
+        for slot in 0..self.pre.len() {
             let t = self.intersect(&ray, slot, skip_mirror);
             if t.is_finite() && best.is_none_or(|(bt, _)| t < bt) {
                 best = Some((t, slot));
             }
         }
-        best.map(|(t, slot)| {
-            let p = Vec3A::from(origin) + Vec3A::from(dir) * t;
-            Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), fan: self.slot_fan[slot], bary: barycentrics(&self.tris[slot], p) }
-        })
+        best.map(|(t, slot)| self.hit(slot, t))
+    }
+
+    fn hit(&self, slot: usize, t: f32) -> Hit {
+        Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), fan: self.slot_fan[slot], slot: slot as u32 }
+    }
+
+    /// Barycentrics (b1, b2) of `point` (on the hit's triangle) within the hit's fan triangle
+    /// (p0, p_{fan+1}, p_{fan+2}): point = (1 − b1 − b2)·p0 + b1·p_{fan+1} + b2·p_{fan+2}.
+    /// Signed sub-triangle areas over the whole: stable for slivers.
+    pub fn barycentrics(&self, hit: &Hit, point: Vec3) -> Vec2 {
+        let tri = &self.pre[hit.slot as usize];
+        // PreTriangle keeps e1 = v0 − v1 and e2 = v2 − v0; here the edges from v0.
+        let (ea, eb) = (-tri.e1, tri.e2);
+        let n = -tri.n;
+        let nn = n.length_squared();
+        if nn < f32::MIN_POSITIVE {
+            return Vec2::ZERO;
+        }
+        let d = Vec3A::from(point) - tri.v0;
+        let b1 = d.cross(eb).dot(n) / nn;
+        let b2 = ea.cross(d).dot(n) / nn;
+        Vec2::new(b1, b2).clamp(Vec2::ZERO, Vec2::ONE)
     }
 }
 
-/// Barycentric slack of [`intersect_triangle`]: edges are widened by this share of the triangle
-/// so that a ray through an edge shared by two triangles hits at least one of them (plain
+/// Barycentric slack of the triangle test: edges are widened by this share of the triangle so
+/// that a ray through an edge shared by two triangles hits at least one of them (plain
 /// Möller–Trumbore can miss both through rounding: a "leak").
 pub const EDGE_SLACK: f32 = 1e-6;
 
@@ -219,7 +233,7 @@ impl PreTriangle {
         PreTriangle { v0: t.v0, e1, e2, n: e1.cross(e2) }
     }
 
-    /// Same arithmetic as [`intersect_triangle`].
+    /// Möller–Trumbore with edges widened by [`EDGE_SLACK`]; t in [tmin, tmax] or infinity.
     #[inline(always)]
     fn intersect(&self, ray: &Ray) -> f32 {
         let c = self.v0 - ray.origin;
@@ -240,46 +254,4 @@ impl PreTriangle {
         }
         f32::INFINITY
     }
-}
-
-/// Möller–Trumbore with slightly widened edges (watertight in practice, see [`EDGE_SLACK`]);
-/// returns t in [ray.tmin, ray.tmax] or infinity.
-#[inline(always)]
-pub fn intersect_triangle(tri: &Triangle, ray: &Ray) -> f32 {
-    let e1 = tri.v0 - tri.v1;
-    let e2 = tri.v2 - tri.v0;
-    let n = e1.cross(e2);
-    let c = tri.v0 - ray.origin;
-    let r = ray.direction.cross(c);
-    let det = n.dot(ray.direction);
-    if det == 0.0 {
-        return f32::INFINITY;
-    }
-    let inv_det = 1.0 / det;
-    let u = r.dot(e2) * inv_det;
-    let v = r.dot(e1) * inv_det;
-    let w = 1.0 - u - v;
-    if u >= -EDGE_SLACK && v >= -EDGE_SLACK && w >= -EDGE_SLACK {
-        let t = n.dot(c) * inv_det;
-        if t >= ray.tmin && t <= ray.tmax {
-            return t;
-        }
-    }
-    f32::INFINITY
-}
-
-/// Barycentrics (b1, b2) of point `p` (assumed on the triangle's plane).
-fn barycentrics(tri: &Triangle, p: Vec3A) -> Vec2 {
-    let e1 = tri.v1 - tri.v0;
-    let e2 = tri.v2 - tri.v0;
-    let d = p - tri.v0;
-    let n = e1.cross(e2);
-    let nn = n.length_squared();
-    if nn < f32::MIN_POSITIVE {
-        return Vec2::ZERO;
-    }
-    // Signed sub-triangle areas over the whole (stable for slivers, unlike the normal equations).
-    let b1 = d.cross(e2).dot(n) / nn;
-    let b2 = e1.cross(d).dot(n) / nn;
-    Vec2::new(b1, b2).clamp(Vec2::ZERO, Vec2::ONE)
 }

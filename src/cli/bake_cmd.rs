@@ -88,8 +88,10 @@ pub fn run(a: BakeArgs) -> Result<()> {
             &mut ray
         }
     };
-    let (db, report) = bake(&world, &params, source, true)?;
-    db.write(&a.out)?;
+    let (db, mut report) = bake(&world, &params, source, true)?;
+    let bytes = db.encode();
+    report.database_bytes = bytes.len();
+    crate::util::write_atomic(&a.out, &bytes)?;
     let mut sidecar = a.out.clone().into_os_string();
     sidecar.push(".json");
     write_json(std::path::Path::new(&sidecar), &report)?;
@@ -111,7 +113,6 @@ pub fn run(a: BakeArgs) -> Result<()> {
     for s in &report.skipped {
         eprintln!("skipped: {s}");
     }
-    let _ = PvsDatabase::decode(&db.encode(), &a.out)?;
     Ok(())
 }
 

@@ -116,11 +116,6 @@ impl ShadingMesh {
             }
         }
     }
-
-    pub fn triangle_points(&self, t: usize) -> [Vec3; 3] {
-        let [a, b, c] = self.triangles[t];
-        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
-    }
 }
 
 fn splits(len: f32, max_edge: f32) -> u32 {

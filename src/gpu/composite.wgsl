@@ -1,10 +1,7 @@
 // Composite: L = (1 - k_r)·D + k_r·L_reflected down the layers (CONVENTIONS.md), the same
 // loop as the tracer's trace_path.
 
-const MAX_LAYERS: u32 = 5u;
-const MAX_MIRRORS: u32 = 64u;
-const MAX_PATHS: u32 = 512u;
-
+// Sizes match gpu/frame.rs: MAX_LAYERS = 5 layer bindings, 64 mirrors, 512 mirror paths.
 struct Composite {
     background: vec4<f32>,
     // x: max depth, y: mirror count, z: path count.

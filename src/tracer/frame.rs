@@ -49,7 +49,8 @@ pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32,
             break;
         };
         layers[depth as usize] = hit.polygon.0;
-        let diffuse = world.diffuse_at(&hit);
+        let point = origin + dir * hit.t;
+        let diffuse = world.diffuse_at(&hit, point);
         match scene.mirror_of(hit.polygon) {
             // Only the front (normal) side reflects; the back of a mirror is plain diffuse.
             Some(m) if dir.dot(scene.mirrors[m].plane.normal) < 0.0 => {
@@ -63,7 +64,7 @@ pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32,
                 }
                 // Robust bounce: restart on the hit point with t ≥ 0, excluding the whole
                 // (planar) mirror, so rounding can neither re-hit it nor skip what touches it.
-                origin += dir * hit.t;
+                origin = point;
                 dir = mirror.plane.reflect_dir(dir);
                 skip = m as u32;
                 tmin = beyond_mirror_tmin(world, &mirror.plane, origin, dir);
@@ -167,10 +168,4 @@ fn trace_tile(job: &TileJob) -> TileResult {
         }
     }
     (color, ids, rays)
-}
-
-/// Closest hits of many rays on the calling thread (what `examples/dump_rays.rs` times against
-/// Embree).
-pub fn closest_hits(world: &World, rays: &[crate::geometry::Ray]) -> Vec<Option<crate::bvh::Hit>> {
-    rays.iter().map(|r| world.bvh.closest_hit(r.origin, r.dir, 0.0, f32::INFINITY, NO_MIRROR)).collect()
 }

@@ -6,5 +6,5 @@
 pub mod frame;
 pub mod region;
 
-pub use frame::{closest_hits, trace_frame, trace_path, Frame, TraceStats};
+pub use frame::{trace_frame, trace_path, Frame, TraceStats};
 pub use region::{visible_from_region, Region, RegionQuery, RegionVisibility};
