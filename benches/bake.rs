@@ -31,7 +31,7 @@ fn bake(c: &mut Criterion) {
     g.bench_function("paper-hall/face_renders/ray/80x80", |bch| bch.iter(|| ray.render_batch(&frusta).unwrap()));
     let fast = BakeParams::preset(Preset::Fast, b.cells, b.face_grid, b.mirror_grid, b.patch_grid);
     g.throughput(Throughput::Elements(1));
-    g.bench_function("paper-hall/cell_F/ray/fast", |bch| bch.iter(|| bake_cell(&mut ray, &world.scene, &layout, &grid, cell, &fast).unwrap()));
+    g.bench_function("paper-hall/cell_F/ray/fast", |bch| bch.iter(|| bake_cell(&mut ray, &world, &layout, &grid, cell, &fast).unwrap()));
     g.bench_function("paper-hall/mirror_G/ray/fast/wall", |bch| bch.iter(|| bake_mirror(&mut ray, &world.scene, &layout, 1, &fast).unwrap()));
     g.finish();
 }

@@ -108,7 +108,8 @@ fn render_and_compare_end_to_end() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("stats.json")).unwrap()).unwrap();
     assert!(stats["adapter"]["name"].as_str().unwrap().len() > 1);
-    assert!(stats["raster"]["triangles_reflected"].as_u64().unwrap() > 0);
+    assert!(stats["frame"]["raster"]["triangles_reflected"].as_u64().unwrap() > 0);
+    assert!(stats["frame"]["polygons_reflected"].as_u64().unwrap() > 0);
     let json = dir.path().join("c.json");
     let out = mirrorvis().arg("compare").arg(&t).arg(&r).arg("--json").arg(&json).arg("--diff").arg(&d).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -151,4 +152,40 @@ fn bake_and_inspect_and_reject_a_corrupted_or_stale_database() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("bd.pvs") && (err.contains("checksum") || err.contains("FMAP")), "{err}");
     assert!(!err.contains("panicked"));
+}
+
+#[test]
+fn bake_then_overlay_render_walk_and_table1() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = common::manifest("two-mirrors");
+    let db = dir.path().join("two.pvs");
+    let ok = |out: std::process::Output| assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(mirrorvis().args(["bake", "--preset", "fast", "--source", "ray", "--out"]).arg(&db).arg(&m).output().unwrap());
+    // Overlay without a database: a clear error, not a panic.
+    let out = mirrorvis().args(["render", "--view", "oblique", "--size", "64x48", "--mode", "overlay", "--out"]).arg(dir.path().join("x")).arg(&m).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--pvs"));
+    let r = dir.path().join("overlay");
+    ok(mirrorvis().args(["render", "--view", "oblique", "--size", "64x48", "--depth", "1", "--mode", "overlay", "--pvs"]).arg(&db).arg("--out").arg(&r).arg(&m).output().unwrap());
+    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["frame"]["mode"], "overlay");
+    assert!(stats["frame"]["pvs"]["polygons_direct"].as_u64().unwrap() > 0);
+    let w = dir.path().join("walk");
+    ok(mirrorvis().args(["walk", "--path", "down", "--size", "64x48", "--pvs"]).arg(&db).arg("--out").arg(&w).arg(&m).output().unwrap());
+    for f in ["frames/frame_0000.png", "frames/frame_0005.png", "stats.csv", "stats.json", "contact.png"] {
+        assert!(w.join(f).is_file(), "{f}");
+    }
+    let csv = std::fs::read_to_string(w.join("stats.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
+    let out = mirrorvis().args(["walk", "--path", "nowhere", "--pvs"]).arg(&db).arg("--out").arg(&w).arg(&m).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("paths: down"));
+    let t = dir.path().join("t1");
+    ok(mirrorvis().args(["table1", "--size", "64x48", "--repeats", "1", "--pvs"]).arg(&db).arg("--out").arg(&t).arg(&m).output().unwrap());
+    let t1: serde_json::Value = serde_json::from_slice(&std::fs::read(t.join("table1.json")).unwrap()).unwrap();
+    assert_eq!(t1["rows"].as_array().unwrap().len(), 2);
+    assert!(t1["rows"][0]["brute"]["polygons_drawn"].as_u64().unwrap() >= t1["rows"][0]["overlay"]["polygons_drawn"].as_u64().unwrap());
+    // A stale database (another scene's) is refused by name.
+    let out = mirrorvis().args(["table1", "--pvs"]).arg(&db).arg(common::manifest("mirror-45")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("two.pvs"), "{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -260,7 +260,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn db(sets: Vec<Vec<u32>>, cells: u32) -> PvsDatabase {
-        let params = BakeParams { cells: [cells, 1, 1], face_grid: 1, face_res: 4, min_samples: 1, max_samples: 2, stop_after: 1, box_scale: 3.0, mirror_grid: 10, patch_grid: 5, seed: 9 };
+        let params = BakeParams { cells: [cells, 1, 1], face_grid: 1, face_res: 4, min_samples: 1, max_samples: 2, stop_after: 1, stop_growth: 0.0, box_scale: 3.0, mirror_grid: 10, patch_grid: 5, seed: 9 };
         let header = DatabaseHeader { scene: "t".into(), scene_hash: "abc".into(), params, region: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE), source: "ray".into(), renders: 12 };
         let cells = (0..cells as usize)
             .map(|c| {

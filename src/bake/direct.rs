@@ -9,10 +9,12 @@ use super::cells::{CellGrid, FACES};
 use super::id_source::IdSource;
 use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
-use crate::scene::Scene;
 use crate::error::Result;
 use crate::geometry::OffAxisFrustum;
 use crate::util::Rng;
+use crate::tracer::inside_solid;
+use crate::world::World;
+use super::convergence::Convergence;
 
 /// The baked sets of one view cell.
 #[derive(Clone, Debug, PartialEq)]
@@ -67,29 +69,76 @@ pub fn eye_point(bounds: &crate::geometry::Aabb, k: u32, shift: Vec3) -> Vec3 {
     bounds.min + size * (u * 0.998 + 0.001)
 }
 
-/// Bakes F for one cell with `source`; eye points are drawn in batches.
-pub fn bake_cell(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayout, grid: &CellGrid, cell: usize, params: &BakeParams) -> Result<CellPvs> {
+/// Candidate eye points tried per eye point before the cell's free space counts as too small
+/// to find (eye points inside solid geometry are not sampled).
+const EYE_TRIES: u32 = 16;
+
+/// The per-cell seeded shift of the eye-point sequence.
+fn eye_shift(params: &BakeParams, cell: usize) -> Vec3 {
+    let mut rng = Rng::for_stream(params.seed, cell as u64);
+    Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32())
+}
+
+/// Does the cell have free space? Probes its centre and the first [`EYE_TRIES`] eye points;
+/// `true` wherever the free-space test cannot answer (two-sided scenes).
+pub fn cell_has_free_space(world: &World, grid: &CellGrid, cell: usize, params: &BakeParams) -> bool {
+    let bounds = grid.cell_bounds(cell);
+    let shift = eye_shift(params, cell);
+    !inside_solid(world, bounds.center()) || (0..EYE_TRIES).any(|k| !inside_solid(world, eye_point(&bounds, k, shift)))
+}
+
+/// F of one cell and what sampling it skipped.
+#[derive(Clone, Debug)]
+pub struct CellBake {
+    pub pvs: CellPvs,
+    /// Eye points not sampled because they were inside solid geometry.
+    pub rejected_eyes: u32,
+}
+
+/// Bakes F for one cell with `source`; eye points are drawn in batches, those inside solid
+/// geometry replaced by the next point of the sequence.
+pub fn bake_cell(source: &mut dyn IdSource, world: &World, layout: &MirrorLayout, grid: &CellGrid, cell: usize, params: &BakeParams) -> Result<CellBake> {
+    let scene = &world.scene;
     let near = scene.near;
     let g = params.face_grid;
     let s = params.face_res / g;
     let bounds = grid.cell_bounds(cell);
     let vbox = grid.view_box(cell, params.box_scale);
-    let mut rng = Rng::for_stream(params.seed, cell as u64);
-    let shift = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+    let shift = eye_shift(params, cell);
     let beams_wanted = !scene.mirrors.is_empty();
     let mut pvs = CellPvs { samples: 0, renders: 0, patches: vec![RoaringBitmap::new(); params.patches_per_cell()], beams: vec![RoaringBitmap::new(); if beams_wanted { params.patches_per_cell() } else { 0 }] };
-    // Per face: consecutive eye points that added nothing.
-    let mut idle = [0u32; 6];
+    let mut faces: Vec<Convergence> = (0..6).map(|_| Convergence::new(params)).collect();
     let per_batch = (super::id_source::GPU_BATCH / 6).max(1) as u32;
-    while pvs.samples < params.max_samples {
-        let active: Vec<usize> = (0..6).filter(|&f| pvs.samples < params.min_samples || idle[f] < params.stop_after).collect();
+    let (mut candidate, mut rejected) = (0u32, 0u32);
+    'sampling: while pvs.samples < params.max_samples {
+        let active: Vec<usize> = (0..6).filter(|&f| pvs.samples < params.min_samples || !faces[f].converged()).collect();
         if active.is_empty() {
             break;
         }
         let n = per_batch.min(params.max_samples - pvs.samples);
+        let mut eyes = Vec::with_capacity(n as usize);
+        while eyes.len() < n as usize {
+            let mut tries = 0;
+            let eye = loop {
+                let e = eye_point(&bounds, candidate, shift);
+                candidate += 1;
+                if !inside_solid(world, e) {
+                    break Some(e);
+                }
+                rejected += 1;
+                tries += 1;
+                if tries >= EYE_TRIES {
+                    break None;
+                }
+            };
+            match eye {
+                Some(e) => eyes.push(e),
+                None if eyes.is_empty() => break 'sampling,
+                None => break,
+            }
+        }
         let mut frusta = Vec::new();
-        for k in 0..n {
-            let eye = eye_point(&bounds, pvs.samples + k, shift);
+        for &eye in &eyes {
             for &f in &active {
                 let rect = FACES[f].rect(&vbox);
                 let mut fr = OffAxisFrustum { eye, rect, width: params.face_res, height: params.face_res, near: 0.0 };
@@ -100,30 +149,30 @@ pub fn bake_cell(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayout
         let images = source.render_batch(&frusta)?;
         for (k, chunk) in images.chunks(active.len()).enumerate() {
             for ((img, &f), frustum) in chunk.iter().zip(&active).zip(&frusta[k * active.len()..]) {
-                let mut grew = false;
+                let mut added = 0u32;
                 for (p, &id) in img.iter().enumerate() {
                     if id == 0 {
                         continue;
                     }
                     let (x, y) = (p as u32 % params.face_res, p as u32 / params.face_res);
                     let patch = f * (g * g) as usize + ((y / s) * g + x / s) as usize;
-                    grew |= pvs.patches[patch].insert(id);
+                    added += pvs.patches[patch].insert(id) as u32;
                     // A mirror cell: the incident beam (cell, front patch of the pixel's line).
                     if let Some(c) = layout.decode(id) {
                         let mirror = &scene.mirrors[c.mirror as usize];
                         let ray = frustum.pixel_ray(x, y);
                         if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
                             if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
-                                grew |= pvs.beams[patch].insert(layout.beam_code(c, front));
+                                added += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
                             }
                         }
                     }
                 }
-                idle[f] = if grew { 0 } else { idle[f] + 1 };
+                faces[f].record(added);
                 pvs.renders += 1;
             }
             pvs.samples += 1;
         }
     }
-    Ok(pvs)
+    Ok(CellBake { pvs, rejected_eyes: rejected })
 }

@@ -13,8 +13,14 @@ pub struct BakeParams {
     pub face_res: u32,
     pub min_samples: u32,
     pub max_samples: u32,
-    /// A face stops being sampled after this many consecutive eye points added nothing.
+    /// A face stops being sampled once its last `stop_after` eye points together added at most
+    /// `stop_growth` × its entries (0: added nothing, the strict rule).
     pub stop_after: u32,
+    /// The relative growth below which a face counts as converged. The strict rule (0) never
+    /// holds where sub-pixel polygons flicker in and out of the ID buffer (paper-hall: every
+    /// cell ran to the maximum), so the presets allow a small growth.
+    #[serde(default)]
+    pub stop_growth: f32,
     /// View box = cell scaled by this (ALGORITHM.md §2, k ≥ 1).
     pub box_scale: f32,
     /// Mirror cells per mirror side (n_q) and half-box patches per face side (n_p).
@@ -36,12 +42,18 @@ pub enum Preset {
 
 impl BakeParams {
     pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
-        let (px, min, max, k) = match preset {
-            Preset::Paper => (8, 8, 64, 4),
-            Preset::Fast => (4, 4, 16, 2),
-            Preset::Dense => (16, 16, 256, 8),
+        let (px, min, max, k, growth) = match preset {
+            Preset::Paper => (8, 8, 64, 4, 0.002),
+            Preset::Fast => (4, 4, 16, 2, 0.01),
+            Preset::Dense => (16, 16, 256, 8, 0.0005),
         };
-        BakeParams { cells, face_grid, face_res: face_grid * px, min_samples: min, max_samples: max, stop_after: k, box_scale: 3.0, mirror_grid, patch_grid, seed: 1 }
+        BakeParams { cells, face_grid, face_res: face_grid * px, min_samples: min, max_samples: max, stop_after: k, stop_growth: growth, box_scale: 3.0, mirror_grid, patch_grid, seed: 1 }
+    }
+
+    /// The preset at the densities the scene's manifest asks for (`[bake]`).
+    pub fn for_scene(preset: Preset, scene: &crate::scene::Scene) -> BakeParams {
+        let b = &scene.bake;
+        BakeParams::preset(preset, b.cells, b.face_grid, b.mirror_grid, b.patch_grid)
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -54,6 +66,9 @@ impl BakeParams {
         }
         if self.min_samples == 0 || self.min_samples > self.max_samples {
             return bad(format!("--min-samples {} must be in 1..=--max-samples {}", self.min_samples, self.max_samples));
+        }
+        if !(self.stop_growth >= 0.0 && self.stop_growth < 1.0) {
+            return bad(format!("--stop-growth {} must be in [0, 1)", self.stop_growth));
         }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
             return bad(format!("box scale {} must be at least 1", self.box_scale));

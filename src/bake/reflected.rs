@@ -55,9 +55,9 @@ pub fn bake_mirror(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayo
         let rect = layout.back_patch_rect(mirror, p);
         let mut rng = Rng::for_stream(params.seed ^ 0x6d69_7272_6f72, (m as u64) << 32 | p as u64);
         let shift = Vec2::new(rng.next_f32(), rng.next_f32());
-        let mut idle = 0;
+        let mut conv = super::convergence::Convergence::new(params);
         let mut k = 0;
-        while k < params.max_samples && (k < params.min_samples || idle < params.stop_after) {
+        while k < params.max_samples && (k < params.min_samples || !conv.converged()) {
             let n = batch.min(params.max_samples - k);
             let frusta: Vec<OffAxisFrustum> = (0..n)
                 .map(|i| {
@@ -70,7 +70,7 @@ pub fn bake_mirror(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayo
                 })
                 .collect();
             for img in source.render_batch(&frusta)? {
-                let mut grew = false;
+                let mut added = 0u32;
                 for (px, &id) in img.iter().enumerate() {
                     if id == 0 {
                         continue;
@@ -78,12 +78,12 @@ pub fn bake_mirror(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayo
                     let (x, y) = (px as u32 % res, px as u32 / res);
                     // Row 0 is the rectangle's far (t = 1) edge.
                     let (i, j) = (x / s, nq - 1 - y / s);
-                    grew |= out.sets[(p * layout.cells_per_mirror() + j * nq + i) as usize].insert(id);
+                    added += out.sets[(p * layout.cells_per_mirror() + j * nq + i) as usize].insert(id) as u32;
                 }
-                idle = if grew { 0 } else { idle + 1 };
+                conv.record(added);
                 k += 1;
                 out.samples[p as usize] += 1;
-                if k >= params.min_samples && idle >= params.stop_after {
+                if k >= params.min_samples && conv.converged() {
                     break;
                 }
             }

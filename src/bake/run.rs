@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::cells::CellGrid;
 use super::database::{DatabaseHeader, PvsDatabase};
-use super::direct::{bake_cell, CellPvs};
+use super::direct::{bake_cell, cell_has_free_space, CellPvs};
 use super::id_source::IdSource;
 use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
@@ -48,17 +48,24 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
     let start = Instant::now();
     let mut cells = Vec::with_capacity(grid.cell_count());
     let (mut samples, mut renders) = (0u64, 0u64);
-    let mut unwalkable = 0;
+    let (mut unwalkable, mut solid, mut rejected_eyes) = (0, 0, 0u64);
     for cell in 0..grid.cell_count() {
         // A skipped cell keeps zero samples and empty sets: the walkthrough falls back there.
         let centre = grid.cell_bounds(cell).center();
-        if scene.unwalkable.iter().any(|u| u.contains(centre)) {
-            unwalkable += 1;
+        let marked = scene.unwalkable.iter().any(|u| u.contains(centre));
+        if marked || !cell_has_free_space(world, &grid, cell, params) {
+            if marked {
+                unwalkable += 1;
+            } else {
+                solid += 1;
+            }
             cells.push(CellPvs::skipped(params, !scene.mirrors.is_empty()));
             bar.inc(1);
             continue;
         }
-        let pvs = bake_cell(source, scene, &layout, &grid, cell, params)?;
+        let baked = bake_cell(source, world, &layout, &grid, cell, params)?;
+        rejected_eyes += baked.rejected_eyes as u64;
+        let pvs = baked.pvs;
         samples += pvs.samples as u64;
         renders += pvs.renders as u64;
         cells.push(pvs);
@@ -70,6 +77,15 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
     let mut skipped: Vec<String> = Vec::new();
     if unwalkable > 0 {
         skipped.push(format!("{unwalkable} view cells marked unwalkable: not sampled"));
+    }
+    if solid > 0 {
+        skipped.push(format!("{solid} view cells with no free space (inside solid geometry): not sampled"));
+    }
+    if rejected_eyes > 0 {
+        skipped.push(format!("{rejected_eyes} eye points inside solid geometry: not sampled"));
+    }
+    if !crate::tracer::free_space_testable(world) {
+        skipped.push("free-space test not available (two-sided scene, winding not consistent): every eye point sampled".into());
     }
     if scene.mirrors.is_empty() {
         skipped.push("no mirrors: no incident beams and no map G".into());

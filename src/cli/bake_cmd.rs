@@ -2,19 +2,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::bake::{bake, BakeParams, GpuIdSource, IdSource, Preset, PvsDatabase, RayIdSource};
+use crate::bake::{bake, make_source, BakeParams, Preset, PvsDatabase, SourceChoice};
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use crate::output::write_json;
 use crate::world::{PrepareOptions, World};
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Source {
-    /// GPU ID buffers (wgpu).
-    Gpu,
-    /// One ray per pixel centre (the tracer's BVH).
-    Ray,
-}
 
 #[derive(Args, Debug)]
 pub struct BakeArgs {
@@ -43,8 +35,15 @@ pub struct BakeArgs {
     /// Eye points per cell (and per back patch) at most.
     #[arg(long)]
     pub max_samples: Option<u32>,
-    #[arg(long, value_enum, default_value_t = Source::Gpu)]
-    pub source: Source,
+    /// Consecutive eye points K over which convergence is judged (default: the preset's).
+    #[arg(long)]
+    pub stop_after: Option<u32>,
+    /// A face (or back patch) is converged once its last K eye points added at most this share
+    /// of its entries; 0 = added nothing (default: the preset's).
+    #[arg(long)]
+    pub stop_growth: Option<f32>,
+    #[arg(long, value_enum, default_value_t = SourceChoice::Gpu)]
+    pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -67,6 +66,12 @@ pub fn run(a: BakeArgs) -> Result<()> {
     if let Some(r) = a.face_res {
         params.face_res = r;
     }
+    if let Some(k) = a.stop_after {
+        params.stop_after = k;
+    }
+    if let Some(g) = a.stop_growth {
+        params.stop_growth = g;
+    }
     if let Some(m) = a.min_samples {
         params.min_samples = m;
     }
@@ -76,19 +81,8 @@ pub fn run(a: BakeArgs) -> Result<()> {
     params.seed = a.seed;
     params.validate()?;
     let layout = crate::bake::mirrors::MirrorLayout::new(&world.scene, params.mirror_grid, params.patch_grid);
-    let mut gpu;
-    let mut ray;
-    let source: &mut dyn IdSource = match a.source {
-        Source::Gpu => {
-            gpu = GpuIdSource::new(GpuContext::new()?, &world, layout)?;
-            &mut gpu
-        }
-        Source::Ray => {
-            ray = RayIdSource::new(&world, layout);
-            &mut ray
-        }
-    };
-    let (db, mut report) = bake(&world, &params, source, true)?;
+    let mut source = make_source(a.source, &world, layout, GpuContext::new)?;
+    let (db, mut report) = bake(&world, &params, source.as_mut(), true)?;
     let bytes = db.encode();
     report.database_bytes = bytes.len();
     crate::util::write_atomic(&a.out, &bytes)?;

@@ -4,9 +4,12 @@
 mod bake_cmd;
 mod camera_args;
 mod compare_cmd;
+mod demo_cmd;
 mod render_cmd;
 mod scene_cmd;
+mod table1_cmd;
 mod trace_cmd;
+mod walk_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -21,6 +24,9 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The main job: bake paper-hall (cached), overlay frames against the ray tracer, Table 1,
+    /// and a report in ./mirrorvis-out/.
+    Demo(demo_cmd::DemoArgs),
     /// Summarise a scene; optionally export it as OBJ in polygon-id order.
     Scene(scene_cmd::SceneArgs),
     /// Ray-trace a ground-truth frame (colour EXR + PNG, ID layers EXR, stats.json).
@@ -33,6 +39,10 @@ pub enum Command {
     Bake(bake_cmd::BakeArgs),
     /// Print a PVS database's parameters and per-cell statistics.
     Inspect(bake_cmd::InspectArgs),
+    /// Render a camera path (overlay, frustum or brute): frames, per-frame CSV/JSON, contact sheet.
+    Walk(walk_cmd::WalkArgs),
+    /// The paper's Table 1 for the scene's named views: overlay, frustum and brute side by side.
+    Table1(table1_cmd::Table1Args),
 }
 
 /// Runs the CLI and returns the process exit code.
@@ -46,12 +56,15 @@ pub fn main() -> i32 {
         }
     };
     let result = match cli.command {
+        Command::Demo(a) => demo_cmd::run(a),
         Command::Scene(a) => scene_cmd::run(a),
         Command::Trace(a) => trace_cmd::run(a),
         Command::Render(a) => render_cmd::run(a),
         Command::Compare(a) => compare_cmd::run(a),
         Command::Bake(a) => bake_cmd::run(a),
         Command::Inspect(a) => bake_cmd::inspect(a),
+        Command::Walk(a) => walk_cmd::run(a),
+        Command::Table1(a) => table1_cmd::run(a),
     };
     match result {
         Ok(()) => 0,

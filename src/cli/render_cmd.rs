@@ -5,7 +5,8 @@ use serde::Serialize;
 
 use super::CameraArgs;
 use crate::error::Result;
-use crate::gpu::{AdapterReport, GpuContext, RasterMode, RasterStats, Renderer};
+use crate::gpu::{AdapterReport, GpuContext, Renderer};
+use crate::walk::{FrameMode, FrameStats, PvsRuntime, WalkRenderer};
 use crate::output::{write_frame, write_json, FrameHeader};
 use crate::world::{PrepareOptions, World};
 
@@ -14,9 +15,13 @@ pub struct RenderArgs {
     pub manifest: PathBuf,
     #[command(flatten)]
     pub camera: CameraArgs,
-    /// brute: every mirror, no culling; frustum: the same with frustum culling.
-    #[arg(long, value_enum, default_value_t = RasterMode::Brute)]
-    pub mode: RasterMode,
+    /// brute: every mirror, no culling; frustum: the same with frustum culling; overlay: only
+    /// the baked PVS (needs --pvs).
+    #[arg(long, value_enum, default_value_t = FrameMode::Brute)]
+    pub mode: FrameMode,
+    /// The PVS database (`mirrorvis bake`) for --mode overlay.
+    #[arg(long)]
+    pub pvs: Option<PathBuf>,
     /// Maximum number of mirror bounces (at most 4).
     #[arg(long, default_value_t = 3)]
     pub depth: u32,
@@ -29,7 +34,7 @@ struct RenderReport<'a> {
     #[serde(flatten)]
     header: FrameHeader<'a>,
     adapter: &'a AdapterReport,
-    raster: &'a RasterStats,
+    frame: &'a FrameStats,
     scene_triangles: u32,
 }
 
@@ -37,29 +42,40 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let scene = crate::scene::load_scene(&a.manifest)?;
     let (camera, view) = a.camera.camera(&scene)?;
     let world = World::prepare(scene, &PrepareOptions::default())?;
+    let pvs = match (&a.pvs, a.mode) {
+        (Some(p), _) => Some(PvsRuntime::load(&world.scene, p)?),
+        (None, FrameMode::Overlay) => return Err(crate::Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into())),
+        (None, _) => None,
+    };
     let ctx = GpuContext::new()?;
-    let mut renderer = Renderer::new(ctx, &world)?;
+    let mut walk = WalkRenderer::new(&world, Renderer::new(ctx, &world)?, pvs);
     // A warm-up frame first, so that the reported times exclude pipeline compilation.
-    renderer.render(&camera, a.depth, a.mode)?;
-    let (frame, stats) = renderer.render(&camera, a.depth, a.mode)?;
+    walk.render(&camera, a.depth, a.mode)?;
+    let (frame, stats) = walk.render(&camera, a.depth, a.mode)?;
+    let renderer = &walk.renderer;
     write_frame(&a.out, &frame)?;
     let report = RenderReport {
         header: FrameHeader::new("mirrorvis render", &world.scene, &view, &camera),
         adapter: &renderer.ctx.report,
-        raster: &stats,
+        frame: &stats,
         scene_triangles: renderer.scene.triangle_count,
     };
     write_json(&a.out.join("stats.json"), &report)?;
     eprintln!(
-        "rendered {}x{} on {} ({}): {} direct + {} reflected triangles, {:.1} ms -> {}",
+        "rendered {}x{} {} on {} ({}): {} polygons direct + {} through mirrors, {} triangles, {:.1} ms -> {}",
         camera.width,
         camera.height,
+        stats.mode,
         renderer.ctx.report.name,
         renderer.ctx.report.backend,
-        stats.triangles_direct,
-        stats.triangles_reflected,
-        stats.wall_seconds * 1e3,
+        stats.polygons_direct,
+        stats.polygons_reflected,
+        stats.triangles_submitted,
+        stats.frame_seconds * 1e3,
         a.out.display()
     );
+    if let Some(f) = &stats.fallback {
+        eprintln!("fallback to frustum mode: {f}");
+    }
     Ok(())
 }

@@ -112,12 +112,16 @@ fn flip(a: &[u8], b: &[u8], w: u32, h: u32) -> (f64, f64, f64, Vec<u8>) {
     (pool.mean() as f64, pool.get_percentile(0.95, true) as f64, pool.get_percentile(0.99, true) as f64, heat)
 }
 
+/// The FLIP error heat map (magma colour map) of `test` against `reference`, as sRGB8.
+pub fn flip_heatmap(reference: &Frame, test: &Frame) -> Vec<u8> {
+    flip(&srgb8(reference), &srgb8(test), reference.width, reference.height).3
+}
+
 /// Writes `difference.png` (FLIP heat map) and `ids-difference-layer<k>.png` (black: equal,
 /// yellow: explained mismatch, red: unexplained) into `dir`.
 pub fn write_difference_images(reference: &Frame, test: &Frame, dir: &Path) -> Result<()> {
     let (w, h) = (reference.width, reference.height);
-    let (_, _, _, heat) = flip(&srgb8(reference), &srgb8(test), w, h);
-    write_png_rgb8(&dir.join("difference.png"), w, h, &heat)?;
+    write_png_rgb8(&dir.join("difference.png"), w, h, &flip_heatmap(reference, test))?;
     let n = (w * h) as usize;
     let zeros = vec![0u32; n];
     for k in 0..reference.ids.len().max(test.ids.len()) {

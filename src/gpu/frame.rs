@@ -37,6 +37,30 @@ pub enum RasterMode {
     Frustum,
 }
 
+/// Polygons chosen by the caller (the walkthrough's PVS), drawn instead of the whole scene in
+/// the direct view and through the first bounce; deeper bounces are frustum-culled.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VisibleSet {
+    /// Polygons drawn in the direct view (1-based ids, ascending).
+    pub direct: Vec<u32>,
+    /// Per mirror to reflect in: the polygons drawn through it (ascending). A mirror not listed
+    /// gets no reflection pass at all.
+    pub reflected: Vec<(usize, Vec<u32>)>,
+}
+
+/// What one frame draws.
+#[derive(Clone, Copy)]
+enum Plan<'a> {
+    Whole(RasterMode),
+    Sets(&'a VisibleSet),
+}
+
+impl Plan<'_> {
+    fn culls(&self) -> bool {
+        !matches!(self, Plan::Whole(RasterMode::Brute))
+    }
+}
+
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct RasterStats {
     pub mode: String,
@@ -46,6 +70,9 @@ pub struct RasterStats {
     pub mirror_paths: usize,
     pub triangles_direct: u64,
     pub triangles_reflected: u64,
+    /// Polygons submitted in the direct view and through mirrors (each path counts its own).
+    pub polygons_direct: u64,
+    pub polygons_reflected: u64,
     pub draw_calls: u64,
     /// Submission to completion, without the readback.
     pub wall_seconds: f64,
@@ -84,6 +111,9 @@ struct MirrorPath {
     eye: DVec3,
     /// Stencil reference within its level (1..=255).
     stencil: u32,
+    /// Pixels the path can cover: the bounds of its mirror's projected rectangle (the whole
+    /// frame for the direct view and where the rectangle reaches behind the eye).
+    scissor: (u32, u32, u32, u32),
 }
 
 struct LayerTargets {
@@ -105,7 +135,9 @@ pub struct Renderer {
     direct_pipeline: wgpu::RenderPipeline,
     reflected_pipeline: wgpu::RenderPipeline,
     mark_pipeline: wgpu::RenderPipeline,
-    composite_pipeline: wgpu::RenderPipeline,
+    /// Per frame depth, the composite unrolled over its layers (built when first needed).
+    composite_pipelines: Vec<Option<wgpu::RenderPipeline>>,
+    composite_pipeline_layout: wgpu::PipelineLayout,
     draw_layout: wgpu::BindGroupLayout,
     mark_layout: wgpu::BindGroupLayout,
     composite_layout: wgpu::BindGroupLayout,
@@ -114,6 +146,10 @@ pub struct Renderer {
     background: Vec3,
     clip_epsilon: f32,
     timestamps: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
+    /// Per-frame index lists of visible sets (grown as needed, never shrunk).
+    frame_indices: Option<wgpu::Buffer>,
+    /// ID layers the last frame drew (levels without mirror paths are skipped).
+    drawn_levels: usize,
 }
 
 /// A single-sample 2-D texture (shared by the raster core and the bake's ID source).
@@ -134,6 +170,34 @@ fn view(t: &wgpu::Texture) -> wgpu::TextureView {
     t.create_view(&Default::default())
 }
 
+/// Conservative pixel bounds (x, y, w, h) of the projection of `corners`; the whole frame if
+/// any corner is not in front of the eye.
+fn projected_bounds(clip: &DMat4, corners: &[Vec3; 4], width: u32, height: u32) -> (u32, u32, u32, u32) {
+    let (mut lo, mut hi) = (glam::DVec2::splat(f64::INFINITY), glam::DVec2::splat(f64::NEG_INFINITY));
+    for c in corners {
+        let p = *clip * c.as_dvec3().extend(1.0);
+        if p.w <= 1e-9 {
+            return (0, 0, width, height);
+        }
+        let ndc = glam::DVec2::new(p.x / p.w, p.y / p.w);
+        lo = lo.min(ndc);
+        hi = hi.max(ndc);
+    }
+    // NDC y is up, pixel y is down; one pixel of margin for rounding.
+    let (w, h) = (width as f64, height as f64);
+    let x0 = ((lo.x + 1.0) * 0.5 * w - 1.0).floor().clamp(0.0, w);
+    let x1 = ((hi.x + 1.0) * 0.5 * w + 1.0).ceil().clamp(0.0, w);
+    let y0 = ((1.0 - hi.y) * 0.5 * h - 1.0).floor().clamp(0.0, h);
+    let y1 = ((1.0 - lo.y) * 0.5 * h + 1.0).ceil().clamp(0.0, h);
+    (x0 as u32, y0 as u32, (x1 - x0) as u32, (y1 - y0) as u32)
+}
+
+fn intersect_scissor(a: (u32, u32, u32, u32), b: (u32, u32, u32, u32)) -> (u32, u32, u32, u32) {
+    let (x0, y0) = (a.0.max(b.0), a.1.max(b.1));
+    let (x1, y1) = ((a.0 + a.2).min(b.0 + b.2), (a.1 + a.3).min(b.1 + b.3));
+    (x0, y0, x1.saturating_sub(x0), y1.saturating_sub(y0))
+}
+
 fn mat_f32(m: DMat4) -> [[f32; 4]; 4] {
     m.as_mat4().to_cols_array_2d()
 }
@@ -149,7 +213,6 @@ impl Renderer {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let gpu_scene = GpuScene::upload(device, world);
         let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("scene.wgsl"), source: wgpu::ShaderSource::Wgsl(include_str!("scene.wgsl").into()) });
-        let composite_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("composite.wgsl"), source: wgpu::ShaderSource::Wgsl(include_str!("composite.wgsl").into()) });
         let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("draw"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -198,7 +261,7 @@ impl Renderer {
             bias: Default::default(),
         };
         let scene_targets = [Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rg32Uint)), Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))];
-        let scene_pipeline = |label: &str, stencil_compare| {
+        let scene_pipeline = |label: &str, stencil_compare, fragment_entry: &str| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&scene_layout),
@@ -207,13 +270,15 @@ impl Renderer {
                 primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
                 depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater, stencil_compare, wgpu::StencilOperation::Keep)),
                 multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState { module: &scene_shader, entry_point: Some("fs_main"), compilation_options: Default::default(), targets: &scene_targets }),
+                fragment: Some(wgpu::FragmentState { module: &scene_shader, entry_point: Some(fragment_entry), compilation_options: Default::default(), targets: &scene_targets }),
                 multiview_mask: None,
                 cache: None,
             })
         };
-        let direct_pipeline = scene_pipeline("direct", wgpu::CompareFunction::Always);
-        let reflected_pipeline = scene_pipeline("reflected", wgpu::CompareFunction::Equal);
+        // The direct view clips nothing: a fragment shader without `discard` keeps early depth
+        // testing (CPU drivers shade every covered fragment otherwise).
+        let direct_pipeline = scene_pipeline("direct", wgpu::CompareFunction::Always, "fs_direct");
+        let reflected_pipeline = scene_pipeline("reflected", wgpu::CompareFunction::Equal, "fs_main");
         let mark_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mark"),
             layout: Some(&mark_pl),
@@ -222,17 +287,6 @@ impl Renderer {
             depth_stencil: Some(depth_state(false, wgpu::CompareFunction::Always, wgpu::CompareFunction::Always, wgpu::StencilOperation::Replace)),
             multisample: Default::default(),
             fragment: Some(wgpu::FragmentState { module: &scene_shader, entry_point: Some("fs_mark"), compilation_options: Default::default(), targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::R32Uint))] }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let composite_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("composite"),
-            layout: Some(&comp_pl),
-            vertex: wgpu::VertexState { module: &composite_shader, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState { module: &composite_shader, entry_point: Some("fs_composite"), compilation_options: Default::default(), targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))] }),
             multiview_mask: None,
             cache: None,
         });
@@ -250,7 +304,8 @@ impl Renderer {
             direct_pipeline,
             reflected_pipeline,
             mark_pipeline,
-            composite_pipeline,
+            composite_pipelines: vec![None; MAX_LAYERS],
+            composite_pipeline_layout: comp_pl,
             draw_layout,
             mark_layout,
             composite_layout,
@@ -259,8 +314,38 @@ impl Renderer {
             background: scene.shading.background,
             clip_epsilon: scene.mirror_clip_epsilon(),
             timestamps,
+            frame_indices: None,
+            drawn_levels: 0,
             ctx,
         })
+    }
+
+    /// The composite for frames of `depth` bounces: composite.wgsl with one binding triple and
+    /// one step per layer.
+    fn composite_pipeline(&mut self, depth: usize) -> &wgpu::RenderPipeline {
+        if self.composite_pipelines[depth].is_none() {
+            let mut bindings = String::new();
+            let mut layers = String::new();
+            for k in 0..=depth {
+                bindings += &format!("@group(0) @binding({}) var ids{k}: texture_2d<u32>;\n@group(0) @binding({}) var dif{k}: texture_2d<u32>;\n@group(0) @binding({}) var pth{k}: texture_2d<u32>;\n", 1 + k, 6 + k, 11 + k);
+                layers += &format!("    a = step(a, textureLoad(ids{k}, px, 0).xy, bitcast<vec3<f32>>(textureLoad(dif{k}, px, 0).xyz), textureLoad(pth{k}, px, 0).x);\n");
+            }
+            let source = include_str!("composite.wgsl").replace("//@BINDINGS", &bindings).replace("//@LAYERS", &layers);
+            let device = &self.ctx.device;
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("composite.wgsl"), source: wgpu::ShaderSource::Wgsl(source.into()) });
+            self.composite_pipelines[depth] = Some(device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("composite"),
+                layout: Some(&self.composite_pipeline_layout),
+                vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_composite"), compilation_options: Default::default(), targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))] }),
+                multiview_mask: None,
+                cache: None,
+            }));
+        }
+        self.composite_pipelines[depth].as_ref().unwrap()
     }
 
     fn ensure_targets(&mut self, size: (u32, u32)) {
@@ -285,8 +370,9 @@ impl Renderer {
     }
 
     /// The mirror paths to draw, level by level (path 0 is the direct view).
-    fn mirror_paths(&self, camera: &Camera, depth: usize, mode: RasterMode, view_proj: DMat4) -> Result<Vec<MirrorPath>> {
-        let mut paths = vec![MirrorPath { parent: 0, mirror: None, level: 0, unfold: DMat4::IDENTITY, eye: camera.eye.as_dvec3(), stencil: 0 }];
+    fn mirror_paths(&self, camera: &Camera, depth: usize, plan: Plan, view_proj: DMat4) -> Result<Vec<MirrorPath>> {
+        let full = (0, 0, camera.width, camera.height);
+        let mut paths = vec![MirrorPath { parent: 0, mirror: None, level: 0, unfold: DMat4::IDENTITY, eye: camera.eye.as_dvec3(), stencil: 0, scissor: full }];
         let mut level_start = 0;
         for level in 1..=depth {
             let level_end = paths.len();
@@ -301,7 +387,12 @@ impl Renderer {
                     if (parent.eye - plane.point.as_dvec3()).dot(plane.normal.as_dvec3()) <= 0.0 {
                         continue;
                     }
-                    if mode == RasterMode::Frustum {
+                    if let (Plan::Sets(sets), 1) = (plan, level) {
+                        if !sets.reflected.iter().any(|(rm, _)| *rm == m) {
+                            continue;
+                        }
+                    }
+                    if plan.culls() {
                         let planes = frustum_planes(&(view_proj * parent.unfold));
                         let corners = rect.corners();
                         let b = crate::geometry::Aabb::from_points(&corners);
@@ -314,7 +405,8 @@ impl Renderer {
                         return Err(Error::Gpu(format!("more than 255 mirror paths at bounce {level}: lower --depth")));
                     }
                     let r = plane.reflection_matrix_f64();
-                    paths.push(MirrorPath { parent: q, mirror: Some(m), level, unfold: parent.unfold * r, eye: r.transform_point3(parent.eye), stencil });
+                    let scissor = intersect_scissor(projected_bounds(&(view_proj * parent.unfold), &rect.corners(), camera.width, camera.height), parent.scissor);
+                    paths.push(MirrorPath { parent: q, mirror: Some(m), level, unfold: parent.unfold * r, eye: r.transform_point3(parent.eye), stencil, scissor });
                 }
             }
             level_start = level_end;
@@ -341,6 +433,11 @@ impl Renderer {
         let n = (size.0 * size.1) as usize;
         let mut ids = Vec::with_capacity(depth as usize + 1);
         for k in 0..=depth as usize {
+            // Levels without mirror paths were not drawn: nothing is seen there.
+            if k >= self.drawn_levels {
+                ids.push(vec![0; n]);
+                continue;
+            }
             let bytes = read_texture_layer(&self.ctx, &t.layers[k].ids, 0, 8)?;
             let v: &[u32] = bytemuck::cast_slice(&bytes);
             ids.push((0..n).map(|i| v[2 * i]).collect::<Vec<u32>>());
@@ -353,6 +450,25 @@ impl Renderer {
 
     /// Draws `camera` with up to `depth` bounces and waits for the GPU; no readback.
     pub fn draw(&mut self, camera: &Camera, depth: u32, mode: RasterMode) -> Result<RasterStats> {
+        self.draw_plan(camera, depth, Plan::Whole(mode))
+    }
+
+    /// Draws only `sets` in the direct view and through the first bounce (deeper bounces
+    /// frustum-culled), and waits for the GPU; no readback.
+    pub fn draw_visible(&mut self, camera: &Camera, depth: u32, sets: &VisibleSet) -> Result<RasterStats> {
+        self.draw_plan(camera, depth, Plan::Sets(sets))
+    }
+
+    /// [`Renderer::draw_visible`] and the readback.
+    pub fn render_visible(&mut self, camera: &Camera, depth: u32, sets: &VisibleSet) -> Result<(Frame, RasterStats)> {
+        let mut stats = self.draw_visible(camera, depth, sets)?;
+        let rb = Instant::now();
+        let frame = self.read_back(depth)?;
+        stats.readback_seconds = rb.elapsed().as_secs_f64();
+        Ok((frame, stats))
+    }
+
+    fn draw_plan(&mut self, camera: &Camera, depth: u32, plan: Plan) -> Result<RasterStats> {
         if depth as usize >= MAX_LAYERS {
             return Err(Error::Usage(format!("--depth {depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1)));
         }
@@ -361,7 +477,37 @@ impl Renderer {
         let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.ensure_targets(size);
         let view_proj = camera.view_projection_f64();
-        let paths = self.mirror_paths(camera, depth as usize, mode, view_proj)?;
+        let paths = self.mirror_paths(camera, depth as usize, plan, view_proj)?;
+        // Only levels that have mirror paths are drawn, cleared and composited.
+        let levels = 1 + paths.iter().map(|p| p.level).max().unwrap_or(0);
+        self.composite_pipeline(levels - 1);
+        self.drawn_levels = levels;
+        // Visible sets become one per-frame index list: path 0's run, then each mirror's.
+        let mut frame_indices: Vec<u32> = Vec::new();
+        let mut set_runs: Vec<Option<((u32, u32), u32)>> = vec![None; paths.len()];
+        if let Plan::Sets(sets) = plan {
+            for (p, path) in paths.iter().enumerate() {
+                let polygons = match (path.level, path.mirror) {
+                    (0, _) => &sets.direct,
+                    (1, Some(m)) => match sets.reflected.iter().find(|(rm, _)| *rm == m) {
+                        Some((_, v)) => v,
+                        None => continue,
+                    },
+                    _ => continue,
+                };
+                let first = frame_indices.len() as u32;
+                let drawn = self.scene.append_polygons(polygons.iter().copied(), &mut frame_indices);
+                set_runs[p] = Some(((first, frame_indices.len() as u32 - first), drawn));
+            }
+            let bytes = (frame_indices.len() * 4).max(4) as u64;
+            if self.frame_indices.as_ref().is_none_or(|b| b.size() < bytes) {
+                let size = bytes.next_power_of_two().max(1 << 16);
+                self.frame_indices = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("frame indices"), size, usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false }));
+            }
+            if !frame_indices.is_empty() {
+                self.ctx.queue.write_buffer(self.frame_indices.as_ref().unwrap(), 0, bytemuck::cast_slice(&frame_indices));
+            }
+        }
         let device = &self.ctx.device;
         let t = self.targets.as_ref().unwrap();
 
@@ -390,13 +536,22 @@ impl Renderer {
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &draw_buffer, offset: 0, size: wgpu::BufferSize::new(std::mem::size_of::<DrawUniform>() as u64) }) }],
         });
 
-        let mut stats = RasterStats { mode: format!("{mode:?}").to_lowercase(), width: size.0, height: size.1, depth, mirror_paths: paths.len() - 1, ..Default::default() };
-        // Draw ranges per path (merged runs of visible chunks).
-        let ranges: Vec<Vec<(u32, u32)>> = paths
+        let mode_name = match plan {
+            Plan::Whole(mode) => format!("{mode:?}").to_lowercase(),
+            Plan::Sets(_) => "overlay".to_string(),
+        };
+        let mut stats = RasterStats { mode: mode_name, width: size.0, height: size.1, depth, mirror_paths: paths.len() - 1, ..Default::default() };
+        // Draw ranges per path (merged runs of visible chunks, or the path's run of the frame's
+        // index list), whether they index the frame's list, and the polygons they hold.
+        let ranges: Vec<(Vec<(u32, u32)>, bool, u64)> = paths
             .iter()
-            .map(|path| {
-                if mode == RasterMode::Brute {
-                    return vec![(0, self.scene.index_count)];
+            .enumerate()
+            .map(|(p, path)| {
+                if let Some((run, drawn)) = set_runs[p] {
+                    return (vec![run], true, drawn as u64);
+                }
+                if !plan.culls() {
+                    return (vec![(0, self.scene.index_count)], false, self.scene.drawn_polygons as u64);
                 }
                 let mut planes = frustum_planes(&(view_proj * path.unfold));
                 if let Some(m) = path.mirror {
@@ -405,16 +560,18 @@ impl Renderer {
                     planes.push([n.x, n.y, n.z, -n.dot(pl.point.as_dvec3())]);
                 }
                 let mut out: Vec<(u32, u32)> = Vec::new();
+                let mut polygons = 0u64;
                 for c in &self.scene.chunks {
                     if box_outside(&planes, &c.bounds) {
                         continue;
                     }
+                    polygons += c.polygons as u64;
                     match out.last_mut() {
                         Some((start, count)) if *start + *count == c.first_index => *count += c.index_count,
                         _ => out.push((c.first_index, c.index_count)),
                     }
                 }
-                out
+                (out, false, polygons)
             })
             .collect();
 
@@ -422,7 +579,6 @@ impl Renderer {
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         let depth_view = view(&t.depth);
         let ts = self.timestamps.as_ref();
-        let levels = depth as usize + 1;
         {
             // Layer 0's path ids are all 0: the direct view.
             let _clear = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -461,6 +617,11 @@ impl Renderer {
                 pass.set_pipeline(&self.mark_pipeline);
                 pass.set_bind_group(1, &mark_group, &[]);
                 for &p in &level_paths {
+                    let (x, y, w, h) = paths[p].scissor;
+                    if w == 0 || h == 0 {
+                        continue;
+                    }
+                    pass.set_scissor_rect(x, y, w, h);
                     pass.set_bind_group(0, &draw_group, &[(p as u64 * DRAW_STRIDE) as u32]);
                     pass.set_stencil_reference(paths[p].stencil);
                     pass.draw(0..3, 0..1);
@@ -487,11 +648,30 @@ impl Renderer {
             });
             pass.set_pipeline(if level == 0 { &self.direct_pipeline } else { &self.reflected_pipeline });
             pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
-            pass.set_index_buffer(self.scene.indices.slice(..), wgpu::IndexFormat::Uint32);
+            let mut bound_frame_list = None;
             for &p in &level_paths {
+                let (path_ranges, frame_list, polygons) = &ranges[p];
+                if bound_frame_list != Some(*frame_list) {
+                    let buffer = if *frame_list { self.frame_indices.as_ref().unwrap() } else { &self.scene.indices };
+                    pass.set_index_buffer(buffer.slice(..), wgpu::IndexFormat::Uint32);
+                    bound_frame_list = Some(*frame_list);
+                }
+                let (x, y, w, h) = paths[p].scissor;
+                if w == 0 || h == 0 {
+                    continue;
+                }
+                pass.set_scissor_rect(x, y, w, h);
                 pass.set_bind_group(0, &draw_group, &[(p as u64 * DRAW_STRIDE) as u32]);
                 pass.set_stencil_reference(paths[p].stencil);
-                for &(first, count) in &ranges[p] {
+                if level == 0 {
+                    stats.polygons_direct += polygons;
+                } else {
+                    stats.polygons_reflected += polygons;
+                }
+                for &(first, count) in path_ranges {
+                    if count == 0 {
+                        continue;
+                    }
                     pass.draw_indexed(first..first + count, 0, 0..1);
                     stats.draw_calls += 1;
                     if level == 0 {
@@ -503,7 +683,7 @@ impl Renderer {
             }
         }
         // Composite.
-        let mut cu = CompositeUniform { background: self.background.extend(1.0).to_array(), params: [depth, self.mirrors.len() as u32, paths.len() as u32, 0], mirrors: [[0.0; 4]; 2 * MAX_MIRRORS], eyes: [[0.0; 4]; MAX_PATHS] };
+        let mut cu = CompositeUniform { background: self.background.extend(1.0).to_array(), params: [levels as u32 - 1, self.mirrors.len() as u32, paths.len() as u32, 0], mirrors: [[0.0; 4]; 2 * MAX_MIRRORS], eyes: [[0.0; 4]; MAX_PATHS] };
         for (m, (plane, kr, _)) in self.mirrors.iter().enumerate() {
             cu.mirrors[2 * m] = plane.point.extend(*kr).to_array();
             cu.mirrors[2 * m + 1] = plane.normal.extend(0.0).to_array();
@@ -531,7 +711,7 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.composite_pipeline);
+            pass.set_pipeline(self.composite_pipelines[levels - 1].as_ref().unwrap());
             pass.set_bind_group(0, &comp_group, &[]);
             pass.draw(0..3, 0..1);
             stats.draw_calls += 1;

@@ -49,6 +49,15 @@ fn fs_main(in: VsOut) -> FsOut {
     return out;
 }
 
+// The direct view: nothing to clip, and no `discard`, so early depth testing stays on.
+@fragment
+fn fs_direct(in: VsOut) -> FsOut {
+    var out: FsOut;
+    out.ids = in.ids;
+    out.diffuse = vec4<u32>(bitcast<vec3<u32>>(in.diffuse), 0u);
+    return out;
+}
+
 // Full-screen triangle for the mark and composite passes.
 @vertex
 fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {

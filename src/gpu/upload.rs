@@ -24,6 +24,8 @@ pub struct Chunk {
     pub first_index: u32,
     pub index_count: u32,
     pub bounds: Aabb,
+    /// Polygons whose first triangle is in this chunk (so chunk sums count each polygon once).
+    pub polygons: u32,
 }
 
 /// Triangles per culling chunk: small enough to cull well, large enough to keep draw calls few.
@@ -35,6 +37,12 @@ pub struct GpuScene {
     pub index_count: u32,
     pub triangle_count: u32,
     pub chunks: Vec<Chunk>,
+    /// Per polygon index, its run `(first index, index count)` in `indices` (triangles are in
+    /// polygon order), so a visible set becomes an index list by copying runs.
+    pub polygon_runs: Vec<(u32, u32)>,
+    /// The index data, kept to build per-frame index lists from polygon sets.
+    pub index_data: Vec<u32>,
+    pub drawn_polygons: u32,
 }
 
 impl GpuScene {
@@ -55,17 +63,55 @@ impl GpuScene {
             .enumerate()
             .map(|(k, tris)| {
                 let mut b = Aabb::EMPTY;
+                let first_tri = k * CHUNK_TRIANGLES;
+                let polygons = (first_tri..first_tri + tris.len()).filter(|&t| t == 0 || mesh.triangle_polygon[t - 1] != mesh.triangle_polygon[t]).count() as u32;
                 for t in tris {
                     for &v in t {
                         b.grow(mesh.positions[v as usize]);
                     }
                 }
-                Chunk { first_index: (k * CHUNK_TRIANGLES * 3) as u32, index_count: (tris.len() * 3) as u32, bounds: b }
+                Chunk { first_index: (k * CHUNK_TRIANGLES * 3) as u32, index_count: (tris.len() * 3) as u32, bounds: b, polygons }
             })
             .collect();
+        let mut polygon_runs = vec![(0u32, 0u32); scene.polygon_count()];
+        for (t, id) in mesh.triangle_polygon.iter().enumerate() {
+            let run = &mut polygon_runs[id.index()];
+            if run.1 == 0 {
+                run.0 = 3 * t as u32;
+            }
+            debug_assert_eq!(run.0 + run.1, 3 * t as u32, "shading triangles are in polygon order");
+            run.1 += 3;
+        }
+        let drawn_polygons = polygon_runs.iter().filter(|r| r.1 > 0).count() as u32;
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
         let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene indices"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
-        GpuScene { vertices, indices: index_buffer, index_count: indices.len() as u32, triangle_count: mesh.triangles.len() as u32, chunks }
+        GpuScene { vertices, indices: index_buffer, index_count: indices.len() as u32, triangle_count: mesh.triangles.len() as u32, chunks, polygon_runs, index_data: indices, drawn_polygons }
+    }
+
+    /// Appends the index runs of `polygons` (1-based ids, ascending) to `out`, merging
+    /// neighbours; returns how many of them have triangles.
+    pub fn append_polygons(&self, polygons: impl IntoIterator<Item = u32>, out: &mut Vec<u32>) -> u32 {
+        let mut drawn = 0;
+        let mut pending: Option<(u32, u32)> = None;
+        for id in polygons {
+            let Some(&(first, count)) = self.polygon_runs.get((id as usize).wrapping_sub(1)) else { continue };
+            if count == 0 {
+                continue;
+            }
+            drawn += 1;
+            pending = match pending {
+                Some((f, c)) if f + c == first => Some((f, c + count)),
+                Some((f, c)) => {
+                    out.extend_from_slice(&self.index_data[f as usize..(f + c) as usize]);
+                    Some((first, count))
+                }
+                None => Some((first, count)),
+            };
+        }
+        if let Some((f, c)) = pending {
+            out.extend_from_slice(&self.index_data[f as usize..(f + c) as usize]);
+        }
+        drawn
     }
 }
 

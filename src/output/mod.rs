@@ -1,6 +1,8 @@
 //! Frame files, written atomically: `color.exr` (linear RGB), `color.png` (sRGB), `ids.exr`
 //! (one u32 channel per ID layer: `layer0`, `layer1`, …) and `stats.json`; and reading them back.
 
+pub mod sheet;
+
 use std::path::Path;
 
 use exr::prelude::*;

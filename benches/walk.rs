@@ -1,0 +1,48 @@
+//! Walkthrough frames on paper-hall at 1024×768, one bounce (the paper's setting): overlay
+//! (from the paper-preset PVS, baked once into the cache) against frustum and brute force, on
+//! three views and along the `tour` path (24 frames). `cargo bench --bench walk`.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use mirrorvis::bake::{cached_bake, BakeParams, Preset, SourceChoice};
+use mirrorvis::gpu::{GpuContext, Renderer};
+use mirrorvis::walk::path::path_views;
+use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
+use mirrorvis::{PrepareOptions, World};
+
+fn walk(c: &mut Criterion) {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-hall/scene.toml");
+    let world = World::load(&p, &PrepareOptions::default()).expect("scene loads");
+    let params = BakeParams::for_scene(Preset::Paper, &world.scene);
+    let cache = mirrorvis::diffuse::cache::default_cache_dir();
+    let baked = cached_bake(&world, &params, SourceChoice::Auto, &cache, true).expect("bake");
+    let pvs = PvsRuntime::new(&world.scene, baked.db).unwrap();
+    let ctx = GpuContext::new().expect("a GPU adapter (mesa-vulkan-drivers)");
+    eprintln!("adapter: {} ({}); PVS {}", ctx.report.name, ctx.report.backend, baked.path.display());
+    let mut w = WalkRenderer::new(&world, Renderer::new(ctx, &world).unwrap(), Some(pvs));
+    let mut g = c.benchmark_group("walk_frame");
+    g.sample_size(10);
+    let modes = [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute];
+    for view in ["library", "hall-wall", "mirror-close"] {
+        let cam = world.scene.views[view].camera(1024, 768, world.scene.near);
+        for mode in modes {
+            let s = w.draw(&cam, 1, mode).unwrap();
+            eprintln!("{view} {mode:?}: {} polygons direct + {} reflected, {} triangles", s.polygons_direct, s.polygons_reflected, s.triangles_submitted);
+            g.bench_function(format!("paper-hall/{view}/{mode:?}/1024x768/depth1"), |b| b.iter(|| w.draw(&cam, 1, mode).unwrap()));
+        }
+    }
+    let tour: Vec<_> = path_views(&world.scene.paths["tour"]).into_iter().step_by(5).take(24).map(|v| v.camera(1024, 768, world.scene.near)).collect();
+    g.throughput(Throughput::Elements(tour.len() as u64));
+    for mode in modes {
+        g.bench_function(format!("paper-hall/tour24/{mode:?}/1024x768/depth1"), |b| {
+            b.iter(|| {
+                for cam in &tour {
+                    w.draw(cam, 1, mode).unwrap();
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, walk);
+criterion_main!(benches);

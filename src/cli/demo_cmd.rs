@@ -1,0 +1,148 @@
+//! `mirrorvis demo`: the whole pipeline on the built-in paper-hall — bake (cached), overlay
+//! frames of the six views against the ray tracer and brute force, Table 1, and a report.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+use serde::Serialize;
+
+use crate::bake::{cached_bake, BakeParams, Preset, SourceChoice};
+use crate::compare::{compare_frames, flip_heatmap, FrameComparison};
+use crate::error::Result;
+use crate::gpu::{GpuContext, Renderer};
+use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
+use crate::scene::manifest::Manifest;
+use crate::tracer::trace_frame;
+use crate::util::{parse_size, write_atomic};
+use crate::walk::{table1, FrameMode, PvsRuntime, WalkRenderer};
+use crate::world::{PrepareOptions, World};
+
+/// The built-in default scene.
+const PAPER_HALL: &str = include_str!("../../scenes/paper-hall/scene.toml");
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Another scene instead of the built-in paper-hall.
+    #[arg(long)]
+    pub manifest: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    pub preset: Preset,
+    /// Who renders the bake's ID buffers (auto: rays on a CPU adapter, where they are faster).
+    #[arg(long, value_enum, default_value_t = SourceChoice::Auto)]
+    pub source: SourceChoice,
+    /// Size of the compared frames.
+    #[arg(long, default_value = "640x480")]
+    pub size: String,
+    /// Size of the Table 1 frames.
+    #[arg(long, default_value = "1024x768")]
+    pub table_size: String,
+    #[arg(long, default_value = "mirrorvis-out")]
+    pub out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct ViewAccuracy {
+    view: String,
+    /// Overlay against the ray tracer (total error) and against brute force (the PVS's part).
+    overlay_vs_tracer: FrameComparison,
+    overlay_vs_brute: FrameComparison,
+    brute_vs_tracer: FrameComparison,
+    image: String,
+}
+
+#[derive(Serialize)]
+struct DemoReport<'a> {
+    scene: &'a str,
+    adapter: &'a str,
+    bake_from_cache: bool,
+    bake_seconds: f64,
+    bake_report: &'a Option<serde_json::Value>,
+    database: String,
+    views: &'a [ViewAccuracy],
+    table1: &'a table1::Table1,
+    seconds: f64,
+}
+
+fn load_world(a: &DemoArgs) -> Result<World> {
+    match &a.manifest {
+        Some(m) => World::load(m, &PrepareOptions::default()),
+        None => {
+            let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-hall");
+            let manifest = Manifest::from_str(PAPER_HALL, &dir.join("scene.toml"))?;
+            World::prepare(crate::scene::build_scene(&manifest, &dir, None)?, &PrepareOptions::default())
+        }
+    }
+}
+
+pub fn run(a: DemoArgs) -> Result<()> {
+    let start = Instant::now();
+    let world = load_world(&a)?;
+    let scene = &world.scene;
+    let (w, h) = parse_size(&a.size)?;
+    let table_size = parse_size(&a.table_size)?;
+    eprintln!("scene {}: {} polygons, {} mirrors, {} views", scene.name, scene.polygon_count(), scene.mirrors.len(), scene.views.len());
+
+    let params = BakeParams::for_scene(a.preset, scene);
+    let cache = crate::diffuse::cache::default_cache_dir();
+    let bake_start = Instant::now();
+    let baked = cached_bake(&world, &params, a.source, &cache, true)?;
+    let bake_seconds = bake_start.elapsed().as_secs_f64();
+    eprintln!("{} {} ({:.1} s)", if baked.from_cache { "PVS from cache" } else { "baked" }, baked.path.display(), bake_seconds);
+    let database = baked.path.display().to_string();
+    let pvs = PvsRuntime::new(scene, baked.db)?;
+    let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
+    let adapter = walk.renderer.ctx.report.name.clone();
+
+    let views_dir = a.out.join("views");
+    let mut accuracy = Vec::new();
+    for (name, view) in &scene.views {
+        let camera = view.camera(w, h, scene.near);
+        let (truth, _) = trace_frame(&world, &camera, 1);
+        let (overlay, stats) = walk.render(&camera, 1, FrameMode::Overlay)?;
+        let (brute, _) = walk.render(&camera, 1, FrameMode::Brute)?;
+        let c = compare_frames(&truth, &overlay)?;
+        let heat = flip_heatmap(&truth, &overlay);
+        let (ov, tr) = (srgb8(&overlay), srgb8(&truth));
+        let (sw, sh, px) = sheet::tile(&[&ov, &tr, &heat], w, h, 3, 1);
+        let image = format!("views/{name}.png");
+        write_png_rgb8(&views_dir.join(format!("{name}.png")), sw, sh, &px)?;
+        eprintln!(
+            "{name:>14}: overlay vs tracer unexplained {:.1e} / {:.1e}, FLIP {:.4}; {} + {} polygons{}",
+            c.layers[0].unexplained_rate,
+            c.layers.get(1).map_or(0.0, |l| l.unexplained_rate),
+            c.flip_mean,
+            stats.polygons_direct,
+            stats.polygons_reflected,
+            stats.fallback.as_ref().map_or(String::new(), |f| format!(" (fallback: {f})"))
+        );
+        accuracy.push(ViewAccuracy { view: name.clone(), overlay_vs_brute: compare_frames(&brute, &overlay)?, brute_vs_tracer: compare_frames(&truth, &brute)?, overlay_vs_tracer: c, image });
+    }
+    let views: Vec<_> = scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();
+    let t1 = table1::measure(&mut walk, &views, table_size, 1, 3)?;
+    let t1_md = t1.markdown();
+    println!("\n{t1_md}");
+
+    let mut md = format!("# mirrorvis demo — {}\n\n{} polygons, {} mirrors; adapter {adapter}. PVS: `{database}` ({}).\n\n", scene.name, scene.polygon_count(), scene.mirrors.len(), if baked.from_cache { "from the cache".to_string() } else { format!("baked in {bake_seconds:.1} s") });
+    md += "## Accuracy (one bounce)\n\nUnexplained ID mismatch per layer (direct / reflected), FLIP mean and PSNR of colour. *total* = overlay vs ray tracer; *PVS* = overlay vs brute force (what the sampled PVS missed); *raster* = brute force vs ray tracer.\n\n| view | total L0 | total L1 | FLIP | PSNR dB | PVS L0 | PVS L1 | raster L0 | raster L1 |\n|---|---|---|---|---|---|---|---|---|\n";
+    let l = |c: &FrameComparison, k: usize| c.layers.get(k).map_or(0.0, |l| l.unexplained_rate);
+    for v in &accuracy {
+        let (t, p, r) = (&v.overlay_vs_tracer, &v.overlay_vs_brute, &v.brute_vs_tracer);
+        let _ = writeln!(md, "| {} | {:.1e} | {:.1e} | {:.4} | {:.1} | {:.1e} | {:.1e} | {:.1e} | {:.1e} |", v.view, l(t, 0), l(t, 1), t.flip_mean, t.psnr_db, l(p, 0), l(p, 1), l(r, 0), l(r, 1));
+    }
+    md += "\n## Table 1\n\n";
+    md += &t1_md;
+    md += "\n## Frames\n\nEach image: overlay | ray-traced ground truth | FLIP difference.\n\n";
+    for v in &accuracy {
+        let _ = writeln!(md, "### {}\n\n![{}]({})\n", v.view, v.view, v.image);
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let _ = writeln!(md, "Demo run time: {seconds:.1} s.");
+    write_atomic(&a.out.join("report.md"), md.as_bytes())?;
+    write_atomic(&a.out.join("table1.md"), t1_md.as_bytes())?;
+    write_json(&a.out.join("table1.json"), &t1)?;
+    write_json(&a.out.join("report.json"), &DemoReport { scene: &scene.name, adapter: &adapter, bake_from_cache: baked.from_cache, bake_seconds, bake_report: &baked.report, database, views: &accuracy, table1: &t1, seconds })?;
+    eprintln!("demo finished in {seconds:.1} s -> {}", a.out.join("report.md").display());
+    Ok(())
+}

@@ -1,0 +1,48 @@
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::error::{Error, Result};
+use crate::gpu::{GpuContext, Renderer};
+use crate::output::write_json;
+use crate::util::{parse_size, write_atomic};
+use crate::walk::{table1, PvsRuntime, WalkRenderer};
+use crate::world::{PrepareOptions, World};
+
+#[derive(Args, Debug)]
+pub struct Table1Args {
+    pub manifest: PathBuf,
+    /// The PVS database (`mirrorvis bake`).
+    #[arg(long)]
+    pub pvs: PathBuf,
+    #[arg(long, default_value = "1024x768")]
+    pub size: String,
+    /// Mirror bounces (the paper draws one).
+    #[arg(long, default_value_t = 1)]
+    pub depth: u32,
+    /// Timed frames per view and mode (the median is reported), after one warm-up frame.
+    #[arg(long, default_value_t = 5)]
+    pub repeats: u32,
+    /// Write table1.json and table1.md into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(a: Table1Args) -> Result<()> {
+    let world = World::load(&a.manifest, &PrepareOptions::default())?;
+    if world.scene.views.is_empty() {
+        return Err(Error::Usage(format!("scene '{}' has no named views", world.scene.name)));
+    }
+    let size = parse_size(&a.size)?;
+    let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
+    let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
+    let views: Vec<_> = world.scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();
+    let t = table1::measure(&mut walk, &views, size, a.depth, a.repeats)?;
+    let md = t.markdown();
+    println!("{md}");
+    if let Some(dir) = &a.out {
+        write_json(&dir.join("table1.json"), &t)?;
+        write_atomic(&dir.join("table1.md"), md.as_bytes())?;
+    }
+    Ok(())
+}

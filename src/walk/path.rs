@@ -1,0 +1,54 @@
+//! Camera paths: a manifest's keyframes sampled into frames by a Catmull–Rom spline through the
+//! eyes and the targets (uniform in keyframe segments; the end keyframes are repeated).
+
+use glam::Vec3;
+
+use crate::scene::model::{CameraPath, ViewSpec};
+
+fn catmull_rom(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3, t: f32) -> Vec3 {
+    let (t2, t3) = (t * t, t * t * t);
+    0.5 * (2.0 * p1 + (p2 - p0) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 + (3.0 * p1 - p0 - 3.0 * p2 + p3) * t3)
+}
+
+/// The path's `frames` views; the first and last are its first and last keyframes.
+pub fn path_views(path: &CameraPath) -> Vec<ViewSpec> {
+    let k = &path.keyframes;
+    let segments = k.len() - 1;
+    (0..path.frames)
+        .map(|i| {
+            let u = i as f32 / (path.frames - 1).max(1) as f32 * segments as f32;
+            let s = (u.floor() as usize).min(segments - 1);
+            let t = u - s as f32;
+            let at = |j: isize| &k[j.clamp(0, k.len() as isize - 1) as usize];
+            let (a, b, c, d) = (at(s as isize - 1), at(s as isize), at(s as isize + 1), at(s as isize + 2));
+            ViewSpec {
+                eye: catmull_rom(a.eye, b.eye, c.eye, d.eye, t),
+                target: catmull_rom(a.target, b.target, c.target, d.target, t),
+                up: b.up,
+                vfov_deg: b.vfov_deg + (c.vfov_deg - b.vfov_deg) * t,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn passes_through_every_keyframe() {
+        let v = |x: f32| ViewSpec { eye: Vec3::new(x, 1.0, x * x), target: Vec3::new(x, 1.0, 10.0), up: Vec3::Y, vfov_deg: 60.0 };
+        let path = CameraPath { keyframes: vec![v(0.0), v(1.0), v(3.0), v(4.0)], frames: 13 };
+        let views = path_views(&path);
+        assert_eq!(views.len(), 13);
+        // 13 frames over 3 segments: keyframes at frames 0, 4, 8, 12.
+        for (f, key) in [(0, 0), (4, 1), (8, 2), (12, 3)] {
+            assert!((views[f].eye - path.keyframes[key].eye).length() < 1e-5, "frame {f}");
+        }
+        // No jumps: a frame step stays well under a keyframe segment.
+        let longest = path.keyframes.windows(2).map(|k| (k[1].eye - k[0].eye).length()).fold(0.0, f32::max);
+        for w in views.windows(2) {
+            assert!((w[1].eye - w[0].eye).length() < 0.6 * longest, "{} → {}", w[0].eye, w[1].eye);
+        }
+    }
+}

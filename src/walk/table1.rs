@@ -1,0 +1,129 @@
+//! The paper's Table 1 for a scene's named views: polygons directly visible, visible through
+//! mirrors, total drawn and frame time, for the overlay, frustum and brute-force modes side by
+//! side, with the paper's own figures (ALGORITHM.md §7) for reference.
+
+use serde::Serialize;
+
+use super::frame::{FrameMode, FrameStats, WalkRenderer};
+use crate::error::Result;
+use crate::scene::model::ViewSpec;
+
+/// The paper's Table 1 (SGI Octane, 23,872 quadrilaterals): direct, through mirrors, total,
+/// frame seconds — in order of increasing reflection.
+pub const PAPER_TABLE1: [(u32, u32, u32, f64); 6] = [(2369, 0, 2369, 0.05), (5119, 439, 5558, 0.07), (4581, 1328, 5909, 0.09), (3260, 2888, 6148, 0.11), (5292, 3015, 8307, 0.13), (7701, 3038, 10739, 0.15)];
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ModeFigures {
+    pub polygons_direct: u64,
+    pub polygons_reflected: u64,
+    pub polygons_drawn: u64,
+    pub triangles_submitted: u64,
+    /// Median over the repeats of CPU culling + GPU wall time.
+    pub frame_seconds: f64,
+    pub cpu_cull_seconds: f64,
+    pub fallback: Option<String>,
+}
+
+impl ModeFigures {
+    fn from_runs(runs: &[FrameStats]) -> ModeFigures {
+        let mut t: Vec<f64> = runs.iter().map(|r| r.frame_seconds).collect();
+        t.sort_by(f64::total_cmp);
+        let s = &runs[0];
+        ModeFigures {
+            polygons_direct: s.polygons_direct,
+            polygons_reflected: s.polygons_reflected,
+            polygons_drawn: s.polygons_drawn,
+            triangles_submitted: s.triangles_submitted,
+            frame_seconds: t[t.len() / 2],
+            cpu_cull_seconds: s.cpu_cull_seconds,
+            fallback: s.fallback.clone(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Table1Row {
+    pub view: String,
+    pub overlay: ModeFigures,
+    pub frustum: ModeFigures,
+    pub brute: ModeFigures,
+    pub speedup_vs_brute: f64,
+    pub speedup_vs_frustum: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Table1 {
+    pub scene: String,
+    pub adapter: String,
+    pub width: u32,
+    pub height: u32,
+    pub depth: u32,
+    pub repeats: u32,
+    pub scene_polygons: usize,
+    pub rows: Vec<Table1Row>,
+}
+
+/// Measures every view in every mode: one warm-up frame, then the median of `repeats`.
+pub fn measure(walk: &mut WalkRenderer, views: &[(String, ViewSpec)], size: (u32, u32), depth: u32, repeats: u32) -> Result<Table1> {
+    let near = walk.world.scene.near;
+    let mut rows = Vec::new();
+    for (name, view) in views {
+        let camera = view.camera(size.0, size.1, near);
+        let mut figures = Vec::new();
+        for mode in [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute] {
+            walk.draw(&camera, depth, mode)?;
+            let runs = (0..repeats.max(1)).map(|_| walk.draw(&camera, depth, mode)).collect::<Result<Vec<_>>>()?;
+            figures.push(ModeFigures::from_runs(&runs));
+        }
+        let [overlay, frustum, brute]: [ModeFigures; 3] = figures.try_into().expect("three modes");
+        rows.push(Table1Row {
+            view: name.clone(),
+            speedup_vs_brute: brute.frame_seconds / overlay.frame_seconds.max(1e-12),
+            speedup_vs_frustum: frustum.frame_seconds / overlay.frame_seconds.max(1e-12),
+            overlay,
+            frustum,
+            brute,
+        });
+    }
+    // The paper lists its views by increasing reflection.
+    rows.sort_by_key(|r| (r.overlay.polygons_reflected, r.overlay.polygons_direct));
+    Ok(Table1 { scene: walk.world.scene.name.clone(), adapter: walk.renderer.ctx.report.name.clone(), width: size.0, height: size.1, depth, repeats, scene_polygons: walk.world.scene.polygon_count(), rows })
+}
+
+impl Table1 {
+    pub fn speedups(&self) -> (f64, f64) {
+        let geo = |f: &dyn Fn(&Table1Row) -> f64| (self.rows.iter().map(|r| f(r).ln()).sum::<f64>() / self.rows.len().max(1) as f64).exp();
+        (geo(&|r| r.speedup_vs_brute), geo(&|r| r.speedup_vs_frustum))
+    }
+
+    pub fn markdown(&self) -> String {
+        let mut s = format!(
+            "Table 1 — {} ({} polygons), {}×{}, depth {}, {} (median of {})\n\n| view | overlay direct | through mirrors | drawn | ms | frustum drawn | ms | brute drawn | ms | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+            self.scene, self.scene_polygons, self.width, self.height, self.depth, self.adapter, self.repeats
+        );
+        for r in &self.rows {
+            let note = r.overlay.fallback.as_ref().map_or(String::new(), |f| format!(" (fallback: {f})"));
+            s += &format!(
+                "| {}{} | {} | {} | {} | {:.1} | {} | {:.1} | {} | {:.1} | {:.2} | {:.2} |\n",
+                r.view,
+                note,
+                r.overlay.polygons_direct,
+                r.overlay.polygons_reflected,
+                r.overlay.polygons_drawn,
+                r.overlay.frame_seconds * 1e3,
+                r.frustum.polygons_drawn,
+                r.frustum.frame_seconds * 1e3,
+                r.brute.polygons_drawn,
+                r.brute.frame_seconds * 1e3,
+                r.speedup_vs_brute,
+                r.speedup_vs_frustum
+            );
+        }
+        let (b, f) = self.speedups();
+        s += &format!("\nGeometric-mean speed-up of overlay: {b:.2}× vs brute, {f:.2}× vs frustum.\n\nThe paper's Table 1 (SGI Octane, 23,872 quadrilaterals, one bounce):\n\n| direct | through mirrors | drawn | s |\n|---|---|---|---|\n");
+        for (d, m, t, sec) in PAPER_TABLE1 {
+            s += &format!("| {d} | {m} | {t} | {sec:.2} |\n");
+        }
+        s
+    }
+}

@@ -1,0 +1,146 @@
+//! The runtime PVS lookup (ALGORITHM.md §5, steps 1–2 and the reflected sets of step 4): the
+//! eye's view cell, its face patches culled against the frustum by the per-face quadtrees, the
+//! union of their F sets and incident beams, the direct set split into ordinary polygons and
+//! mirror cells, and per mirror with beams the reflected set ∪ F_m[q, mirror(p')].
+
+use std::time::Instant;
+
+use roaring::RoaringBitmap;
+use serde::Serialize;
+
+use crate::bake::cells::{CellGrid, FACES};
+use crate::bake::mirrors::MirrorLayout;
+use crate::bake::quadtree::visible_patches;
+use crate::bake::PvsDatabase;
+use crate::error::{Error, Result};
+use crate::geometry::Camera;
+use crate::gpu::upload::frustum_planes;
+use crate::gpu::VisibleSet;
+use crate::scene::Scene;
+
+/// What the PVS lookup found for one eye and frustum (the paper's Table 1 columns among them).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PvsStats {
+    pub cell: usize,
+    pub patches_kept: u32,
+    pub patches_total: u32,
+    pub incident_beams: u32,
+    /// Polygons of the direct set (mirror polygons included where one of their cells is seen).
+    pub polygons_direct: u64,
+    /// Polygons of the reflected sets, summed over mirrors.
+    pub polygons_reflected: u64,
+    /// Mirrors with at least one incident beam (the only ones that get a reflection pass).
+    pub mirrors_reflected: Vec<String>,
+    pub cull_seconds: f64,
+}
+
+/// The lookup's answer: sets to draw, or why the frame must fall back to frustum culling.
+#[derive(Clone, Debug)]
+pub enum Lookup {
+    Sets(VisibleSet, PvsStats),
+    Fallback(String),
+}
+
+/// A loaded database ready for per-frame lookups.
+pub struct PvsRuntime {
+    pub db: PvsDatabase,
+    grid: CellGrid,
+    layout: MirrorLayout,
+    /// Per mirror, its polygon ids (drawn whole when any of its cells is in a set).
+    mirror_polygons: Vec<Vec<u32>>,
+}
+
+impl PvsRuntime {
+    /// `db` must have been baked for `scene` (the caller loaded it with the scene hash check).
+    pub fn new(scene: &Scene, db: PvsDatabase) -> Result<PvsRuntime> {
+        if db.mirrors.len() != scene.mirrors.len() {
+            return Err(Error::Usage(format!("the PVS database has {} mirrors, the scene {}", db.mirrors.len(), scene.mirrors.len())));
+        }
+        let p = db.header.params;
+        let layout = MirrorLayout::new(scene, p.mirror_grid, p.patch_grid);
+        Ok(PvsRuntime { grid: db.grid(), layout, mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(), db })
+    }
+
+    /// Reads the database at `path`, checking it against `scene` (magic, version, checksums,
+    /// scene hash).
+    pub fn load(scene: &Scene, path: &std::path::Path) -> Result<PvsRuntime> {
+        PvsRuntime::new(scene, PvsDatabase::read(path, scene.content_hash())?)
+    }
+
+    pub fn grid(&self) -> &CellGrid {
+        &self.grid
+    }
+
+    /// Adds `ids` to `out`: polygon ids as they are, mirror-cell ids as their mirror's polygons.
+    fn add_ids(&self, ids: &RoaringBitmap, out: &mut RoaringBitmap) {
+        let polygons = ids.range(..self.layout.base_id);
+        out.extend(polygons);
+        let mut mirrors_seen = vec![false; self.mirror_polygons.len()];
+        for id in ids.range(self.layout.base_id..) {
+            if let Some(c) = self.layout.decode(id) {
+                mirrors_seen[c.mirror as usize] = true;
+            }
+        }
+        for (m, seen) in mirrors_seen.iter().enumerate() {
+            if *seen {
+                out.extend(self.mirror_polygons[m].iter().copied());
+            }
+        }
+    }
+
+    pub fn lookup(&self, scene: &Scene, camera: &Camera) -> Lookup {
+        let start = Instant::now();
+        let Some(cell) = self.grid.locate(camera.eye) else {
+            return Lookup::Fallback(format!("eye {} is outside the view region", camera.eye));
+        };
+        let pvs = &self.db.cells[cell];
+        if !pvs.is_baked() {
+            return Lookup::Fallback(format!("eye {} is in view cell {cell}, which was not baked (unwalkable or no free space)", camera.eye));
+        }
+        let params = self.db.header.params;
+        let g = params.face_grid;
+        let vbox = self.grid.view_box(cell, params.box_scale);
+        let planes = frustum_planes(&camera.view_projection_f64());
+        let (mut direct_ids, mut beams) = (RoaringBitmap::new(), RoaringBitmap::new());
+        let mut kept = Vec::new();
+        let mut patches_kept = 0;
+        for (f, face) in FACES.iter().enumerate() {
+            kept.clear();
+            visible_patches(camera.eye, &face.rect(&vbox), g, &planes, &mut kept);
+            patches_kept += kept.len() as u32;
+            for &k in &kept {
+                let patch = f * (g * g) as usize + k as usize;
+                direct_ids |= &pvs.patches[patch];
+                if let Some(b) = pvs.beams.get(patch) {
+                    beams |= b;
+                }
+            }
+        }
+        let mut direct = RoaringBitmap::new();
+        self.add_ids(&direct_ids, &mut direct);
+        // Reflected sets: G(B_in(q, p')) = F_m[q, mirror(p')]; back patch p is stored under
+        // its front twin's index.
+        let mut reflected_ids: Vec<Option<RoaringBitmap>> = vec![None; scene.mirrors.len()];
+        for code in &beams {
+            let (c, front) = self.layout.decode_beam(code);
+            let g_m = &self.db.mirrors[c.mirror as usize];
+            if !g_m.baked {
+                continue;
+            }
+            *reflected_ids[c.mirror as usize].get_or_insert_with(RoaringBitmap::new) |= g_m.set(&self.layout, front, c.i, c.j);
+        }
+        let mut stats = PvsStats { cell, patches_kept, patches_total: 6 * g * g, incident_beams: beams.len() as u32, polygons_direct: direct.len(), ..Default::default() };
+        let mut reflected = Vec::new();
+        for (m, ids) in reflected_ids.iter().enumerate() {
+            if let Some(ids) = ids {
+                let mut set = RoaringBitmap::new();
+                self.add_ids(ids, &mut set);
+                stats.polygons_reflected += set.len();
+                stats.mirrors_reflected.push(scene.mirrors[m].name.clone());
+                reflected.push((m, set.iter().collect()));
+            }
+        }
+        stats.cull_seconds = start.elapsed().as_secs_f64();
+        Lookup::Sets(VisibleSet { direct: direct.iter().collect(), reflected }, stats)
+    }
+}

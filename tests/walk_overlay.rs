@@ -1,0 +1,135 @@
+//! Overlay frames from the baked database against brute-force frames: equal ID layers except
+//! where the PVS missed a polygon (each such pixel is attributed to the missing polygon), no
+//! reflected work where no mirror is seen, and eyes on cell and region boundaries or outside.
+
+mod common;
+
+use glam::Vec3;
+use mirrorvis::bake::mirrors::MirrorLayout;
+use mirrorvis::bake::{bake, BakeParams, Preset, RayIdSource};
+use mirrorvis::geometry::Camera;
+use mirrorvis::gpu::{GpuContext, Renderer};
+use mirrorvis::walk::{FrameMode, Lookup, PvsRuntime, WalkRenderer};
+use mirrorvis::World;
+
+fn baked(world: &World, preset: Preset) -> PvsRuntime {
+    let p = BakeParams::for_scene(preset, &world.scene);
+    let mut source = RayIdSource::new(world, MirrorLayout::new(&world.scene, p.mirror_grid, p.patch_grid));
+    let (db, _) = bake(world, &p, &mut source, false).unwrap();
+    PvsRuntime::new(&world.scene, db).unwrap()
+}
+
+/// Compares an overlay frame with a brute frame (depth 1) and attributes every differing
+/// pixel: the brute polygon there must be missing from the set the overlay drew for that
+/// layer. Returns the share of differing pixels per layer.
+fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
+    let (brute, _) = walk.render(camera, 1, FrameMode::Brute).unwrap();
+    let lookup = walk.pvs.as_ref().unwrap().lookup(&walk.world.scene, camera);
+    let Lookup::Sets(sets, _) = lookup else { panic!("eye {} should be in a baked cell", camera.eye) };
+    let (overlay, stats) = walk.render(camera, 1, FrameMode::Overlay).unwrap();
+    assert!(stats.fallback.is_none());
+    let mut shares = [0.0; 2];
+    for layer in 0..2 {
+        let (b, o) = (&brute.ids[layer], &overlay.ids[layer]);
+        let mut differing = 0;
+        for (px, (&bi, &oi)) in b.iter().zip(o).enumerate() {
+            if bi == oi {
+                continue;
+            }
+            differing += 1;
+            if layer == 1 && brute.ids[0][px] != overlay.ids[0][px] {
+                // The direct layer already differs here (attributed above): a polygon missing in
+                // front of a mirror, or a mirror hidden by one, changes the reflection too.
+                continue;
+            }
+            let drawn = if layer == 0 {
+                sets.direct.binary_search(&bi).is_ok()
+            } else {
+                // The mirror this pixel reflects in: the direct layer's polygon.
+                let mirror = walk.world.scene.mirror_of(mirrorvis::ids::PolygonId(brute.ids[0][px])).expect("a layer-1 pixel lies on a mirror");
+                sets.reflected.iter().any(|(m, v)| *m == mirror && v.binary_search(&bi).is_ok())
+            };
+            assert!(bi != 0 && !drawn, "layer {layer} pixel {px}: brute shows polygon {bi}, overlay {oi}, yet polygon {bi} was drawn: not a PVS miss");
+        }
+        shares[layer] = differing as f64 / b.len() as f64;
+    }
+    shares
+}
+
+fn walk_renderer(world: &World, preset: Preset) -> WalkRenderer<'_> {
+    WalkRenderer::new(world, Renderer::new(GpuContext::new().expect("a GPU adapter (lavapipe in CI)"), world).unwrap(), Some(baked(world, preset)))
+}
+
+#[test]
+fn paper_hall_overlay_equals_brute_except_for_attributed_pvs_misses() {
+    let world = common::world("paper-hall");
+    let mut walk = walk_renderer(&world, Preset::Fast);
+    for (name, view) in &world.scene.views {
+        let camera = view.camera(320, 240, world.scene.near);
+        let shares = overlay_against_brute(&mut walk, &camera);
+        eprintln!("paper-hall {name}: PVS pixel error {:.2e} (direct), {:.2e} (reflected)", shares[0], shares[1]);
+        // The fast preset is coarse; the bound only guards against a broken overlay.
+        assert!(shares[0] < 0.1 && shares[1] < 0.1, "{name}: {shares:?}");
+    }
+}
+
+#[test]
+fn two_mirrors_overlay_equals_brute_except_for_attributed_pvs_misses() {
+    let world = common::world("two-mirrors");
+    let mut walk = walk_renderer(&world, Preset::Paper);
+    for view in world.scene.views.values() {
+        let shares = overlay_against_brute(&mut walk, &view.camera(320, 240, world.scene.near));
+        assert!(shares[0] < 0.01 && shares[1] < 0.02, "{shares:?}");
+    }
+}
+
+#[test]
+fn no_mirror_in_sight_means_no_reflected_work() {
+    let world = common::world("paper-hall");
+    let mut walk = walk_renderer(&world, Preset::Fast);
+    // The library sees no mirror: overlay draws nothing reflected and no reflection pass.
+    let camera = world.scene.views["library"].camera(160, 120, world.scene.near);
+    let s = walk.draw(&camera, 1, FrameMode::Overlay).unwrap();
+    assert_eq!((s.polygons_reflected, s.raster.triangles_reflected, s.raster.mirror_paths), (0, 0, 0), "{s:?}");
+    // Looking away from both mirrors, in the hall itself: frustum and overlay skip them.
+    let away = Camera { eye: Vec3::new(24.0, 1.7, 10.0), target: Vec3::new(24.0, 1.7, 30.0), up: Vec3::Y, vfov_deg: 40.0, width: 160, height: 120, near: world.scene.near };
+    for mode in [FrameMode::Frustum, FrameMode::Overlay] {
+        let s = walk.draw(&away, 1, mode).unwrap();
+        assert_eq!(s.raster.triangles_reflected, 0, "{mode:?}: {s:?}");
+    }
+    // Brute force pays for both mirrors regardless.
+    assert!(walk.draw(&away, 1, FrameMode::Brute).unwrap().raster.triangles_reflected > 0);
+}
+
+#[test]
+fn eyes_on_cell_and_region_boundaries_and_outside() {
+    let world = common::world("paper-hall");
+    let mut walk = walk_renderer(&world, Preset::Fast);
+    let grid = *walk.pvs.as_ref().unwrap().grid();
+    let region = world.scene.view_region;
+    let cell = grid.cell_bounds(44);
+    let look = |eye: Vec3| Camera { eye, target: eye + Vec3::new(0.3, -0.1, -1.0), up: Vec3::Y, vfov_deg: 60.0, width: 160, height: 120, near: world.scene.near };
+    // On an inner cell boundary and exactly on the region's faces and corners: overlay frames.
+    for eye in [Vec3::new(cell.max.x, 1.6, cell.center().z), Vec3::new(cell.min.x, 1.6, cell.min.z), region.min, region.max, Vec3::new(region.max.x, 1.6, 16.0)] {
+        let s = walk.draw(&look(eye), 1, FrameMode::Overlay).unwrap();
+        assert!(s.fallback.is_none(), "eye {eye}: {:?}", s.fallback);
+        assert!(s.pvs.is_some());
+    }
+    // Just outside: a frustum frame that says why, not an error.
+    for eye in [region.max + Vec3::splat(1e-3), Vec3::new(24.0, 3.5, 16.0), Vec3::new(-5.0, 1.6, 16.0)] {
+        let (frame, s) = walk.render(&look(eye), 1, FrameMode::Overlay).unwrap();
+        let why = s.fallback.as_deref().unwrap_or_else(|| panic!("eye {eye} is outside the region"));
+        assert!(why.contains("outside the view region"), "{why}");
+        assert_eq!(s.mode, "overlay (frustum fallback)");
+        assert_eq!(frame.ids.len(), 2);
+    }
+}
+
+#[test]
+fn overlay_without_a_database_is_a_clear_error() {
+    let world = common::world("two-mirrors");
+    let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new().unwrap(), &world).unwrap(), None);
+    let camera = world.scene.views.values().next().unwrap().camera(64, 48, world.scene.near);
+    let e = walk.draw(&camera, 1, FrameMode::Overlay).unwrap_err().to_string();
+    assert!(e.contains("--pvs"), "{e}");
+}
