@@ -179,3 +179,26 @@ fn unwalkable_cells_are_not_sampled_and_are_reported() {
     assert!(report.skipped.iter().any(|s| s.contains("2 view cells marked unwalkable")), "{:?}", report.skipped);
     assert_ne!(w.scene.content_hash(), common::world("box-door").scene.content_hash());
 }
+
+#[test]
+fn cells_inside_solid_geometry_are_skipped_and_reported() {
+    // box-door with the view region inside the divider slab (z ∈ [4, 4.1]), plus one cell in
+    // room A: the slab cell has no free space, the room cell is baked.
+    let manifest = std::fs::read_to_string(common::manifest("box-door")).unwrap();
+    let manifest = manifest
+        .replace("min = [0.5, 1.0, 0.5]", "min = [0.2, 1.0, 4.02]")
+        .replace("max = [3.5, 1.8, 3.5]", "max = [1.2, 1.8, 4.08]")
+        .replace("cells = [2, 1, 2]", "cells = [1, 1, 1]");
+    let (_dir, path) = common::temp_scene(&manifest, &[]);
+    let w = mirrorvis::World::load(&path, &common::no_cache()).unwrap();
+    let p = params(&w);
+    let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+    assert!(!db.cells[0].is_baked());
+    assert!(report.skipped.iter().any(|s| s.contains("1 view cells with no free space")), "{:?}", report.skipped);
+    // The room itself has free space everywhere: nothing skipped, no eye point rejected.
+    let w = common::world("box-door");
+    let p = params(&w);
+    let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+    assert!(db.cells.iter().all(|c| c.is_baked()));
+    assert!(!report.skipped.iter().any(|s| s.contains("solid")), "{:?}", report.skipped);
+}
