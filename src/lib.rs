@@ -14,6 +14,7 @@ pub mod output;
 pub mod scene;
 pub mod tracer;
 pub mod util;
+pub mod verify;
 pub mod walk;
 pub mod world;
 

@@ -184,6 +184,18 @@ fn bake_then_overlay_render_walk_and_table1() {
     let t1: serde_json::Value = serde_json::from_slice(&std::fs::read(t.join("table1.json")).unwrap()).unwrap();
     assert_eq!(t1["rows"].as_array().unwrap().len(), 2);
     assert!(t1["rows"][0]["brute"]["polygons_drawn"].as_u64().unwrap() >= t1["rows"][0]["overlay"]["polygons_drawn"].as_u64().unwrap());
+    // verify: the summary keys a CI puts thresholds on, and a threshold that fails the run.
+    let j = dir.path().join("verify.json");
+    ok(mirrorvis().args(["verify", "--views", "2", "--size", "64x48", "--set-samples", "8", "--rays-per-beam", "512", "--repeats", "1", "--pvs"]).arg(&db).arg("--json").arg(&j).arg(&m).output().unwrap());
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap();
+    for key in ["pvs_pixel_error", "set_miss_rate", "mirror_set_miss_rate", "overestimation", "unexplained_mismatch_rate", "flip_mean", "speedup_vs_brute", "speedup_vs_frustum", "views", "bake_seconds"] {
+        assert!(v["summary"][key].is_number(), "{key}: {}", v["summary"]);
+    }
+    assert_eq!(v["summary"]["views"], 4);
+    assert_eq!(v["direct_sets"].as_array().unwrap().len(), 8);
+    let out = mirrorvis().args(["verify", "--views", "0", "--size", "64x48", "--set-samples", "2", "--rays-per-beam", "256", "--repeats", "1", "--max-pvs-pixel-error=-1", "--pvs"]).arg(&db).arg(&m).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("pvs_pixel_error"), "{}", String::from_utf8_lossy(&out.stderr));
     // A stale database (another scene's) is refused by name.
     let out = mirrorvis().args(["table1", "--pvs"]).arg(&db).arg(common::manifest("mirror-45")).output().unwrap();
     assert_eq!(out.status.code(), Some(1));

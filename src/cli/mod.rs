@@ -9,6 +9,7 @@ mod render_cmd;
 mod scene_cmd;
 mod table1_cmd;
 mod trace_cmd;
+mod verify_cmd;
 mod walk_cmd;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +44,8 @@ pub enum Command {
     Walk(walk_cmd::WalkArgs),
     /// The paper's Table 1 for the scene's named views: overlay, frustum and brute side by side.
     Table1(table1_cmd::Table1Args),
+    /// Error decomposition, PVS set miss rates by ray sampling, speed-ups; thresholds fail CI.
+    Verify(verify_cmd::VerifyArgs),
 }
 
 /// Runs the CLI and returns the process exit code.
@@ -65,6 +68,7 @@ pub fn main() -> i32 {
         Command::Inspect(a) => bake_cmd::inspect(a),
         Command::Walk(a) => walk_cmd::run(a),
         Command::Table1(a) => table1_cmd::run(a),
+        Command::Verify(a) => verify_cmd::run(a),
     };
     match result {
         Ok(()) => 0,

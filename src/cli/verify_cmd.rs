@@ -1,0 +1,142 @@
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::error::{Error, Result};
+use crate::gpu::{GpuContext, Renderer};
+use crate::output::write_json;
+use crate::util::{parse_size, write_atomic};
+use crate::verify::{verify, VerifyOptions, VerifyReport};
+use crate::walk::{PvsRuntime, WalkRenderer};
+use crate::world::{PrepareOptions, World};
+
+#[derive(Args, Debug)]
+pub struct VerifyArgs {
+    pub manifest: PathBuf,
+    /// The PVS database (`mirrorvis bake`); its `.json` sidecar gives the bake time.
+    #[arg(long)]
+    pub pvs: PathBuf,
+    /// Seeded random views in the view region, on top of the named ones.
+    #[arg(long, default_value_t = 4)]
+    pub views: u32,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value = "320x240")]
+    pub size: String,
+    /// Sampled beams of F and of G for the set miss rates.
+    #[arg(long, default_value_t = 64)]
+    pub set_samples: u32,
+    #[arg(long, default_value_t = 4096)]
+    pub rays_per_beam: u32,
+    /// Timed frames per view and mode (median).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: u32,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write report.md here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Fail (exit 1) above these.
+    #[arg(long)]
+    pub max_pvs_pixel_error: Option<f64>,
+    #[arg(long)]
+    pub max_set_miss_rate: Option<f64>,
+    #[arg(long)]
+    pub max_mirror_set_miss_rate: Option<f64>,
+    #[arg(long)]
+    pub max_unexplained_mismatch_rate: Option<f64>,
+    #[arg(long)]
+    pub max_flip_mean: Option<f64>,
+    /// Fail below this speed-up of overlay over brute force.
+    #[arg(long)]
+    pub min_speedup_vs_brute: Option<f64>,
+}
+
+fn markdown(r: &VerifyReport) -> String {
+    let s = &r.summary;
+    let mut md = format!(
+        "# verify — {}\n\n| measure | value |\n|---|---|\n| PVS pixel error (overlay vs brute) | {:.2e} |\n| F set miss rate (by rays) | {:.2e} |\n| G set miss rate (by rays) | {:.2e} |\n| F overestimation | {:.3} |\n| unexplained ID mismatch vs tracer | {:.2e} |\n| FLIP mean vs tracer | {:.4} |\n| speed-up vs brute / frustum | {:.2} / {:.2} |\n| views | {} |\n| bake seconds | {:.1} |\n\n",
+        r.scene, s.pvs_pixel_error, s.set_miss_rate, s.mirror_set_miss_rate, s.overestimation, s.unexplained_mismatch_rate, s.flip_mean, s.speedup_vs_brute, s.speedup_vs_frustum, s.views, s.bake_seconds
+    );
+    md += "| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | FLIP | overlay / frustum / brute ms | polygons overlay / brute |\n|---|---|---|---|---|---|---|\n";
+    let l = |c: &crate::compare::FrameComparison, k: usize| c.layers.get(k).map_or(0.0, |l| l.unexplained_rate);
+    let mut views: Vec<_> = r.views.iter().collect();
+    views.sort_by(|a, b| b.pvs_pixel_error.total_cmp(&a.pvs_pixel_error));
+    for v in views {
+        let _ = writeln!(
+            md,
+            "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {:.4} | {:.1} / {:.1} / {:.1} | {} / {} |",
+            v.view,
+            v.fallback.as_ref().map_or(String::new(), |f| format!(" ({f})")),
+            v.pvs_pixel_error,
+            l(&v.total, 0),
+            l(&v.total, 1),
+            l(&v.raster, 0),
+            l(&v.raster, 1),
+            v.total.flip_mean,
+            v.overlay_seconds * 1e3,
+            v.frustum_seconds * 1e3,
+            v.brute_seconds * 1e3,
+            v.polygons_overlay,
+            v.polygons_brute
+        );
+    }
+    for (title, sets) in [("F", &r.direct_sets), ("G", &r.mirror_sets)] {
+        let mut worst: Vec<_> = sets.iter().filter(|s| s.miss_rate > 0.0).collect();
+        worst.sort_by(|a, b| b.miss_rate.total_cmp(&a.miss_rate));
+        let _ = writeln!(md, "\n## Worst sampled {title} beams\n\n| beam | rays | miss rate | missed polygons (rays) |\n|---|---|---|---|");
+        for s in worst.iter().take(10) {
+            let missed: Vec<String> = s.missed.iter().map(|(id, n)| format!("{id} ({n})")).collect();
+            let _ = writeln!(md, "| {} | {} | {:.3} | {} |", s.beam, s.rays_hitting, s.miss_rate, missed.join(", "));
+        }
+    }
+    md
+}
+
+pub fn run(a: VerifyArgs) -> Result<()> {
+    let world = World::load(&a.manifest, &PrepareOptions::default())?;
+    let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
+    let mut sidecar = a.pvs.clone().into_os_string();
+    sidecar.push(".json");
+    let bake_seconds = std::fs::read(&sidecar)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .map_or(0.0, |v| v["direct_seconds"].as_f64().unwrap_or(0.0) + v["mirror_seconds"].as_f64().unwrap_or(0.0));
+    let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
+    let o = VerifyOptions { random_views: a.views, seed: a.seed, size: parse_size(&a.size)?, set_samples: a.set_samples, rays_per_beam: a.rays_per_beam, repeats: a.repeats };
+    let r = verify(&mut walk, &o, bake_seconds)?;
+    let md = markdown(&r);
+    println!("{md}");
+    if let Some(j) = &a.json {
+        write_json(j, &r)?;
+    }
+    if let Some(d) = &a.report {
+        write_atomic(&d.join("report.md"), md.as_bytes())?;
+    }
+    let s = &r.summary;
+    let mut failures = Vec::new();
+    for (name, value, max) in [
+        ("pvs_pixel_error", s.pvs_pixel_error, a.max_pvs_pixel_error),
+        ("set_miss_rate", s.set_miss_rate, a.max_set_miss_rate),
+        ("mirror_set_miss_rate", s.mirror_set_miss_rate, a.max_mirror_set_miss_rate),
+        ("unexplained_mismatch_rate", s.unexplained_mismatch_rate, a.max_unexplained_mismatch_rate),
+        ("flip_mean", s.flip_mean, a.max_flip_mean),
+    ] {
+        if let Some(max) = max {
+            if value > max {
+                failures.push(format!("{name} {value:.3e} > {max:.3e}"));
+            }
+        }
+    }
+    if let Some(min) = a.min_speedup_vs_brute {
+        if s.speedup_vs_brute < min {
+            failures.push(format!("speedup_vs_brute {:.2} < {min:.2}", s.speedup_vs_brute));
+        }
+    }
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Usage(format!("verify of {} failed: {}", a.pvs.display(), failures.join("; "))))
+    }
+}

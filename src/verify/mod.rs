@@ -1,0 +1,233 @@
+//! Verification (first part of issue 6): per view, the error decomposition of overlay frames
+//! (overlay vs tracer = total, brute vs tracer = rasterization, overlay vs brute = PVS pixel
+//! error), the set miss rates of F and G by ray sampling against the tracer's from-region
+//! visibility, and the frame speed-ups; a summary a CI can put thresholds on.
+
+use std::collections::BTreeMap;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use crate::bake::cells::FACES;
+use crate::bake::mirrors::MirrorLayout;
+use crate::compare::{compare_frames, FrameComparison};
+use crate::error::Result;
+use crate::geometry::Camera;
+use crate::scene::model::ViewSpec;
+use crate::tracer::{inside_solid, trace_frame, visible_from_region, Region, RegionQuery};
+use crate::util::Rng;
+use crate::walk::{FrameMode, WalkRenderer};
+
+#[derive(Clone, Debug)]
+pub struct VerifyOptions {
+    pub random_views: u32,
+    pub seed: u64,
+    pub size: (u32, u32),
+    /// Sampled (cell, face patch) beams and (mirror cell, back patch) beams.
+    pub set_samples: u32,
+    pub rays_per_beam: u32,
+    pub repeats: u32,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ViewResult {
+    pub view: String,
+    pub eye: Vec3,
+    pub target: Vec3,
+    pub total: FrameComparison,
+    pub raster: FrameComparison,
+    pub pvs: FrameComparison,
+    /// Share of pixels whose ID differs between overlay and brute force in some layer.
+    pub pvs_pixel_error: f64,
+    pub overlay_seconds: f64,
+    pub frustum_seconds: f64,
+    pub brute_seconds: f64,
+    pub polygons_overlay: u64,
+    pub polygons_brute: u64,
+    pub fallback: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SetSample {
+    /// "cell 44 patch 312" or "mirror wall cell (3, 4) back patch 17".
+    pub beam: String,
+    pub rays_hitting: u32,
+    /// Share of the rays that hit something whose first hit is not in the baked set.
+    pub miss_rate: f64,
+    /// Share of the baked set's polygons that no ray saw.
+    pub overestimation: f64,
+    /// Missed polygons, most rays first (at most 8).
+    pub missed: Vec<(u32, u32)>,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Summary {
+    pub pvs_pixel_error: f64,
+    pub set_miss_rate: f64,
+    pub mirror_set_miss_rate: f64,
+    pub overestimation: f64,
+    pub unexplained_mismatch_rate: f64,
+    pub flip_mean: f64,
+    pub speedup_vs_brute: f64,
+    pub speedup_vs_frustum: f64,
+    pub views: usize,
+    pub bake_seconds: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct VerifyReport {
+    pub scene: String,
+    pub summary: Summary,
+    pub views: Vec<ViewResult>,
+    pub direct_sets: Vec<SetSample>,
+    pub mirror_sets: Vec<SetSample>,
+}
+
+/// Seeded random views in the view region: eyes not inside solid geometry, any heading, pitch
+/// within ±30°.
+pub fn random_views(walk: &WalkRenderer, n: u32, seed: u64) -> Vec<(String, ViewSpec)> {
+    let region = walk.world.scene.view_region;
+    let mut rng = Rng::for_stream(seed, 0x7669_6577);
+    let mut out = Vec::new();
+    let mut tries = 0;
+    while (out.len() as u32) < n && tries < 100 * n.max(1) {
+        tries += 1;
+        let eye = Vec3::new(rng.range_f32(region.min.x, region.max.x), rng.range_f32(region.min.y, region.max.y), rng.range_f32(region.min.z, region.max.z));
+        let (yaw, pitch) = (rng.range_f32(0.0, std::f32::consts::TAU), rng.range_f32(-0.5, 0.5));
+        if inside_solid(walk.world, eye) {
+            continue;
+        }
+        let dir = Vec3::new(yaw.cos() * pitch.cos(), pitch.sin(), yaw.sin() * pitch.cos());
+        out.push((format!("random-{}", out.len()), ViewSpec { eye, target: eye + dir, up: Vec3::Y, vfov_deg: 60.0 }));
+    }
+    out
+}
+
+fn median_frame_seconds(walk: &mut WalkRenderer, camera: &Camera, mode: FrameMode, repeats: u32) -> Result<(f64, crate::walk::FrameStats)> {
+    walk.draw(camera, 1, mode)?;
+    let mut runs = (0..repeats.max(1)).map(|_| walk.draw(camera, 1, mode)).collect::<Result<Vec<_>>>()?;
+    runs.sort_by(|a, b| a.frame_seconds.total_cmp(&b.frame_seconds));
+    let mid = runs.swap_remove(runs.len() / 2);
+    Ok((mid.frame_seconds, mid))
+}
+
+fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyOptions) -> Result<ViewResult> {
+    let camera = view.camera(o.size.0, o.size.1, walk.world.scene.near);
+    let (truth, _) = trace_frame(walk.world, &camera, 1);
+    let (brute, _) = walk.render(&camera, 1, FrameMode::Brute)?;
+    let (overlay, stats) = walk.render(&camera, 1, FrameMode::Overlay)?;
+    let differing = (0..overlay.ids[0].len()).filter(|&p| overlay.ids.iter().zip(&brute.ids).any(|(a, b)| a[p] != b[p])).count();
+    let (overlay_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Overlay, o.repeats)?;
+    let (frustum_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Frustum, o.repeats)?;
+    let (brute_seconds, b) = median_frame_seconds(walk, &camera, FrameMode::Brute, o.repeats)?;
+    Ok(ViewResult {
+        view: name.to_string(),
+        eye: view.eye,
+        target: view.target,
+        total: compare_frames(&truth, &overlay)?,
+        raster: compare_frames(&truth, &brute)?,
+        pvs: compare_frames(&brute, &overlay)?,
+        pvs_pixel_error: differing as f64 / overlay.ids[0].len() as f64,
+        overlay_seconds,
+        frustum_seconds,
+        brute_seconds,
+        polygons_overlay: stats.polygons_drawn,
+        polygons_brute: b.polygons_drawn,
+        fallback: stats.fallback,
+    })
+}
+
+/// Compares a baked set with the first hits of dense rays through the same beam. Mirror
+/// polygons count as in the set when one of their mirror's cells is.
+fn set_sample(beam: String, hits: &BTreeMap<crate::ids::PolygonId, u32>, set: &roaring::RoaringBitmap, layout: &MirrorLayout, scene: &crate::scene::Scene) -> SetSample {
+    let in_set = |id: u32| {
+        set.contains(id)
+            || scene.mirror_of(crate::ids::PolygonId(id)).is_some_and(|m| {
+                let first = layout.base_id + m as u32 * layout.cells_per_mirror();
+                set.range(first..first + layout.cells_per_mirror()).next().is_some()
+            })
+    };
+    let total: u32 = hits.values().sum();
+    let mut missed: Vec<(u32, u32)> = hits.iter().filter(|(id, _)| !in_set(id.0)).map(|(id, n)| (id.0, *n)).collect();
+    missed.sort_by(|a, b| b.1.cmp(&a.1));
+    let missed_rays: u32 = missed.iter().map(|m| m.1).sum();
+    let polygons_in_set = set.range(..layout.base_id).len();
+    let seen_in_set = set.range(..layout.base_id).filter(|id| hits.contains_key(&crate::ids::PolygonId(*id))).count() as u64;
+    missed.truncate(8);
+    SetSample {
+        beam,
+        rays_hitting: total,
+        miss_rate: if total == 0 { 0.0 } else { missed_rays as f64 / total as f64 },
+        overestimation: if polygons_in_set == 0 { 0.0 } else { 1.0 - seen_in_set as f64 / polygons_in_set as f64 },
+        missed,
+    }
+}
+
+/// Runs the whole verification on the named views plus `random_views` seeded ones.
+pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> Result<VerifyReport> {
+    let scene = &walk.world.scene;
+    let mut views: Vec<(String, ViewSpec)> = scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();
+    views.extend(random_views(walk, o.random_views, o.seed));
+    let results = views.iter().map(|(n, v)| verify_view(walk, n, v, o)).collect::<Result<Vec<_>>>()?;
+
+    let runtime = walk.pvs.as_ref().expect("verify needs a PVS");
+    let db = &runtime.db;
+    let params = db.header.params;
+    let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
+    let grid = *runtime.grid();
+    let g = params.face_grid;
+    let mut rng = Rng::for_stream(o.seed, 0x7365_7473);
+    let baked_cells: Vec<usize> = (0..grid.cell_count()).filter(|&c| db.cells[c].is_baked()).collect();
+    let mut direct_sets = Vec::new();
+    for k in 0..o.set_samples {
+        if baked_cells.is_empty() {
+            break;
+        }
+        let cell = baked_cells[(rng.next_f32() * baked_cells.len() as f32) as usize % baked_cells.len()];
+        let patch = (rng.next_f32() * (6 * g * g) as f32) as u32 % (6 * g * g);
+        let (f, ij) = (patch / (g * g), patch % (g * g));
+        let (i, j) = (ij % g, ij / g);
+        let face = FACES[f as usize].rect(&grid.view_box(cell, params.box_scale));
+        let target = face.sub_rect(i, g - 1 - j, g, g);
+        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target, rays: o.rays_per_beam, seed: o.seed ^ k as u64, beyond: None });
+        direct_sets.push(set_sample(format!("cell {cell} patch {patch}"), &vis.hits, &db.cells[cell].patches[patch as usize], &layout, scene));
+    }
+    let baked_mirrors: Vec<usize> = (0..db.mirrors.len()).filter(|&m| db.mirrors[m].baked).collect();
+    let mut mirror_sets = Vec::new();
+    for k in 0..o.set_samples {
+        if baked_mirrors.is_empty() {
+            break;
+        }
+        let m = baked_mirrors[(rng.next_f32() * baked_mirrors.len() as f32) as usize % baked_mirrors.len()];
+        let mirror = &scene.mirrors[m];
+        let p = (rng.next_f32() * layout.patches_per_half_box() as f32) as u32 % layout.patches_per_half_box();
+        let nq = layout.mirror_grid;
+        let (i, j) = ((rng.next_f32() * nq as f32) as u32 % nq, (rng.next_f32() * nq as f32) as u32 % nq);
+        let target = mirror.rect.sub_rect(i, j, nq, nq);
+        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, p)), target, rays: o.rays_per_beam, seed: o.seed ^ (k as u64) << 20, beyond: Some((mirror.plane, m as u32)) });
+        mirror_sets.push(set_sample(format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name), &vis.hits, db.mirrors[m].set(&layout, p, i, j), &layout, scene));
+    }
+
+    let mean = |v: &mut dyn Iterator<Item = f64>| {
+        let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+        if n == 0 { 0.0 } else { s / n as f64 }
+    };
+    let weighted = |s: &[SetSample]| {
+        let total: f64 = s.iter().map(|x| x.rays_hitting as f64).sum();
+        if total == 0.0 { 0.0 } else { s.iter().map(|x| x.miss_rate * x.rays_hitting as f64).sum::<f64>() / total }
+    };
+    let geo = |f: &dyn Fn(&ViewResult) -> f64| (results.iter().map(|r| f(r).max(1e-12).ln()).sum::<f64>() / results.len().max(1) as f64).exp();
+    let summary = Summary {
+        pvs_pixel_error: mean(&mut results.iter().map(|r| r.pvs_pixel_error)),
+        set_miss_rate: weighted(&direct_sets),
+        mirror_set_miss_rate: weighted(&mirror_sets),
+        overestimation: mean(&mut direct_sets.iter().map(|s| s.overestimation)),
+        unexplained_mismatch_rate: mean(&mut results.iter().map(|r| r.total.max_unexplained_rate())),
+        flip_mean: mean(&mut results.iter().map(|r| r.total.flip_mean)),
+        speedup_vs_brute: geo(&|r| r.brute_seconds / r.overlay_seconds),
+        speedup_vs_frustum: geo(&|r| r.frustum_seconds / r.overlay_seconds),
+        views: results.len(),
+        bake_seconds,
+    };
+    Ok(VerifyReport { scene: scene.name.clone(), summary, views: results, direct_sets, mirror_sets })
+}
