@@ -34,7 +34,7 @@ fn box_door_cell_sees_room_b_through_the_door_and_nothing_provably_hidden() {
         assert!(union.iter().all(|id| object(id) != "divider_b"), "cell {cell}");
         // What dense rays from the cell through the door see in room B is (nearly all) in F.
         let door = Rect3::new(Vec3::new(1.5, 0.0, 4.05), Vec3::X, Vec3::Y * 2.0);
-        let vis = visible_from_region(&w, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target: door, rays: 20_000, seed: 3, beyond: None });
+        let vis = visible_from_region(&w, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target: door, rays: 20_000, seed: 3, beyond: None, free_origins: true });
         let (mut total, mut missed) = (0u32, 0u32);
         for (id, n) in &vis.hits {
             if object(id.0) == "b_walls" {
@@ -135,7 +135,7 @@ fn map_g_holds_what_rays_see_through_each_mirror_cell() {
                 let patch = rng.below(layout.patches_per_half_box());
                 let (i, j) = (rng.below(layout.mirror_grid), rng.below(layout.mirror_grid));
                 let cell = mirror.rect.sub_rect(i, j, layout.mirror_grid, layout.mirror_grid);
-                let q = RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, patch)), target: cell, rays: 2000, seed: rng.next_u32() as u64, beyond: Some((mirror.plane, m as u32)) };
+                let q = RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, patch)), target: cell, rays: 2000, seed: rng.next_u32() as u64, beyond: Some((mirror.plane, m as u32)), free_origins: false };
                 let vis = visible_from_region(&w, &q);
                 let set = g.set(&layout, patch, i, j);
                 for (id, n) in &vis.hits {

@@ -134,6 +134,10 @@ pub struct Renderer {
     pub scene: GpuScene,
     direct_pipeline: wgpu::RenderPipeline,
     reflected_pipeline: wgpu::RenderPipeline,
+    /// The reflected pass without the stencil test: a deliberate fault for verification tests.
+    unclipped_pipeline: wgpu::RenderPipeline,
+    /// Test-only fault: draw reflections without the stencil clip (verification must flag it).
+    pub fault_skip_stencil_clip: bool,
     mark_pipeline: wgpu::RenderPipeline,
     /// Per frame depth, the composite unrolled over its layers (built when first needed).
     composite_pipelines: Vec<Option<wgpu::RenderPipeline>>,
@@ -279,6 +283,7 @@ impl Renderer {
         // testing (CPU drivers shade every covered fragment otherwise).
         let direct_pipeline = scene_pipeline("direct", wgpu::CompareFunction::Always, "fs_direct");
         let reflected_pipeline = scene_pipeline("reflected", wgpu::CompareFunction::Equal, "fs_main");
+        let unclipped_pipeline = scene_pipeline("reflected-unclipped", wgpu::CompareFunction::Always, "fs_main");
         let mark_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mark"),
             layout: Some(&mark_pl),
@@ -303,6 +308,8 @@ impl Renderer {
             scene: gpu_scene,
             direct_pipeline,
             reflected_pipeline,
+            unclipped_pipeline,
+            fault_skip_stencil_clip: false,
             mark_pipeline,
             composite_pipelines: vec![None; MAX_LAYERS],
             composite_pipeline_layout: comp_pl,
@@ -646,7 +653,11 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(if level == 0 { &self.direct_pipeline } else { &self.reflected_pipeline });
+            pass.set_pipeline(match (level, self.fault_skip_stencil_clip) {
+                (0, _) => &self.direct_pipeline,
+                (_, false) => &self.reflected_pipeline,
+                (_, true) => &self.unclipped_pipeline,
+            });
             pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
             let mut bound_frame_list = None;
             for &p in &level_paths {

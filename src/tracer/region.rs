@@ -37,6 +37,9 @@ pub struct RegionQuery {
     /// Count only hits beyond this plane (on its front side), ignoring this mirror's polygons:
     /// for reflected beams, which start behind a mirror and pass through it.
     pub beyond: Option<(Plane, u32)>,
+    /// Start rays only from free space ([`super::solid::inside_solid`] origins are redrawn):
+    /// what the bake's eye points do.
+    pub free_origins: bool,
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -61,7 +64,14 @@ pub fn visible_from_region(world: &World, q: &RegionQuery) -> RegionVisibility {
             let mut misses = 0;
             let n = CHUNK.min(q.rays - c * CHUNK);
             for _ in 0..n {
-                let o = q.origins.sample(&mut rng);
+                let mut o = q.origins.sample(&mut rng);
+                // Redraw origins inside solid geometry (bounded: a cell of solid stays as it is).
+                for _ in 0..16 {
+                    if !q.free_origins || !super::solid::inside_solid(world, o) {
+                        break;
+                    }
+                    o = q.origins.sample(&mut rng);
+                }
                 let target = q.target.point_at(rng.next_f32(), rng.next_f32());
                 let d = target - o;
                 let len = d.length();

@@ -2,6 +2,11 @@
 //! (overlay vs tracer = total, brute vs tracer = rasterization, overlay vs brute = PVS pixel
 //! error), the set miss rates of F and G by ray sampling against the tracer's from-region
 //! visibility, and the frame speed-ups; a summary a CI can put thresholds on.
+//!
+//! Sets are read through [`crate::walk::PvsRuntime`]'s accessors, the same indexing the overlay
+//! uses, so a wrong patch or mirror-patch index shows as a miss rate, not only as pixels. The
+//! rays of an F beam start from free space in the cell (as the bake's eye points do): from
+//! inside a wall they would see its inner faces, which no eye point sees.
 
 use std::collections::BTreeMap;
 
@@ -189,8 +194,8 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         let (i, j) = (ij % g, ij / g);
         let face = FACES[f as usize].rect(&grid.view_box(cell, params.box_scale));
         let target = face.sub_rect(i, g - 1 - j, g, g);
-        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target, rays: o.rays_per_beam, seed: o.seed ^ k as u64, beyond: None });
-        direct_sets.push(set_sample(format!("cell {cell} patch {patch}"), &vis.hits, &db.cells[cell].patches[patch as usize], &layout, scene));
+        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target, rays: o.rays_per_beam, seed: o.seed ^ k as u64, beyond: None, free_origins: true });
+        direct_sets.push(set_sample(format!("cell {cell} patch {patch}"), &vis.hits, runtime.patch_set(cell, patch as usize), &layout, scene));
     }
     let baked_mirrors: Vec<usize> = (0..db.mirrors.len()).filter(|&m| db.mirrors[m].baked).collect();
     let mut mirror_sets = Vec::new();
@@ -204,8 +209,8 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         let nq = layout.mirror_grid;
         let (i, j) = ((rng.next_f32() * nq as f32) as u32 % nq, (rng.next_f32() * nq as f32) as u32 % nq);
         let target = mirror.rect.sub_rect(i, j, nq, nq);
-        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, p)), target, rays: o.rays_per_beam, seed: o.seed ^ (k as u64) << 20, beyond: Some((mirror.plane, m as u32)) });
-        mirror_sets.push(set_sample(format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name), &vis.hits, db.mirrors[m].set(&layout, p, i, j), &layout, scene));
+        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, p)), target, rays: o.rays_per_beam, seed: o.seed ^ (k as u64) << 20, beyond: Some((mirror.plane, m as u32)), free_origins: false });
+        mirror_sets.push(set_sample(format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name), &vis.hits, runtime.mirror_set(m, p, i, j), &layout, scene));
     }
 
     let mean = |v: &mut dyn Iterator<Item = f64>| {

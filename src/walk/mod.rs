@@ -9,4 +9,4 @@ pub mod table1;
 pub mod visible;
 
 pub use frame::{FrameMode, FrameStats, WalkRenderer};
-pub use visible::{Lookup, PvsRuntime, PvsStats};
+pub use visible::{Fault, Lookup, PvsRuntime, PvsStats};

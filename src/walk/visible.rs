@@ -41,6 +41,17 @@ pub enum Lookup {
     Fallback(String),
 }
 
+/// Deliberate faults, for testing that verification catches them (never set in production).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Fault {
+    /// Drop this share of the direct set's entries (deterministically, by id hash).
+    DropEntries(f32),
+    /// Read face patch k + 1 instead of k.
+    ShiftPatch,
+    /// Read G under the wrong back patch (p + 1 instead of mirror(p')).
+    WrongMirrorPatch,
+}
+
 /// A loaded database ready for per-frame lookups.
 pub struct PvsRuntime {
     pub db: PvsDatabase,
@@ -48,6 +59,8 @@ pub struct PvsRuntime {
     layout: MirrorLayout,
     /// Per mirror, its polygon ids (drawn whole when any of its cells is in a set).
     mirror_polygons: Vec<Vec<u32>>,
+    /// Test-only fault injection (see [`Fault`]).
+    pub fault: Option<Fault>,
 }
 
 impl PvsRuntime {
@@ -58,7 +71,7 @@ impl PvsRuntime {
         }
         let p = db.header.params;
         let layout = MirrorLayout::new(scene, p.mirror_grid, p.patch_grid);
-        Ok(PvsRuntime { grid: db.grid(), layout, mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(), db })
+        Ok(PvsRuntime { grid: db.grid(), layout, mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(), db, fault: None })
     }
 
     /// Reads the database at `path`, checking it against `scene` (magic, version, checksums,
@@ -69,6 +82,20 @@ impl PvsRuntime {
 
     pub fn grid(&self) -> &CellGrid {
         &self.grid
+    }
+
+    /// F(V, M) of face patch `patch` of `cell`, as the runtime reads it.
+    pub fn patch_set(&self, cell: usize, patch: usize) -> &RoaringBitmap {
+        let pvs = &self.db.cells[cell];
+        let patch = if self.fault == Some(Fault::ShiftPatch) { (patch + 1) % pvs.patches.len() } else { patch };
+        &pvs.patches[patch]
+    }
+
+    /// G(B_in(q, p')) = F_m[q, mirror(p')] for mirror cell (i, j) of `mirror` and front patch
+    /// `front` (back patch p is stored under its front twin's index), as the runtime reads it.
+    pub fn mirror_set(&self, mirror: usize, front: u32, i: u32, j: u32) -> &RoaringBitmap {
+        let front = if self.fault == Some(Fault::WrongMirrorPatch) { (front + 1) % self.layout.patches_per_half_box() } else { front };
+        self.db.mirrors[mirror].set(&self.layout, front, i, j)
     }
 
     /// Adds `ids` to `out`: polygon ids as they are, mirror-cell ids as their mirror's polygons.
@@ -110,7 +137,7 @@ impl PvsRuntime {
             patches_kept += kept.len() as u32;
             for &k in &kept {
                 let patch = f * (g * g) as usize + k as usize;
-                direct_ids |= &pvs.patches[patch];
+                direct_ids |= self.patch_set(cell, patch);
                 if let Some(b) = pvs.beams.get(patch) {
                     beams |= b;
                 }
@@ -118,16 +145,19 @@ impl PvsRuntime {
         }
         let mut direct = RoaringBitmap::new();
         self.add_ids(&direct_ids, &mut direct);
+        if let Some(Fault::DropEntries(share)) = self.fault {
+            let keep = |id: &u32| (id.wrapping_mul(0x9e37_79b9) >> 16) as f32 / 65536.0 >= share;
+            direct = direct.iter().filter(keep).collect();
+        }
         // Reflected sets: G(B_in(q, p')) = F_m[q, mirror(p')]; back patch p is stored under
         // its front twin's index.
         let mut reflected_ids: Vec<Option<RoaringBitmap>> = vec![None; scene.mirrors.len()];
         for code in &beams {
             let (c, front) = self.layout.decode_beam(code);
-            let g_m = &self.db.mirrors[c.mirror as usize];
-            if !g_m.baked {
+            if !self.db.mirrors[c.mirror as usize].baked {
                 continue;
             }
-            *reflected_ids[c.mirror as usize].get_or_insert_with(RoaringBitmap::new) |= g_m.set(&self.layout, front, c.i, c.j);
+            *reflected_ids[c.mirror as usize].get_or_insert_with(RoaringBitmap::new) |= self.mirror_set(c.mirror as usize, front, c.i, c.j);
         }
         let mut stats = PvsStats { cell, patches_kept, patches_total: 6 * g * g, incident_beams: beams.len() as u32, polygons_direct: direct.len(), ..Default::default() };
         let mut reflected = Vec::new();
