@@ -7,6 +7,7 @@ mod compare_cmd;
 mod demo_cmd;
 mod render_cmd;
 mod scene_cmd;
+mod snapshot_cmd;
 mod table1_cmd;
 mod trace_cmd;
 mod verify_cmd;
@@ -46,6 +47,8 @@ pub enum Command {
     Table1(table1_cmd::Table1Args),
     /// Error decomposition, PVS set miss rates by ray sampling, speed-ups; thresholds fail CI.
     Verify(verify_cmd::VerifyArgs),
+    /// Render the scene's snapshot cases and compare them with the stored references.
+    Snapshot(snapshot_cmd::SnapshotArgs),
 }
 
 /// Runs the CLI and returns the process exit code.
@@ -69,6 +72,7 @@ pub fn main() -> i32 {
         Command::Walk(a) => walk_cmd::run(a),
         Command::Table1(a) => table1_cmd::run(a),
         Command::Verify(a) => verify_cmd::run(a),
+        Command::Snapshot(a) => snapshot_cmd::run(a),
     };
     match result {
         Ok(()) => 0,

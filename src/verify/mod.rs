@@ -8,6 +8,8 @@
 //! rays of an F beam start from free space in the cell (as the bake's eye points do): from
 //! inside a wall they would see its inner faces, which no eye point sees.
 
+pub mod snapshot;
+
 use std::collections::BTreeMap;
 
 use glam::Vec3;

@@ -1,0 +1,44 @@
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::error::{Error, Result};
+use crate::output::write_json;
+use crate::verify::snapshot::{run_snapshots, SnapshotOptions, SnapshotSpec, UPDATE_ENV};
+use crate::world::{PrepareOptions, World};
+
+#[derive(Args, Debug)]
+pub struct SnapshotArgs {
+    pub manifest: PathBuf,
+    /// The snapshot spec (default: snapshots.toml beside the manifest).
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+    /// Write missing or failing references (also: MIRRORVIS_UPDATE_SNAPSHOTS=1).
+    #[arg(long)]
+    pub update: bool,
+    /// Where actual frames and difference images of failed cases go.
+    #[arg(long, default_value = "mirrorvis-out/snapshot-failures")]
+    pub failures: PathBuf,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+pub fn run(a: SnapshotArgs) -> Result<()> {
+    let world = World::load(&a.manifest, &PrepareOptions::default())?;
+    let spec_path = a.spec.clone().unwrap_or_else(|| a.manifest.parent().unwrap_or(std::path::Path::new(".")).join("snapshots.toml"));
+    let spec = SnapshotSpec::read(&spec_path)?;
+    let mut o = SnapshotOptions::beside(&spec_path, a.failures.clone());
+    o.update |= a.update;
+    let report = run_snapshots(&world, &spec, &o)?;
+    for r in &report.results {
+        println!("{} {}: {}", if r.passed { "ok  " } else { "FAIL" }, r.case, r.outcome);
+    }
+    if let Some(j) = &a.json {
+        write_json(j, &report)?;
+    }
+    let failed = report.results.iter().filter(|r| !r.passed).count();
+    if failed > 0 {
+        return Err(Error::Usage(format!("{failed} of {} snapshots failed for {} (to accept the new frames: {UPDATE_ENV}=1 or --update)", report.results.len(), spec_path.display())));
+    }
+    Ok(())
+}
