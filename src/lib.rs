@@ -7,6 +7,7 @@ pub mod cli;
 pub mod compare;
 pub mod diffuse;
 pub mod error;
+pub mod fuzzing;
 pub mod geometry;
 pub mod gpu;
 pub mod ids;

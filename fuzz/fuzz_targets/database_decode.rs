@@ -1,7 +1,6 @@
-//! A PVS database decoded: never panic, never hang (errors are fine).
+//! A PVS database decoded: never panic, never hang. The body is `mirrorvis::fuzzing::database_decode`, which
+//! tests/fuzz_smoke.rs also runs on stable.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
-fuzz_target!(|data: &[u8]| {
-    let _ = mirrorvis::bake::PvsDatabase::decode(data, std::path::Path::new("fuzz.pvs"));
-});
+fuzz_target!(|data: &[u8]| mirrorvis::fuzzing::database_decode(data));

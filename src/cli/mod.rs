@@ -8,6 +8,7 @@ mod demo_cmd;
 mod render_cmd;
 mod scene_cmd;
 mod snapshot_cmd;
+mod sweep_cmd;
 mod table1_cmd;
 mod trace_cmd;
 mod verify_cmd;
@@ -49,6 +50,8 @@ pub enum Command {
     Verify(verify_cmd::VerifyArgs),
     /// Render the scene's snapshot cases and compare them with the stored references.
     Snapshot(snapshot_cmd::SnapshotArgs),
+    /// Bake and verify a series of densities; time and speed-up against error, Pareto fronts.
+    Sweep(sweep_cmd::SweepArgs),
 }
 
 /// Runs the CLI and returns the process exit code.
@@ -73,6 +76,7 @@ pub fn main() -> i32 {
         Command::Table1(a) => table1_cmd::run(a),
         Command::Verify(a) => verify_cmd::run(a),
         Command::Snapshot(a) => snapshot_cmd::run(a),
+        Command::Sweep(a) => sweep_cmd::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -9,6 +9,7 @@
 //! inside a wall they would see its inner faces, which no eye point sees.
 
 pub mod snapshot;
+pub mod sweep;
 
 use std::collections::BTreeMap;
 
@@ -67,7 +68,7 @@ pub struct SetSample {
     pub missed: Vec<(u32, u32)>,
 }
 
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
 pub struct Summary {
     pub pvs_pixel_error: f64,
     pub set_miss_rate: f64,

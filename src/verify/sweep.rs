@@ -1,0 +1,184 @@
+//! Density sweeps: bake and verify a series of sampling densities, then plot bake time against
+//! PVS pixel error and frame speed-up against error, marking the Pareto fronts. Bakes are
+//! cached by scene hash + parameters, verify results by database + verify options.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+
+use super::{verify, Summary, VerifyOptions};
+use crate::bake::{cached_bake, BakeParams, Preset, SourceChoice};
+use crate::error::{Error, Result};
+use crate::util::{write_atomic, ContentHasher};
+use crate::walk::{PvsRuntime, WalkRenderer};
+
+/// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
+/// grid, mirror grid and half-box grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Density {
+    pub name: String,
+    pub samples: u32,
+    pub px_per_patch: u32,
+    pub face_grid: u32,
+    pub mirror_grid: u32,
+    pub patch_grid: u32,
+}
+
+impl Density {
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N`; omitted keys take the scene's values
+    /// (samples 64, px 8 otherwise).
+    pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
+        let b = &scene.bake;
+        let (name, body) = text.split_once(':').unwrap_or((text, ""));
+        let mut d = Density { name: name.to_string(), samples: 64, px_per_patch: 8, face_grid: b.face_grid, mirror_grid: b.mirror_grid, patch_grid: b.patch_grid };
+        for kv in body.split(',').filter(|s| !s.is_empty()) {
+            let (k, v) = kv.split_once('=').ok_or_else(|| Error::Usage(format!("--densities '{text}': expected key=value, got '{kv}'")))?;
+            let v: u32 = v.trim().parse().map_err(|_| Error::Usage(format!("--densities '{text}': '{v}' is not a whole number")))?;
+            match k.trim() {
+                "samples" => d.samples = v,
+                "px" => d.px_per_patch = v,
+                "face" => d.face_grid = v,
+                "mirror" => d.mirror_grid = v,
+                "patch" => d.patch_grid = v,
+                other => return Err(Error::Usage(format!("--densities '{text}': unknown key '{other}' (samples, px, face, mirror, patch)"))),
+            }
+        }
+        Ok(d)
+    }
+
+    pub fn params(&self, scene: &crate::scene::Scene) -> BakeParams {
+        let mut p = BakeParams::preset(Preset::Paper, scene.bake.cells, self.face_grid, self.mirror_grid, self.patch_grid);
+        p.face_res = self.face_grid * self.px_per_patch;
+        p.max_samples = self.samples;
+        p.min_samples = p.min_samples.min(self.samples);
+        p
+    }
+}
+
+/// The default series: from a quick look to the paper's densities and beyond it.
+pub fn default_densities(scene: &crate::scene::Scene) -> Vec<Density> {
+    ["s8-px4:samples=8,px=4", "s16-px4:samples=16,px=4", "s16-px8:samples=16,px=8", "s32-px8:samples=32,px=8", "paper:samples=64,px=8", "s64-face5:samples=64,px=8,face=5,mirror=5,patch=3"]
+        .iter()
+        .map(|t| Density::parse(t, scene).expect("valid built-in density"))
+        .collect()
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SweepRow {
+    pub density: Density,
+    pub params: BakeParams,
+    pub bake_seconds: f64,
+    pub database_bytes: u64,
+    pub summary: Summary,
+    /// On the Pareto front of (bake time, PVS pixel error) / of (speed-up, error).
+    pub pareto_bake_time: bool,
+    pub pareto_speedup: bool,
+}
+
+fn mark_pareto(rows: &mut [SweepRow]) {
+    let n = rows.len();
+    for i in 0..n {
+        let (a, e) = (rows[i].bake_seconds, rows[i].summary.pvs_pixel_error);
+        let s = rows[i].summary.speedup_vs_brute;
+        rows[i].pareto_bake_time = !(0..n).any(|j| j != i && rows[j].bake_seconds <= a && rows[j].summary.pvs_pixel_error <= e && (rows[j].bake_seconds < a || rows[j].summary.pvs_pixel_error < e));
+        rows[i].pareto_speedup = !(0..n).any(|j| j != i && rows[j].summary.speedup_vs_brute >= s && rows[j].summary.pvs_pixel_error <= e && (rows[j].summary.speedup_vs_brute > s || rows[j].summary.pvs_pixel_error < e));
+    }
+}
+
+/// Bakes (or reuses) and verifies every density; one progress bar over the whole sweep.
+pub fn sweep(walk: &mut WalkRenderer, densities: &[Density], o: &VerifyOptions, source: SourceChoice, cache_dir: &Path, progress: bool) -> Result<Vec<SweepRow>> {
+    let scene = &walk.world.scene;
+    let bar = if progress { ProgressBar::new(densities.len() as u64) } else { ProgressBar::hidden() };
+    bar.set_style(ProgressStyle::with_template("sweep {bar:30} {pos}/{len} densities  {msg}  eta {eta}").unwrap());
+    let mut rows = Vec::new();
+    for d in densities {
+        bar.set_message(format!("{}: bake", d.name));
+        let params = d.params(scene);
+        let baked = cached_bake(walk.world, &params, source, cache_dir, false)?;
+        let report = baked.report.clone().unwrap_or_default();
+        let bake_seconds = report["direct_seconds"].as_f64().unwrap_or(0.0) + report["mirror_seconds"].as_f64().unwrap_or(0.0);
+        let database_bytes = std::fs::metadata(&baked.path).map_or(0, |m| m.len());
+        let key = ContentHasher::default().str(&baked.path.display().to_string()).str(&format!("{o:?}")).finish_hex();
+        let row_cache = cache_dir.join("sweep").join(format!("{}-{}.json", scene.name, &key[..16]));
+        let cached: Option<SweepRow> = if baked.from_cache { std::fs::read(&row_cache).ok().and_then(|b| serde_json::from_slice(&b).ok()) } else { None };
+        let row = match cached {
+            Some(r) => r,
+            None => {
+                bar.set_message(format!("{}: verify", d.name));
+                walk.pvs = Some(PvsRuntime::new(scene, baked.db)?);
+                let summary = verify(walk, o, bake_seconds)?.summary;
+                let row = SweepRow { density: d.clone(), params, bake_seconds, database_bytes, summary, pareto_bake_time: false, pareto_speedup: false };
+                write_atomic(&row_cache, &serde_json::to_vec_pretty(&row).unwrap_or_default())?;
+                row
+            }
+        };
+        rows.push(row);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    mark_pareto(&mut rows);
+    Ok(rows)
+}
+
+pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
+    let mut md = format!("# sweep — {scene}\n\n`*`: on the Pareto front (bake time vs PVS pixel error / speed-up vs error).\n\n| density | samples | px/patch | face | mirror | patch | bake s | DB MB | PVS px error | F miss | G miss | unexplained | FLIP | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let d = &r.density;
+        let s = &r.summary;
+        let _ = writeln!(
+            md,
+            "| {}{}{} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.4} | {:.2} | {:.2} |",
+            d.name,
+            if r.pareto_bake_time { " *t" } else { "" },
+            if r.pareto_speedup { " *s" } else { "" },
+            d.samples,
+            d.px_per_patch,
+            d.face_grid,
+            d.mirror_grid,
+            d.patch_grid,
+            r.bake_seconds,
+            r.database_bytes as f64 / 1e6,
+            s.pvs_pixel_error,
+            s.set_miss_rate,
+            s.mirror_set_miss_rate,
+            s.unexplained_mismatch_rate,
+            s.flip_mean,
+            s.speedup_vs_brute,
+            s.speedup_vs_frustum
+        );
+    }
+    md
+}
+
+/// A scatter plot as SVG: points labelled, the Pareto front joined, axes with ticks.
+pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, String, bool)]) -> String {
+    let (w, h, m) = (640.0, 420.0, 60.0);
+    let xs: Vec<f64> = points.iter().map(|p| p.0).collect();
+    let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
+    let range = |v: &[f64]| {
+        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        if !lo.is_finite() { (0.0, 1.0) } else if hi - lo < 1e-12 { (lo - 0.5 * lo.abs().max(1e-6), hi + 0.5 * hi.abs().max(1e-6)) } else { (lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo)) }
+    };
+    let ((x0, x1), (y0, y1)) = (range(&xs), range(&ys));
+    let px = |x: f64| m + (x - x0) / (x1 - x0) * (w - 2.0 * m);
+    let py = |y: f64| h - m - (y - y0) / (y1 - y0) * (h - 2.0 * m);
+    let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{title}</text>\n", w / 2.0);
+    let _ = writeln!(s, "<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/><line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>", h - m, w - m, h - m, h - m);
+    for k in 0..=4 {
+        let (tx, ty) = (x0 + (x1 - x0) * k as f64 / 4.0, y0 + (y1 - y0) * k as f64 / 4.0);
+        let _ = writeln!(s, "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{tx:.3}</text>", px(tx), h - m + 18.0);
+        let _ = writeln!(s, "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{ty:.2e}</text>", m - 6.0, py(ty) + 4.0);
+    }
+    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{x_label}</text><text x=\"16\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {})\">{y_label}</text>", w / 2.0, h - 16.0, h / 2.0, h / 2.0);
+    let mut front: Vec<&(f64, f64, String, bool)> = points.iter().filter(|p| p.3).collect();
+    front.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let poly: Vec<String> = front.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
+    let _ = writeln!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"#d62728\" stroke-width=\"2\"/>", poly.join(" "));
+    for (x, y, label, on_front) in points {
+        let _ = writeln!(s, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"{}\"/><text x=\"{:.1}\" y=\"{:.1}\">{label}</text>", px(*x), py(*y), if *on_front { "#d62728" } else { "#1f77b4" }, px(*x) + 7.0, py(*y) - 7.0);
+    }
+    s += "</svg>\n";
+    s
+}
