@@ -611,10 +611,12 @@ impl Renderer {
                 });
                 let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("mark"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &path_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store } })],
+                    // No clear: the composite reads a path id only where this level's ids show
+                    // a surface, which the stencil confines to pixels this pass marks.
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &path_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
                     depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                         view: &depth_view,
-                        depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
+                        depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store }),
                         stencil_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0), store: wgpu::StoreOp::Store }),
                     }),
                     timestamp_writes: None,
@@ -642,7 +644,8 @@ impl Renderer {
                 label: Some("scene"),
                 color_attachments: &[
                     Some(wgpu::RenderPassColorAttachment { view: &ids_view, depth_slice: None, resolve_target: None, ops: clear }),
-                    Some(wgpu::RenderPassColorAttachment { view: &diffuse_view, depth_slice: None, resolve_target: None, ops: clear }),
+                    // Diffuse is read only where ids are non-zero: no clear needed.
+                    Some(wgpu::RenderPassColorAttachment { view: &diffuse_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } }),
                 ],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_view,
@@ -716,7 +719,8 @@ impl Renderer {
             let color_view = view(&t.color);
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("composite"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &color_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store } })],
+                // Every pixel is written: no clear.
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &color_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
                 depth_stencil_attachment: None,
                 timestamp_writes: ts.map(|(qs, _, _)| wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: None, end_of_pass_write_index: Some(1) }),
                 occlusion_query_set: None,
