@@ -202,3 +202,75 @@ fn cells_inside_solid_geometry_are_skipped_and_reported() {
     assert!(db.cells.iter().all(|c| c.is_baked()));
     assert!(!report.skipped.iter().any(|s| s.contains("solid")), "{:?}", report.skipped);
 }
+
+mod properties {
+    use super::*;
+    use mirrorvis::bake::{bake_cell, EyePoints, IdSource, FACES};
+    use mirrorvis::geometry::OffAxisFrustum;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+
+        /// More eye points never shrink a set (the sequence is a prefix of itself).
+        #[test]
+        fn pvs_is_monotone_in_samples(cell in 0usize..8, n in 1u32..6, extra in 1u32..6) {
+            let w = common::world("two-mirrors");
+            let mut p = params(&w);
+            let grid = CellGrid::new(w.scene.view_region, p.cells);
+            let layout = MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid);
+            let mut src = ray(&w, &p);
+            let at = |p: &mut BakeParams, k: u32, src: &mut RayIdSource| {
+                p.min_samples = k;
+                p.max_samples = k;
+                bake_cell(src, &w, &layout, &grid, cell, p).unwrap().pvs
+            };
+            let few = at(&mut p, n, &mut src);
+            let more = at(&mut p, n + extra, &mut src);
+            prop_assert_eq!(few.samples, n);
+            for (a, b) in few.patches.iter().zip(&more.patches) {
+                prop_assert!(a.is_subset(b));
+            }
+            for (a, b) in few.beams.iter().zip(&more.beams) {
+                prop_assert!(a.is_subset(b));
+            }
+        }
+    }
+
+    /// Re-rendering the faces from any sampled eye point shows only ids that F holds for the
+    /// patch each pixel belongs to: the union over patches covers the per-pixel visible sets.
+    #[test]
+    fn per_pixel_sets_of_sampled_eyes_are_in_their_patches() {
+        let w = common::world("two-mirrors");
+        let mut p = params(&w);
+        // Every face rendered from every eye point (a converged face is no longer rendered).
+        (p.min_samples, p.max_samples) = (6, 6);
+        let grid = CellGrid::new(w.scene.view_region, p.cells);
+        let layout = MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid);
+        let mut src = ray(&w, &p);
+        let (g, s) = (p.face_grid, p.face_res / p.face_grid);
+        for cell in 0..grid.cell_count() {
+            let baked = bake_cell(&mut src, &w, &layout, &grid, cell, &p).unwrap().pvs;
+            let vbox = grid.view_box(cell, p.box_scale);
+            let eyes: Vec<Vec3> = EyePoints::new(&w, &grid, cell, &p).take(baked.samples as usize).collect();
+            assert_eq!(eyes.len() as u32, baked.samples);
+            for eye in eyes {
+                let frusta: Vec<OffAxisFrustum> = FACES
+                    .iter()
+                    .map(|f| {
+                        let mut fr = OffAxisFrustum { eye, rect: f.rect(&vbox), width: p.face_res, height: p.face_res, near: 0.0 };
+                        fr.near = w.scene.near.min(fr.plane_distance() * 0.5);
+                        fr
+                    })
+                    .collect();
+                for (f, img) in src.render_batch(&frusta).unwrap().iter().enumerate() {
+                    for (px, &id) in img.iter().enumerate().filter(|(_, id)| **id != 0) {
+                        let (x, y) = (px as u32 % p.face_res, px as u32 / p.face_res);
+                        let patch = f * (g * g) as usize + ((y / s) * g + x / s) as usize;
+                        assert!(baked.patches[patch].contains(id), "cell {cell} face {f} pixel ({x}, {y}): id {id} not in patch {patch}");
+                    }
+                }
+            }
+        }
+    }
+}

@@ -23,11 +23,15 @@ fn baked(world: &World, preset: Preset) -> PvsRuntime {
 /// pixel: the brute polygon there must be missing from the set the overlay drew for that
 /// layer. Returns the share of differing pixels per layer.
 fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
-    let (brute, _) = walk.render(camera, 1, FrameMode::Brute).unwrap();
+    let (brute, brute_stats) = walk.render(camera, 1, FrameMode::Brute).unwrap();
     let lookup = walk.pvs.as_ref().unwrap().lookup(&walk.world.scene, camera);
     let Lookup::Sets(sets, _) = lookup else { panic!("eye {} should be in a baked cell", camera.eye) };
     let (overlay, stats) = walk.render(camera, 1, FrameMode::Overlay).unwrap();
     assert!(stats.fallback.is_none());
+    // Overlay ⊆ brute in drawn polygons, level by level.
+    assert!(stats.polygons_direct <= brute_stats.polygons_direct && stats.polygons_reflected <= brute_stats.polygons_reflected, "{stats:?} vs {brute_stats:?}");
+    let all: std::collections::BTreeSet<u32> = walk.world.scene.drawn_polygon_ids().map(|id| id.0).collect();
+    assert!(sets.direct.iter().chain(sets.reflected.iter().flat_map(|(_, v)| v)).all(|id| all.contains(id)));
     let mut shares = [0.0; 2];
     for layer in 0..2 {
         let (b, o) = (&brute.ids[layer], &overlay.ids[layer]);

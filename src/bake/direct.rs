@@ -87,6 +87,38 @@ pub fn cell_has_free_space(world: &World, grid: &CellGrid, cell: usize, params: 
     !inside_solid(world, bounds.center()) || (0..EYE_TRIES).any(|k| !inside_solid(world, eye_point(&bounds, k, shift)))
 }
 
+/// The eye points a cell is sampled at, in order: the shifted Halton sequence with points
+/// inside solid geometry skipped; ends after [`EYE_TRIES`] rejections in a row.
+pub struct EyePoints<'w> {
+    world: &'w World,
+    bounds: crate::geometry::Aabb,
+    shift: Vec3,
+    candidate: u32,
+    /// Candidates skipped so far for being inside solid geometry.
+    pub rejected: u32,
+}
+
+impl<'w> EyePoints<'w> {
+    pub fn new(world: &'w World, grid: &CellGrid, cell: usize, params: &BakeParams) -> Self {
+        EyePoints { world, bounds: grid.cell_bounds(cell), shift: eye_shift(params, cell), candidate: 0, rejected: 0 }
+    }
+}
+
+impl Iterator for EyePoints<'_> {
+    type Item = Vec3;
+    fn next(&mut self) -> Option<Vec3> {
+        for _ in 0..EYE_TRIES {
+            let e = eye_point(&self.bounds, self.candidate, self.shift);
+            self.candidate += 1;
+            if !inside_solid(self.world, e) {
+                return Some(e);
+            }
+            self.rejected += 1;
+        }
+        None
+    }
+}
+
 /// F of one cell and what sampling it skipped.
 #[derive(Clone, Debug)]
 pub struct CellBake {
@@ -102,40 +134,21 @@ pub fn bake_cell(source: &mut dyn IdSource, world: &World, layout: &MirrorLayout
     let near = scene.near;
     let g = params.face_grid;
     let s = params.face_res / g;
-    let bounds = grid.cell_bounds(cell);
     let vbox = grid.view_box(cell, params.box_scale);
-    let shift = eye_shift(params, cell);
+    let mut eye_points = EyePoints::new(world, grid, cell, params);
     let beams_wanted = !scene.mirrors.is_empty();
     let mut pvs = CellPvs { samples: 0, renders: 0, patches: vec![RoaringBitmap::new(); params.patches_per_cell()], beams: vec![RoaringBitmap::new(); if beams_wanted { params.patches_per_cell() } else { 0 }] };
     let mut faces: Vec<Convergence> = (0..6).map(|_| Convergence::new(params)).collect();
     let per_batch = (super::id_source::GPU_BATCH / 6).max(1) as u32;
-    let (mut candidate, mut rejected) = (0u32, 0u32);
-    'sampling: while pvs.samples < params.max_samples {
+    while pvs.samples < params.max_samples {
         let active: Vec<usize> = (0..6).filter(|&f| pvs.samples < params.min_samples || !faces[f].converged()).collect();
         if active.is_empty() {
             break;
         }
         let n = per_batch.min(params.max_samples - pvs.samples);
-        let mut eyes = Vec::with_capacity(n as usize);
-        while eyes.len() < n as usize {
-            let mut tries = 0;
-            let eye = loop {
-                let e = eye_point(&bounds, candidate, shift);
-                candidate += 1;
-                if !inside_solid(world, e) {
-                    break Some(e);
-                }
-                rejected += 1;
-                tries += 1;
-                if tries >= EYE_TRIES {
-                    break None;
-                }
-            };
-            match eye {
-                Some(e) => eyes.push(e),
-                None if eyes.is_empty() => break 'sampling,
-                None => break,
-            }
+        let eyes: Vec<Vec3> = eye_points.by_ref().take(n as usize).collect();
+        if eyes.is_empty() {
+            break;
         }
         let mut frusta = Vec::new();
         for &eye in &eyes {
@@ -174,5 +187,5 @@ pub fn bake_cell(source: &mut dyn IdSource, world: &World, layout: &MirrorLayout
             pvs.samples += 1;
         }
     }
-    Ok(CellBake { pvs, rejected_eyes: rejected })
+    Ok(CellBake { pvs, rejected_eyes: eye_points.rejected })
 }
