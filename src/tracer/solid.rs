@@ -28,15 +28,24 @@ pub fn inside_solid(world: &World, p: Vec3) -> bool {
     if !free_space_testable(world) {
         return false;
     }
-    let mut back = 0u32;
+    let needed = (INSIDE_SHARE * 26.0).ceil() as u32;
+    let (mut back, mut other) = (0u32, 0u32);
     for d in directions() {
-        if let Some(hit) = world.bvh.closest_hit(p, d, 0.0, f32::INFINITY, NO_MIRROR) {
-            if world.scene.polygon_vector_area(hit.polygon).dot(d) > 0.0 {
-                back += 1;
-            }
+        let is_back = world.bvh.closest_hit(p, d, 0.0, f32::INFINITY, NO_MIRROR).is_some_and(|hit| world.scene.polygon_vector_area(hit.polygon).dot(d) > 0.0);
+        if is_back {
+            back += 1;
+        } else {
+            other += 1;
+        }
+        // Decided as soon as either side can no longer be outvoted.
+        if back >= needed {
+            return true;
+        }
+        if other > 26 - needed {
+            return false;
         }
     }
-    back as f32 >= INSIDE_SHARE * 26.0
+    false
 }
 
 #[cfg(test)]

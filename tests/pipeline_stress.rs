@@ -1,0 +1,89 @@
+//! Numerical stress of the whole pipeline (bake → overlay) against brute force and the tracer:
+//! the same scene translated (1e2 … 1e6) and scaled (1e-3 … 1e4), eyes inside a mirror's front
+//! half-box and close to its plane, a 45° mirror, five mirrors. Each case prints the PVS pixel
+//! error (overlay vs brute) and the total unexplained ID mismatch (overlay vs tracer); the cases
+//! marked as passing are asserted, the table of all is in ARCHITECTURE.md.
+
+mod common;
+
+use glam::Vec3;
+use mirrorvis::bake::mirrors::MirrorLayout;
+use mirrorvis::bake::{bake, BakeParams, Preset, RayIdSource};
+use mirrorvis::compare::compare_frames;
+use mirrorvis::geometry::Camera;
+use mirrorvis::gpu::{GpuContext, Renderer};
+use mirrorvis::tracer::trace_frame;
+use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
+use mirrorvis::World;
+
+fn transformed(name: &str, scale: f32, translate: f32) -> (tempfile::TempDir, World) {
+    let text = std::fs::read_to_string(common::manifest(name)).unwrap();
+    let text = text.replacen("[geometry]\n", &format!("[geometry]\nscale = {scale}\ntranslate = [{translate}, {translate}, {translate}]\n"), 1);
+    let (dir, p) = common::temp_scene(&text, &[]);
+    let w = World::load(&p, &common::no_cache()).unwrap();
+    (dir, w)
+}
+
+/// (PVS pixel error, total worst unexplained rate, fallback?) for each camera.
+fn measure(world: &World, cameras: &[Camera]) -> Vec<(f64, f64, bool)> {
+    let p = BakeParams::for_scene(Preset::Fast, &world.scene);
+    let mut source = RayIdSource::new(world, MirrorLayout::new(&world.scene, p.mirror_grid, p.patch_grid));
+    let (db, _) = bake(world, &p, &mut source, false).unwrap();
+    let pvs = PvsRuntime::new(&world.scene, db).unwrap();
+    let mut walk = WalkRenderer::new(world, Renderer::new(GpuContext::new().unwrap(), world).unwrap(), Some(pvs));
+    cameras
+        .iter()
+        .map(|cam| {
+            let (truth, _) = trace_frame(world, cam, 1);
+            let (brute, _) = walk.render(cam, 1, FrameMode::Brute).unwrap();
+            let (overlay, s) = walk.render(cam, 1, FrameMode::Overlay).unwrap();
+            let differing = (0..overlay.ids[0].len()).filter(|&i| overlay.ids.iter().zip(&brute.ids).any(|(a, b)| a[i] != b[i])).count();
+            (differing as f64 / overlay.ids[0].len() as f64, compare_frames(&truth, &overlay).unwrap().max_unexplained_rate(), s.fallback.is_some())
+        })
+        .collect()
+}
+
+fn report(rows: &[(String, (f64, f64, bool), bool)]) {
+    for (name, (pvs, total, fallback), must) in rows {
+        println!("{name:<48} PVS pixel error {pvs:.2e}  total unexplained {total:.2e}{}{}", if *fallback { "  (frustum fallback)" } else { "" }, if *must { "" } else { "  [not asserted]" });
+    }
+    for (name, (pvs, total, fallback), must) in rows {
+        if *must {
+            assert!(!fallback && *pvs <= 5e-3 && *total <= 5e-3, "{name}: PVS {pvs:.2e}, total {total:.2e}");
+        }
+    }
+}
+
+#[test]
+fn translated_and_scaled() {
+    let mut rows = Vec::new();
+    for (scale, translate, must) in [(1.0, 0.0, true), (1.0, 1e2, true), (1.0, 1e3, true), (1.0, 1e4, true), (1.0, 1e5, true), (1.0, 1e6, false), (1e-3, 0.0, true), (1e-1, 0.0, true), (1e2, 0.0, true), (1e4, 0.0, true)] {
+        let (_d, w) = transformed("two-mirrors", scale, translate);
+        let cam = w.scene.views["oblique"].camera(160, 120, w.scene.near);
+        rows.push((format!("two-mirrors scale {scale:e} translate {translate:e}"), measure(&w, &[cam])[0], must));
+    }
+    report(&rows);
+}
+
+#[test]
+fn eyes_in_the_front_half_box_near_the_plane_and_other_mirror_layouts() {
+    let mut rows = Vec::new();
+    // two-mirrors: mirror a at z = 0; its front half-box reaches ~1 m out. Eyes at the region's
+    // near edge (0.5 m) and looking back at the mirror at a grazing 20°.
+    let w = common::world("two-mirrors");
+    let near = w.scene.near;
+    let cams: Vec<Camera> = [(Vec3::new(0.0, 1.0, 0.5), Vec3::new(0.2, 1.0, 0.0)), (Vec3::new(-0.7, 0.6, 0.5), Vec3::new(0.6, 1.2, 0.0)), (Vec3::new(0.6, 1.4, 0.5), Vec3::new(-2.0, 1.2, 0.0))]
+        .iter()
+        .map(|&(eye, target)| Camera { eye, target, up: Vec3::Y, vfov_deg: 70.0, width: 160, height: 120, near })
+        .collect();
+    for (k, r) in measure(&w, &cams).into_iter().enumerate() {
+        rows.push((format!("two-mirrors eye in front half-box #{k}"), r, true));
+    }
+    let w = common::world("mirror-45");
+    let cam = w.scene.views["front"].camera(160, 120, w.scene.near);
+    rows.push(("mirror-45 (45° mirror)".into(), measure(&w, &[cam])[0], true));
+    let w = common::world("CornellBox-Mirror");
+    let cam = w.scene.views["inside"].camera(160, 120, w.scene.near);
+    rows.push(("CornellBox-Mirror inside (5 mirrors)".into(), measure(&w, &[cam])[0], true));
+    report(&rows);
+}
