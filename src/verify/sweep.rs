@@ -14,6 +14,9 @@ use crate::error::{Error, Result};
 use crate::util::{write_atomic, ContentHasher};
 use crate::walk::{PvsRuntime, WalkRenderer};
 
+/// Bump when verify's measures change, so cached sweep rows are recomputed.
+const ROW_FORMAT: &str = "verify-rows-v2";
+
 /// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
 /// grid, mirror grid and half-box grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -100,7 +103,7 @@ pub fn sweep(walk: &mut WalkRenderer, densities: &[Density], o: &VerifyOptions, 
         let report = baked.report.clone().unwrap_or_default();
         let bake_seconds = report["direct_seconds"].as_f64().unwrap_or(0.0) + report["mirror_seconds"].as_f64().unwrap_or(0.0);
         let database_bytes = std::fs::metadata(&baked.path).map_or(0, |m| m.len());
-        let key = ContentHasher::default().str(&baked.path.display().to_string()).str(&format!("{o:?}")).finish_hex();
+        let key = ContentHasher::default().str(&baked.path.display().to_string()).str(&format!("{o:?}")).str(ROW_FORMAT).finish_hex();
         let row_cache = cache_dir.join("sweep").join(format!("{}-{}.json", scene.name, &key[..16]));
         let cached: Option<SweepRow> = if baked.from_cache { std::fs::read(&row_cache).ok().and_then(|b| serde_json::from_slice(&b).ok()) } else { None };
         let row = match cached {
@@ -159,7 +162,9 @@ pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, 
     let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
     let range = |v: &[f64]| {
         let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-        if !lo.is_finite() { (0.0, 1.0) } else if hi - lo < 1e-12 { (lo - 0.5 * lo.abs().max(1e-6), hi + 0.5 * hi.abs().max(1e-6)) } else { (lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo)) }
+        let (lo, hi) = if !lo.is_finite() { (0.0, 1.0) } else if hi - lo < 1e-12 { (lo - 0.5 * lo.abs().max(1e-6), hi + 0.5 * hi.abs().max(1e-6)) } else { (lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo)) };
+        // Non-negative measures keep a non-negative axis.
+        (if v.iter().all(|&x| x >= 0.0) { lo.max(0.0) } else { lo }, hi)
     };
     let ((x0, x1), (y0, y1)) = (range(&xs), range(&ys));
     let px = |x: f64| m + (x - x0) / (x1 - x0) * (w - 2.0 * m);
@@ -181,4 +186,49 @@ pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, 
     }
     s += "</svg>\n";
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> crate::scene::Scene {
+        crate::scene::load_scene(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/two-mirrors/scene.toml")).unwrap()
+    }
+
+    #[test]
+    fn densities_parse_with_the_scene_defaults_and_reject_unknown_keys() {
+        let s = scene();
+        let d = Density::parse("q:samples=12,px=4", &s).unwrap();
+        assert_eq!((d.name.as_str(), d.samples, d.px_per_patch, d.face_grid), ("q", 12, 4, s.bake.face_grid));
+        let p = d.params(&s);
+        assert_eq!((p.max_samples, p.face_res), (12, 4 * s.bake.face_grid));
+        assert!(p.validate().is_ok());
+        assert!(Density::parse("q:speed=3", &s).unwrap_err().to_string().contains("unknown key"));
+        assert!(Density::parse("q:samples=x", &s).is_err());
+        assert_eq!(default_densities(&s).len(), 6);
+    }
+
+    #[test]
+    fn pareto_front_keeps_only_undominated_rows() {
+        let s = scene();
+        let row = |name: &str, t: f64, e: f64, sp: f64| SweepRow {
+            density: Density::parse(name, &s).unwrap(),
+            params: Density::parse(name, &s).unwrap().params(&s),
+            bake_seconds: t,
+            database_bytes: 0,
+            summary: Summary { pvs_pixel_error: e, speedup_vs_brute: sp, ..Default::default() },
+            pareto_bake_time: false,
+            pareto_speedup: false,
+        };
+        let mut rows = vec![row("a", 1.0, 0.1, 2.0), row("b", 2.0, 0.05, 2.5), row("c", 3.0, 0.2, 1.0), row("d", 2.0, 0.05, 2.5)];
+        mark_pareto(&mut rows);
+        let t: Vec<bool> = rows.iter().map(|r| r.pareto_bake_time).collect();
+        assert_eq!(t, [true, true, false, true], "c is dominated by a and b; b and d tie");
+        let sp: Vec<bool> = rows.iter().map(|r| r.pareto_speedup).collect();
+        assert_eq!(sp, [false, true, false, true]);
+        let svg = plot_svg("t", "x", "y", &rows.iter().map(|r| (r.bake_seconds, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_bake_time)).collect::<Vec<_>>());
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        assert_eq!(svg.matches("<circle").count(), 4);
+    }
 }
