@@ -24,7 +24,8 @@ fn transformed(name: &str, scale: f32, translate: f32) -> (tempfile::TempDir, Wo
     (dir, w)
 }
 
-/// (PVS pixel error, total worst unexplained rate, fallback?) for each camera.
+/// (PVS pixel error, total worst unexplained rate, fallback?) for each camera; every camera
+/// must see a reflection (else the case would test nothing).
 fn measure(world: &World, cameras: &[Camera]) -> Vec<(f64, f64, bool)> {
     let p = BakeParams::for_scene(Preset::Fast, &world.scene);
     let mut source = RayIdSource::new(world, MirrorLayout::new(&world.scene, p.mirror_grid, p.patch_grid));
@@ -37,6 +38,8 @@ fn measure(world: &World, cameras: &[Camera]) -> Vec<(f64, f64, bool)> {
             let (truth, _) = trace_frame(world, cam, 1);
             let (brute, _) = walk.render(cam, 1, FrameMode::Brute).unwrap();
             let (overlay, s) = walk.render(cam, 1, FrameMode::Overlay).unwrap();
+            let reflected = truth.ids[1].iter().filter(|&&id| id != 0).count() as f64 / truth.ids[1].len() as f64;
+            assert!(reflected > 0.02, "camera {} sees a reflection in only {:.1} % of the frame", cam.eye, reflected * 100.0);
             let differing = (0..overlay.ids[0].len()).filter(|&i| overlay.ids.iter().zip(&brute.ids).any(|(a, b)| a[i] != b[i])).count();
             (differing as f64 / overlay.ids[0].len() as f64, compare_frames(&truth, &overlay).unwrap().max_unexplained_rate(), s.fallback.is_some())
         })
@@ -85,5 +88,46 @@ fn eyes_in_the_front_half_box_near_the_plane_and_other_mirror_layouts() {
     let w = common::world("CornellBox-Mirror");
     let cam = w.scene.views["inside"].camera(160, 120, w.scene.near);
     rows.push(("CornellBox-Mirror inside (5 mirrors)".into(), measure(&w, &[cam])[0], true));
+    report(&rows);
+}
+
+/// box-door's room A with one mirror quad added by the manifest, turned `deg` about the
+/// vertical and centred at (2, 1.5, z).
+fn tilted_mirror(deg: f32, z: f32) -> (tempfile::TempDir, World, Vec3, Vec3, Vec3) {
+    let (s, c) = deg.to_radians().sin_cos();
+    let centre = Vec3::new(2.0, 1.5, z);
+    let u = Vec3::new(c, 0.0, s) * 0.5;
+    let v = Vec3::Y * 0.5;
+    let corners = [centre - u - v, centre + u - v, centre + u + v, centre - u + v];
+    let quad: Vec<String> = corners.iter().map(|p| format!("[{}, {}, {}]", p.x, p.y, p.z)).collect();
+    let text = std::fs::read_to_string(common::manifest("box-door")).unwrap();
+    let text = text.replacen("[[lights]]", &format!("[[mirrors]]\nname = \"tilted\"\nreflectance = 0.8\nquad = [{}]\n\n[[lights]]", quad.join(", ")), 1);
+    let (dir, p) = common::temp_scene(&text, &[]);
+    let w = World::load(&p, &common::no_cache()).unwrap();
+    let normal = w.scene.mirrors[0].plane.normal;
+    (dir, w, centre, u.normalize(), normal)
+}
+
+#[test]
+fn mirrors_at_arbitrary_angles_crossing_a_wall_and_eyes_on_the_plane() {
+    let mut rows = Vec::new();
+    let look = |w: &World, eye: Vec3, target: Vec3| Camera { eye, target, up: Vec3::Y, vfov_deg: 70.0, width: 160, height: 120, near: w.scene.near };
+    for deg in [0.0f32, 20.0, 45.0, 70.0, 85.0] {
+        let (_d, w, centre, u, n) = tilted_mirror(deg, 1.6);
+        // In front of the mirror, 1.4 m out and a little off its axis.
+        let cam = look(&w, centre + n * 1.4 + u * 0.2 + Vec3::Y * 0.1, centre);
+        rows.push((format!("box-door mirror turned {deg}°"), measure(&w, &[cam])[0], true));
+    }
+    // Turned 60° and centred 0.3 m from the wall z = 0: the wall crosses the mirror's plane
+    // (and the mirror pokes into it).
+    let (_d, w, centre, _, _) = tilted_mirror(60.0, 0.3);
+    let cam = look(&w, Vec3::new(2.2, 1.4, 3.0), centre);
+    rows.push(("box-door mirror crossing a wall".into(), measure(&w, &[cam])[0], true));
+    // Eyes 1e-2 and 1e-3 in front of the mirror plane, looking along it at a grazing angle.
+    let (_d, w, centre, u, n) = tilted_mirror(30.0, 1.6);
+    let cams: Vec<Camera> = [1e-2f32, 1e-3].iter().map(|&d| look(&w, centre + u * 0.3 + n * d, centre - u * 2.0 + n * 0.3)).collect();
+    for (d, r) in [1e-2, 1e-3].iter().zip(measure(&w, &cams)) {
+        rows.push((format!("eye {d:e} from the mirror plane, grazing"), r, true));
+    }
     report(&rows);
 }
