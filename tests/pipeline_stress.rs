@@ -9,20 +9,12 @@ mod common;
 use glam::Vec3;
 use mirrorvis::bake::mirrors::MirrorLayout;
 use mirrorvis::bake::{bake, BakeParams, Preset, RayIdSource};
-use mirrorvis::compare::compare_frames;
+use mirrorvis::compare::{compare_frames, id_differing_share};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, Renderer};
 use mirrorvis::tracer::trace_frame;
 use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
 use mirrorvis::World;
-
-fn transformed(name: &str, scale: f32, translate: f32) -> (tempfile::TempDir, World) {
-    let text = std::fs::read_to_string(common::manifest(name)).unwrap();
-    let text = text.replacen("[geometry]\n", &format!("[geometry]\nscale = {scale}\ntranslate = [{translate}, {translate}, {translate}]\n"), 1);
-    let (dir, p) = common::temp_scene(&text, &[]);
-    let w = World::load(&p, &common::no_cache()).unwrap();
-    (dir, w)
-}
 
 /// (PVS pixel error, total worst unexplained rate, fallback?) for each camera; every camera
 /// must see a reflection (else the case would test nothing).
@@ -40,8 +32,7 @@ fn measure(world: &World, cameras: &[Camera]) -> Vec<(f64, f64, bool)> {
             let (overlay, s) = walk.render(cam, 1, FrameMode::Overlay).unwrap();
             let reflected = truth.ids[1].iter().filter(|&&id| id != 0).count() as f64 / truth.ids[1].len() as f64;
             assert!(reflected > 0.02, "camera {} sees a reflection in only {:.1} % of the frame", cam.eye, reflected * 100.0);
-            let differing = (0..overlay.ids[0].len()).filter(|&i| overlay.ids.iter().zip(&brute.ids).any(|(a, b)| a[i] != b[i])).count();
-            (differing as f64 / overlay.ids[0].len() as f64, compare_frames(&truth, &overlay).unwrap().max_unexplained_rate(), s.fallback.is_some())
+            (id_differing_share(&brute, &overlay), compare_frames(&truth, &overlay).unwrap().max_unexplained_rate(), s.fallback.is_some())
         })
         .collect()
 }
@@ -61,7 +52,7 @@ fn report(rows: &[(String, (f64, f64, bool), bool)]) {
 fn translated_and_scaled() {
     let mut rows = Vec::new();
     for (scale, translate, must) in [(1.0, 0.0, true), (1.0, 1e2, true), (1.0, 1e3, true), (1.0, 1e4, true), (1.0, 1e5, true), (1.0, 1e6, false), (1e-3, 0.0, true), (1e-1, 0.0, true), (1e2, 0.0, true), (1e4, 0.0, true)] {
-        let (_d, w) = transformed("two-mirrors", scale, translate);
+        let (_d, w) = common::transformed("two-mirrors", scale, translate);
         let cam = w.scene.views["oblique"].camera(160, 120, w.scene.near);
         rows.push((format!("two-mirrors scale {scale:e} translate {translate:e}"), measure(&w, &[cam])[0], must));
     }

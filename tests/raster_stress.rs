@@ -17,14 +17,6 @@ fn renderer(world: &World) -> Renderer {
     Renderer::new(ctx, world).unwrap()
 }
 
-fn transformed(generator_manifest: &str, scale: f32, translate: f32) -> (tempfile::TempDir, World) {
-    let text = std::fs::read_to_string(common::manifest(generator_manifest)).unwrap();
-    let text = text.replacen("[geometry]\n", &format!("[geometry]\nscale = {scale}\ntranslate = [{translate}, {translate}, {translate}]\n"), 1);
-    let (dir, p) = common::temp_scene(&text, &[]);
-    let w = World::load(&p, &common::no_cache()).unwrap();
-    (dir, w)
-}
-
 /// (worst unexplained rate over layers, FLIP mean) of brute raster vs tracer.
 fn error(world: &World, r: &mut Renderer, cam: &Camera, depth: u32) -> (f64, f64) {
     let (reference, _) = trace_frame(world, cam, depth);
@@ -37,7 +29,7 @@ fn error(world: &World, r: &mut Renderer, cam: &Camera, depth: u32) -> (f64, f64
 fn translated_and_scaled_scenes() {
     let mut rows = Vec::new();
     for (scale, translate, must_pass) in [(1.0, 0.0, true), (1e-2, 0.0, true), (1e3, 0.0, true), (1.0, 1e3, true), (1.0, 1e5, false)] {
-        let (_d, w) = transformed("two-mirrors", scale, translate);
+        let (_d, w) = common::transformed("two-mirrors", scale, translate);
         let mut r = renderer(&w);
         let v = &w.scene.views["oblique"];
         let cam = v.camera(320, 240, w.scene.near);

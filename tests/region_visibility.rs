@@ -53,3 +53,21 @@ fn paper_hall_is_deterministic_from_its_seed() {
     assert_eq!(other.polygon_count(), 23_872);
     assert_ne!(other.positions, mirrorvis::scene::generate::paper_hall::paper_hall(2000, 23_872).unwrap().positions);
 }
+
+#[test]
+fn a_wall_on_the_mirror_plane_is_not_seen_in_the_mirror() {
+    // A mirror laid on a wall (coplanar, as staircase2's wallpaper panel is): a reflected beam
+    // must see what lies beyond the plane by the clip epsilon, never the wall itself. (verify's
+    // G miss rate on staircase2 was 0.27 until this held.)
+    let obj = "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nv -2 -2 0\nv 2 -2 0\nv 2 2 0\nv -2 2 0\nv -3 -3 3\nv -3 3 3\nv 3 3 3\nv 3 -3 3\nf 1 2 3 4\nf 5 6 7 8\nf 9 10 11 12\n";
+    let manifest = "name = \"coplanar\"\n[geometry]\nobj = \"c.obj\"\n[[mirrors]]\nname = \"m\"\npolygons = [1]\nreflectance = 0.9\nnormal_hint = [0, 0, 1]\n[view_region]\nmin = [-1, -1, 1]\nmax = [1, 1, 2]\n";
+    let (_dir, p) = common::temp_scene(manifest, &[("c.obj", obj)]);
+    let w = mirrorvis::World::load(&p, &common::no_cache()).unwrap();
+    let m = &w.scene.mirrors[0];
+    let behind = Rect3::new(m.rect.origin - m.plane.normal * 1.0, m.rect.u, m.rect.v);
+    let q = RegionQuery { origins: Region::Rect(behind), target: m.rect, rays: 4_000, seed: 2, beyond: Some((m.plane, 0)), free_origins: false };
+    let vis = visible_from_region(&w, &q);
+    assert!(!vis.hits.contains_key(&mirrorvis::ids::PolygonId(2)), "the coplanar wall was counted: {:?}", vis.hits);
+    // Only the far wall is beyond the mirror (rays that pass beside it see the background).
+    assert!(vis.hits.keys().all(|id| id.0 == 3) && vis.hits[&mirrorvis::ids::PolygonId(3)] > 1_000, "{:?}", vis.hits);
+}

@@ -112,6 +112,16 @@ fn flip(a: &[u8], b: &[u8], w: u32, h: u32) -> (f64, f64, f64, Vec<u8>) {
     (pool.mean() as f64, pool.get_percentile(0.95, true) as f64, pool.get_percentile(0.99, true) as f64, heat)
 }
 
+/// Share of pixels whose ID differs between the two frames in at least one layer (a layer
+/// missing from one frame counts as background there).
+pub fn id_differing_share(a: &Frame, b: &Frame) -> f64 {
+    let n = a.ids.first().map_or(0, |l| l.len());
+    let layers = a.ids.len().max(b.ids.len());
+    let at = |f: &Frame, k: usize, i: usize| f.ids.get(k).map_or(0, |l| l[i]);
+    let differing = (0..n).filter(|&i| (0..layers).any(|k| at(a, k, i) != at(b, k, i))).count();
+    differing as f64 / n.max(1) as f64
+}
+
 /// The FLIP error heat map (magma colour map) of `test` against `reference`, as sRGB8.
 pub fn flip_heatmap(reference: &Frame, test: &Frame) -> Vec<u8> {
     flip(&srgb8(reference), &srgb8(test), reference.width, reference.height).3

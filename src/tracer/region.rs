@@ -82,7 +82,9 @@ pub fn visible_from_region(world: &World, q: &RegionQuery) -> RegionVisibility {
                 let dir = d / len;
                 let (tmin, skip) = match q.beyond {
                     Some((plane, mirror)) => match plane.intersect_ray(o, dir) {
-                        Some(t) if t >= 0.0 && dir.dot(plane.normal) > 0.0 => (t, mirror),
+                        // Beyond the plane by the tracer's (and rasteriser's) clip epsilon: what
+                        // lies on the mirror's own plane is not seen in it.
+                        Some(t) if t >= 0.0 && dir.dot(plane.normal) > 0.0 => (t.max(super::frame::beyond_mirror_tmin(world, &plane, o, dir)), mirror),
                         _ => {
                             misses += 1;
                             continue;

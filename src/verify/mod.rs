@@ -124,7 +124,6 @@ fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyO
     let (truth, _) = trace_frame(walk.world, &camera, 1);
     let (brute, _) = walk.render(&camera, 1, FrameMode::Brute)?;
     let (overlay, stats) = walk.render(&camera, 1, FrameMode::Overlay)?;
-    let differing = (0..overlay.ids[0].len()).filter(|&p| overlay.ids.iter().zip(&brute.ids).any(|(a, b)| a[p] != b[p])).count();
     let (overlay_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Overlay, o.repeats)?;
     let (frustum_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Frustum, o.repeats)?;
     let (brute_seconds, b) = median_frame_seconds(walk, &camera, FrameMode::Brute, o.repeats)?;
@@ -135,7 +134,7 @@ fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyO
         total: compare_frames(&truth, &overlay)?,
         raster: compare_frames(&truth, &brute)?,
         pvs: compare_frames(&brute, &overlay)?,
-        pvs_pixel_error: differing as f64 / overlay.ids[0].len() as f64,
+        pvs_pixel_error: crate::compare::id_differing_share(&brute, &overlay),
         overlay_seconds,
         frustum_seconds,
         brute_seconds,
