@@ -186,7 +186,11 @@ fn bake_then_overlay_render_walk_and_table1() {
     assert!(t1["rows"][0]["brute"]["polygons_drawn"].as_u64().unwrap() >= t1["rows"][0]["overlay"]["polygons_drawn"].as_u64().unwrap());
     // verify: the summary keys a CI puts thresholds on, and a threshold that fails the run.
     let j = dir.path().join("verify.json");
-    ok(mirrorvis().args(["verify", "--views", "2", "--size", "64x48", "--set-samples", "8", "--rays-per-beam", "512", "--repeats", "1", "--pvs"]).arg(&db).arg("--json").arg(&j).arg(&m).output().unwrap());
+    let rep = dir.path().join("verify-report");
+    ok(mirrorvis().args(["verify", "--views", "2", "--size", "64x48", "--set-samples", "8", "--rays-per-beam", "512", "--repeats", "1", "--pvs"]).arg(&db).arg("--json").arg(&j).arg("--report").arg(&rep).arg(&m).output().unwrap());
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert_eq!(md.matches("](views/").count(), 3, "{md}");
+    assert!(std::fs::read_dir(rep.join("views")).unwrap().count() == 3);
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap();
     for key in ["pvs_pixel_error", "set_miss_rate", "mirror_set_miss_rate", "overestimation", "unexplained_mismatch_rate", "flip_mean", "speedup_vs_brute", "speedup_vs_frustum", "views", "bake_seconds"] {
         assert!(v["summary"][key].is_number(), "{key}: {}", v["summary"]);

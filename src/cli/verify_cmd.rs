@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::write_json;
 use crate::util::{parse_size, write_atomic};
-use crate::verify::{verify, VerifyOptions, VerifyReport};
+use crate::verify::{verify, write_worst_view_images, VerifyOptions, VerifyReport};
 use crate::walk::{PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
 
@@ -112,6 +112,11 @@ pub fn run(a: VerifyArgs) -> Result<()> {
         write_json(j, &r)?;
     }
     if let Some(d) = &a.report {
+        let mut md = md.clone();
+        md += "\n## Worst views\n\nEach: overlay | brute force | ray tracer | ID differences of overlay against brute force, direct and reflected layer (red: a polygon the PVS lacks; yellow: a neighbour explains it).\n\n";
+        for (view, file) in write_worst_view_images(&r, d, 3)? {
+            md += &format!("### {view}\n\n![{view}]({file})\n\n");
+        }
         write_atomic(&d.join("report.md"), md.as_bytes())?;
     }
     let s = &r.summary;

@@ -127,31 +127,37 @@ pub fn flip_heatmap(reference: &Frame, test: &Frame) -> Vec<u8> {
     flip(&srgb8(reference), &srgb8(test), reference.width, reference.height).3
 }
 
-/// Writes `difference.png` (FLIP heat map) and `ids-difference-layer<k>.png` (black: equal,
-/// yellow: explained mismatch, red: unexplained) into `dir`.
+/// ID layer `k` of `test` against `reference` as sRGB8: black where both see nothing, dark grey
+/// where they agree, yellow for an explained mismatch, red for an unexplained one.
+pub fn id_difference_image(reference: &Frame, test: &Frame, k: usize) -> Vec<u8> {
+    let (wu, hu) = (reference.width as usize, reference.height as usize);
+    let n = wu * hu;
+    let zeros = vec![0u32; n];
+    let r = reference.ids.get(k).unwrap_or(&zeros);
+    let t = test.ids.get(k).unwrap_or(&zeros);
+    let mut img = vec![0u8; n * 3];
+    for y in 0..hu {
+        for x in 0..wu {
+            let i = y * wu + x;
+            if r[i] == t[i] {
+                let v = if r[i] == 0 { 0 } else { 40 };
+                img[3 * i..3 * i + 3].copy_from_slice(&[v, v, v]);
+                continue;
+            }
+            let found = in_neighbourhood(t, wu, hu, x, y, r[i]);
+            img[3 * i..3 * i + 3].copy_from_slice(if found { &[255, 200, 0] } else { &[255, 0, 0] });
+        }
+    }
+    img
+}
+
+/// Writes `difference.png` (FLIP heat map) and `ids-difference-layer<k>.png`
+/// ([`id_difference_image`]) into `dir`.
 pub fn write_difference_images(reference: &Frame, test: &Frame, dir: &Path) -> Result<()> {
     let (w, h) = (reference.width, reference.height);
     write_png_rgb8(&dir.join("difference.png"), w, h, &flip_heatmap(reference, test))?;
-    let n = (w * h) as usize;
-    let zeros = vec![0u32; n];
     for k in 0..reference.ids.len().max(test.ids.len()) {
-        let r = reference.ids.get(k).unwrap_or(&zeros);
-        let t = test.ids.get(k).unwrap_or(&zeros);
-        let (wu, hu) = (w as usize, h as usize);
-        let mut img = vec![0u8; n * 3];
-        for y in 0..hu {
-            for x in 0..wu {
-                let i = y * wu + x;
-                if r[i] == t[i] {
-                    let v = if r[i] == 0 { 0 } else { 40 };
-                    img[3 * i..3 * i + 3].copy_from_slice(&[v, v, v]);
-                    continue;
-                }
-                let found = in_neighbourhood(t, wu, hu, x, y, r[i]);
-                img[3 * i..3 * i + 3].copy_from_slice(if found { &[255, 200, 0] } else { &[255, 0, 0] });
-            }
-        }
-        write_png_rgb8(&dir.join(format!("ids-difference-layer{k}.png")), w, h, &img)?;
+        write_png_rgb8(&dir.join(format!("ids-difference-layer{k}.png")), w, h, &id_difference_image(reference, test, k))?;
     }
     Ok(())
 }

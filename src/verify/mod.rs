@@ -82,13 +82,16 @@ pub struct Summary {
     pub bake_seconds: f64,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Serialize)]
 pub struct VerifyReport {
     pub scene: String,
     pub summary: Summary,
     pub views: Vec<ViewResult>,
     pub direct_sets: Vec<SetSample>,
     pub mirror_sets: Vec<SetSample>,
+    /// Per view, in `views` order; not serialized.
+    #[serde(skip)]
+    pub frames: Vec<ViewFrames>,
 }
 
 /// Seeded random views in the view region: eyes not inside solid geometry, any heading, pitch
@@ -119,7 +122,14 @@ fn median_frame_seconds(walk: &mut WalkRenderer, camera: &Camera, mode: FrameMod
     Ok((mid.frame_seconds, mid))
 }
 
-fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyOptions) -> Result<ViewResult> {
+/// The frames a view was judged on (for the report's images).
+pub struct ViewFrames {
+    pub truth: crate::tracer::Frame,
+    pub brute: crate::tracer::Frame,
+    pub overlay: crate::tracer::Frame,
+}
+
+fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyOptions) -> Result<(ViewResult, ViewFrames)> {
     let camera = view.camera(o.size.0, o.size.1, walk.world.scene.near);
     let (truth, _) = trace_frame(walk.world, &camera, 1);
     let (brute, _) = walk.render(&camera, 1, FrameMode::Brute)?;
@@ -127,7 +137,7 @@ fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyO
     let (overlay_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Overlay, o.repeats)?;
     let (frustum_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Frustum, o.repeats)?;
     let (brute_seconds, b) = median_frame_seconds(walk, &camera, FrameMode::Brute, o.repeats)?;
-    Ok(ViewResult {
+    let result = ViewResult {
         view: name.to_string(),
         eye: view.eye,
         target: view.target,
@@ -141,7 +151,8 @@ fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyO
         polygons_overlay: stats.polygons_drawn,
         polygons_brute: b.polygons_drawn,
         fallback: stats.fallback,
-    })
+    };
+    Ok((result, ViewFrames { truth, brute, overlay }))
 }
 
 /// Compares a baked set with the first hits of dense rays through the same beam. Mirror
@@ -175,7 +186,8 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
     let scene = &walk.world.scene;
     let mut views: Vec<(String, ViewSpec)> = scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();
     views.extend(random_views(walk, o.random_views, o.seed));
-    let results = views.iter().map(|(n, v)| verify_view(walk, n, v, o)).collect::<Result<Vec<_>>>()?;
+    let judged = views.iter().map(|(n, v)| verify_view(walk, n, v, o)).collect::<Result<Vec<_>>>()?;
+    let (results, frames): (Vec<ViewResult>, Vec<ViewFrames>) = judged.into_iter().unzip();
 
     let runtime = walk.pvs.as_ref().expect("verify needs a PVS");
     let db = &runtime.db;
@@ -236,5 +248,29 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         views: results.len(),
         bake_seconds,
     };
-    Ok(VerifyReport { scene: scene.name.clone(), summary, views: results, direct_sets, mirror_sets })
+    Ok(VerifyReport { scene: scene.name.clone(), summary, views: results, direct_sets, mirror_sets, frames })
+}
+
+/// The report's images for the `worst` views by PVS pixel error (and total error): per view
+/// one PNG, overlay | brute force | ray tracer | direct-layer and reflected-layer ID
+/// differences of overlay against brute force (red: a polygon the PVS lacks). Returns
+/// (view, file name) pairs.
+pub fn write_worst_view_images(report: &VerifyReport, dir: &std::path::Path, worst: usize) -> Result<Vec<(String, String)>> {
+    let mut order: Vec<usize> = (0..report.views.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (va, vb) = (&report.views[a], &report.views[b]);
+        vb.pvs_pixel_error.total_cmp(&va.pvs_pixel_error).then(vb.total.max_unexplained_rate().total_cmp(&va.total.max_unexplained_rate()))
+    });
+    let mut out = Vec::new();
+    for &i in order.iter().take(worst) {
+        let f = &report.frames[i];
+        let (w, h) = (f.overlay.width, f.overlay.height);
+        let (o, b, t) = (crate::output::srgb8(&f.overlay), crate::output::srgb8(&f.brute), crate::output::srgb8(&f.truth));
+        let (d0, d1) = (crate::compare::id_difference_image(&f.brute, &f.overlay, 0), crate::compare::id_difference_image(&f.brute, &f.overlay, 1));
+        let (sw, sh, px) = crate::output::sheet::tile(&[&o, &b, &t, &d0, &d1], w, h, 5, 1);
+        let name = format!("views/{}.png", report.views[i].view);
+        crate::output::write_png_rgb8(&dir.join(&name), sw, sh, &px)?;
+        out.push((report.views[i].view.clone(), name));
+    }
+    Ok(out)
 }
