@@ -99,6 +99,14 @@ struct CompositeUniform {
     eyes: [[f32; 4]; MAX_PATHS],
 }
 
+/// What one mirror path draws: index ranges, whether they index the frame's own list (a
+/// visible set) or the scene's, and how many polygons they hold.
+struct PathDraw {
+    ranges: Vec<(u32, u32)>,
+    frame_list: bool,
+    polygons: u64,
+}
+
 /// A chain of mirrors: path 0 is the direct view.
 #[derive(Clone, Debug)]
 struct MirrorPath {
@@ -550,15 +558,15 @@ impl Renderer {
         let mut stats = RasterStats { mode: mode_name, width: size.0, height: size.1, depth, mirror_paths: paths.len() - 1, ..Default::default() };
         // Draw ranges per path (merged runs of visible chunks, or the path's run of the frame's
         // index list), whether they index the frame's list, and the polygons they hold.
-        let ranges: Vec<(Vec<(u32, u32)>, bool, u64)> = paths
+        let ranges: Vec<PathDraw> = paths
             .iter()
             .enumerate()
             .map(|(p, path)| {
                 if let Some((run, drawn)) = set_runs[p] {
-                    return (vec![run], true, drawn as u64);
+                    return PathDraw { ranges: vec![run], frame_list: true, polygons: drawn as u64 };
                 }
                 if !plan.culls() {
-                    return (vec![(0, self.scene.index_count)], false, self.scene.drawn_polygons as u64);
+                    return PathDraw { ranges: vec![(0, self.scene.index_count)], frame_list: false, polygons: self.scene.drawn_polygons as u64 };
                 }
                 let mut planes = frustum_planes(&(view_proj * path.unfold));
                 if let Some(m) = path.mirror {
@@ -578,7 +586,7 @@ impl Renderer {
                         _ => out.push((c.first_index, c.index_count)),
                     }
                 }
-                (out, false, polygons)
+                PathDraw { ranges: out, frame_list: false, polygons }
             })
             .collect();
 
@@ -664,7 +672,7 @@ impl Renderer {
             pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
             let mut bound_frame_list = None;
             for &p in &level_paths {
-                let (path_ranges, frame_list, polygons) = &ranges[p];
+                let PathDraw { ranges: path_ranges, frame_list, polygons } = &ranges[p];
                 if bound_frame_list != Some(*frame_list) {
                     let buffer = if *frame_list { self.frame_indices.as_ref().unwrap() } else { &self.scene.indices };
                     pass.set_index_buffer(buffer.slice(..), wgpu::IndexFormat::Uint32);

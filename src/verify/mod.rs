@@ -167,7 +167,7 @@ fn set_sample(beam: String, hits: &BTreeMap<crate::ids::PolygonId, u32>, set: &r
     };
     let total: u32 = hits.values().sum();
     let mut missed: Vec<(u32, u32)> = hits.iter().filter(|(id, _)| !in_set(id.0)).map(|(id, n)| (id.0, *n)).collect();
-    missed.sort_by(|a, b| b.1.cmp(&a.1));
+    missed.sort_by_key(|m| std::cmp::Reverse(m.1));
     let missed_rays: u32 = missed.iter().map(|m| m.1).sum();
     let polygons_in_set = set.range(..layout.base_id).len();
     let seen_in_set = set.range(..layout.base_id).filter(|id| hits.contains_key(&crate::ids::PolygonId(*id))).count() as u64;
