@@ -85,9 +85,9 @@ fn markdown(r: &VerifyReport) -> String {
     for (title, sets) in [("F", &r.direct_sets), ("G", &r.mirror_sets)] {
         let mut worst: Vec<_> = sets.iter().filter(|s| s.miss_rate > 0.0).collect();
         worst.sort_by(|a, b| b.miss_rate.total_cmp(&a.miss_rate));
-        let _ = writeln!(md, "\n## Worst sampled {title} beams\n\n| beam | rays | miss rate | missed polygons (rays) |\n|---|---|---|---|");
+        let _ = writeln!(md, "\n## Worst sampled {title} beams\n\n| beam | rays | miss rate | missed polygons (rays; pixels in the test views) |\n|---|---|---|---|");
         for s in worst.iter().take(10) {
-            let missed: Vec<String> = s.missed.iter().map(|(id, n)| format!("{id} ({n})")).collect();
+            let missed: Vec<String> = s.missed.iter().zip(&s.missed_pixels).map(|((id, n), px)| format!("{id} ({n}; {px} px)")).collect();
             let _ = writeln!(md, "| {} | {} | {:.3} | {} |", s.beam, s.rays_hitting, s.miss_rate, missed.join(", "));
         }
     }

@@ -64,8 +64,11 @@ pub struct SetSample {
     pub miss_rate: f64,
     /// Share of the baked set's polygons that no ray saw.
     pub overestimation: f64,
-    /// Missed polygons, most rays first (at most 8).
+    /// Missed polygons, most rays first (at most 8): (polygon, rays).
     pub missed: Vec<(u32, u32)>,
+    /// Per missed polygon, the pixels it covers in the brute-force frames of the test views
+    /// (all ID layers): how much a miss of it can cost on screen.
+    pub missed_pixels: Vec<u64>,
 }
 
 #[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
@@ -178,6 +181,7 @@ fn set_sample(beam: String, hits: &BTreeMap<crate::ids::PolygonId, u32>, set: &r
         miss_rate: if total == 0 { 0.0 } else { missed_rays as f64 / total as f64 },
         overestimation: if polygons_in_set == 0 { 0.0 } else { 1.0 - seen_in_set as f64 / polygons_in_set as f64 },
         missed,
+        missed_pixels: Vec::new(),
     }
 }
 
@@ -227,6 +231,18 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         mirror_sets.push(set_sample(format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name), &vis.hits, runtime.mirror_set(m, p, i, j), &layout, scene));
     }
 
+    // What each missed polygon covers in the test views.
+    let mut coverage: BTreeMap<u32, u64> = BTreeMap::new();
+    for f in &frames {
+        for layer in &f.brute.ids {
+            for &id in layer.iter().filter(|&&id| id != 0) {
+                *coverage.entry(id).or_default() += 1;
+            }
+        }
+    }
+    for s in direct_sets.iter_mut().chain(mirror_sets.iter_mut()) {
+        s.missed_pixels = s.missed.iter().map(|(id, _)| coverage.get(id).copied().unwrap_or(0)).collect();
+    }
     let mean = |v: &mut dyn Iterator<Item = f64>| {
         let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
         if n == 0 { 0.0 } else { s / n as f64 }
