@@ -58,6 +58,22 @@ impl Rng {
     }
 }
 
+/// Reads a TOML data file beside a scene (tolerances, snapshot specs); errors name the file.
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| crate::error::Error::io(path, e))?;
+    toml::from_str(&text).map_err(|e| crate::error::Error::Manifest { path: path.to_path_buf(), message: e.to_string() })
+}
+
+/// Geometric mean of positive ratios (speed-ups); 0 for none. Values are floored at 1e-12.
+pub fn geometric_mean(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v.max(1e-12).ln(), n + 1));
+    if n == 0 {
+        0.0
+    } else {
+        (sum / n as f64).exp()
+    }
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename,
 /// so a crash never leaves a half-written output.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -156,6 +172,13 @@ pub fn parse_vec3(flag: &str, s: &str) -> Result<glam::Vec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn geometric_mean_of_ratios() {
+        assert!((geometric_mean([2.0, 8.0].into_iter()) - 4.0).abs() < 1e-12);
+        assert!((geometric_mean([0.5, 2.0].into_iter()) - 1.0).abs() < 1e-12);
+        assert_eq!(geometric_mean(std::iter::empty()), 0.0);
+    }
 
     #[test]
     fn rng_is_deterministic_and_uniform_enough() {

@@ -58,15 +58,13 @@ fn obj_load_never_panics() {
 
 #[test]
 fn database_decode_never_panics() {
-    use mirrorvis::bake::mirrors::MirrorLayout;
-    use mirrorvis::bake::{bake, BakeParams, Preset, RayIdSource};
+    use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
     let w = common::world("two-mirrors");
     let mut p = BakeParams::for_scene(Preset::Fast, &w.scene);
     p.cells = [1, 1, 1];
     p.mirror_grid = 2;
     p.patch_grid = 1;
-    let mut source = RayIdSource::new(&w, MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid));
-    let (db, _) = bake(&w, &p, &mut source, false).unwrap();
+    let (db, _) = bake_with(&w, &p, SourceChoice::Ray, false).unwrap();
     run(mirrorvis::fuzzing::database_decode, &[db.encode()], 2000, 3);
 }
 

@@ -7,8 +7,7 @@
 mod common;
 
 use glam::Vec3;
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{bake, BakeParams, Preset, RayIdSource};
+use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
 use mirrorvis::compare::{compare_frames, id_differing_share};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, Renderer};
@@ -20,8 +19,7 @@ use mirrorvis::World;
 /// must see a reflection (else the case would test nothing).
 fn measure(world: &World, cameras: &[Camera]) -> Vec<(f64, f64, bool)> {
     let p = BakeParams::for_scene(Preset::Fast, &world.scene);
-    let mut source = RayIdSource::new(world, MirrorLayout::new(&world.scene, p.mirror_grid, p.patch_grid));
-    let (db, _) = bake(world, &p, &mut source, false).unwrap();
+    let (db, _) = bake_with(world, &p, SourceChoice::Ray, false).unwrap();
     let pvs = PvsRuntime::new(&world.scene, db).unwrap();
     let mut walk = WalkRenderer::new(world, Renderer::new(GpuContext::new().unwrap(), world).unwrap(), Some(pvs));
     cameras

@@ -17,6 +17,14 @@ fn renderer(world: &World) -> Renderer {
     Renderer::new(ctx, world).unwrap()
 }
 
+/// Adds a row; a case that must pass stays within 1e-4 unexplained and FLIP 0.02.
+fn record(rows: &mut Vec<String>, label: String, (unexplained, flip): (f64, f64), must_pass: bool) {
+    rows.push(format!("{label}: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
+    if must_pass {
+        assert!(unexplained <= 1e-4 && flip <= 0.02, "{}", rows.last().unwrap());
+    }
+}
+
 /// (worst unexplained rate over layers, FLIP mean) of brute raster vs tracer.
 fn error(world: &World, r: &mut Renderer, cam: &Camera, depth: u32) -> (f64, f64) {
     let (reference, _) = trace_frame(world, cam, depth);
@@ -33,11 +41,7 @@ fn translated_and_scaled_scenes() {
         let mut r = renderer(&w);
         let v = &w.scene.views["oblique"];
         let cam = v.camera(320, 240, w.scene.near);
-        let (unexplained, flip) = error(&w, &mut r, &cam, 3);
-        rows.push(format!("two-mirrors scale {scale:e} translate {translate:e}: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
-        if must_pass {
-            assert!(unexplained <= 1e-4 && flip <= 0.02, "{}", rows.last().unwrap());
-        }
+        record(&mut rows, format!("two-mirrors scale {scale:e} translate {translate:e}"), error(&w, &mut r, &cam, 3), must_pass);
     }
     println!("{}", rows.join("\n"));
 }
@@ -54,11 +58,7 @@ fn eye_close_to_the_mirror_plane() {
         let along = Vec3::new(1.0, 0.0, -1.0).normalize();
         let target = eye + along * 3f32.sqrt() - n;
         let cam = Camera { eye, target, up: Vec3::Y, vfov_deg: 60.0, width: 320, height: 240, near: w.scene.near.min(d * 0.5) };
-        let (unexplained, flip) = error(&w, &mut r, &cam, 2);
-        rows.push(format!("mirror-45 eye {d:e} from the plane: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
-        if must_pass {
-            assert!(unexplained <= 1e-4 && flip <= 0.02, "{}", rows.last().unwrap());
-        }
+        record(&mut rows, format!("mirror-45 eye {d:e} from the plane"), error(&w, &mut r, &cam, 2), must_pass);
     }
     println!("{}", rows.join("\n"));
 }
@@ -73,11 +73,7 @@ fn grazing_views_of_the_floor_mirror() {
         let eye = Vec3::new(24.0, height, 12.0);
         let target = Vec3::new(24.0, height * 0.5, 0.0);
         let cam = Camera { eye, target, up: Vec3::Y, vfov_deg: 50.0, width: 320, height: 240, near: w.scene.near };
-        let (unexplained, flip) = error(&w, &mut r, &cam, 3);
-        rows.push(format!("paper-hall grazing, eye {height} m above the floor mirror: unexplained {unexplained:.2e}, FLIP {flip:.4}"));
-        if must_pass {
-            assert!(unexplained <= 1e-4 && flip <= 0.02, "{}", rows.last().unwrap());
-        }
+        record(&mut rows, format!("paper-hall grazing, eye {height} m above the floor mirror"), error(&w, &mut r, &cam, 3), must_pass);
     }
     println!("{}", rows.join("\n"));
 }

@@ -4,8 +4,7 @@
 
 mod common;
 
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{bake, BakeParams, Preset, RayIdSource};
+use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
 use mirrorvis::gpu::{GpuContext, Renderer};
 use mirrorvis::verify::{verify, Summary, VerifyOptions};
 use mirrorvis::walk::{Fault, PvsRuntime, WalkRenderer};
@@ -35,8 +34,7 @@ fn exceeds(s: &Summary, base: &Summary) -> Vec<&'static str> {
 fn verify_flags_every_injected_fault() {
     let world = common::world("paper-hall");
     let p = BakeParams::for_scene(Preset::Fast, &world.scene);
-    let mut source = RayIdSource::new(&world, MirrorLayout::new(&world.scene, p.mirror_grid, p.patch_grid));
-    let (db, _) = bake(&world, &p, &mut source, false).unwrap();
+    let (db, _) = bake_with(&world, &p, SourceChoice::Ray, false).unwrap();
     let pvs = PvsRuntime::new(&world.scene, db).unwrap();
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new().unwrap(), &world).unwrap(), Some(pvs));
     let o = VerifyOptions { random_views: 2, seed: 5, size: (160, 120), set_samples: 32, rays_per_beam: 1024, repeats: 1 };

@@ -5,8 +5,7 @@
 mod common;
 
 use glam::Vec3;
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{bake, BakeParams, Preset, RayIdSource};
+use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, Renderer};
 use mirrorvis::walk::{FrameMode, Lookup, PvsRuntime, WalkRenderer};
@@ -14,8 +13,7 @@ use mirrorvis::World;
 
 fn baked(world: &World, preset: Preset) -> PvsRuntime {
     let p = BakeParams::for_scene(preset, &world.scene);
-    let mut source = RayIdSource::new(world, MirrorLayout::new(&world.scene, p.mirror_grid, p.patch_grid));
-    let (db, _) = bake(world, &p, &mut source, false).unwrap();
+    let (db, _) = bake_with(world, &p, SourceChoice::Ray, false).unwrap();
     PvsRuntime::new(&world.scene, db).unwrap()
 }
 

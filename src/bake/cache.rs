@@ -7,11 +7,10 @@ use super::database::PvsDatabase;
 use super::id_source::{GpuIdSource, IdSource, RayIdSource};
 use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
-use super::run::{bake, BakeReport};
+use super::run::{bake_with, write_database, BakeReport};
 use crate::error::Result;
 use crate::gpu::GpuContext;
-use crate::output::write_json;
-use crate::util::{write_atomic, ContentHasher};
+use crate::util::ContentHasher;
 use crate::world::World;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -49,8 +48,8 @@ pub fn make_source<'w>(choice: SourceChoice, world: &'w World, layout: MirrorLay
 pub struct CachedBake {
     pub db: PvsDatabase,
     pub path: PathBuf,
-    /// The bake's report: fresh, or the sidecar of the cached file.
-    pub report: Option<serde_json::Value>,
+    /// The bake's report: fresh, or the sidecar of the cached file (if readable).
+    pub report: Option<BakeReport>,
     pub from_cache: bool,
 }
 
@@ -61,22 +60,13 @@ pub fn cached_bake(world: &World, params: &BakeParams, choice: SourceChoice, cac
     let scene = &world.scene;
     let key = ContentHasher::default().str(scene.content_hash()).str(&serde_json::to_string(params).unwrap_or_default()).str(&format!("{choice:?}")).finish_hex();
     let path = cache_dir.join("pvs").join(format!("{}-{}.pvs", scene.name, &key[..16]));
-    let sidecar = path.with_extension("pvs.json");
     if path.is_file() {
         match PvsDatabase::read(&path, scene.content_hash()) {
-            Ok(db) => {
-                let report = std::fs::read(&sidecar).ok().and_then(|b| serde_json::from_slice(&b).ok());
-                return Ok(CachedBake { db, path, report, from_cache: true });
-            }
+            Ok(db) => return Ok(CachedBake { db, report: BakeReport::read_sidecar(&path), path, from_cache: true }),
             Err(e) => log::warn!("cached bake unusable, baking again: {e}"),
         }
     }
-    let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
-    let mut source = make_source(choice, world, layout, GpuContext::new)?;
-    let (db, mut report): (PvsDatabase, BakeReport) = bake(world, params, source.as_mut(), progress)?;
-    let bytes = db.encode();
-    report.database_bytes = bytes.len();
-    write_atomic(&path, &bytes)?;
-    write_json(&sidecar, &report)?;
-    Ok(CachedBake { db, path, report: serde_json::to_value(&report).ok(), from_cache: false })
+    let (db, mut report) = bake_with(world, params, choice, progress)?;
+    write_database(&path, &db, &mut report)?;
+    Ok(CachedBake { db, path, report: Some(report), from_cache: false })
 }

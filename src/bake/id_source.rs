@@ -290,10 +290,10 @@ impl IdSource for GpuIdSource {
                     pass.set_viewport(cx as f32, cy as f32, w as f32, h as f32, 0.0, 1.0);
                     pass.set_scissor_rect(cx, cy, w, h);
                     pass.set_bind_group(0, &group, &[(256 * k) as u32]);
-                    let planes = crate::gpu::upload::frustum_planes(&f.clip_from_world().as_dmat4());
+                    let planes = crate::geometry::frustum_planes(&f.clip_from_world().as_dmat4());
                     let mut run: Option<(u32, u32)> = None;
                     for &(first, count, ref bounds) in &self.chunks {
-                        if crate::gpu::upload::box_outside(&planes, bounds) {
+                        if crate::geometry::box_outside(&planes, bounds) {
                             continue;
                         }
                         run = match run {

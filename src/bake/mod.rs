@@ -21,4 +21,4 @@ pub use direct::{bake_cell, cell_has_free_space, CellBake, CellPvs, EyePoints};
 pub use id_source::{GpuIdSource, IdSource, RayIdSource};
 pub use params::{BakeParams, Preset};
 pub use reflected::{bake_mirror, MirrorPvs};
-pub use run::{bake, BakeReport};
+pub use run::{bake, bake_with, sidecar_path, write_database, BakeReport};

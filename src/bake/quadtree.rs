@@ -98,7 +98,7 @@ mod tests {
             let eye = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0));
             let dir = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-0.5, 0.5), rng.range_f32(-1.0, 1.0));
             let cam = Camera { eye, target: eye + dir, up: Vec3::Y, vfov_deg: 40.0 + k as f32, width: 64, height: 48, near: 0.01 };
-            let planes = crate::gpu::upload::frustum_planes(&cam.view_projection_f64());
+            let planes = crate::geometry::frustum_planes(&cam.view_projection_f64());
             for f in FACES {
                 let face = f.rect(&b);
                 let mut out = Vec::new();

@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::cells::CellGrid;
 use super::database::{DatabaseHeader, PvsDatabase};
@@ -14,7 +14,7 @@ use super::params::BakeParams;
 use crate::error::Result;
 use crate::world::World;
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BakeReport {
     pub scene: String,
     pub source: String,
@@ -36,6 +36,40 @@ pub struct BakeReport {
     pub incident_beams: u64,
     /// Mirrors that some cell sees (the only ones map G will need).
     pub mirrors_seen: Vec<String>,
+}
+
+impl BakeReport {
+    /// F and G together, in seconds.
+    pub fn seconds(&self) -> f64 {
+        self.direct_seconds + self.mirror_seconds
+    }
+
+    /// The report beside database `db` (`DB.json`), if it is there and readable.
+    pub fn read_sidecar(db: &std::path::Path) -> Option<BakeReport> {
+        std::fs::read(sidecar_path(db)).ok().and_then(|b| serde_json::from_slice(&b).ok())
+    }
+}
+
+/// Where a database's report goes: `FILE.json` beside `FILE`.
+pub fn sidecar_path(db: &std::path::Path) -> std::path::PathBuf {
+    let mut p = db.as_os_str().to_owned();
+    p.push(".json");
+    p.into()
+}
+
+/// Encodes `db` once, writes it and its report (with the encoded size) atomically.
+pub fn write_database(path: &std::path::Path, db: &PvsDatabase, report: &mut BakeReport) -> Result<()> {
+    let bytes = db.encode();
+    report.database_bytes = bytes.len();
+    crate::util::write_atomic(path, &bytes)?;
+    crate::output::write_json(&sidecar_path(path), report)
+}
+
+/// [`bake`] with the ID source `choice` names (a GPU context is opened only if it is used).
+pub fn bake_with(world: &World, params: &BakeParams, choice: super::cache::SourceChoice, show_progress: bool) -> Result<(PvsDatabase, BakeReport)> {
+    let layout = MirrorLayout::new(&world.scene, params.mirror_grid, params.patch_grid);
+    let mut source = super::cache::make_source(choice, world, layout, crate::gpu::GpuContext::new)?;
+    bake(world, params, source.as_mut(), show_progress)
 }
 
 pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_progress: bool) -> Result<(PvsDatabase, BakeReport)> {

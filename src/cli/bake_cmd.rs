@@ -2,10 +2,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::bake::{bake, make_source, BakeParams, Preset, PvsDatabase, SourceChoice};
+use crate::bake::{bake_with, write_database, BakeParams, Preset, PvsDatabase, SourceChoice};
 use crate::error::{Error, Result};
-use crate::gpu::GpuContext;
-use crate::output::write_json;
 use crate::world::{PrepareOptions, World};
 
 #[derive(Args, Debug)]
@@ -80,15 +78,8 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     params.seed = a.seed;
     params.validate()?;
-    let layout = crate::bake::mirrors::MirrorLayout::new(&world.scene, params.mirror_grid, params.patch_grid);
-    let mut source = make_source(a.source, &world, layout, GpuContext::new)?;
-    let (db, mut report) = bake(&world, &params, source.as_mut(), true)?;
-    let bytes = db.encode();
-    report.database_bytes = bytes.len();
-    crate::util::write_atomic(&a.out, &bytes)?;
-    let mut sidecar = a.out.clone().into_os_string();
-    sidecar.push(".json");
-    write_json(std::path::Path::new(&sidecar), &report)?;
+    let (db, mut report) = bake_with(&world, &params, a.source, true)?;
+    write_database(&a.out, &db, &mut report)?;
     eprintln!(
         "baked {} cells ({} samples, {} renders) in {:.2} s and {} mirrors ({} renders) in {:.2} s with the {} source ({:.0} renders/s, {:.3} s per cell); {} bytes -> {}",
         report.cells,

@@ -9,14 +9,14 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::bake::{cached_bake, BakeParams, Preset, SourceChoice};
-use crate::compare::{compare_frames, flip_heatmap, FrameComparison};
+use crate::compare::{flip_heatmap, FrameComparison};
 use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
 use crate::scene::manifest::Manifest;
-use crate::tracer::trace_frame;
+use crate::verify::{decompose_view, ErrorDecomposition};
 use crate::util::{parse_size, write_atomic};
-use crate::walk::{table1, FrameMode, PvsRuntime, WalkRenderer};
+use crate::walk::{table1, PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
 
 /// The built-in default scene.
@@ -45,10 +45,8 @@ pub struct DemoArgs {
 #[derive(Serialize)]
 struct ViewAccuracy {
     view: String,
-    /// Overlay against the ray tracer (total error) and against brute force (the PVS's part).
-    overlay_vs_tracer: FrameComparison,
-    overlay_vs_brute: FrameComparison,
-    brute_vs_tracer: FrameComparison,
+    #[serde(flatten)]
+    errors: ErrorDecomposition,
     image: String,
 }
 
@@ -58,7 +56,7 @@ struct DemoReport<'a> {
     adapter: &'a str,
     bake_from_cache: bool,
     bake_seconds: f64,
-    bake_report: &'a Option<serde_json::Value>,
+    bake_report: &'a Option<crate::bake::BakeReport>,
     database: String,
     views: &'a [ViewAccuracy],
     table1: &'a table1::Table1,
@@ -99,12 +97,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let mut accuracy = Vec::new();
     for (name, view) in &scene.views {
         let camera = view.camera(w, h, scene.near);
-        let (truth, _) = trace_frame(&world, &camera, 1);
-        let (overlay, stats) = walk.render(&camera, 1, FrameMode::Overlay)?;
-        let (brute, _) = walk.render(&camera, 1, FrameMode::Brute)?;
-        let c = compare_frames(&truth, &overlay)?;
-        let heat = flip_heatmap(&truth, &overlay);
-        let (ov, tr) = (srgb8(&overlay), srgb8(&truth));
+        let (errors, frames, stats) = decompose_view(&mut walk, &camera)?;
+        let heat = flip_heatmap(&frames.truth, &frames.overlay);
+        let (ov, tr) = (srgb8(&frames.overlay), srgb8(&frames.truth));
+        let c = &errors.total;
         let (sw, sh, px) = sheet::tile(&[&ov, &tr, &heat], w, h, 3, 1);
         let image = format!("views/{name}.png");
         write_png_rgb8(&views_dir.join(format!("{name}.png")), sw, sh, &px)?;
@@ -117,7 +113,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
             stats.polygons_reflected,
             stats.fallback.as_ref().map_or(String::new(), |f| format!(" (fallback: {f})"))
         );
-        accuracy.push(ViewAccuracy { view: name.clone(), overlay_vs_brute: compare_frames(&brute, &overlay)?, brute_vs_tracer: compare_frames(&truth, &brute)?, overlay_vs_tracer: c, image });
+        accuracy.push(ViewAccuracy { view: name.clone(), errors, image });
     }
     let views: Vec<_> = scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();
     let t1 = table1::measure(&mut walk, &views, table_size, 1, 3)?;
@@ -128,7 +124,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     md += "## Accuracy (one bounce)\n\nUnexplained ID mismatch per layer (direct / reflected), FLIP mean and PSNR of colour. *total* = overlay vs ray tracer; *PVS* = overlay vs brute force (what the sampled PVS missed); *raster* = brute force vs ray tracer.\n\n| view | total L0 | total L1 | FLIP | PSNR dB | PVS L0 | PVS L1 | raster L0 | raster L1 |\n|---|---|---|---|---|---|---|---|---|\n";
     let l = |c: &FrameComparison, k: usize| c.layers.get(k).map_or(0.0, |l| l.unexplained_rate);
     for v in &accuracy {
-        let (t, p, r) = (&v.overlay_vs_tracer, &v.overlay_vs_brute, &v.brute_vs_tracer);
+        let (t, p, r) = (&v.errors.total, &v.errors.pvs, &v.errors.raster);
         let _ = writeln!(md, "| {} | {:.1e} | {:.1e} | {:.4} | {:.1} | {:.1e} | {:.1e} | {:.1e} | {:.1e} |", v.view, l(t, 0), l(t, 1), t.flip_mean, t.psnr_db, l(p, 0), l(p, 1), l(r, 0), l(r, 1));
     }
     md += "\n## Table 1\n\n";

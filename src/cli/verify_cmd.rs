@@ -62,19 +62,19 @@ fn markdown(r: &VerifyReport) -> String {
     md += "| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | FLIP | overlay / frustum / brute ms | polygons overlay / brute |\n|---|---|---|---|---|---|---|\n";
     let l = |c: &crate::compare::FrameComparison, k: usize| c.layers.get(k).map_or(0.0, |l| l.unexplained_rate);
     let mut views: Vec<_> = r.views.iter().collect();
-    views.sort_by(|a, b| b.pvs_pixel_error.total_cmp(&a.pvs_pixel_error));
+    views.sort_by(|a, b| b.errors.pvs_pixel_error.total_cmp(&a.errors.pvs_pixel_error));
     for v in views {
         let _ = writeln!(
             md,
             "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {:.4} | {:.1} / {:.1} / {:.1} | {} / {} |",
             v.view,
             v.fallback.as_ref().map_or(String::new(), |f| format!(" ({f})")),
-            v.pvs_pixel_error,
-            l(&v.total, 0),
-            l(&v.total, 1),
-            l(&v.raster, 0),
-            l(&v.raster, 1),
-            v.total.flip_mean,
+            v.errors.pvs_pixel_error,
+            l(&v.errors.total, 0),
+            l(&v.errors.total, 1),
+            l(&v.errors.raster, 0),
+            l(&v.errors.raster, 1),
+            v.errors.total.flip_mean,
             v.overlay_seconds * 1e3,
             v.frustum_seconds * 1e3,
             v.brute_seconds * 1e3,
@@ -97,12 +97,7 @@ fn markdown(r: &VerifyReport) -> String {
 pub fn run(a: VerifyArgs) -> Result<()> {
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
     let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
-    let mut sidecar = a.pvs.clone().into_os_string();
-    sidecar.push(".json");
-    let bake_seconds = std::fs::read(&sidecar)
-        .ok()
-        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-        .map_or(0.0, |v| v["direct_seconds"].as_f64().unwrap_or(0.0) + v["mirror_seconds"].as_f64().unwrap_or(0.0));
+    let bake_seconds = crate::bake::BakeReport::read_sidecar(&a.pvs).map_or(0.0, |r| r.seconds());
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
     let o = VerifyOptions { random_views: a.views, seed: a.seed, size: parse_size(&a.size)?, set_samples: a.set_samples, rays_per_beam: a.rays_per_beam, repeats: a.repeats };
     let r = verify(&mut walk, &o, bake_seconds)?;

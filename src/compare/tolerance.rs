@@ -37,8 +37,7 @@ impl RasterVsTracer {
 
 impl Tolerances {
     pub fn read(path: &Path) -> Result<Tolerances> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let t: Tolerances = toml::from_str(&text).map_err(|e| Error::Manifest { path: path.to_path_buf(), message: e.to_string() })?;
+        let t: Tolerances = crate::util::read_toml(path)?;
         if t.raster_vs_tracer.is_empty() {
             return Err(Error::Manifest { path: path.to_path_buf(), message: "raster_vs_tracer: the tolerance list is empty".into() });
         }

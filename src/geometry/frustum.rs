@@ -1,8 +1,11 @@
 //! Off-axis frusta: an eye and a rectangle that is the image plane. Used by the bake (view-box
 //! faces, mirror rectangles) on the GPU and by the ray-driven bake: one function for both.
+//! Also the frustum planes of a clip matrix and the box-outside test that every culler uses
+//! (raster chunks, bake chunks, the patch quadtree, the PVS lookup).
 
 use glam::{Mat4, Vec3, Vec4};
 
+use super::aabb::Aabb;
 use super::camera::{pixel_center_ndc, Ray};
 use super::rect::Rect3;
 
@@ -68,6 +71,23 @@ impl OffAxisFrustum {
     pub fn near_t(&self, ray: &Ray) -> f32 {
         self.near / ray.dir.dot(self.towards_normal()).max(1e-30)
     }
+}
+
+/// Is the box entirely on the negative side of one of the planes (`n·x + d < 0`)?
+pub fn box_outside(planes: &[[f64; 4]], b: &Aabb) -> bool {
+    planes.iter().any(|p| {
+        // The box corner furthest along the plane normal.
+        let c = Vec3::new(if p[0] >= 0.0 { b.max.x } else { b.min.x }, if p[1] >= 0.0 { b.max.y } else { b.min.y }, if p[2] >= 0.0 { b.max.z } else { b.min.z });
+        p[0] * c.x as f64 + p[1] * c.y as f64 + p[2] * c.z as f64 + p[3] < 0.0
+    })
+}
+
+/// Frustum planes (n·x + d ≥ 0 inside) of a reversed-Z infinite clip matrix: left, right,
+/// bottom, top, near.
+pub fn frustum_planes(clip: &glam::DMat4) -> Vec<[f64; 4]> {
+    let r = |i: usize| glam::DVec4::new(clip.x_axis[i], clip.y_axis[i], clip.z_axis[i], clip.w_axis[i]);
+    let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+    [r3 + r0, r3 - r0, r3 + r1, r3 - r1, r3 - r2].iter().map(|p| p.to_array()).collect()
 }
 
 #[cfg(test)]

@@ -15,9 +15,9 @@ use serde::Serialize;
 
 use super::context::GpuContext;
 use super::readback::read_texture_layer;
-use super::upload::{box_outside, frustum_planes, GpuScene, GpuVertex};
+use super::upload::{GpuScene, GpuVertex};
 use crate::error::{Error, Result};
-use crate::geometry::Camera;
+use crate::geometry::{box_outside, frustum_planes, Camera};
 use crate::tracer::Frame;
 use crate::world::World;
 
@@ -208,6 +208,19 @@ fn intersect_scissor(a: (u32, u32, u32, u32), b: (u32, u32, u32, u32)) -> (u32, 
     let (x0, y0) = (a.0.max(b.0), a.1.max(b.1));
     let (x1, y1) = ((a.0 + a.2).min(b.0 + b.2), (a.1 + a.3).min(b.1 + b.3));
     (x0, y0, x1.saturating_sub(x0), y1.saturating_sub(y0))
+}
+
+/// Scissors `pass` to path `p`'s pixels and binds its uniforms and stencil reference; `false`
+/// (nothing bound) when the path covers no pixel.
+fn bind_path(pass: &mut wgpu::RenderPass, path: &MirrorPath, draws: &wgpu::BindGroup, p: usize) -> bool {
+    let (x, y, w, h) = path.scissor;
+    if w == 0 || h == 0 {
+        return false;
+    }
+    pass.set_scissor_rect(x, y, w, h);
+    pass.set_bind_group(0, draws, &[(p as u64 * DRAW_STRIDE) as u32]);
+    pass.set_stencil_reference(path.stencil);
+    true
 }
 
 fn mat_f32(m: DMat4) -> [[f32; 4]; 4] {
@@ -474,15 +487,6 @@ impl Renderer {
         self.draw_plan(camera, depth, Plan::Sets(sets))
     }
 
-    /// [`Renderer::draw_visible`] and the readback.
-    pub fn render_visible(&mut self, camera: &Camera, depth: u32, sets: &VisibleSet) -> Result<(Frame, RasterStats)> {
-        let mut stats = self.draw_visible(camera, depth, sets)?;
-        let rb = Instant::now();
-        let frame = self.read_back(depth)?;
-        stats.readback_seconds = rb.elapsed().as_secs_f64();
-        Ok((frame, stats))
-    }
-
     fn draw_plan(&mut self, camera: &Camera, depth: u32, plan: Plan) -> Result<RasterStats> {
         if depth as usize >= MAX_LAYERS {
             return Err(Error::Usage(format!("--depth {depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1)));
@@ -634,13 +638,9 @@ impl Renderer {
                 pass.set_pipeline(&self.mark_pipeline);
                 pass.set_bind_group(1, &mark_group, &[]);
                 for &p in &level_paths {
-                    let (x, y, w, h) = paths[p].scissor;
-                    if w == 0 || h == 0 {
+                    if !bind_path(&mut pass, &paths[p], &draw_group, p) {
                         continue;
                     }
-                    pass.set_scissor_rect(x, y, w, h);
-                    pass.set_bind_group(0, &draw_group, &[(p as u64 * DRAW_STRIDE) as u32]);
-                    pass.set_stencil_reference(paths[p].stencil);
                     pass.draw(0..3, 0..1);
                     stats.draw_calls += 1;
                 }
@@ -678,13 +678,9 @@ impl Renderer {
                     pass.set_index_buffer(buffer.slice(..), wgpu::IndexFormat::Uint32);
                     bound_frame_list = Some(*frame_list);
                 }
-                let (x, y, w, h) = paths[p].scissor;
-                if w == 0 || h == 0 {
+                if !bind_path(&mut pass, &paths[p], &draw_group, p) {
                     continue;
                 }
-                pass.set_scissor_rect(x, y, w, h);
-                pass.set_bind_group(0, &draw_group, &[(p as u64 * DRAW_STRIDE) as u32]);
-                pass.set_stencil_reference(paths[p].stencil);
                 if level == 0 {
                     stats.polygons_direct += polygons;
                 } else {

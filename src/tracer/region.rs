@@ -66,11 +66,13 @@ pub fn visible_from_region(world: &World, q: &RegionQuery) -> RegionVisibility {
             for _ in 0..n {
                 let mut o = q.origins.sample(&mut rng);
                 // Redraw origins inside solid geometry (bounded: a cell of solid stays as it is).
-                for _ in 0..16 {
-                    if !q.free_origins || !super::solid::inside_solid(world, o) {
-                        break;
+                if q.free_origins {
+                    for _ in 0..16 {
+                        if !super::solid::inside_solid(world, o) {
+                            break;
+                        }
+                        o = q.origins.sample(&mut rng);
                     }
-                    o = q.origins.sample(&mut rng);
                 }
                 let target = q.target.point_at(rng.next_f32(), rng.next_f32());
                 let d = target - o;

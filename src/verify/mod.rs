@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::geometry::Camera;
 use crate::scene::model::ViewSpec;
 use crate::tracer::{inside_solid, trace_frame, visible_from_region, Region, RegionQuery};
-use crate::util::Rng;
+use crate::util::{geometric_mean, Rng};
 use crate::walk::{FrameMode, WalkRenderer};
 
 #[derive(Clone, Debug)]
@@ -37,16 +37,26 @@ pub struct VerifyOptions {
     pub repeats: u32,
 }
 
+/// The error decomposition of one overlay frame (CONVENTIONS.md's measures, one bounce).
+#[derive(Clone, Debug, Serialize)]
+pub struct ErrorDecomposition {
+    /// Overlay against the ray tracer.
+    pub total: FrameComparison,
+    /// Brute force against the ray tracer.
+    pub raster: FrameComparison,
+    /// Overlay against brute force: what the sampled PVS missed.
+    pub pvs: FrameComparison,
+    /// Share of pixels whose ID differs between overlay and brute force in some layer.
+    pub pvs_pixel_error: f64,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct ViewResult {
     pub view: String,
     pub eye: Vec3,
     pub target: Vec3,
-    pub total: FrameComparison,
-    pub raster: FrameComparison,
-    pub pvs: FrameComparison,
-    /// Share of pixels whose ID differs between overlay and brute force in some layer.
-    pub pvs_pixel_error: f64,
+    #[serde(flatten)]
+    pub errors: ErrorDecomposition,
     pub overlay_seconds: f64,
     pub frustum_seconds: f64,
     pub brute_seconds: f64,
@@ -117,14 +127,6 @@ pub fn random_views(walk: &WalkRenderer, n: u32, seed: u64) -> Vec<(String, View
     out
 }
 
-fn median_frame_seconds(walk: &mut WalkRenderer, camera: &Camera, mode: FrameMode, repeats: u32) -> Result<(f64, crate::walk::FrameStats)> {
-    walk.draw(camera, 1, mode)?;
-    let mut runs = (0..repeats.max(1)).map(|_| walk.draw(camera, 1, mode)).collect::<Result<Vec<_>>>()?;
-    runs.sort_by(|a, b| a.frame_seconds.total_cmp(&b.frame_seconds));
-    let mid = runs.swap_remove(runs.len() / 2);
-    Ok((mid.frame_seconds, mid))
-}
-
 /// The frames a view was judged on (for the report's images).
 pub struct ViewFrames {
     pub truth: crate::tracer::Frame,
@@ -132,30 +134,40 @@ pub struct ViewFrames {
     pub overlay: crate::tracer::Frame,
 }
 
-fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyOptions) -> Result<(ViewResult, ViewFrames)> {
-    let camera = view.camera(o.size.0, o.size.1, walk.world.scene.near);
-    let (truth, _) = trace_frame(walk.world, &camera, 1);
-    let (brute, _) = walk.render(&camera, 1, FrameMode::Brute)?;
-    let (overlay, stats) = walk.render(&camera, 1, FrameMode::Overlay)?;
-    let (overlay_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Overlay, o.repeats)?;
-    let (frustum_seconds, _) = median_frame_seconds(walk, &camera, FrameMode::Frustum, o.repeats)?;
-    let (brute_seconds, b) = median_frame_seconds(walk, &camera, FrameMode::Brute, o.repeats)?;
-    let result = ViewResult {
-        view: name.to_string(),
-        eye: view.eye,
-        target: view.target,
+/// Renders `camera` with the tracer, brute force and overlay (one bounce) and decomposes the
+/// overlay's error; also returns the frames and the overlay frame's statistics.
+pub fn decompose_view(walk: &mut WalkRenderer, camera: &Camera) -> Result<(ErrorDecomposition, ViewFrames, crate::walk::FrameStats)> {
+    let (truth, _) = trace_frame(walk.world, camera, 1);
+    let (brute, _) = walk.render(camera, 1, FrameMode::Brute)?;
+    let (overlay, stats) = walk.render(camera, 1, FrameMode::Overlay)?;
+    let errors = ErrorDecomposition {
         total: compare_frames(&truth, &overlay)?,
         raster: compare_frames(&truth, &brute)?,
         pvs: compare_frames(&brute, &overlay)?,
         pvs_pixel_error: crate::compare::id_differing_share(&brute, &overlay),
-        overlay_seconds,
-        frustum_seconds,
-        brute_seconds,
+    };
+    Ok((errors, ViewFrames { truth, brute, overlay }, stats))
+}
+
+fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyOptions) -> Result<(ViewResult, ViewFrames)> {
+    let camera = view.camera(o.size.0, o.size.1, walk.world.scene.near);
+    let (errors, frames, stats) = decompose_view(walk, &camera)?;
+    let overlay = walk.timed_draw(&camera, 1, FrameMode::Overlay, o.repeats)?;
+    let frustum = walk.timed_draw(&camera, 1, FrameMode::Frustum, o.repeats)?;
+    let brute = walk.timed_draw(&camera, 1, FrameMode::Brute, o.repeats)?;
+    let result = ViewResult {
+        view: name.to_string(),
+        eye: view.eye,
+        target: view.target,
+        errors,
+        overlay_seconds: overlay.frame_seconds,
+        frustum_seconds: frustum.frame_seconds,
+        brute_seconds: brute.frame_seconds,
         polygons_overlay: stats.polygons_drawn,
-        polygons_brute: b.polygons_drawn,
+        polygons_brute: brute.polygons_drawn,
         fallback: stats.fallback,
     };
-    Ok((result, ViewFrames { truth, brute, overlay }))
+    Ok((result, frames))
 }
 
 /// Compares a baked set with the first hits of dense rays through the same beam. Mirror
@@ -206,8 +218,8 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         if baked_cells.is_empty() {
             break;
         }
-        let cell = baked_cells[(rng.next_f32() * baked_cells.len() as f32) as usize % baked_cells.len()];
-        let patch = (rng.next_f32() * (6 * g * g) as f32) as u32 % (6 * g * g);
+        let cell = baked_cells[rng.below(baked_cells.len() as u32) as usize];
+        let patch = rng.below(6 * g * g);
         let (f, ij) = (patch / (g * g), patch % (g * g));
         let (i, j) = (ij % g, ij / g);
         let face = FACES[f as usize].rect(&grid.view_box(cell, params.box_scale));
@@ -221,11 +233,11 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         if baked_mirrors.is_empty() {
             break;
         }
-        let m = baked_mirrors[(rng.next_f32() * baked_mirrors.len() as f32) as usize % baked_mirrors.len()];
+        let m = baked_mirrors[rng.below(baked_mirrors.len() as u32) as usize];
         let mirror = &scene.mirrors[m];
-        let p = (rng.next_f32() * layout.patches_per_half_box() as f32) as u32 % layout.patches_per_half_box();
+        let p = rng.below(layout.patches_per_half_box());
         let nq = layout.mirror_grid;
-        let (i, j) = ((rng.next_f32() * nq as f32) as u32 % nq, (rng.next_f32() * nq as f32) as u32 % nq);
+        let (i, j) = (rng.below(nq), rng.below(nq));
         let target = mirror.rect.sub_rect(i, j, nq, nq);
         let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, p)), target, rays: o.rays_per_beam, seed: o.seed ^ (k as u64) << 20, beyond: Some((mirror.plane, m as u32)), free_origins: false });
         mirror_sets.push(set_sample(format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name), &vis.hits, runtime.mirror_set(m, p, i, j), &layout, scene));
@@ -251,16 +263,15 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         let total: f64 = s.iter().map(|x| x.rays_hitting as f64).sum();
         if total == 0.0 { 0.0 } else { s.iter().map(|x| x.miss_rate * x.rays_hitting as f64).sum::<f64>() / total }
     };
-    let geo = |f: &dyn Fn(&ViewResult) -> f64| (results.iter().map(|r| f(r).max(1e-12).ln()).sum::<f64>() / results.len().max(1) as f64).exp();
     let summary = Summary {
-        pvs_pixel_error: mean(&mut results.iter().map(|r| r.pvs_pixel_error)),
+        pvs_pixel_error: mean(&mut results.iter().map(|r| r.errors.pvs_pixel_error)),
         set_miss_rate: weighted(&direct_sets),
         mirror_set_miss_rate: weighted(&mirror_sets),
         overestimation: mean(&mut direct_sets.iter().map(|s| s.overestimation)),
-        unexplained_mismatch_rate: mean(&mut results.iter().map(|r| r.total.max_unexplained_rate())),
-        flip_mean: mean(&mut results.iter().map(|r| r.total.flip_mean)),
-        speedup_vs_brute: geo(&|r| r.brute_seconds / r.overlay_seconds),
-        speedup_vs_frustum: geo(&|r| r.frustum_seconds / r.overlay_seconds),
+        unexplained_mismatch_rate: mean(&mut results.iter().map(|r| r.errors.total.max_unexplained_rate())),
+        flip_mean: mean(&mut results.iter().map(|r| r.errors.total.flip_mean)),
+        speedup_vs_brute: geometric_mean(results.iter().map(|r| r.brute_seconds / r.overlay_seconds)),
+        speedup_vs_frustum: geometric_mean(results.iter().map(|r| r.frustum_seconds / r.overlay_seconds)),
         views: results.len(),
         bake_seconds,
     };
@@ -275,7 +286,7 @@ pub fn write_worst_view_images(report: &VerifyReport, dir: &std::path::Path, wor
     let mut order: Vec<usize> = (0..report.views.len()).collect();
     order.sort_by(|&a, &b| {
         let (va, vb) = (&report.views[a], &report.views[b]);
-        vb.pvs_pixel_error.total_cmp(&va.pvs_pixel_error).then(vb.total.max_unexplained_rate().total_cmp(&va.total.max_unexplained_rate()))
+        vb.errors.pvs_pixel_error.total_cmp(&va.errors.pvs_pixel_error).then(vb.errors.total.max_unexplained_rate().total_cmp(&va.errors.total.max_unexplained_rate()))
     });
     let mut out = Vec::new();
     for &i in order.iter().take(worst) {

@@ -10,8 +10,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::bake::{bake, BakeParams, Preset, RayIdSource};
-use crate::bake::mirrors::MirrorLayout;
+use crate::bake::{bake_with, BakeParams, Preset, SourceChoice};
 use crate::compare::{compare_frames, write_difference_images, FrameComparison};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
@@ -66,8 +65,7 @@ impl SnapshotCase {
 
 impl SnapshotSpec {
     pub fn read(path: &Path) -> Result<SnapshotSpec> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let s: SnapshotSpec = toml::from_str(&text).map_err(|e| Error::Manifest { path: path.to_path_buf(), message: e.to_string() })?;
+        let s: SnapshotSpec = crate::util::read_toml(path)?;
         if s.cases.is_empty() {
             return Err(Error::Manifest { path: path.to_path_buf(), message: "cases: the snapshot list is empty".into() });
         }
@@ -121,8 +119,7 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
     let mut walk = if needs_gpu {
         let pvs = if needs_pvs {
             let p = BakeParams::for_scene(spec.bake_preset, scene);
-            let mut source = RayIdSource::new(world, MirrorLayout::new(scene, p.mirror_grid, p.patch_grid));
-            Some(PvsRuntime::new(scene, bake(world, &p, &mut source, false)?.0)?)
+            Some(PvsRuntime::new(scene, bake_with(world, &p, SourceChoice::Ray, false)?.0)?)
         } else {
             None
         };

@@ -9,13 +9,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
 use super::{verify, Summary, VerifyOptions};
-use crate::bake::{cached_bake, BakeParams, Preset, SourceChoice};
+use crate::bake::{cached_bake, BakeParams, BakeReport, Preset, SourceChoice};
 use crate::error::{Error, Result};
 use crate::util::{write_atomic, ContentHasher};
 use crate::walk::{PvsRuntime, WalkRenderer};
 
 /// Bump when verify's measures change, so cached sweep rows are recomputed.
-const ROW_FORMAT: &str = "verify-rows-v2";
+const ROW_FORMAT: &str = "verify-rows-v3";
 
 /// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
 /// grid, mirror grid and half-box grid.
@@ -100,8 +100,7 @@ pub fn sweep(walk: &mut WalkRenderer, densities: &[Density], o: &VerifyOptions, 
         bar.set_message(format!("{}: bake", d.name));
         let params = d.params(scene);
         let baked = cached_bake(walk.world, &params, source, cache_dir, false)?;
-        let report = baked.report.clone().unwrap_or_default();
-        let bake_seconds = report["direct_seconds"].as_f64().unwrap_or(0.0) + report["mirror_seconds"].as_f64().unwrap_or(0.0);
+        let bake_seconds = baked.report.as_ref().map_or(0.0, BakeReport::seconds);
         let database_bytes = std::fs::metadata(&baked.path).map_or(0, |m| m.len());
         let key = ContentHasher::default().str(&baked.path.display().to_string()).str(&format!("{o:?}")).str(ROW_FORMAT).finish_hex();
         let row_cache = cache_dir.join("sweep").join(format!("{}-{}.json", scene.name, &key[..16]));

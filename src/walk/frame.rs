@@ -66,7 +66,7 @@ impl<'w> WalkRenderer<'w> {
             FrameMode::Frustum => (self.renderer.draw(camera, depth, RasterMode::Frustum)?, None, None),
             FrameMode::Overlay => {
                 let runtime = self.pvs.as_ref().ok_or_else(|| Error::Usage("--mode overlay needs a PVS database (--pvs FILE)".into()))?;
-                camera.validate().map_err(Error::Usage)?;
+                // (A non-finite eye is outside every cell: the frustum draw rejects the camera.)
                 match runtime.lookup(&self.world.scene, camera) {
                     Lookup::Sets(sets, stats) => (self.renderer.draw_visible(camera, depth, &sets)?, Some(stats), None),
                     Lookup::Fallback(why) => (self.renderer.draw(camera, depth, RasterMode::Frustum)?, None, Some(why)),
@@ -74,10 +74,8 @@ impl<'w> WalkRenderer<'w> {
             }
         };
         let cpu_cull_seconds = pvs.as_ref().map_or(0.0, |p| p.cull_seconds);
-        let (polygons_direct, polygons_reflected) = match &pvs {
-            Some(p) => (p.polygons_direct, p.polygons_reflected),
-            None => (raster.polygons_direct, raster.polygons_reflected),
-        };
+        // What was submitted, in every mode (for overlay: the sets' polygons that have triangles).
+        let (polygons_direct, polygons_reflected) = (raster.polygons_direct, raster.polygons_reflected);
         Ok(FrameStats {
             mode: match (&fallback, mode) {
                 (Some(_), _) => "overlay (frustum fallback)".into(),
@@ -95,6 +93,15 @@ impl<'w> WalkRenderer<'w> {
             pvs,
             raster,
         })
+    }
+
+    /// Times one frame: a warm-up draw (pipeline compilation is not a frame's cost), then the
+    /// median by frame time of `repeats` draws.
+    pub fn timed_draw(&mut self, camera: &Camera, depth: u32, mode: FrameMode, repeats: u32) -> Result<FrameStats> {
+        self.draw(camera, depth, mode)?;
+        let mut runs = (0..repeats.max(1)).map(|_| self.draw(camera, depth, mode)).collect::<Result<Vec<_>>>()?;
+        runs.sort_by(|a, b| a.frame_seconds.total_cmp(&b.frame_seconds));
+        Ok(runs.swap_remove(runs.len() / 2))
     }
 
     /// Draws one frame and reads it back.

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::frame::{FrameMode, FrameStats, WalkRenderer};
 use crate::error::Result;
+use crate::util::geometric_mean;
 use crate::scene::model::ViewSpec;
 
 /// The paper's Table 1 (SGI Octane, 23,872 quadrilaterals): direct, through mirrors, total,
@@ -18,25 +19,22 @@ pub struct ModeFigures {
     pub polygons_reflected: u64,
     pub polygons_drawn: u64,
     pub triangles_submitted: u64,
-    /// Median over the repeats of CPU culling + GPU wall time.
+    /// The median frame's CPU culling + GPU wall time (over the repeats).
     pub frame_seconds: f64,
     pub cpu_cull_seconds: f64,
     pub fallback: Option<String>,
 }
 
 impl ModeFigures {
-    fn from_runs(runs: &[FrameStats]) -> ModeFigures {
-        let mut t: Vec<f64> = runs.iter().map(|r| r.frame_seconds).collect();
-        t.sort_by(f64::total_cmp);
-        let s = &runs[0];
+    fn from_stats(s: FrameStats) -> ModeFigures {
         ModeFigures {
             polygons_direct: s.polygons_direct,
             polygons_reflected: s.polygons_reflected,
             polygons_drawn: s.polygons_drawn,
             triangles_submitted: s.triangles_submitted,
-            frame_seconds: t[t.len() / 2],
+            frame_seconds: s.frame_seconds,
             cpu_cull_seconds: s.cpu_cull_seconds,
-            fallback: s.fallback.clone(),
+            fallback: s.fallback,
         }
     }
 }
@@ -71,9 +69,7 @@ pub fn measure(walk: &mut WalkRenderer, views: &[(String, ViewSpec)], size: (u32
         let camera = view.camera(size.0, size.1, near);
         let mut figures = Vec::new();
         for mode in [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute] {
-            walk.draw(&camera, depth, mode)?;
-            let runs = (0..repeats.max(1)).map(|_| walk.draw(&camera, depth, mode)).collect::<Result<Vec<_>>>()?;
-            figures.push(ModeFigures::from_runs(&runs));
+            figures.push(ModeFigures::from_stats(walk.timed_draw(&camera, depth, mode, repeats)?));
         }
         let [overlay, frustum, brute]: [ModeFigures; 3] = figures.try_into().expect("three modes");
         rows.push(Table1Row {
@@ -92,8 +88,7 @@ pub fn measure(walk: &mut WalkRenderer, views: &[(String, ViewSpec)], size: (u32
 
 impl Table1 {
     pub fn speedups(&self) -> (f64, f64) {
-        let geo = |f: &dyn Fn(&Table1Row) -> f64| (self.rows.iter().map(|r| f(r).ln()).sum::<f64>() / self.rows.len().max(1) as f64).exp();
-        (geo(&|r| r.speedup_vs_brute), geo(&|r| r.speedup_vs_frustum))
+        (geometric_mean(self.rows.iter().map(|r| r.speedup_vs_brute)), geometric_mean(self.rows.iter().map(|r| r.speedup_vs_frustum)))
     }
 
     pub fn markdown(&self) -> String {

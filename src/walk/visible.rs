@@ -13,8 +13,7 @@ use crate::bake::mirrors::MirrorLayout;
 use crate::bake::quadtree::visible_patches;
 use crate::bake::PvsDatabase;
 use crate::error::{Error, Result};
-use crate::geometry::Camera;
-use crate::gpu::upload::frustum_planes;
+use crate::geometry::{frustum_planes, Camera};
 use crate::gpu::VisibleSet;
 use crate::scene::Scene;
 
