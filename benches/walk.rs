@@ -1,6 +1,7 @@
 //! Walkthrough frames on paper-hall at 1024×768, one bounce (the paper's setting): overlay
 //! (from the paper-preset PVS, baked once into the cache) against frustum and brute force, on
-//! three views and along the `tour` path (24 frames). `cargo bench --bench walk`.
+//! three views and along the `tour` path (24 frames), and a frame that draws nothing (the
+//! per-pixel floor). `cargo bench --bench walk`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use mirrorvis::bake::{cached_bake, BakeParams, Preset, SourceChoice};
@@ -30,6 +31,11 @@ fn walk(c: &mut Criterion) {
             g.bench_function(format!("paper-hall/{view}/{mode:?}/1024x768/depth1"), |b| b.iter(|| w.draw(&cam, 1, mode).unwrap()));
         }
     }
+    // A frame that draws nothing: what the targets, the composite and the readback-free
+    // submission cost on their own (the per-pixel floor of every mode).
+    let cam = world.scene.views["hall-wall"].camera(1024, 768, world.scene.near);
+    let nothing = mirrorvis::gpu::VisibleSet::default();
+    g.bench_function("paper-hall/nothing-drawn/1024x768", |b| b.iter(|| w.renderer.draw_visible(&cam, 1, &nothing).unwrap()));
     let tour: Vec<_> = path_views(&world.scene.paths["tour"]).into_iter().step_by(5).take(24).map(|v| v.camera(1024, 768, world.scene.near)).collect();
     g.throughput(Throughput::Elements(tour.len() as u64));
     for mode in modes {
