@@ -4,7 +4,7 @@
 // A template: gpu/frame.rs appends one binding triple and one LAYER block per ID layer of the
 // frame's depth. Unrolled with direct texture bindings because CPU drivers (llvmpipe) run
 // fragment control flow masked: a loop over a `switch` of 15 textures executed every load for
-// every pixel and cost 25 ms a frame at 1024×768.
+// every pixel.
 
 // Sizes match gpu/frame.rs: 64 mirrors, 512 mirror paths.
 struct Composite {
