@@ -1,20 +1,13 @@
 // Composite: L = (1 - k_r)·D + k_r·L_reflected down the layers (CONVENTIONS.md), the same
 // loop as the tracer's trace_path.
 //
-// A template: gpu/frame.rs appends one binding triple and one LAYER block per ID layer of the
+// A template: gpu/frame.rs appends one binding pair and one LAYER step per ID layer of the
 // frame's depth. Unrolled with direct texture bindings because CPU drivers (llvmpipe) run
 // fragment control flow masked: a loop over a `switch` of 15 textures executed every load for
 // every pixel.
 
-// Sizes match gpu/frame.rs: 64 mirrors, 512 mirror paths.
 struct Composite {
     background: vec4<f32>,
-    // x: max depth, y: mirror count, z: path count.
-    params: vec4<u32>,
-    // Per mirror: (point.xyz, reflectance), (normal.xyz, 0).
-    mirrors: array<vec4<f32>, 128>,
-    // Per path: the virtual eye (the eye mirrored through the path's mirrors).
-    eyes: array<vec4<f32>, 512>,
 };
 
 @group(0) @binding(0) var<uniform> c: Composite;
@@ -32,28 +25,47 @@ struct Accum {
 };
 
 // One layer's step; `done` once a non-reflecting surface or the background is reached.
-fn step(a: Accum, ids: vec2<u32>, d: vec3<f32>, path: u32) -> Accum {
+// `dk`: the diffuse component and the reflectance (0 where the surface does not reflect: not a
+// mirror, or a mirror seen from behind), as f32 bits.
+fn step(a: Accum, id: u32, dk: vec4<u32>) -> Accum {
     var r = a;
     if (r.done) {
         return r;
     }
-    if (ids.x == 0u) {
+    if (id == 0u) {
         r.radiance += r.weight * c.background.xyz;
         r.done = true;
         return r;
     }
-    if (ids.y != 0u) {
-        let m = ids.y - 1u;
-        let point = c.mirrors[2u * m];
-        let normal = c.mirrors[2u * m + 1u].xyz;
-        // Only the front side reflects: the (virtual) eye must be in front of the plane.
-        if (dot(c.eyes[path].xyz - point.xyz, normal) > 0.0) {
-            r.radiance += r.weight * (1.0 - point.w) * d;
-            r.weight = r.weight * point.w;
-            return r;
-        }
+    let d = bitcast<vec3<f32>>(dk.xyz);
+    let k = bitcast<f32>(dk.w);
+    if (k > 0.0) {
+        r.radiance += r.weight * (1.0 - k) * d;
+        r.weight = r.weight * k;
+        return r;
     }
     r.radiance += r.weight * d;
+    r.done = true;
+    return r;
+}
+
+// Layer 0 as the direct pass wrote it: already composited as if its mirror showed the
+// background, c = (1 - k)·D + k·background, so the direct share is c - k·background.
+fn step_composited(a: Accum, id: u32, ck: vec4<u32>) -> Accum {
+    var r = a;
+    if (id == 0u) {
+        r.radiance = c.background.xyz;
+        r.done = true;
+        return r;
+    }
+    let color = bitcast<vec3<f32>>(ck.xyz);
+    let k = bitcast<f32>(ck.w);
+    r.radiance = color;
+    if (k > 0.0) {
+        r.radiance = color - k * c.background.xyz;
+        r.weight = k;
+        return r;
+    }
     r.done = true;
     return r;
 }

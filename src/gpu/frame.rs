@@ -25,7 +25,7 @@ use crate::world::World;
 pub const MAX_LAYERS: usize = 5;
 const MAX_MIRRORS: usize = 64;
 const MAX_PATHS: usize = 512;
-const DRAW_STRIDE: u64 = 256;
+const DRAW_STRIDE: u64 = 512;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -87,16 +87,18 @@ struct DrawUniform {
     clip_from_world: [[f32; 4]; 4],
     clip_plane: [f32; 4],
     params: [u32; 4],
-    _pad: [f32; 40],
+    /// Per mirror, its reflectance where the path's eye is in front of it, else 0 (a mirror
+    /// seen from behind is an ordinary surface).
+    mirror_reflectance: [[f32; 4]; MAX_MIRRORS / 4],
+    /// The scene's background (the direct pass writes layer 0 already composited).
+    background: [f32; 4],
+    _pad: [f32; 36],
 }
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct CompositeUniform {
     background: [f32; 4],
-    params: [u32; 4],
-    mirrors: [[f32; 4]; 2 * MAX_MIRRORS],
-    eyes: [[f32; 4]; MAX_PATHS],
 }
 
 /// What one mirror path draws: index ranges, whether they index the frame's own list (a
@@ -130,11 +132,13 @@ struct LayerTargets {
     path: wgpu::Texture,
 }
 
+/// Layer 0's diffuse target is also the frame's colour: the direct pass writes it composited as
+/// if nothing were seen in any mirror, and the composite rewrites the mirror pixels from a copy.
 struct Targets {
     size: (u32, u32),
     layers: Vec<LayerTargets>,
     depth: wgpu::Texture,
-    color: wgpu::Texture,
+    layer0_copy: wgpu::Texture,
 }
 
 pub struct Renderer {
@@ -147,8 +151,9 @@ pub struct Renderer {
     /// Test-only fault: draw reflections without the stencil clip (verification must flag it).
     pub fault_skip_stencil_clip: bool,
     mark_pipeline: wgpu::RenderPipeline,
-    /// Per frame depth, the composite unrolled over its layers (built when first needed).
-    composite_pipelines: Vec<Option<wgpu::RenderPipeline>>,
+    /// Per frame depth, the composite unrolled over its layers, for pixels the deepest mark
+    /// left unmarked (stencil 0) and marked ones (built when first needed).
+    composite_pipelines: Vec<[Option<wgpu::RenderPipeline>; 2]>,
     composite_pipeline_layout: wgpu::PipelineLayout,
     draw_layout: wgpu::BindGroupLayout,
     mark_layout: wgpu::BindGroupLayout,
@@ -202,6 +207,19 @@ fn projected_bounds(clip: &DMat4, corners: &[Vec3; 4], width: u32, height: u32) 
     let y0 = ((1.0 - hi.y) * 0.5 * h - 1.0).floor().clamp(0.0, h);
     let y1 = ((1.0 - lo.y) * 0.5 * h + 1.0).ceil().clamp(0.0, h);
     (x0 as u32, y0 as u32, (x1 - x0) as u32, (y1 - y0) as u32)
+}
+
+/// The smallest rectangle holding every non-empty rectangle of `rects` ((0, 0, 0, 0) for none).
+fn bounding_scissor(rects: impl Iterator<Item = (u32, u32, u32, u32)>) -> (u32, u32, u32, u32) {
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    for (x, y, w, h) in rects.filter(|r| r.2 > 0 && r.3 > 0) {
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + w), y1.max(y + h));
+    }
+    if x1 == 0 {
+        (0, 0, 0, 0)
+    } else {
+        (x0, y0, x1 - x0, y1 - y0)
+    }
 }
 
 fn intersect_scissor(a: (u32, u32, u32, u32), b: (u32, u32, u32, u32)) -> (u32, u32, u32, u32) {
@@ -266,7 +284,6 @@ impl Renderer {
         for k in 0..MAX_LAYERS as u32 {
             comp_entries.push(tex_entry(1 + k, wgpu::TextureSampleType::Uint));
             comp_entries.push(tex_entry(6 + k, wgpu::TextureSampleType::Uint));
-            comp_entries.push(tex_entry(11 + k, wgpu::TextureSampleType::Uint));
         }
         let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("composite"), entries: &comp_entries });
         let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("scene"), bind_group_layouts: &[Some(&draw_layout)], immediate_size: 0 });
@@ -332,7 +349,7 @@ impl Renderer {
             unclipped_pipeline,
             fault_skip_stencil_clip: false,
             mark_pipeline,
-            composite_pipelines: vec![None; MAX_LAYERS],
+            composite_pipelines: vec![[None, None]; MAX_LAYERS],
             composite_pipeline_layout: comp_pl,
             draw_layout,
             mark_layout,
@@ -348,32 +365,42 @@ impl Renderer {
         })
     }
 
-    /// The composite for frames of `depth` bounces: composite.wgsl with one binding triple and
-    /// one step per layer.
-    fn composite_pipeline(&mut self, depth: usize) -> &wgpu::RenderPipeline {
-        if self.composite_pipelines[depth].is_none() {
+    /// The composite over layers 0..=`depth`: composite.wgsl with one binding triple and one
+    /// step per layer, for the pixels whose stencil is non-zero (`marked`) or zero.
+    fn composite_pipeline(&mut self, depth: usize, marked: bool) -> &wgpu::RenderPipeline {
+        if self.composite_pipelines[depth][marked as usize].is_none() {
             let mut bindings = String::new();
             let mut layers = String::new();
             for k in 0..=depth {
-                bindings += &format!("@group(0) @binding({}) var ids{k}: texture_2d<u32>;\n@group(0) @binding({}) var dif{k}: texture_2d<u32>;\n@group(0) @binding({}) var pth{k}: texture_2d<u32>;\n", 1 + k, 6 + k, 11 + k);
-                layers += &format!("    a = step(a, textureLoad(ids{k}, px, 0).xy, bitcast<vec3<f32>>(textureLoad(dif{k}, px, 0).xyz), textureLoad(pth{k}, px, 0).x);\n");
+                bindings += &format!("@group(0) @binding({}) var ids{k}: texture_2d<u32>;\n@group(0) @binding({}) var dif{k}: texture_2d<u32>;\n", 1 + k, 6 + k);
+                let step = if k == 0 { "step_composited" } else { "step" };
+                layers += &format!("    a = {step}(a, textureLoad(ids{k}, px, 0).x, textureLoad(dif{k}, px, 0));\n");
             }
             let source = include_str!("composite.wgsl").replace("//@BINDINGS", &bindings).replace("//@LAYERS", &layers);
             let device = &self.ctx.device;
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("composite.wgsl"), source: wgpu::ShaderSource::Wgsl(source.into()) });
-            self.composite_pipelines[depth] = Some(device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            let compare = if marked { wgpu::CompareFunction::NotEqual } else { wgpu::CompareFunction::Equal };
+            let test = wgpu::StencilFaceState { compare, fail_op: wgpu::StencilOperation::Keep, depth_fail_op: wgpu::StencilOperation::Keep, pass_op: wgpu::StencilOperation::Keep };
+            let depth_stencil = wgpu::DepthStencilState {
+                format: self.ctx.depth_format,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::Always),
+                stencil: wgpu::StencilState { front: test, back: test, read_mask: 0xff, write_mask: 0 },
+                bias: Default::default(),
+            };
+            self.composite_pipelines[depth][marked as usize] = Some(device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("composite"),
                 layout: Some(&self.composite_pipeline_layout),
                 vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
                 primitive: Default::default(),
-                depth_stencil: None,
+                depth_stencil: Some(depth_stencil),
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_composite"), compilation_options: Default::default(), targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))] }),
                 multiview_mask: None,
                 cache: None,
             }));
         }
-        self.composite_pipelines[depth].as_ref().unwrap()
+        self.composite_pipelines[depth][marked as usize].as_ref().unwrap()
     }
 
     fn ensure_targets(&mut self, size: (u32, u32)) {
@@ -393,7 +420,7 @@ impl Renderer {
             size,
             layers,
             depth: texture(d, "depth-stencil", size, self.ctx.depth_format, wgpu::TextureUsages::RENDER_ATTACHMENT),
-            color: texture(d, "color", size, wgpu::TextureFormat::Rgba32Uint, rt),
+            layer0_copy: texture(d, "layer0 copy", size, wgpu::TextureFormat::Rgba32Uint, wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING),
         });
     }
 
@@ -470,7 +497,7 @@ impl Renderer {
             let v: &[u32] = bytemuck::cast_slice(&bytes);
             ids.push((0..n).map(|i| v[2 * i]).collect::<Vec<u32>>());
         }
-        let cbytes = read_texture_layer(&self.ctx, &t.color, 0, 16)?;
+        let cbytes = read_texture_layer(&self.ctx, &t.layers[0].diffuse, 0, 16)?;
         let c: &[f32] = bytemuck::cast_slice(&cbytes);
         let color = (0..n).map(|i| Vec3::new(c[4 * i], c[4 * i + 1], c[4 * i + 2])).collect();
         Ok(Frame { width: size.0, height: size.1, color, ids })
@@ -499,7 +526,12 @@ impl Renderer {
         let paths = self.mirror_paths(camera, depth as usize, plan, view_proj)?;
         // Only levels that have mirror paths are drawn, cleared and composited.
         let levels = 1 + paths.iter().map(|p| p.level).max().unwrap_or(0);
-        self.composite_pipeline(levels - 1);
+        if levels > 1 {
+            self.composite_pipeline(levels - 1, true);
+        }
+        if levels > 2 {
+            self.composite_pipeline(levels - 2, false);
+        }
         self.drawn_levels = levels;
         // Visible sets become one per-frame index list: path 0's run, then each mirror's.
         let mut frame_indices: Vec<u32> = Vec::new();
@@ -544,7 +576,14 @@ impl Renderer {
                     None => [0.0, 0.0, 0.0, 1.0],
                 };
                 let mirror_plus_one = path.mirror.map_or(0, |m| m as u32 + 1);
-                DrawUniform { clip_from_world: mat_f32(view_proj * path.unfold), clip_plane, params: [path.parent as u32, mirror_plus_one, p as u32, path.level as u32], _pad: [0.0; 40] }
+                let mut mirror_reflectance = [[0.0; 4]; MAX_MIRRORS / 4];
+                for (m, (plane, kr, _)) in self.mirrors.iter().enumerate() {
+                    // The front-side rule of `mirror_paths`, in f64 on the path's eye.
+                    if (path.eye - plane.point.as_dvec3()).dot(plane.normal.as_dvec3()) > 0.0 {
+                        mirror_reflectance[m / 4][m % 4] = *kr;
+                    }
+                }
+                DrawUniform { clip_from_world: mat_f32(view_proj * path.unfold), clip_plane, params: [path.parent as u32, mirror_plus_one, p as u32, path.level as u32], mirror_reflectance, background: self.background.extend(0.0).to_array(), _pad: [0.0; 36] }
             })
             .collect();
         let draw_buffer = device.create_buffer(&wgpu::BufferDescriptor { label: Some("draws"), size: DRAW_STRIDE * draws.len() as u64, usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
@@ -594,21 +633,14 @@ impl Renderer {
             })
             .collect();
 
+        // A clear value for an integer target is converted to the integer: f32 bits (< 2^32)
+        // survive the f64 exactly.
+        let bits = |v: f32| v.to_bits() as f64;
+        let background_bits = wgpu::Color { r: bits(self.background.x), g: bits(self.background.y), b: bits(self.background.z), a: 0.0 };
         let start = Instant::now();
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         let depth_view = view(&t.depth);
         let ts = self.timestamps.as_ref();
-        {
-            // Layer 0's path ids are all 0: the direct view.
-            let _clear = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("path0"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &view(&t.layers[0].path), depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store } })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-        }
         for level in 0..levels {
             let layer = &t.layers[level];
             let level_paths: Vec<usize> = (0..paths.len()).filter(|&p| paths[p].level == level).collect();
@@ -652,8 +684,9 @@ impl Renderer {
                 label: Some("scene"),
                 color_attachments: &[
                     Some(wgpu::RenderPassColorAttachment { view: &ids_view, depth_slice: None, resolve_target: None, ops: clear }),
-                    // Diffuse is read only where ids are non-zero: no clear needed.
-                    Some(wgpu::RenderPassColorAttachment { view: &diffuse_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } }),
+                    // Layer 0's diffuse is the frame's colour: the background where nothing is
+                    // drawn. Deeper layers' are read only where their ids are non-zero.
+                    Some(wgpu::RenderPassColorAttachment { view: &diffuse_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: if level == 0 { wgpu::LoadOp::Clear(background_bits) } else { wgpu::LoadOp::Load }, store: wgpu::StoreOp::Store } }),
                 ],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_view,
@@ -700,40 +733,63 @@ impl Renderer {
                 }
             }
         }
-        // Composite.
-        let mut cu = CompositeUniform { background: self.background.extend(1.0).to_array(), params: [levels as u32 - 1, self.mirrors.len() as u32, paths.len() as u32, 0], mirrors: [[0.0; 4]; 2 * MAX_MIRRORS], eyes: [[0.0; 4]; MAX_PATHS] };
-        for (m, (plane, kr, _)) in self.mirrors.iter().enumerate() {
-            cu.mirrors[2 * m] = plane.point.extend(*kr).to_array();
-            cu.mirrors[2 * m + 1] = plane.normal.extend(0.0).to_array();
-        }
-        for (p, path) in paths.iter().enumerate() {
-            cu.eyes[p] = path.eye.as_vec3().extend(1.0).to_array();
-        }
-        let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(device, &wgpu::util::BufferInitDescriptor { label: Some("composite"), contents: bytemuck::bytes_of(&cu), usage: wgpu::BufferUsages::UNIFORM });
-        let layer_views: Vec<[wgpu::TextureView; 3]> = (0..MAX_LAYERS).map(|k| { let l = &t.layers[k.min(levels - 1)]; [view(&l.ids), view(&l.diffuse), view(&l.path)] }).collect();
-        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: comp_buffer.as_entire_binding() }];
-        for (k, v) in layer_views.iter().enumerate() {
-            let k = k as u32;
-            entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(&v[0]) });
-            entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(&v[1]) });
-            entries.push(wgpu::BindGroupEntry { binding: 11 + k, resource: wgpu::BindingResource::TextureView(&v[2]) });
-        }
-        let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("composite"), layout: &self.composite_layout, entries: &entries });
-        {
-            let color_view = view(&t.color);
+        // Composite the mirror pixels. Layer 0's diffuse target already holds every pixel as
+        // if no mirror showed anything; only pixels inside the level-1 paths' scissors can show
+        // more. Those are copied (the composite reads layer 0 there and writes the colour back
+        // into the same texture) and rewritten: the deepest level's marked pixels (its stencil)
+        // by the full composite, the others of a deeper frame by the one above the deepest
+        // layer (an unmarked pixel shows nothing there; a missing layer is the background
+        // either way). CPU drivers run every pipeline's loads for every pixel it covers, so
+        // this keeps the composite off the pixels that see no mirror.
+        let mirror_bounds = bounding_scissor(paths.iter().filter(|p| p.level == 1).map(|p| p.scissor));
+        if let (true, (x, y, w, h)) = (levels > 1 && mirror_bounds.2 > 0 && mirror_bounds.3 > 0, mirror_bounds) {
+            let layer0 = &t.layers[0].diffuse;
+            enc.copy_texture_to_texture(
+                wgpu::TexelCopyTextureInfo { texture: layer0, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
+                wgpu::TexelCopyTextureInfo { texture: &t.layer0_copy, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
+                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            );
+            let cu = CompositeUniform { background: self.background.extend(1.0).to_array() };
+            let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(device, &wgpu::util::BufferInitDescriptor { label: Some("composite"), contents: bytemuck::bytes_of(&cu), usage: wgpu::BufferUsages::UNIFORM });
+            let layer_views: Vec<[wgpu::TextureView; 2]> = (0..MAX_LAYERS).map(|k| { let l = &t.layers[k.min(levels - 1)]; [view(&l.ids), view(if k == 0 { &t.layer0_copy } else { &l.diffuse })] }).collect();
+            let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: comp_buffer.as_entire_binding() }];
+            for (k, v) in layer_views.iter().enumerate() {
+                let k = k as u32;
+                entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(&v[0]) });
+                entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(&v[1]) });
+            }
+            let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("composite"), layout: &self.composite_layout, entries: &entries });
+            let color_view = view(layer0);
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("composite"),
-                // Every pixel is written: no clear.
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &color_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
-                depth_stencil_attachment: None,
+                // Read-only: the deepest level's marks select the pipeline.
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &depth_view, depth_ops: None, stencil_ops: None }),
                 timestamp_writes: ts.map(|(qs, _, _)| wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: None, end_of_pass_write_index: Some(1) }),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(self.composite_pipelines[levels - 1].as_ref().unwrap());
             pass.set_bind_group(0, &comp_group, &[]);
+            pass.set_scissor_rect(x, y, w, h);
+            pass.set_stencil_reference(0);
+            pass.set_pipeline(self.composite_pipelines[levels - 1][1].as_ref().unwrap());
             pass.draw(0..3, 0..1);
             stats.draw_calls += 1;
+            if levels > 2 {
+                pass.set_pipeline(self.composite_pipelines[levels - 2][0].as_ref().unwrap());
+                pass.draw(0..3, 0..1);
+                stats.draw_calls += 1;
+            }
+        } else if let Some((qs, _, _)) = ts {
+            // No composite: an empty pass carries the end timestamp.
+            let _end = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("frame end"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &depth_view, depth_ops: None, stencil_ops: None }),
+                timestamp_writes: Some(wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: None, end_of_pass_write_index: Some(1) }),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
         }
         if let Some((qs, resolve, read)) = ts {
             enc.resolve_query_set(qs, 0..2, resolve, 0);

@@ -7,6 +7,9 @@ struct Draw {
     clip_plane: vec4<f32>,
     // x: parent path, y: mirror + 1, z: this path, w: level.
     params: vec4<u32>,
+    // Per mirror (4 to a vec4): its reflectance where this path's eye is in front of it, else 0.
+    mirror_reflectance: array<vec4<f32>, 16>,
+    background: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> draw: Draw;
@@ -16,6 +19,7 @@ struct VsOut {
     @location(0) world: vec3<f32>,
     @location(1) diffuse: vec3<f32>,
     @location(2) @interpolate(flat) ids: vec2<u32>,
+    @location(3) @interpolate(flat) reflectance: f32,
 };
 
 @vertex
@@ -25,11 +29,18 @@ fn vs_main(@location(0) position: vec3<f32>, @location(1) diffuse: vec3<f32>, @l
     out.world = position;
     out.diffuse = diffuse;
     out.ids = ids;
+    // Decided per path and mirror on the CPU, so the composite needs no mirror table.
+    out.reflectance = 0.0;
+    if (ids.y != 0u) {
+        let m = ids.y - 1u;
+        out.reflectance = draw.mirror_reflectance[m / 4u][m % 4u];
+    }
     return out;
 }
 
-// The diffuse component travels as f32 bits in an integer target: 32-bit float targets are
-// not renderable on the GL backend, integer ones are everywhere, and nothing is rounded.
+// The diffuse component and the surface's reflectance (0: does not reflect) travel as f32 bits
+// in an integer target: 32-bit float targets are not renderable on the GL backend, integer
+// ones are everywhere, and nothing is rounded.
 struct FsOut {
     @location(0) ids: vec2<u32>,
     @location(1) diffuse: vec4<u32>,
@@ -45,16 +56,23 @@ fn fs_main(in: VsOut) -> FsOut {
     }
     var out: FsOut;
     out.ids = in.ids;
-    out.diffuse = vec4<u32>(bitcast<vec3<u32>>(in.diffuse), 0u);
+    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(in.diffuse, in.reflectance));
     return out;
 }
 
-// The direct view: nothing to clip, and no `discard`, so early depth testing stays on.
+// The direct view: nothing to clip, and no `discard`, so early depth testing stays on. Layer 0
+// is written composited as if its mirrors showed the background, L = (1 - k)·D + k·background
+// (CONVENTIONS.md), so that pixels seeing no mirror need no composite pass.
 @fragment
 fn fs_direct(in: VsOut) -> FsOut {
     var out: FsOut;
     out.ids = in.ids;
-    out.diffuse = vec4<u32>(bitcast<vec3<u32>>(in.diffuse), 0u);
+    let k = in.reflectance;
+    var color = in.diffuse;
+    if (k > 0.0) {
+        color = (1.0 - k) * in.diffuse + k * draw.background.xyz;
+    }
+    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(color, k));
     return out;
 }
 
@@ -74,7 +92,8 @@ fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
 fn fs_mark(@builtin(position) pos: vec4<f32>) -> @location(0) u32 {
     let px = vec2<i32>(pos.xy);
     let ids = textureLoad(prev_ids, px, 0).xy;
-    let path = textureLoad(prev_path, px, 0).x;
+    // Layer 0 is the direct view (path 0) everywhere: its path target is never written.
+    let path = select(textureLoad(prev_path, px, 0).x, 0u, draw.params.w == 1u);
     if (path != draw.params.x || ids.y != draw.params.y || ids.x == 0u) {
         discard;
     }

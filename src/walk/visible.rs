@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use roaring::RoaringBitmap;
+use roaring::{MultiOps, RoaringBitmap};
 use serde::Serialize;
 
 use crate::bake::cells::{CellGrid, FACES};
@@ -127,21 +127,21 @@ impl PvsRuntime {
         let g = params.face_grid;
         let vbox = self.grid.view_box(cell, params.box_scale);
         let planes = frustum_planes(&camera.view_projection_f64());
-        let (mut direct_ids, mut beams) = (RoaringBitmap::new(), RoaringBitmap::new());
+        // Sets are gathered first and unioned at once (`MultiOps`): one pass per container
+        // instead of a reallocation per `|=`.
+        let (mut direct_sets, mut beam_sets) = (Vec::new(), Vec::new());
         let mut kept = Vec::new();
-        let mut patches_kept = 0;
         for (f, face) in FACES.iter().enumerate() {
             kept.clear();
             visible_patches(camera.eye, &face.rect(&vbox), g, &planes, &mut kept);
-            patches_kept += kept.len() as u32;
             for &k in &kept {
                 let patch = f * (g * g) as usize + k as usize;
-                direct_ids |= self.patch_set(cell, patch);
-                if let Some(b) = pvs.beams.get(patch) {
-                    beams |= b;
-                }
+                direct_sets.push(self.patch_set(cell, patch));
+                beam_sets.extend(pvs.beams.get(patch));
             }
         }
+        let patches_kept = direct_sets.len() as u32;
+        let (direct_ids, beams) = (direct_sets.union(), beam_sets.union());
         let mut direct = RoaringBitmap::new();
         self.add_ids(&direct_ids, &mut direct);
         if let Some(Fault::DropEntries(share)) = self.fault {
@@ -150,14 +150,15 @@ impl PvsRuntime {
         }
         // Reflected sets: G(B_in(q, p')) = F_m[q, mirror(p')]; back patch p is stored under
         // its front twin's index.
-        let mut reflected_ids: Vec<Option<RoaringBitmap>> = vec![None; scene.mirrors.len()];
+        let mut reflected_sets: Vec<Vec<&RoaringBitmap>> = vec![Vec::new(); scene.mirrors.len()];
         for code in &beams {
             let (c, front) = self.layout.decode_beam(code);
             if !self.db.mirrors[c.mirror as usize].baked {
                 continue;
             }
-            *reflected_ids[c.mirror as usize].get_or_insert_with(RoaringBitmap::new) |= self.mirror_set(c.mirror as usize, front, c.i, c.j);
+            reflected_sets[c.mirror as usize].push(self.mirror_set(c.mirror as usize, front, c.i, c.j));
         }
+        let reflected_ids: Vec<Option<RoaringBitmap>> = reflected_sets.into_iter().map(|sets| (!sets.is_empty()).then(|| sets.union())).collect();
         let mut stats = PvsStats { cell, patches_kept, patches_total: 6 * g * g, incident_beams: beams.len() as u32, polygons_direct: direct.len(), ..Default::default() };
         let mut reflected = Vec::new();
         for (m, ids) in reflected_ids.iter().enumerate() {
