@@ -148,6 +148,11 @@ pub struct Renderer {
     reflected_pipeline: wgpu::RenderPipeline,
     /// The reflected pass without the stencil test: a deliberate fault for verification tests.
     unclipped_pipeline: wgpu::RenderPipeline,
+    /// The last layer of a one-bounce frame, composited in place into the colour (and its
+    /// unclipped fault twin).
+    in_place_pipeline: wgpu::RenderPipeline,
+    unclipped_in_place_pipeline: wgpu::RenderPipeline,
+    layer0_layout: wgpu::BindGroupLayout,
     /// Test-only fault: draw reflections without the stencil clip (verification must flag it).
     pub fault_skip_stencil_clip: bool,
     mark_pipeline: wgpu::RenderPipeline,
@@ -286,7 +291,9 @@ impl Renderer {
             comp_entries.push(tex_entry(6 + k, wgpu::TextureSampleType::Uint));
         }
         let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("composite"), entries: &comp_entries });
+        let layer0_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("layer0 copy"), entries: &[tex_entry(2, wgpu::TextureSampleType::Uint)] });
         let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("scene"), bind_group_layouts: &[Some(&draw_layout)], immediate_size: 0 });
+        let in_place_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("reflected in place"), bind_group_layouts: &[Some(&draw_layout), Some(&layer0_layout)], immediate_size: 0 });
         let mark_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("mark"), bind_group_layouts: &[Some(&draw_layout), Some(&mark_layout)], immediate_size: 0 });
         let comp_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("composite"), bind_group_layouts: &[Some(&composite_layout)], immediate_size: 0 });
         let vertex_layout = wgpu::VertexBufferLayout {
@@ -303,10 +310,10 @@ impl Renderer {
             bias: Default::default(),
         };
         let scene_targets = [Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rg32Uint)), Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))];
-        let scene_pipeline = |label: &str, stencil_compare, fragment_entry: &str| {
+        let scene_pipeline = |label: &str, layout: &wgpu::PipelineLayout, stencil_compare, fragment_entry: &str| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
-                layout: Some(&scene_layout),
+                layout: Some(layout),
                 vertex: wgpu::VertexState { module: &scene_shader, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers: &[Some(vertex_layout.clone())] },
                 // No culling: mirrored draws flip winding, and the scenes are not closed.
                 primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
@@ -319,9 +326,11 @@ impl Renderer {
         };
         // The direct view clips nothing: a fragment shader without `discard` keeps early depth
         // testing (CPU drivers shade every covered fragment otherwise).
-        let direct_pipeline = scene_pipeline("direct", wgpu::CompareFunction::Always, "fs_direct");
-        let reflected_pipeline = scene_pipeline("reflected", wgpu::CompareFunction::Equal, "fs_main");
-        let unclipped_pipeline = scene_pipeline("reflected-unclipped", wgpu::CompareFunction::Always, "fs_main");
+        let direct_pipeline = scene_pipeline("direct", &scene_layout, wgpu::CompareFunction::Always, "fs_direct");
+        let reflected_pipeline = scene_pipeline("reflected", &scene_layout, wgpu::CompareFunction::Equal, "fs_main");
+        let unclipped_pipeline = scene_pipeline("reflected-unclipped", &scene_layout, wgpu::CompareFunction::Always, "fs_main");
+        let in_place_pipeline = scene_pipeline("reflected in place", &in_place_layout, wgpu::CompareFunction::Equal, "fs_in_place");
+        let unclipped_in_place_pipeline = scene_pipeline("reflected in place, unclipped", &in_place_layout, wgpu::CompareFunction::Always, "fs_in_place");
         let mark_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mark"),
             layout: Some(&mark_pl),
@@ -347,6 +356,9 @@ impl Renderer {
             direct_pipeline,
             reflected_pipeline,
             unclipped_pipeline,
+            in_place_pipeline,
+            unclipped_in_place_pipeline,
+            layer0_layout,
             fault_skip_stencil_clip: false,
             mark_pipeline,
             composite_pipelines: vec![[None, None]; MAX_LAYERS],
@@ -526,10 +538,9 @@ impl Renderer {
         let paths = self.mirror_paths(camera, depth as usize, plan, view_proj)?;
         // Only levels that have mirror paths are drawn, cleared and composited.
         let levels = 1 + paths.iter().map(|p| p.level).max().unwrap_or(0);
-        if levels > 1 {
-            self.composite_pipeline(levels - 1, true);
-        }
+        // One-bounce frames composite in place (in the reflected pass).
         if levels > 2 {
+            self.composite_pipeline(levels - 1, true);
             self.composite_pipeline(levels - 2, false);
         }
         self.drawn_levels = levels;
@@ -641,10 +652,28 @@ impl Renderer {
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         let depth_view = view(&t.depth);
         let ts = self.timestamps.as_ref();
+        // Only pixels inside the level-1 paths' scissors can show a reflection; layer 0's
+        // diffuse target (the frame's colour) already holds every other pixel composited.
+        let mirror_bounds = bounding_scissor(paths.iter().filter(|p| p.level == 1).map(|p| p.scissor));
+        let mirrors_in_sight = levels > 1 && mirror_bounds.2 > 0 && mirror_bounds.3 > 0;
+        // One bounce (the paper's frames): the reflected pass composites into the colour itself.
+        let in_place = levels == 2;
+        let composite = mirrors_in_sight && !in_place;
+        let layer0_copy_view = view(&t.layer0_copy);
+        let layer0_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("layer0 copy"), layout: &self.layer0_layout, entries: &[wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&layer0_copy_view) }] });
         for level in 0..levels {
             let layer = &t.layers[level];
             let level_paths: Vec<usize> = (0..paths.len()).filter(|&p| paths[p].level == level).collect();
             let path_view = view(&layer.path);
+            if level == 1 && mirrors_in_sight {
+                // The colour is rewritten where mirrors are, reading layer 0 from this copy.
+                let (x, y, w, h) = mirror_bounds;
+                enc.copy_texture_to_texture(
+                    wgpu::TexelCopyTextureInfo { texture: &t.layers[0].diffuse, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
+                    wgpu::TexelCopyTextureInfo { texture: &t.layer0_copy, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
+                    wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                );
+            }
             if level > 0 {
                 // Mark: which pixels of the previous layer each path sees through its mirror.
                 let prev = &t.layers[level - 1];
@@ -678,7 +707,8 @@ impl Renderer {
                 }
             }
             let ids_view = view(&layer.ids);
-            let diffuse_view = view(&layer.diffuse);
+            // In place, the last layer's colour goes straight into the frame's colour.
+            let diffuse_view = view(if level > 0 && in_place { &t.layers[0].diffuse } else { &layer.diffuse });
             let clear = wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store };
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
@@ -693,15 +723,24 @@ impl Renderer {
                     depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
                     stencil_ops: Some(wgpu::Operations { load: if level == 0 { wgpu::LoadOp::Clear(0) } else { wgpu::LoadOp::Load }, store: wgpu::StoreOp::Store }),
                 }),
-                timestamp_writes: if level == 0 { ts.map(|(qs, _, _)| wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: Some(0), end_of_pass_write_index: None }) } else { None },
+                timestamp_writes: ts.filter(|_| level == 0 || (level + 1 == levels && !composite)).map(|(qs, _, _)| wgpu::RenderPassTimestampWrites {
+                    query_set: qs,
+                    beginning_of_pass_write_index: (level == 0).then_some(0),
+                    end_of_pass_write_index: (level + 1 == levels && !composite).then_some(1),
+                }),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(match (level, self.fault_skip_stencil_clip) {
-                (0, _) => &self.direct_pipeline,
-                (_, false) => &self.reflected_pipeline,
-                (_, true) => &self.unclipped_pipeline,
+            pass.set_pipeline(match (level, in_place, self.fault_skip_stencil_clip) {
+                (0, _, _) => &self.direct_pipeline,
+                (_, false, false) => &self.reflected_pipeline,
+                (_, false, true) => &self.unclipped_pipeline,
+                (_, true, false) => &self.in_place_pipeline,
+                (_, true, true) => &self.unclipped_in_place_pipeline,
             });
+            if level > 0 && in_place {
+                pass.set_bind_group(1, &layer0_group, &[]);
+            }
             pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
             let mut bound_frame_list = None;
             for &p in &level_paths {
@@ -733,22 +772,15 @@ impl Renderer {
                 }
             }
         }
-        // Composite the mirror pixels. Layer 0's diffuse target already holds every pixel as
-        // if no mirror showed anything; only pixels inside the level-1 paths' scissors can show
-        // more. Those are copied (the composite reads layer 0 there and writes the colour back
-        // into the same texture) and rewritten: the deepest level's marked pixels (its stencil)
-        // by the full composite, the others of a deeper frame by the one above the deepest
-        // layer (an unmarked pixel shows nothing there; a missing layer is the background
-        // either way). CPU drivers run every pipeline's loads for every pixel it covers, so
-        // this keeps the composite off the pixels that see no mirror.
-        let mirror_bounds = bounding_scissor(paths.iter().filter(|p| p.level == 1).map(|p| p.scissor));
-        if let (true, (x, y, w, h)) = (levels > 1 && mirror_bounds.2 > 0 && mirror_bounds.3 > 0, mirror_bounds) {
-            let layer0 = &t.layers[0].diffuse;
-            enc.copy_texture_to_texture(
-                wgpu::TexelCopyTextureInfo { texture: layer0, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
-                wgpu::TexelCopyTextureInfo { texture: &t.layer0_copy, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
-                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
-            );
+        // Deeper frames: composite the mirror pixels. Every pixel outside the level-1 paths'
+        // scissors is already final. Inside, the composite rewrites the colour from the copy of
+        // layer 0: the deepest level's marked pixels (its stencil) by the full composite, the
+        // others by the one above the deepest layer (an unmarked pixel shows nothing there; a
+        // missing layer is the background either way). CPU drivers run every pipeline's loads
+        // for every pixel it covers, so this keeps the composite off the pixels that see no
+        // mirror.
+        if composite {
+            let (x, y, w, h) = mirror_bounds;
             let cu = CompositeUniform { background: self.background.extend(1.0).to_array() };
             let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(device, &wgpu::util::BufferInitDescriptor { label: Some("composite"), contents: bytemuck::bytes_of(&cu), usage: wgpu::BufferUsages::UNIFORM });
             let layer_views: Vec<[wgpu::TextureView; 2]> = (0..MAX_LAYERS).map(|k| { let l = &t.layers[k.min(levels - 1)]; [view(&l.ids), view(if k == 0 { &t.layer0_copy } else { &l.diffuse })] }).collect();
@@ -759,7 +791,7 @@ impl Renderer {
                 entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(&v[1]) });
             }
             let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("composite"), layout: &self.composite_layout, entries: &entries });
-            let color_view = view(layer0);
+            let color_view = view(&t.layers[0].diffuse);
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("composite"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &color_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
@@ -774,22 +806,9 @@ impl Renderer {
             pass.set_stencil_reference(0);
             pass.set_pipeline(self.composite_pipelines[levels - 1][1].as_ref().unwrap());
             pass.draw(0..3, 0..1);
-            stats.draw_calls += 1;
-            if levels > 2 {
-                pass.set_pipeline(self.composite_pipelines[levels - 2][0].as_ref().unwrap());
-                pass.draw(0..3, 0..1);
-                stats.draw_calls += 1;
-            }
-        } else if let Some((qs, _, _)) = ts {
-            // No composite: an empty pass carries the end timestamp.
-            let _end = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("frame end"),
-                color_attachments: &[],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &depth_view, depth_ops: None, stencil_ops: None }),
-                timestamp_writes: Some(wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: None, end_of_pass_write_index: Some(1) }),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            pass.set_pipeline(self.composite_pipelines[levels - 2][0].as_ref().unwrap());
+            pass.draw(0..3, 0..1);
+            stats.draw_calls += 2;
         }
         if let Some((qs, resolve, read)) = ts {
             enc.resolve_query_set(qs, 0..2, resolve, 0);

@@ -46,12 +46,25 @@ struct FsOut {
     @location(1) diffuse: vec4<u32>,
 };
 
+// Only what lies beyond the mirror plane is seen in the mirror (the tracer's rule). A mirror
+// never sees itself (the tracer skips its polygons too): exact, where the plane test alone is
+// at the mercy of rounding far from the origin.
+fn outside_mirror_view(in: VsOut) -> bool {
+    return dot(draw.clip_plane.xyz, in.world) + draw.clip_plane.w < 0.0 || (draw.params.y != 0u && in.ids.y == draw.params.y);
+}
+
+// A surface composited as if its mirror (if it is one, seen from the front) showed the
+// background: L = (1 - k)·D + k·background (CONVENTIONS.md).
+fn composited(d: vec3<f32>, k: f32) -> vec3<f32> {
+    if (k > 0.0) {
+        return (1.0 - k) * d + k * draw.background.xyz;
+    }
+    return d;
+}
+
 @fragment
 fn fs_main(in: VsOut) -> FsOut {
-    // Only what lies beyond the mirror plane is seen in the mirror (the tracer's rule).
-    // A mirror never sees itself (the tracer skips its polygons too): exact, where the plane
-    // test alone is at the mercy of rounding far from the origin.
-    if (dot(draw.clip_plane.xyz, in.world) + draw.clip_plane.w < 0.0 || (draw.params.y != 0u && in.ids.y == draw.params.y)) {
+    if (outside_mirror_view(in)) {
         discard;
     }
     var out: FsOut;
@@ -61,18 +74,31 @@ fn fs_main(in: VsOut) -> FsOut {
 }
 
 // The direct view: nothing to clip, and no `discard`, so early depth testing stays on. Layer 0
-// is written composited as if its mirrors showed the background, L = (1 - k)·D + k·background
-// (CONVENTIONS.md), so that pixels seeing no mirror need no composite pass.
+// is written composited, so that pixels seeing no mirror need no composite pass.
 @fragment
 fn fs_direct(in: VsOut) -> FsOut {
     var out: FsOut;
     out.ids = in.ids;
-    let k = in.reflectance;
-    var color = in.diffuse;
-    if (k > 0.0) {
-        color = (1.0 - k) * in.diffuse + k * draw.background.xyz;
+    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(composited(in.diffuse, in.reflectance), in.reflectance));
+    return out;
+}
+
+// The last layer of a one-bounce frame, composited in place into the frame's colour: layer 0
+// holds c = (1 - k)·D + k·background with its reflectance k, so the pixel becomes
+// c - k·background + k·(this surface composited). (The nearest fragment writes last.)
+@group(1) @binding(2) var layer0: texture_2d<u32>;
+
+@fragment
+fn fs_in_place(in: VsOut) -> FsOut {
+    if (outside_mirror_view(in)) {
+        discard;
     }
-    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(color, k));
+    let ck = textureLoad(layer0, vec2<i32>(in.position.xy), 0);
+    let c = bitcast<vec3<f32>>(ck.xyz);
+    let k = bitcast<f32>(ck.w);
+    var out: FsOut;
+    out.ids = in.ids;
+    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(c - k * draw.background.xyz + k * composited(in.diffuse, in.reflectance), k));
     return out;
 }
 
