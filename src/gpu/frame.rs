@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use super::context::GpuContext;
 use super::readback::read_texture_layer;
-use super::upload::{GpuScene, GpuVertex};
+use super::upload::{GpuScene, GpuVertex, IndexRun};
 use crate::error::{Error, Result};
 use crate::geometry::{box_outside, frustum_planes, Camera};
 use crate::tracer::Frame;
@@ -104,7 +104,7 @@ struct CompositeUniform {
 /// What one mirror path draws: index ranges, whether they index the frame's own list (a
 /// visible set) or the scene's, and how many polygons they hold.
 struct PathDraw {
-    ranges: Vec<(u32, u32)>,
+    ranges: Vec<IndexRun>,
     frame_list: bool,
     polygons: u64,
 }
@@ -310,14 +310,14 @@ impl Renderer {
             bias: Default::default(),
         };
         let scene_targets = [Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rg32Uint)), Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))];
-        let scene_pipeline = |label: &str, layout: &wgpu::PipelineLayout, stencil_compare, fragment_entry: &str| {
+        let scene_pipeline = |label: &str, layout: &wgpu::PipelineLayout, stencil_compare, stencil_pass, fragment_entry: &str| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
                 vertex: wgpu::VertexState { module: &scene_shader, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers: &[Some(vertex_layout.clone())] },
                 // No culling: mirrored draws flip winding, and the scenes are not closed.
                 primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-                depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater, stencil_compare, wgpu::StencilOperation::Keep)),
+                depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater, stencil_compare, stencil_pass)),
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState { module: &scene_shader, entry_point: Some(fragment_entry), compilation_options: Default::default(), targets: &scene_targets }),
                 multiview_mask: None,
@@ -326,11 +326,11 @@ impl Renderer {
         };
         // The direct view clips nothing: a fragment shader without `discard` keeps early depth
         // testing (CPU drivers shade every covered fragment otherwise).
-        let direct_pipeline = scene_pipeline("direct", &scene_layout, wgpu::CompareFunction::Always, "fs_direct");
-        let reflected_pipeline = scene_pipeline("reflected", &scene_layout, wgpu::CompareFunction::Equal, "fs_main");
-        let unclipped_pipeline = scene_pipeline("reflected-unclipped", &scene_layout, wgpu::CompareFunction::Always, "fs_main");
-        let in_place_pipeline = scene_pipeline("reflected in place", &in_place_layout, wgpu::CompareFunction::Equal, "fs_in_place");
-        let unclipped_in_place_pipeline = scene_pipeline("reflected in place, unclipped", &in_place_layout, wgpu::CompareFunction::Always, "fs_in_place");
+        let direct_pipeline = scene_pipeline("direct", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Replace, "fs_direct");
+        let reflected_pipeline = scene_pipeline("reflected", &scene_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, "fs_main");
+        let unclipped_pipeline = scene_pipeline("reflected-unclipped", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, "fs_main");
+        let in_place_pipeline = scene_pipeline("reflected in place", &in_place_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, "fs_in_place");
+        let unclipped_in_place_pipeline = scene_pipeline("reflected in place, unclipped", &in_place_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, "fs_in_place");
         let mark_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mark"),
             layout: Some(&mark_pl),
@@ -546,7 +546,7 @@ impl Renderer {
         self.drawn_levels = levels;
         // Visible sets become one per-frame index list: path 0's run, then each mirror's.
         let mut frame_indices: Vec<u32> = Vec::new();
-        let mut set_runs: Vec<Option<((u32, u32), u32)>> = vec![None; paths.len()];
+        let mut set_runs: Vec<Option<(Vec<IndexRun>, u32)>> = vec![None; paths.len()];
         if let Plan::Sets(sets) = plan {
             for (p, path) in paths.iter().enumerate() {
                 let polygons = match (path.level, path.mirror) {
@@ -557,9 +557,17 @@ impl Renderer {
                     },
                     _ => continue,
                 };
-                let first = frame_indices.len() as u32;
-                let drawn = self.scene.append_polygons(polygons.iter().copied(), &mut frame_indices);
-                set_runs[p] = Some(((first, frame_indices.len() as u32 - first), drawn));
+                // The direct view draws each mirror's polygons as a run of their own (for its
+                // stencil value), ordinary polygons first.
+                let groups: Vec<Option<usize>> = if path.level == 0 { std::iter::once(None).chain((0..self.mirrors.len()).map(Some)).collect() } else { vec![None] };
+                let (mut runs, mut drawn) = (Vec::new(), 0);
+                for mirror in groups {
+                    let first = frame_indices.len() as u32;
+                    let members = polygons.iter().copied().filter(|&id| path.level > 0 || self.scene.polygon_mirror.get((id as usize).wrapping_sub(1)).copied().flatten() == mirror);
+                    drawn += self.scene.append_polygons(members, &mut frame_indices);
+                    runs.push(IndexRun { first, count: frame_indices.len() as u32 - first, mirror });
+                }
+                set_runs[p] = Some((runs, drawn));
             }
             let bytes = (frame_indices.len() * 4).max(4) as u64;
             if self.frame_indices.as_ref().is_none_or(|b| b.size() < bytes) {
@@ -616,11 +624,11 @@ impl Renderer {
             .iter()
             .enumerate()
             .map(|(p, path)| {
-                if let Some((run, drawn)) = set_runs[p] {
-                    return PathDraw { ranges: vec![run], frame_list: true, polygons: drawn as u64 };
+                if let Some((runs, drawn)) = set_runs[p].take() {
+                    return PathDraw { ranges: runs, frame_list: true, polygons: drawn as u64 };
                 }
                 if !plan.culls() {
-                    return PathDraw { ranges: vec![(0, self.scene.index_count)], frame_list: false, polygons: self.scene.drawn_polygons as u64 };
+                    return PathDraw { ranges: self.scene.runs.clone(), frame_list: false, polygons: self.scene.drawn_polygons as u64 };
                 }
                 let mut planes = frustum_planes(&(view_proj * path.unfold));
                 if let Some(m) = path.mirror {
@@ -628,7 +636,7 @@ impl Renderer {
                     let n = pl.normal.as_dvec3();
                     planes.push([n.x, n.y, n.z, -n.dot(pl.point.as_dvec3())]);
                 }
-                let mut out: Vec<(u32, u32)> = Vec::new();
+                let mut out: Vec<IndexRun> = Vec::new();
                 let mut polygons = 0u64;
                 for c in &self.scene.chunks {
                     if box_outside(&planes, &c.bounds) {
@@ -636,8 +644,8 @@ impl Renderer {
                     }
                     polygons += c.polygons as u64;
                     match out.last_mut() {
-                        Some((start, count)) if *start + *count == c.first_index => *count += c.index_count,
-                        _ => out.push((c.first_index, c.index_count)),
+                        Some(r) if r.first + r.count == c.first_index && r.mirror == c.mirror => r.count += c.index_count,
+                        _ => out.push(IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror }),
                     }
                 }
                 PathDraw { ranges: out, frame_list: false, polygons }
@@ -659,6 +667,12 @@ impl Renderer {
         // One bounce (the paper's frames): the reflected pass composites into the colour itself.
         let in_place = levels == 2;
         let composite = mirrors_in_sight && !in_place;
+        // Level-1 stencil values per mirror, written by the direct pass (the nearest fragment
+        // writes last, so a pixel ends with the value of the surface its ids show).
+        let mut mirror_stencil = vec![0u32; self.mirrors.len()];
+        for path in paths.iter().filter(|p| p.level == 1) {
+            mirror_stencil[path.mirror.expect("level-1 paths have a mirror")] = path.stencil;
+        }
         let layer0_copy_view = view(&t.layer0_copy);
         let layer0_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("layer0 copy"), layout: &self.layer0_layout, entries: &[wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&layer0_copy_view) }] });
         for level in 0..levels {
@@ -674,7 +688,9 @@ impl Renderer {
                     wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
                 );
             }
-            if level > 0 {
+            // A one-bounce frame's level-1 marks are the direct pass's stencil values. Deeper
+            // frames mark level 1 again for the path ids that level 2 reads.
+            if level > 1 || (level == 1 && !in_place) {
                 // Mark: which pixels of the previous layer each path sees through its mirror.
                 let prev = &t.layers[level - 1];
                 let mark_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -758,9 +774,14 @@ impl Renderer {
                 } else {
                     stats.polygons_reflected += polygons;
                 }
-                for &(first, count) in path_ranges {
+                for &IndexRun { first, count, mirror } in path_ranges {
                     if count == 0 {
                         continue;
+                    }
+                    if level == 0 {
+                        // The direct view marks each mirror's visible pixels with its level-1
+                        // path's stencil value (0: everything else, and mirrors without a path).
+                        pass.set_stencil_reference(mirror.map_or(0, |m| mirror_stencil[m]));
                     }
                     pass.draw_indexed(first..first + count, 0, 0..1);
                     stats.draw_calls += 1;

@@ -1,5 +1,6 @@
 //! The scene on the GPU, uploaded once: the diffuse-shading mesh (position, diffuse, polygon id,
-//! mirror) and triangle chunks with bounds for frustum culling.
+//! mirror) and triangle chunks with bounds for frustum culling. Mirror polygons' triangles come
+//! last, grouped by mirror, so the direct pass can draw each mirror with its own stencil value.
 
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
@@ -25,6 +26,16 @@ pub struct Chunk {
     pub bounds: Aabb,
     /// Polygons whose first triangle is in this chunk (so chunk sums count each polygon once).
     pub polygons: u32,
+    /// The mirror whose polygons the chunk holds (a chunk holds one mirror's or none).
+    pub mirror: Option<usize>,
+}
+
+/// A run of indices to draw, and the mirror whose polygons it holds (if it holds one's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IndexRun {
+    pub first: u32,
+    pub count: u32,
+    pub mirror: Option<usize>,
 }
 
 /// Triangles per culling chunk: small enough to cull well, large enough to keep draw calls few.
@@ -36,6 +47,10 @@ pub struct GpuScene {
     pub index_count: u32,
     pub triangle_count: u32,
     pub chunks: Vec<Chunk>,
+    /// The whole index buffer as runs: ordinary polygons, then one run per mirror.
+    pub runs: Vec<IndexRun>,
+    /// Per polygon index, its mirror.
+    pub polygon_mirror: Vec<Option<usize>>,
     /// Per polygon index, its run `(first index, index count)` in `indices` (triangles are in
     /// polygon order), so a visible set becomes an index list by copying runs.
     pub polygon_runs: Vec<(u32, u32)>,
@@ -55,36 +70,46 @@ impl GpuScene {
                 GpuVertex { position: mesh.positions[v].to_array(), diffuse: world.vertex_diffuse[v].to_array(), ids: [id.0, mirror] }
             })
             .collect();
-        let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-        let chunks = mesh
-            .triangles
-            .chunks(CHUNK_TRIANGLES)
-            .enumerate()
-            .map(|(k, tris)| {
-                let mut b = Aabb::EMPTY;
-                let first_tri = k * CHUNK_TRIANGLES;
-                let polygons = (first_tri..first_tri + tris.len()).filter(|&t| t == 0 || mesh.triangle_polygon[t - 1] != mesh.triangle_polygon[t]).count() as u32;
-                for t in tris {
-                    for &v in t {
-                        b.grow(mesh.positions[v as usize]);
+        let polygon_mirror: Vec<Option<usize>> = (0..scene.polygon_count()).map(|i| scene.mirror_of(crate::ids::PolygonId(i as u32 + 1))).collect();
+        // Triangle order: ordinary polygons, then each mirror's (each group in mesh order, so
+        // a polygon's triangles stay consecutive).
+        let group_of = |t: usize| polygon_mirror[mesh.triangle_polygon[t].index()].map_or(0, |m| m + 1);
+        let groups = scene.mirrors.len() + 1;
+        let mut order: Vec<Vec<usize>> = vec![Vec::new(); groups];
+        for t in 0..mesh.triangles.len() {
+            order[group_of(t)].push(t);
+        }
+        let mut indices: Vec<u32> = Vec::with_capacity(3 * mesh.triangles.len());
+        let mut chunks = Vec::new();
+        let mut runs = Vec::new();
+        let mut polygon_runs = vec![(0u32, 0u32); scene.polygon_count()];
+        for (g, tris) in order.iter().enumerate() {
+            let mirror = g.checked_sub(1);
+            runs.push(IndexRun { first: indices.len() as u32, count: 3 * tris.len() as u32, mirror });
+            for piece in tris.chunks(CHUNK_TRIANGLES) {
+                let mut bounds = Aabb::EMPTY;
+                let first_index = indices.len() as u32;
+                let mut polygons = 0;
+                for &t in piece {
+                    let run = &mut polygon_runs[mesh.triangle_polygon[t].index()];
+                    if run.1 == 0 {
+                        run.0 = indices.len() as u32;
+                        polygons += 1;
+                    }
+                    debug_assert_eq!(run.0 + run.1, indices.len() as u32, "a polygon's triangles are consecutive");
+                    run.1 += 3;
+                    for &v in &mesh.triangles[t] {
+                        bounds.grow(mesh.positions[v as usize]);
+                        indices.push(v);
                     }
                 }
-                Chunk { first_index: (k * CHUNK_TRIANGLES * 3) as u32, index_count: (tris.len() * 3) as u32, bounds: b, polygons }
-            })
-            .collect();
-        let mut polygon_runs = vec![(0u32, 0u32); scene.polygon_count()];
-        for (t, id) in mesh.triangle_polygon.iter().enumerate() {
-            let run = &mut polygon_runs[id.index()];
-            if run.1 == 0 {
-                run.0 = 3 * t as u32;
+                chunks.push(Chunk { first_index, index_count: 3 * piece.len() as u32, bounds, polygons, mirror });
             }
-            debug_assert_eq!(run.0 + run.1, 3 * t as u32, "shading triangles are in polygon order");
-            run.1 += 3;
         }
         let drawn_polygons = polygon_runs.iter().filter(|r| r.1 > 0).count() as u32;
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
         let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene indices"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
-        GpuScene { vertices, indices: index_buffer, index_count: indices.len() as u32, triangle_count: mesh.triangles.len() as u32, chunks, polygon_runs, index_data: indices, drawn_polygons }
+        GpuScene { vertices, indices: index_buffer, index_count: indices.len() as u32, triangle_count: mesh.triangles.len() as u32, chunks, runs, polygon_mirror, polygon_runs, index_data: indices, drawn_polygons }
     }
 
     /// Appends the index runs of `polygons` (1-based ids, ascending) to `out`, merging
