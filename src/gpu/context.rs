@@ -12,6 +12,8 @@ pub struct AdapterReport {
     pub device_type: String,
     pub driver: String,
     pub timestamps: bool,
+    /// Reflected passes clip by clip distances (else by `discard`).
+    pub clip_distances: bool,
     pub depth_format: String,
 }
 
@@ -56,6 +58,10 @@ impl GpuContext {
         if timestamps {
             required |= wgpu::Features::TIMESTAMP_QUERY;
         }
+        let clip_distances = features.contains(wgpu::Features::CLIP_DISTANCES);
+        if clip_distances {
+            required |= wgpu::Features::CLIP_DISTANCES;
+        }
         // Reversed-Z wants a float depth buffer; fall back to 24-bit where D32S8 is missing.
         let depth_format = if features.contains(wgpu::Features::DEPTH32FLOAT_STENCIL8) {
             required |= wgpu::Features::DEPTH32FLOAT_STENCIL8;
@@ -78,6 +84,7 @@ impl GpuContext {
             device_type: format!("{:?}", info.device_type),
             driver: format!("{} {}", info.driver, info.driver_info).trim().to_string(),
             timestamps,
+            clip_distances,
             depth_format: format!("{depth_format:?}"),
         };
         Ok(GpuContext { device, queue, adapter, report, depth_format })

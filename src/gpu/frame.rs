@@ -3,9 +3,10 @@
 //! through the path's reflection transform, clipped beyond the last mirror's plane; then the
 //! composite `L = (1 − k_r)·D + k_r·L_reflected`.
 //!
-//! Clip beyond the mirror plane: a fragment-shader discard against the plane with the tracer's
-//! `mirror_clip_epsilon`, rather than an oblique near plane, because it is exact per pixel, keeps
-//! the reversed-Z depth precision, and needs no optional feature (CLIP_DISTANCES).
+//! Clip beyond the mirror plane against the plane with the tracer's `mirror_clip_epsilon`, not
+//! with an oblique near plane, because that keeps the reversed-Z depth precision: by clip
+//! distances where the adapter has them (CLIP_DISTANCES; the fragment shader then has no
+//! `discard` and the stencil test stays early), else by a fragment-shader `discard`.
 
 use std::time::Instant;
 
@@ -260,7 +261,9 @@ impl Renderer {
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let gpu_scene = GpuScene::upload(device, world);
-        let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("scene.wgsl"), source: wgpu::ShaderSource::Wgsl(include_str!("scene.wgsl").into()) });
+        let clip_distances = ctx.report.clip_distances;
+        let scene_source = if clip_distances { format!("enable clip_distances;\n{}\n{}", include_str!("scene.wgsl"), include_str!("scene_clip_distances.wgsl")) } else { include_str!("scene.wgsl").to_string() };
+        let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("scene.wgsl"), source: wgpu::ShaderSource::Wgsl(scene_source.into()) });
         let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("draw"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -310,11 +313,11 @@ impl Renderer {
             bias: Default::default(),
         };
         let scene_targets = [Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rg32Uint)), Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))];
-        let scene_pipeline = |label: &str, layout: &wgpu::PipelineLayout, stencil_compare, stencil_pass, fragment_entry: &str| {
+        let scene_pipeline = |label: &str, layout: &wgpu::PipelineLayout, stencil_compare, stencil_pass, (vertex_entry, fragment_entry): (&str, &str)| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
-                vertex: wgpu::VertexState { module: &scene_shader, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers: &[Some(vertex_layout.clone())] },
+                vertex: wgpu::VertexState { module: &scene_shader, entry_point: Some(vertex_entry), compilation_options: Default::default(), buffers: &[Some(vertex_layout.clone())] },
                 // No culling: mirrored draws flip winding, and the scenes are not closed.
                 primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
                 depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater, stencil_compare, stencil_pass)),
@@ -326,11 +329,14 @@ impl Renderer {
         };
         // The direct view clips nothing: a fragment shader without `discard` keeps early depth
         // testing (CPU drivers shade every covered fragment otherwise).
-        let direct_pipeline = scene_pipeline("direct", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Replace, "fs_direct");
-        let reflected_pipeline = scene_pipeline("reflected", &scene_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, "fs_main");
-        let unclipped_pipeline = scene_pipeline("reflected-unclipped", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, "fs_main");
-        let in_place_pipeline = scene_pipeline("reflected in place", &in_place_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, "fs_in_place");
-        let unclipped_in_place_pipeline = scene_pipeline("reflected in place, unclipped", &in_place_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, "fs_in_place");
+        let direct_pipeline = scene_pipeline("direct", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Replace, ("vs_main", "fs_direct"));
+        // Reflected passes: clip distances where the adapter has them (the stencil test stays
+        // early), else `discard`.
+        let (reflected_entries, in_place_entries) = if clip_distances { (("vs_clipped", "fs_clipped"), ("vs_clipped", "fs_clipped_in_place")) } else { (("vs_main", "fs_main"), ("vs_main", "fs_in_place")) };
+        let reflected_pipeline = scene_pipeline("reflected", &scene_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, reflected_entries);
+        let unclipped_pipeline = scene_pipeline("reflected-unclipped", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, reflected_entries);
+        let in_place_pipeline = scene_pipeline("reflected in place", &in_place_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, in_place_entries);
+        let unclipped_in_place_pipeline = scene_pipeline("reflected in place, unclipped", &in_place_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, in_place_entries);
         let mark_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mark"),
             layout: Some(&mark_pl),

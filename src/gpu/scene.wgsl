@@ -24,6 +24,10 @@ struct VsOut {
 
 @vertex
 fn vs_main(@location(0) position: vec3<f32>, @location(1) diffuse: vec3<f32>, @location(2) ids: vec2<u32>) -> VsOut {
+    return scene_vertex(position, diffuse, ids);
+}
+
+fn scene_vertex(position: vec3<f32>, diffuse: vec3<f32>, ids: vec2<u32>) -> VsOut {
     var out: VsOut;
     out.position = draw.clip_from_world * vec4<f32>(position, 1.0);
     out.world = position;
@@ -62,15 +66,20 @@ fn composited(d: vec3<f32>, k: f32) -> vec3<f32> {
     return d;
 }
 
+fn reflected(in: VsOut) -> FsOut {
+    var out: FsOut;
+    out.ids = in.ids;
+    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(in.diffuse, in.reflectance));
+    return out;
+}
+
+// Clipped by `discard`, where the adapter has no clip distances (scene_clip_distances.wgsl).
 @fragment
 fn fs_main(in: VsOut) -> FsOut {
     if (outside_mirror_view(in)) {
         discard;
     }
-    var out: FsOut;
-    out.ids = in.ids;
-    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(in.diffuse, in.reflectance));
-    return out;
+    return reflected(in);
 }
 
 // The direct view: nothing to clip, and no `discard`, so early depth testing stays on. Layer 0
@@ -93,6 +102,10 @@ fn fs_in_place(in: VsOut) -> FsOut {
     if (outside_mirror_view(in)) {
         discard;
     }
+    return in_place(in);
+}
+
+fn in_place(in: VsOut) -> FsOut {
     let ck = textureLoad(layer0, vec2<i32>(in.position.xy), 0);
     let c = bitcast<vec3<f32>>(ck.xyz);
     let k = bitcast<f32>(ck.w);
