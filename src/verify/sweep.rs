@@ -14,8 +14,9 @@ use crate::error::{Error, Result};
 use crate::util::{write_atomic, ContentHasher};
 use crate::walk::{PvsRuntime, WalkRenderer};
 
-/// Bump when verify's measures change, so cached sweep rows are recomputed.
-const ROW_FORMAT: &str = "verify-rows-v3";
+/// Bump when verify's measures or the renderer they time change, so cached sweep rows are
+/// recomputed (v4: the raster frame rework changed every speed-up).
+const ROW_FORMAT: &str = "verify-rows-v4";
 
 /// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
 /// grid, mirror grid and half-box grid.
