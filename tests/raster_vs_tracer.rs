@@ -62,3 +62,49 @@ fn missing_or_empty_tolerances_fail() {
     std::fs::write(&p, "raster_vs_tracer = []\n").unwrap();
     assert!(Tolerances::read(&p).unwrap_err().to_string().contains("empty"));
 }
+
+/// The composite's arithmetic (layer 0 written composited, the in-place one-bounce pass, the
+/// deeper composite) against the tracer's, pixel by pixel: where every ID layer agrees and a
+/// reflection is seen, the colours must agree to within the shading interpolation's rounding
+/// (measured ≤ 7.1e-4, CornellBox-Mirror, whose background is not black; dropping the
+/// `− k·background` term gives 0.31; the bound is `max_reflected_colour_difference` beside each
+/// scene). FLIP means would hide a wrong blend confined to mirrors. 160×120 on the default
+/// adapter: the arithmetic does not depend on the size.
+#[test]
+fn colour_matches_tracer_where_every_layer_agrees() {
+    let mut report = Vec::new();
+    let mut compared = 0;
+    for manifest in common::all_manifests() {
+        let world = mirrorvis::World::load(&manifest, &common::no_cache()).unwrap();
+        let tol_path = manifest.with_file_name("tolerances.toml");
+        let tolerances = Tolerances::read(&tol_path).unwrap_or_else(|e| panic!("{e}"));
+        let mut renderer = Renderer::new(GpuContext::new().unwrap(), &world).unwrap();
+        for (name, v) in &world.scene.views {
+            let tol = tolerances.raster_vs_tracer.iter().find(|t| t.applies_to(name)).unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
+            let cam = v.camera(160, 120, world.scene.near);
+            // Depth 1 composites in place, depth 3 in the composite pass.
+            for depth in [1, 3] {
+                let (reference, _) = trace_frame(&world, &cam, depth);
+                let (frame, _) = renderer.render(&cam, depth, RasterMode::Brute).unwrap();
+                let (mut worst, mut agreeing, mut reflected) = (0.0f32, 0, 0);
+                for i in 0..frame.color.len() {
+                    if !frame.ids.iter().zip(&reference.ids).all(|(a, b)| a[i] == b[i]) {
+                        continue;
+                    }
+                    agreeing += 1;
+                    if frame.ids[1][i] != 0 {
+                        reflected += 1;
+                        compared += 1;
+                        let d = (frame.color[i] - reference.color[i]).abs().max_element();
+                        worst = worst.max(d);
+                    }
+                }
+                report.push(format!("{:<20} {:<14} depth {depth}: {agreeing} agreeing pixels, {reflected} of them seeing a reflection, max colour difference there {worst:.2e}", world.scene.name, name));
+                assert!(agreeing * 2 > frame.color.len(), "{} / {name}: most pixels must agree", world.scene.name);
+                assert!(worst as f64 <= tol.max_reflected_colour_difference, "{} / {name} / depth {depth}: colour differs by {worst:.2e} (max {}) where every ID layer agrees", world.scene.name, tol.max_reflected_colour_difference);
+            }
+        }
+    }
+    println!("{}", report.join("\n"));
+    assert!(compared > 10_000, "only {compared} reflected pixels compared: the views must see mirrors");
+}

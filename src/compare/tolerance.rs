@@ -25,6 +25,9 @@ pub struct RasterVsTracer {
     /// Per ID layer.
     pub max_unexplained_id_mismatch: f64,
     pub max_flip_mean: f64,
+    /// Largest colour difference (any channel) at pixels that see a reflection and whose ID
+    /// layers all agree with the tracer's, at depths 1 and 3: the blend's arithmetic.
+    pub max_reflected_colour_difference: f64,
     /// Why a looser value than the defaults (1e-4, 0.02), if it is.
     pub reason: Option<String>,
 }
