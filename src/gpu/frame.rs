@@ -532,63 +532,45 @@ impl Renderer {
         self.draw_plan(camera, depth, Plan::Sets(sets))
     }
 
-    fn draw_plan(&mut self, camera: &Camera, depth: u32, plan: Plan) -> Result<RasterStats> {
-        if depth as usize >= MAX_LAYERS {
-            return Err(Error::Usage(format!("--depth {depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1)));
-        }
-        camera.validate().map_err(Error::Usage)?;
-        let size = (camera.width, camera.height);
-        let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        self.ensure_targets(size);
-        let view_proj = camera.view_projection_f64();
-        let paths = self.mirror_paths(camera, depth as usize, plan, view_proj)?;
-        // Only levels that have mirror paths are drawn, cleared and composited.
-        let levels = 1 + paths.iter().map(|p| p.level).max().unwrap_or(0);
-        // One-bounce frames composite in place (in the reflected pass).
-        if levels > 2 {
-            self.composite_pipeline(levels - 1, true);
-            self.composite_pipeline(levels - 2, false);
-        }
-        self.drawn_levels = levels;
-        // Visible sets become one per-frame index list: path 0's run, then each mirror's.
+    /// Visible sets as one per-frame index list, uploaded: per path its runs and how many
+    /// polygons they hold. The direct view's set is split into its ordinary polygons and one
+    /// run per mirror (each drawn with its level-1 path's stencil value).
+    fn upload_visible_sets(&mut self, paths: &[MirrorPath], sets: &VisibleSet) -> Vec<Option<(Vec<IndexRun>, u32)>> {
         let mut frame_indices: Vec<u32> = Vec::new();
-        let mut set_runs: Vec<Option<(Vec<IndexRun>, u32)>> = vec![None; paths.len()];
-        if let Plan::Sets(sets) = plan {
-            for (p, path) in paths.iter().enumerate() {
-                let polygons = match (path.level, path.mirror) {
-                    (0, _) => &sets.direct,
-                    (1, Some(m)) => match sets.reflected.iter().find(|(rm, _)| *rm == m) {
-                        Some((_, v)) => v,
-                        None => continue,
-                    },
-                    _ => continue,
-                };
-                // The direct view draws each mirror's polygons as a run of their own (for its
-                // stencil value), ordinary polygons first.
-                let groups: Vec<Option<usize>> = if path.level == 0 { std::iter::once(None).chain((0..self.mirrors.len()).map(Some)).collect() } else { vec![None] };
-                let (mut runs, mut drawn) = (Vec::new(), 0);
-                for mirror in groups {
-                    let first = frame_indices.len() as u32;
-                    let members = polygons.iter().copied().filter(|&id| path.level > 0 || self.scene.polygon_mirror.get((id as usize).wrapping_sub(1)).copied().flatten() == mirror);
-                    drawn += self.scene.append_polygons(members, &mut frame_indices);
-                    runs.push(IndexRun { first, count: frame_indices.len() as u32 - first, mirror });
-                }
-                set_runs[p] = Some((runs, drawn));
+        let mut set_runs = vec![None; paths.len()];
+        for (p, path) in paths.iter().enumerate() {
+            let polygons = match (path.level, path.mirror) {
+                (0, _) => &sets.direct,
+                (1, Some(m)) => match sets.reflected.iter().find(|(rm, _)| *rm == m) {
+                    Some((_, v)) => v,
+                    None => continue,
+                },
+                _ => continue,
+            };
+            let groups: Vec<Option<usize>> = if path.level == 0 { std::iter::once(None).chain((0..self.mirrors.len()).map(Some)).collect() } else { vec![None] };
+            let (mut runs, mut drawn) = (Vec::new(), 0);
+            for mirror in groups {
+                let first = frame_indices.len() as u32;
+                let members = polygons.iter().copied().filter(|&id| path.level > 0 || self.scene.polygon_mirror.get((id as usize).wrapping_sub(1)).copied().flatten() == mirror);
+                drawn += self.scene.append_polygons(members, &mut frame_indices);
+                runs.push(IndexRun { first, count: frame_indices.len() as u32 - first, mirror });
             }
-            let bytes = (frame_indices.len() * 4).max(4) as u64;
-            if self.frame_indices.as_ref().is_none_or(|b| b.size() < bytes) {
-                let size = bytes.next_power_of_two().max(1 << 16);
-                self.frame_indices = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("frame indices"), size, usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false }));
-            }
-            if !frame_indices.is_empty() {
-                self.ctx.queue.write_buffer(self.frame_indices.as_ref().unwrap(), 0, bytemuck::cast_slice(&frame_indices));
-            }
+            set_runs[p] = Some((runs, drawn));
         }
-        let device = &self.ctx.device;
-        let t = self.targets.as_ref().unwrap();
+        let bytes = (frame_indices.len() * 4).max(4) as u64;
+        if self.frame_indices.as_ref().is_none_or(|b| b.size() < bytes) {
+            let size = bytes.next_power_of_two().max(1 << 16);
+            self.frame_indices = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("frame indices"), size, usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false }));
+        }
+        if !frame_indices.is_empty() {
+            self.ctx.queue.write_buffer(self.frame_indices.as_ref().unwrap(), 0, bytemuck::cast_slice(&frame_indices));
+        }
+        set_runs
+    }
 
-        // Per-draw uniforms (one per path) at 256-byte offsets.
-        let draws: Vec<DrawUniform> = paths
+    /// One uniform block per path (written at `DRAW_STRIDE` offsets).
+    fn draw_uniforms(&self, paths: &[MirrorPath], view_proj: DMat4) -> Vec<DrawUniform> {
+        paths
             .iter()
             .enumerate()
             .map(|(p, path)| {
@@ -610,7 +592,103 @@ impl Renderer {
                 }
                 DrawUniform { clip_from_world: mat_f32(view_proj * path.unfold), clip_plane, params: [path.parent as u32, mirror_plus_one, p as u32, path.level as u32], mirror_reflectance, background: self.background.extend(0.0).to_array(), _pad: [0.0; 36] }
             })
-            .collect();
+            .collect()
+    }
+
+    /// What a path without a visible set draws: the whole scene, or (`culls`) the chunks inside
+    /// its (virtual) frustum and beyond its mirror, merged into runs of one mirror or none.
+    fn scene_draw(&self, path: &MirrorPath, culls: bool, view_proj: DMat4) -> PathDraw {
+        if !culls {
+            return PathDraw { ranges: self.scene.runs.clone(), frame_list: false, polygons: self.scene.drawn_polygons as u64 };
+        }
+        let mut planes = frustum_planes(&(view_proj * path.unfold));
+        if let Some(m) = path.mirror {
+            let pl = self.mirrors[m].0;
+            let n = pl.normal.as_dvec3();
+            planes.push([n.x, n.y, n.z, -n.dot(pl.point.as_dvec3())]);
+        }
+        let mut out: Vec<IndexRun> = Vec::new();
+        let mut polygons = 0u64;
+        for c in &self.scene.chunks {
+            if box_outside(&planes, &c.bounds) {
+                continue;
+            }
+            polygons += c.polygons as u64;
+            match out.last_mut() {
+                Some(r) if r.first + r.count == c.first_index && r.mirror == c.mirror => r.count += c.index_count,
+                _ => out.push(IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror }),
+            }
+        }
+        PathDraw { ranges: out, frame_list: false, polygons }
+    }
+
+    /// A frame of more than one bounce: composites the mirror pixels inside `bounds` (the
+    /// level-1 paths' scissors; every other pixel is already final) from the copy of layer 0 —
+    /// the deepest level's marked pixels (its stencil) by the full composite, the others by the
+    /// one above the deepest layer (an unmarked pixel shows nothing there; a missing layer is
+    /// the background either way). CPU drivers run every pipeline's loads for every pixel it
+    /// covers, so this keeps the composite off the pixels that see no mirror. Returns the draw
+    /// calls.
+    fn encode_composite(&self, enc: &mut wgpu::CommandEncoder, levels: usize, bounds: (u32, u32, u32, u32), depth_view: &wgpu::TextureView) -> u64 {
+        let device = &self.ctx.device;
+        let t = self.targets.as_ref().expect("targets exist once a frame is drawn");
+        let (x, y, w, h) = bounds;
+        let cu = CompositeUniform { background: self.background.extend(1.0).to_array() };
+        let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(device, &wgpu::util::BufferInitDescriptor { label: Some("composite"), contents: bytemuck::bytes_of(&cu), usage: wgpu::BufferUsages::UNIFORM });
+        let layer_views: Vec<[wgpu::TextureView; 2]> = (0..MAX_LAYERS).map(|k| { let l = &t.layers[k.min(levels - 1)]; [view(&l.ids), view(if k == 0 { &t.layer0_copy } else { &l.diffuse })] }).collect();
+        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: comp_buffer.as_entire_binding() }];
+        for (k, v) in layer_views.iter().enumerate() {
+            let k = k as u32;
+            entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(&v[0]) });
+            entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(&v[1]) });
+        }
+        let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("composite"), layout: &self.composite_layout, entries: &entries });
+        let color_view = view(&t.layers[0].diffuse);
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("composite"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &color_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
+            // Read-only: the deepest level's marks select the pipeline.
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: depth_view, depth_ops: None, stencil_ops: None }),
+            timestamp_writes: self.timestamps.as_ref().map(|(qs, _, _)| wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: None, end_of_pass_write_index: Some(1) }),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, &comp_group, &[]);
+        pass.set_scissor_rect(x, y, w, h);
+        pass.set_stencil_reference(0);
+        pass.set_pipeline(self.composite_pipelines[levels - 1][1].as_ref().expect("built in draw_plan"));
+        pass.draw(0..3, 0..1);
+        pass.set_pipeline(self.composite_pipelines[levels - 2][0].as_ref().expect("built in draw_plan"));
+        pass.draw(0..3, 0..1);
+        2
+    }
+
+    fn draw_plan(&mut self, camera: &Camera, depth: u32, plan: Plan) -> Result<RasterStats> {
+        if depth as usize >= MAX_LAYERS {
+            return Err(Error::Usage(format!("--depth {depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1)));
+        }
+        camera.validate().map_err(Error::Usage)?;
+        let size = (camera.width, camera.height);
+        let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.ensure_targets(size);
+        let view_proj = camera.view_projection_f64();
+        let paths = self.mirror_paths(camera, depth as usize, plan, view_proj)?;
+        // Only levels that have mirror paths are drawn, cleared and composited.
+        let levels = 1 + paths.iter().map(|p| p.level).max().unwrap_or(0);
+        // One-bounce frames composite in place (in the reflected pass).
+        if levels > 2 {
+            self.composite_pipeline(levels - 1, true);
+            self.composite_pipeline(levels - 2, false);
+        }
+        self.drawn_levels = levels;
+        let mut set_runs = match plan {
+            Plan::Sets(sets) => self.upload_visible_sets(&paths, sets),
+            Plan::Whole(_) => vec![None; paths.len()],
+        };
+        let device = &self.ctx.device;
+        let t = self.targets.as_ref().unwrap();
+
+        let draws = self.draw_uniforms(&paths, view_proj);
         let draw_buffer = device.create_buffer(&wgpu::BufferDescriptor { label: Some("draws"), size: DRAW_STRIDE * draws.len() as u64, usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
         self.ctx.queue.write_buffer(&draw_buffer, 0, bytemuck::cast_slice(&draws));
         let draw_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -629,32 +707,9 @@ impl Renderer {
         let ranges: Vec<PathDraw> = paths
             .iter()
             .enumerate()
-            .map(|(p, path)| {
-                if let Some((runs, drawn)) = set_runs[p].take() {
-                    return PathDraw { ranges: runs, frame_list: true, polygons: drawn as u64 };
-                }
-                if !plan.culls() {
-                    return PathDraw { ranges: self.scene.runs.clone(), frame_list: false, polygons: self.scene.drawn_polygons as u64 };
-                }
-                let mut planes = frustum_planes(&(view_proj * path.unfold));
-                if let Some(m) = path.mirror {
-                    let pl = self.mirrors[m].0;
-                    let n = pl.normal.as_dvec3();
-                    planes.push([n.x, n.y, n.z, -n.dot(pl.point.as_dvec3())]);
-                }
-                let mut out: Vec<IndexRun> = Vec::new();
-                let mut polygons = 0u64;
-                for c in &self.scene.chunks {
-                    if box_outside(&planes, &c.bounds) {
-                        continue;
-                    }
-                    polygons += c.polygons as u64;
-                    match out.last_mut() {
-                        Some(r) if r.first + r.count == c.first_index && r.mirror == c.mirror => r.count += c.index_count,
-                        _ => out.push(IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror }),
-                    }
-                }
-                PathDraw { ranges: out, frame_list: false, polygons }
+            .map(|(p, path)| match set_runs[p].take() {
+                Some((runs, drawn)) => PathDraw { ranges: runs, frame_list: true, polygons: drawn as u64 },
+                None => self.scene_draw(path, plan.culls(), view_proj),
             })
             .collect();
 
@@ -706,8 +761,8 @@ impl Renderer {
                 });
                 let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("mark"),
-                    // No clear: the composite reads a path id only where this level's ids show
-                    // a surface, which the stencil confines to pixels this pass marks.
+                    // No clear: the next level's mark reads a path id only where this level's
+                    // ids show a mirror, which the stencil confines to pixels this pass marks.
                     color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &path_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
                     depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                         view: &depth_view,
@@ -799,43 +854,8 @@ impl Renderer {
                 }
             }
         }
-        // Deeper frames: composite the mirror pixels. Every pixel outside the level-1 paths'
-        // scissors is already final. Inside, the composite rewrites the colour from the copy of
-        // layer 0: the deepest level's marked pixels (its stencil) by the full composite, the
-        // others by the one above the deepest layer (an unmarked pixel shows nothing there; a
-        // missing layer is the background either way). CPU drivers run every pipeline's loads
-        // for every pixel it covers, so this keeps the composite off the pixels that see no
-        // mirror.
         if composite {
-            let (x, y, w, h) = mirror_bounds;
-            let cu = CompositeUniform { background: self.background.extend(1.0).to_array() };
-            let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(device, &wgpu::util::BufferInitDescriptor { label: Some("composite"), contents: bytemuck::bytes_of(&cu), usage: wgpu::BufferUsages::UNIFORM });
-            let layer_views: Vec<[wgpu::TextureView; 2]> = (0..MAX_LAYERS).map(|k| { let l = &t.layers[k.min(levels - 1)]; [view(&l.ids), view(if k == 0 { &t.layer0_copy } else { &l.diffuse })] }).collect();
-            let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: comp_buffer.as_entire_binding() }];
-            for (k, v) in layer_views.iter().enumerate() {
-                let k = k as u32;
-                entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(&v[0]) });
-                entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(&v[1]) });
-            }
-            let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("composite"), layout: &self.composite_layout, entries: &entries });
-            let color_view = view(&t.layers[0].diffuse);
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("composite"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &color_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
-                // Read-only: the deepest level's marks select the pipeline.
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &depth_view, depth_ops: None, stencil_ops: None }),
-                timestamp_writes: ts.map(|(qs, _, _)| wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: None, end_of_pass_write_index: Some(1) }),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_bind_group(0, &comp_group, &[]);
-            pass.set_scissor_rect(x, y, w, h);
-            pass.set_stencil_reference(0);
-            pass.set_pipeline(self.composite_pipelines[levels - 1][1].as_ref().unwrap());
-            pass.draw(0..3, 0..1);
-            pass.set_pipeline(self.composite_pipelines[levels - 2][0].as_ref().unwrap());
-            pass.draw(0..3, 0..1);
-            stats.draw_calls += 2;
+            stats.draw_calls += self.encode_composite(&mut enc, levels, mirror_bounds, &depth_view);
         }
         if let Some((qs, resolve, read)) = ts {
             enc.resolve_query_set(qs, 0..2, resolve, 0);
