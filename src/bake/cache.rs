@@ -20,7 +20,7 @@ pub enum SourceChoice {
     /// One ray per pixel centre (the tracer's BVH).
     Ray,
     /// `gpu` on a hardware adapter, `ray` on a CPU one (lavapipe/llvmpipe), where rays were
-    /// measured 4.8× faster (benches/README.md).
+    /// measured 2.1× faster (benches/README.md).
     Auto,
 }
 

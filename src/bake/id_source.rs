@@ -75,8 +75,9 @@ pub struct GpuIdSource {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
     mirror_table: wgpu::Buffer,
-    /// Triangle chunks (first vertex, vertex count, bounds), spatially sorted, for culling
+    /// Triangle chunks (first index, index count, bounds), spatially sorted, for culling
     /// each face's frustum.
     chunks: Vec<(u32, u32, crate::geometry::Aabb)>,
     /// The atlas (ids, depth), reused while the batch shape stays the same.
@@ -85,8 +86,9 @@ pub struct GpuIdSource {
     skip: u32,
 }
 
-/// Triangles per culling chunk of the bake's vertex buffer.
-const CHUNK_TRIANGLES: usize = 128;
+/// Triangles per culling chunk of the bake's index buffer: 32 was fastest in repeated runs of
+/// `cargo bench --bench bake` (460–505 renders/s; 16, 64 and 128 gave 370–415, 512 gave 471).
+const CHUNK_TRIANGLES: usize = 32;
 
 fn morton3(x: u32, y: u32, z: u32) -> u32 {
     fn spread(mut v: u32) -> u32 {
@@ -150,19 +152,30 @@ impl GpuIdSource {
         let scene = &world.scene;
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        // Triangles in Morton order of their centroids, so that chunks are compact in space and
+        // Polygons in Morton order of their centroids, so that chunks are compact in space and
         // a face frustum keeps only the chunks it can see. (Draw order only matters for exact
-        // depth ties between coplanar duplicates.)
-        let mut tris = scene.triangles();
+        // depth ties between coplanar duplicates.) Indexed, one vertex per polygon corner: the
+        // vertex stage shades a quad's shared corners once.
         let b = scene.bounds;
         let extent = b.size().max(glam::Vec3::splat(1e-30));
-        let key = |t: &[u32; 3]| {
-            let c = (scene.positions[t[0] as usize] + scene.positions[t[1] as usize] + scene.positions[t[2] as usize]) / 3.0;
+        let key = |id: crate::ids::PolygonId| {
+            let p = scene.polygon(id);
+            let c = p.iter().map(|&v| scene.positions[v as usize]).sum::<glam::Vec3>() / p.len() as f32;
             let q = ((c - b.min) / extent * 1023.0).clamp(glam::Vec3::ZERO, glam::Vec3::splat(1023.0));
             morton3(q.x as u32, q.y as u32, q.z as u32)
         };
-        tris.sort_by_cached_key(|(t, _)| key(t));
-        let verts: Vec<IdVertex> = tris.iter().flat_map(|(t, id)| t.map(|v| IdVertex { position: scene.positions[v as usize].to_array(), id: [id.0, scene.mirror_of(*id).map_or(0, |m| m as u32 + 1)] })).collect();
+        let mut polygons: Vec<crate::ids::PolygonId> = scene.drawn_polygon_ids().collect();
+        polygons.sort_by_cached_key(|&id| key(id));
+        let (mut verts, mut indices): (Vec<IdVertex>, Vec<u32>) = (Vec::new(), Vec::new());
+        for &id in &polygons {
+            let p = scene.polygon(id);
+            let base = verts.len() as u32;
+            let ids = [id.0, scene.mirror_of(id).map_or(0, |m| m as u32 + 1)];
+            verts.extend(p.iter().map(|&v| IdVertex { position: scene.positions[v as usize].to_array(), id: ids }));
+            for k in 1..p.len() as u32 - 1 {
+                indices.extend([base, base + k, base + k + 1]);
+            }
+        }
         let mut table = vec![0f32; 4 + 256 * 4];
         table[0] = f32::from_bits(mirrors.base_id);
         table[1] = f32::from_bits(mirrors.mirror_grid);
@@ -174,18 +187,19 @@ impl GpuIdSource {
             }
         }
         let mirror_table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake mirrors"), contents: bytemuck::cast_slice(&table), usage: wgpu::BufferUsages::UNIFORM });
-        let chunks = verts
+        let chunks = indices
             .chunks(3 * CHUNK_TRIANGLES)
             .enumerate()
-            .map(|(k, vs)| {
+            .map(|(k, is)| {
                 let mut bounds = crate::geometry::Aabb::EMPTY;
-                for v in vs {
-                    bounds.grow(glam::Vec3::from_array(v.position));
+                for &i in is {
+                    bounds.grow(glam::Vec3::from_array(verts[i as usize].position));
                 }
-                ((k * 3 * CHUNK_TRIANGLES) as u32, vs.len() as u32, bounds)
+                ((k * 3 * CHUNK_TRIANGLES) as u32, is.len() as u32, bounds)
             })
             .collect();
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
+        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake indices"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("bake id"), source: wgpu::ShaderSource::Wgsl(SHADER.into()) });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("bake id"),
@@ -214,7 +228,7 @@ impl GpuIdSource {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("bake ID pipeline on '{}': {e}", ctx.report.name)));
         }
-        Ok(GpuIdSource { ctx, pipeline, layout, vertices, mirror_table, chunks, target: None, skip: 0 })
+        Ok(GpuIdSource { ctx, pipeline, layout, vertices, indices, mirror_table, chunks, target: None, skip: 0 })
     }
 
     fn ensure_target(&mut self, size: (u32, u32)) {
@@ -285,6 +299,7 @@ impl IdSource for GpuIdSource {
                 });
                 pass.set_pipeline(&self.pipeline);
                 pass.set_vertex_buffer(0, self.vertices.slice(..));
+                pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
                 for (k, f) in batch.iter().enumerate() {
                     let (cx, cy) = ((k as u32 % cols) * w, (k as u32 / cols) * h);
                     pass.set_viewport(cx as f32, cy as f32, w as f32, h as f32, 0.0, 1.0);
@@ -299,14 +314,14 @@ impl IdSource for GpuIdSource {
                         run = match run {
                             Some((s0, c0)) if s0 + c0 == first => Some((s0, c0 + count)),
                             Some((s0, c0)) => {
-                                pass.draw(s0..s0 + c0, 0..1);
+                                pass.draw_indexed(s0..s0 + c0, 0, 0..1);
                                 Some((first, count))
                             }
                             None => Some((first, count)),
                         };
                     }
                     if let Some((s0, c0)) = run {
-                        pass.draw(s0..s0 + c0, 0..1);
+                        pass.draw_indexed(s0..s0 + c0, 0, 0..1);
                     }
                 }
             }
