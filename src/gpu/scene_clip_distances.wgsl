@@ -3,6 +3,8 @@
 // `discard` keeps the stencil test early, so fragments outside the mirror cost nothing (CPU
 // drivers shade every covered fragment of a discarding shader before testing it).
 
+// VsOut plus the clip distances: entry-point IO structs cannot nest, and the builtin exists only
+// where `clip_distances` is enabled, so the fields are repeated here.
 struct VsClipped {
     @builtin(position) position: vec4<f32>,
     @builtin(clip_distances) clip: array<f32, 2>,
