@@ -24,6 +24,8 @@ fn bake(c: &mut Criterion) {
         .collect();
     let mut gpu = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &world, layout).unwrap();
     let mut ray = RayIdSource::new(&world, layout);
+    gpu.render_batch(&frusta).unwrap();
+    println!("GPU ID source: {} triangles per 80 × 80 render after face-frustum culling", gpu.triangles_drawn() / frusta.len() as u64);
     let mut g = c.benchmark_group("bake");
     g.sample_size(10);
     g.throughput(Throughput::Elements(frusta.len() as u64));

@@ -79,13 +79,6 @@ fn eye_shift(params: &BakeParams, cell: usize) -> Vec3 {
     Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32())
 }
 
-/// Does the cell have free space, i.e. an eye point to sample? (One of the first
-/// [`EYE_TRIES`] of its sequence is outside solid geometry; always where the free-space test
-/// cannot answer, in two-sided scenes.)
-pub fn cell_has_free_space(world: &World, grid: &CellGrid, cell: usize, params: &BakeParams) -> bool {
-    EyePoints::new(world, grid, cell, params).next().is_some()
-}
-
 /// The eye points a cell is sampled at, in order: the shifted Halton sequence with points
 /// inside solid geometry skipped; ends after [`EYE_TRIES`] rejections in a row.
 pub struct EyePoints<'w> {

@@ -84,6 +84,8 @@ pub struct GpuIdSource {
     target: Option<(wgpu::Texture, wgpu::Texture)>,
     /// Mirror index + 1 whose polygons are discarded (0: none).
     skip: u32,
+    /// Triangles submitted so far (what a CPU driver's render costs).
+    triangles_drawn: u64,
 }
 
 /// Triangles per culling chunk of the bake's index buffer: 32 was fastest in repeated runs of
@@ -228,7 +230,12 @@ impl GpuIdSource {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("bake ID pipeline on '{}': {e}", ctx.report.name)));
         }
-        Ok(GpuIdSource { ctx, pipeline, layout, vertices, indices, mirror_table, chunks, target: None, skip: 0 })
+        Ok(GpuIdSource { ctx, pipeline, layout, vertices, indices, mirror_table, chunks, target: None, skip: 0, triangles_drawn: 0 })
+    }
+
+    /// Triangles submitted by every render so far (after each face's frustum culling).
+    pub fn triangles_drawn(&self) -> u64 {
+        self.triangles_drawn
     }
 
     fn ensure_target(&mut self, size: (u32, u32)) {
@@ -315,6 +322,7 @@ impl IdSource for GpuIdSource {
                             Some((s0, c0)) if s0 + c0 == first => Some((s0, c0 + count)),
                             Some((s0, c0)) => {
                                 pass.draw_indexed(s0..s0 + c0, 0, 0..1);
+                                self.triangles_drawn += c0 as u64 / 3;
                                 Some((first, count))
                             }
                             None => Some((first, count)),
@@ -322,6 +330,7 @@ impl IdSource for GpuIdSource {
                     }
                     if let Some((s0, c0)) = run {
                         pass.draw_indexed(s0..s0 + c0, 0, 0..1);
+                        self.triangles_drawn += c0 as u64 / 3;
                     }
                 }
             }

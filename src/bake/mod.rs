@@ -17,7 +17,7 @@ pub mod run;
 pub use cache::{cached_bake, make_source, CachedBake, SourceChoice};
 pub use cells::{CellGrid, Face, FACES};
 pub use database::PvsDatabase;
-pub use direct::{bake_cell, cell_has_free_space, CellBake, CellPvs, EyePoints};
+pub use direct::{bake_cell, CellBake, CellPvs, EyePoints};
 pub use id_source::{GpuIdSource, IdSource, RayIdSource};
 pub use params::{BakeParams, Preset};
 pub use reflected::{bake_mirror, MirrorPvs};

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::cells::CellGrid;
 use super::database::{DatabaseHeader, PvsDatabase};
-use super::direct::{bake_cell, cell_has_free_space, CellPvs};
+use super::direct::{bake_cell, CellPvs};
 use super::id_source::IdSource;
 use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
@@ -87,17 +87,20 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         // A skipped cell keeps zero samples and empty sets: the walkthrough falls back there.
         let centre = grid.cell_bounds(cell).center();
         let marked = scene.unwalkable.iter().any(|u| u.contains(centre));
-        if marked || !cell_has_free_space(world, &grid, cell, params) {
-            if marked {
-                unwalkable += 1;
-            } else {
-                solid += 1;
-            }
+        if marked {
+            unwalkable += 1;
             cells.push(CellPvs::skipped(params, !scene.mirrors.is_empty()));
             bar.inc(1);
             continue;
         }
         let baked = bake_cell(source, world, &layout, &grid, cell, params)?;
+        if !baked.pvs.is_baked() {
+            // No eye point outside solid geometry: the cell has no free space.
+            solid += 1;
+            cells.push(baked.pvs);
+            bar.inc(1);
+            continue;
+        }
         rejected_eyes += baked.rejected_eyes as u64;
         let pvs = baked.pvs;
         samples += pvs.samples as u64;

@@ -28,6 +28,17 @@ impl Plane {
         (p - self.point).dot(self.normal)
     }
 
+    /// [`Plane::signed_distance`] in f64, for eyes mirrored through chains of planes.
+    pub fn signed_distance_f64(&self, p: DVec3) -> f64 {
+        (p - self.point.as_dvec3()).dot(self.normal.as_dvec3())
+    }
+
+    /// `[n, −n·point]`: the plane as `n·x + d`, positive in front (for half-space tests).
+    pub fn equation_f64(&self) -> [f64; 4] {
+        let n = self.normal.as_dvec3();
+        [n.x, n.y, n.z, -n.dot(self.point.as_dvec3())]
+    }
+
     pub fn reflect_point(&self, p: Vec3) -> Vec3 {
         p - 2.0 * self.signed_distance(p) * self.normal
     }

@@ -49,8 +49,7 @@ fn step(a: Accum, id: u32, dk: vec4<u32>) -> Accum {
     return r;
 }
 
-// Layer 0 as the direct pass wrote it: already composited as if its mirror showed the
-// background, c = (1 - k)·D + k·background, so the direct share is c - k·background.
+// Layer 0 as the direct pass wrote it: `composited_over` the background (blend.wgsl).
 fn step_composited(a: Accum, id: u32, ck: vec4<u32>) -> Accum {
     var r = a;
     if (id == 0u) {
@@ -62,7 +61,7 @@ fn step_composited(a: Accum, id: u32, ck: vec4<u32>) -> Accum {
     let k = bitcast<f32>(ck.w);
     r.radiance = color;
     if (k > 0.0) {
-        r.radiance = color - k * c.background.xyz;
+        r.radiance = direct_share(color, k, c.background.xyz);
         r.weight = k;
         return r;
     }

@@ -262,7 +262,9 @@ impl Renderer {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let gpu_scene = GpuScene::upload(device, world);
         let clip_distances = ctx.report.clip_distances;
-        let scene_source = if clip_distances { format!("enable clip_distances;\n{}\n{}", include_str!("scene.wgsl"), include_str!("scene_clip_distances.wgsl")) } else { include_str!("scene.wgsl").to_string() };
+        // blend.wgsl is shared with the composite; an `enable` must come first.
+        let (blend, scene_wgsl) = (include_str!("blend.wgsl"), include_str!("scene.wgsl"));
+        let scene_source = if clip_distances { format!("enable clip_distances;\n{blend}\n{scene_wgsl}\n{}", include_str!("scene_clip_distances.wgsl")) } else { format!("{blend}\n{scene_wgsl}") };
         let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("scene.wgsl"), source: wgpu::ShaderSource::Wgsl(scene_source.into()) });
         let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("draw"),
@@ -383,8 +385,8 @@ impl Renderer {
         })
     }
 
-    /// The composite over layers 0..=`depth`: composite.wgsl with one binding triple and one
-    /// step per layer, for the pixels whose stencil is non-zero (`marked`) or zero.
+    /// The composite over layers 0..=`depth`: composite.wgsl with one binding pair and one step
+    /// per layer, for the pixels whose stencil is non-zero (`marked`) or zero.
     fn composite_pipeline(&mut self, depth: usize, marked: bool) -> &wgpu::RenderPipeline {
         if self.composite_pipelines[depth][marked as usize].is_none() {
             let mut bindings = String::new();
@@ -394,7 +396,7 @@ impl Renderer {
                 let step = if k == 0 { "step_composited" } else { "step" };
                 layers += &format!("    a = {step}(a, textureLoad(ids{k}, px, 0).x, textureLoad(dif{k}, px, 0));\n");
             }
-            let source = include_str!("composite.wgsl").replace("//@BINDINGS", &bindings).replace("//@LAYERS", &layers);
+            let source = format!("{}\n{}", include_str!("blend.wgsl"), include_str!("composite.wgsl").replace("//@BINDINGS", &bindings).replace("//@LAYERS", &layers));
             let device = &self.ctx.device;
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("composite.wgsl"), source: wgpu::ShaderSource::Wgsl(source.into()) });
             let compare = if marked { wgpu::CompareFunction::NotEqual } else { wgpu::CompareFunction::Equal };
@@ -457,7 +459,7 @@ impl Renderer {
                         continue;
                     }
                     // A mirror reflects only towards its front side.
-                    if (parent.eye - plane.point.as_dvec3()).dot(plane.normal.as_dvec3()) <= 0.0 {
+                    if plane.signed_distance_f64(parent.eye) <= 0.0 {
                         continue;
                     }
                     if let (Plan::Sets(sets), 1) = (plan, level) {
@@ -547,13 +549,17 @@ impl Renderer {
                 },
                 _ => continue,
             };
-            let groups: Vec<Option<usize>> = if path.level == 0 { std::iter::once(None).chain((0..self.mirrors.len()).map(Some)).collect() } else { vec![None] };
+            // Bucket 0: ordinary polygons (and every polygon of a reflected set); m + 1: mirror m's.
+            let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); if path.level == 0 { self.mirrors.len() + 1 } else { 1 }];
+            for &id in polygons {
+                let bucket = if path.level == 0 { self.scene.mirror_of(id).map_or(0, |m| m + 1) } else { 0 };
+                buckets[bucket].push(id);
+            }
             let (mut runs, mut drawn) = (Vec::new(), 0);
-            for mirror in groups {
+            for (bucket, members) in buckets.into_iter().enumerate() {
                 let first = frame_indices.len() as u32;
-                let members = polygons.iter().copied().filter(|&id| path.level > 0 || self.scene.polygon_mirror.get((id as usize).wrapping_sub(1)).copied().flatten() == mirror);
                 drawn += self.scene.append_polygons(members, &mut frame_indices);
-                runs.push(IndexRun { first, count: frame_indices.len() as u32 - first, mirror });
+                runs.push(IndexRun { first, count: frame_indices.len() as u32 - first, mirror: bucket.checked_sub(1) });
             }
             set_runs[p] = Some((runs, drawn));
         }
@@ -585,8 +591,8 @@ impl Renderer {
                 let mirror_plus_one = path.mirror.map_or(0, |m| m as u32 + 1);
                 let mut mirror_reflectance = [[0.0; 4]; MAX_MIRRORS / 4];
                 for (m, (plane, kr, _)) in self.mirrors.iter().enumerate() {
-                    // The front-side rule of `mirror_paths`, in f64 on the path's eye.
-                    if (path.eye - plane.point.as_dvec3()).dot(plane.normal.as_dvec3()) > 0.0 {
+                    // The front-side rule of `mirror_paths`.
+                    if plane.signed_distance_f64(path.eye) > 0.0 {
                         mirror_reflectance[m / 4][m % 4] = *kr;
                     }
                 }
@@ -603,9 +609,7 @@ impl Renderer {
         }
         let mut planes = frustum_planes(&(view_proj * path.unfold));
         if let Some(m) = path.mirror {
-            let pl = self.mirrors[m].0;
-            let n = pl.normal.as_dvec3();
-            planes.push([n.x, n.y, n.z, -n.dot(pl.point.as_dvec3())]);
+            planes.push(self.mirrors[m].0.equation_f64());
         }
         let mut out: Vec<IndexRun> = Vec::new();
         let mut polygons = 0u64;
@@ -735,7 +739,7 @@ impl Renderer {
             mirror_stencil[path.mirror.expect("level-1 paths have a mirror")] = path.stencil;
         }
         let layer0_copy_view = view(&t.layer0_copy);
-        let layer0_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("layer0 copy"), layout: &self.layer0_layout, entries: &[wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&layer0_copy_view) }] });
+        let layer0_group = (in_place && mirrors_in_sight).then(|| device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("layer0 copy"), layout: &self.layer0_layout, entries: &[wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&layer0_copy_view) }] }));
         for level in 0..levels {
             let layer = &t.layers[level];
             let level_paths: Vec<usize> = (0..paths.len()).filter(|&p| paths[p].level == level).collect();
@@ -815,8 +819,8 @@ impl Renderer {
                 (_, true, false) => &self.in_place_pipeline,
                 (_, true, true) => &self.unclipped_in_place_pipeline,
             });
-            if level > 0 && in_place {
-                pass.set_bind_group(1, &layer0_group, &[]);
+            if let (true, Some(group)) = (level > 0, &layer0_group) {
+                pass.set_bind_group(1, group, &[]);
             }
             pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
             let mut bound_frame_list = None;

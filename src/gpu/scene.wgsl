@@ -57,15 +57,6 @@ fn outside_mirror_view(in: VsOut) -> bool {
     return dot(draw.clip_plane.xyz, in.world) + draw.clip_plane.w < 0.0 || (draw.params.y != 0u && in.ids.y == draw.params.y);
 }
 
-// A surface composited as if its mirror (if it is one, seen from the front) showed the
-// background: L = (1 - k)·D + k·background (CONVENTIONS.md).
-fn composited(d: vec3<f32>, k: f32) -> vec3<f32> {
-    if (k > 0.0) {
-        return (1.0 - k) * d + k * draw.background.xyz;
-    }
-    return d;
-}
-
 fn reflected(in: VsOut) -> FsOut {
     var out: FsOut;
     out.ids = in.ids;
@@ -88,7 +79,7 @@ fn fs_main(in: VsOut) -> FsOut {
 fn fs_direct(in: VsOut) -> FsOut {
     var out: FsOut;
     out.ids = in.ids;
-    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(composited(in.diffuse, in.reflectance), in.reflectance));
+    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(composited_over(in.diffuse, in.reflectance, draw.background.xyz), in.reflectance));
     return out;
 }
 
@@ -111,7 +102,8 @@ fn in_place(in: VsOut) -> FsOut {
     let k = bitcast<f32>(ck.w);
     var out: FsOut;
     out.ids = in.ids;
-    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(c - k * draw.background.xyz + k * composited(in.diffuse, in.reflectance), k));
+    let background = draw.background.xyz;
+    out.diffuse = bitcast<vec4<u32>>(vec4<f32>(direct_share(c, k, background) + k * composited_over(in.diffuse, in.reflectance, background), k));
     return out;
 }
 

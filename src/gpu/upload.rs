@@ -49,8 +49,6 @@ pub struct GpuScene {
     pub chunks: Vec<Chunk>,
     /// The whole index buffer as runs: ordinary polygons, then one run per mirror.
     pub runs: Vec<IndexRun>,
-    /// Per polygon index, its mirror.
-    pub polygon_mirror: Vec<Option<usize>>,
     /// Per polygon index, its run `(first index, index count)` in `indices` (triangles are in
     /// polygon order), so a visible set becomes an index list by copying runs.
     pub polygon_runs: Vec<(u32, u32)>,
@@ -70,14 +68,11 @@ impl GpuScene {
                 GpuVertex { position: mesh.positions[v].to_array(), diffuse: world.vertex_diffuse[v].to_array(), ids: [id.0, mirror] }
             })
             .collect();
-        let polygon_mirror: Vec<Option<usize>> = (0..scene.polygon_count()).map(|i| scene.mirror_of(crate::ids::PolygonId(i as u32 + 1))).collect();
         // Triangle order: ordinary polygons, then each mirror's (each group in mesh order, so
         // a polygon's triangles stay consecutive).
-        let group_of = |t: usize| polygon_mirror[mesh.triangle_polygon[t].index()].map_or(0, |m| m + 1);
-        let groups = scene.mirrors.len() + 1;
-        let mut order: Vec<Vec<usize>> = vec![Vec::new(); groups];
-        for t in 0..mesh.triangles.len() {
-            order[group_of(t)].push(t);
+        let mut order: Vec<Vec<usize>> = vec![Vec::new(); scene.mirrors.len() + 1];
+        for (t, &id) in mesh.triangle_polygon.iter().enumerate() {
+            order[scene.mirror_of(id).map_or(0, |m| m + 1)].push(t);
         }
         let mut indices: Vec<u32> = Vec::with_capacity(3 * mesh.triangles.len());
         let mut chunks = Vec::new();
@@ -109,7 +104,17 @@ impl GpuScene {
         let drawn_polygons = polygon_runs.iter().filter(|r| r.1 > 0).count() as u32;
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
         let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene indices"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
-        GpuScene { vertices, indices: index_buffer, index_count: indices.len() as u32, triangle_count: mesh.triangles.len() as u32, chunks, runs, polygon_mirror, polygon_runs, index_data: indices, drawn_polygons }
+        GpuScene { vertices, indices: index_buffer, index_count: indices.len() as u32, triangle_count: mesh.triangles.len() as u32, chunks, runs, polygon_runs, index_data: indices, drawn_polygons }
+    }
+
+    /// The mirror whose run holds polygon `id`'s triangles (1-based; `None` for an ordinary
+    /// polygon or one without triangles).
+    pub fn mirror_of(&self, id: u32) -> Option<usize> {
+        let &(first, count) = self.polygon_runs.get((id as usize).wrapping_sub(1))?;
+        if count == 0 {
+            return None;
+        }
+        self.runs.iter().find(|r| (r.first..r.first + r.count).contains(&first))?.mirror
     }
 
     /// Appends the index runs of `polygons` (1-based ids, ascending) to `out`, merging
