@@ -243,12 +243,14 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         mirror_sets.push(set_sample(format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name), &vis.hits, runtime.mirror_set(m, p, i, j), &layout, scene));
     }
 
-    // What each missed polygon covers in the test views.
-    let mut coverage: BTreeMap<u32, u64> = BTreeMap::new();
+    // What each missed polygon covers in the test views (only missed ones are counted).
+    let mut coverage: BTreeMap<u32, u64> = direct_sets.iter().chain(&mirror_sets).flat_map(|s| s.missed.iter().map(|&(id, _)| (id, 0))).collect();
     for f in &frames {
         for layer in &f.brute.ids {
-            for &id in layer.iter().filter(|&&id| id != 0) {
-                *coverage.entry(id).or_default() += 1;
+            for id in layer {
+                if let Some(n) = coverage.get_mut(id) {
+                    *n += 1;
+                }
             }
         }
     }
