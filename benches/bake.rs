@@ -4,7 +4,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{bake_cell, bake_mirror, BakeParams, CellGrid, GpuIdSource, IdSource, Preset, RayIdSource, FACES};
+use mirrorvis::bake::{
+    bake_cell, bake_mirror, BakeParams, CellGrid, GpuIdSource, IdSource, Preset, RayIdSource, FACES,
+};
 use mirrorvis::geometry::OffAxisFrustum;
 use mirrorvis::gpu::GpuContext;
 use mirrorvis::{PrepareOptions, World};
@@ -20,12 +22,23 @@ fn bake(c: &mut Criterion) {
     let vbox = grid.view_box(cell, params.box_scale);
     let eye = grid.cell_bounds(cell).center();
     let frusta: Vec<OffAxisFrustum> = (0..4)
-        .flat_map(|_| FACES.iter().map(|f| OffAxisFrustum { eye, rect: f.rect(&vbox), width: params.face_res, height: params.face_res, near: world.scene.near }))
+        .flat_map(|_| {
+            FACES.iter().map(|f| OffAxisFrustum {
+                eye,
+                rect: f.rect(&vbox),
+                width: params.face_res,
+                height: params.face_res,
+                near: world.scene.near,
+            })
+        })
         .collect();
     let mut gpu = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &world, layout).unwrap();
     let mut ray = RayIdSource::new(&world, layout);
     gpu.render_batch(&frusta).unwrap();
-    println!("GPU ID source: {} triangles per 80 × 80 render after face-frustum culling", gpu.triangles_drawn() / frusta.len() as u64);
+    println!(
+        "GPU ID source: {} triangles per 80 × 80 render after face-frustum culling",
+        gpu.triangles_drawn() / frusta.len() as u64
+    );
     let mut g = c.benchmark_group("bake");
     g.sample_size(10);
     g.throughput(Throughput::Elements(frusta.len() as u64));
@@ -33,8 +46,12 @@ fn bake(c: &mut Criterion) {
     g.bench_function("paper-hall/face_renders/ray/80x80", |bch| bch.iter(|| ray.render_batch(&frusta).unwrap()));
     let fast = BakeParams::preset(Preset::Fast, b.cells, b.face_grid, b.mirror_grid, b.patch_grid);
     g.throughput(Throughput::Elements(1));
-    g.bench_function("paper-hall/cell_F/ray/fast", |bch| bch.iter(|| bake_cell(&mut ray, &world, &layout, &grid, cell, &fast).unwrap()));
-    g.bench_function("paper-hall/mirror_G/ray/fast/wall", |bch| bch.iter(|| bake_mirror(&mut ray, &world.scene, &layout, 1, &fast).unwrap()));
+    g.bench_function("paper-hall/cell_F/ray/fast", |bch| {
+        bch.iter(|| bake_cell(&mut ray, &world, &layout, &grid, cell, &fast).unwrap())
+    });
+    g.bench_function("paper-hall/mirror_G/ray/fast/wall", |bch| {
+        bch.iter(|| bake_mirror(&mut ray, &world.scene, &layout, 1, &fast).unwrap())
+    });
     g.finish();
 }
 

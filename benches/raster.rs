@@ -18,8 +18,13 @@ fn raster(c: &mut Criterion) {
         let cam = v.camera(1024, 768, world.scene.near);
         for mode in [RasterMode::Brute, RasterMode::Frustum] {
             let s = r.draw(&cam, 3, mode).unwrap();
-            eprintln!("{view} {mode:?}: {} direct + {} reflected triangles, {} mirror paths, {} draw calls", s.triangles_direct, s.triangles_reflected, s.mirror_paths, s.draw_calls);
-            g.bench_function(format!("paper-hall/{view}/{mode:?}/1024x768/depth3"), |b| b.iter(|| r.draw(&cam, 3, mode).unwrap()));
+            eprintln!(
+                "{view} {mode:?}: {} direct + {} reflected triangles, {} mirror paths, {} draw calls",
+                s.triangles_direct, s.triangles_reflected, s.mirror_paths, s.draw_calls
+            );
+            g.bench_function(format!("paper-hall/{view}/{mode:?}/1024x768/depth3"), |b| {
+                b.iter(|| r.draw(&cam, 3, mode).unwrap())
+            });
         }
     }
     g.finish();

@@ -23,11 +23,27 @@ fn verify_parts(c: &mut Criterion) {
     let target = FACES[5].rect(&grid.view_box(cell, params.box_scale)).sub_rect(4, 4, g10, g10);
     g.throughput(Throughput::Elements(4096));
     for free in [false, true] {
-        let q = RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target, rays: 4096, seed: 1, beyond: None, free_origins: free };
-        g.bench_function(format!("paper-hall/F-beam/4096-rays/free-origins-{free}"), |b| b.iter(|| visible_from_region(&world, &q)));
+        let q = RegionQuery {
+            origins: Region::Box(grid.cell_bounds(cell)),
+            target,
+            rays: 4096,
+            seed: 1,
+            beyond: None,
+            free_origins: free,
+        };
+        g.bench_function(format!("paper-hall/F-beam/4096-rays/free-origins-{free}"), |b| {
+            b.iter(|| visible_from_region(&world, &q))
+        });
     }
     let m = &world.scene.mirrors[1];
-    let q = RegionQuery { origins: Region::Rect(layout.back_patch_rect(m, 12)), target: m.rect.sub_rect(5, 5, 10, 10), rays: 4096, seed: 1, beyond: Some((m.plane, 1)), free_origins: false };
+    let q = RegionQuery {
+        origins: Region::Rect(layout.back_patch_rect(m, 12)),
+        target: m.rect.sub_rect(5, 5, 10, 10),
+        rays: 4096,
+        seed: 1,
+        beyond: Some((m.plane, 1)),
+        free_origins: false,
+    };
     g.bench_function("paper-hall/G-beam/4096-rays/wall", |b| b.iter(|| visible_from_region(&world, &q)));
     g.finish();
 }

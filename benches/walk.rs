@@ -27,16 +27,28 @@ fn walk(c: &mut Criterion) {
         let cam = world.scene.views[view].camera(1024, 768, world.scene.near);
         for mode in modes {
             let s = w.draw(&cam, 1, mode).unwrap();
-            eprintln!("{view} {mode:?}: {} polygons direct + {} reflected, {} triangles", s.polygons_direct, s.polygons_reflected, s.triangles_submitted);
-            g.bench_function(format!("paper-hall/{view}/{mode:?}/1024x768/depth1"), |b| b.iter(|| w.draw(&cam, 1, mode).unwrap()));
+            eprintln!(
+                "{view} {mode:?}: {} polygons direct + {} reflected, {} triangles",
+                s.polygons_direct, s.polygons_reflected, s.triangles_submitted
+            );
+            g.bench_function(format!("paper-hall/{view}/{mode:?}/1024x768/depth1"), |b| {
+                b.iter(|| w.draw(&cam, 1, mode).unwrap())
+            });
         }
     }
     // A frame that draws nothing: what the targets, the composite and the readback-free
     // submission cost on their own (the per-pixel floor of every mode).
     let cam = world.scene.views["hall-wall"].camera(1024, 768, world.scene.near);
     let nothing = mirrorvis::gpu::VisibleSet::default();
-    g.bench_function("paper-hall/nothing-drawn/1024x768", |b| b.iter(|| w.renderer.draw_visible(&cam, 1, &nothing).unwrap()));
-    let tour: Vec<_> = path_views(&world.scene.paths["tour"]).into_iter().step_by(5).take(24).map(|v| v.camera(1024, 768, world.scene.near)).collect();
+    g.bench_function("paper-hall/nothing-drawn/1024x768", |b| {
+        b.iter(|| w.renderer.draw_visible(&cam, 1, &nothing).unwrap())
+    });
+    let tour: Vec<_> = path_views(&world.scene.paths["tour"])
+        .into_iter()
+        .step_by(5)
+        .take(24)
+        .map(|v| v.camera(1024, 768, world.scene.near))
+        .collect();
     g.throughput(Throughput::Elements(tour.len() as u64));
     for mode in modes {
         g.bench_function(format!("paper-hall/tour24/{mode:?}/1024x768/depth1"), |b| {

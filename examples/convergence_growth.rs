@@ -20,9 +20,20 @@ fn main() {
         for samples in [8u32, 16, 24, 32, 48, 64] {
             (params.min_samples, params.max_samples) = (samples, samples);
             let pvs = bake_cell(&mut source, &world, &layout, &grid, cell, &params).expect("bake").pvs;
-            let entries: Vec<u64> = (0..6).map(|f| (f * g2..(f + 1) * g2).map(|k| pvs.patches[k].len() + pvs.beams.get(k).map_or(0, |b| b.len())).sum()).collect();
-            let growth: Vec<String> = entries.iter().zip(previous).map(|(&e, p)| format!("{:5.1} %", 100.0 * (e - p.min(e)) as f64 / e.max(1) as f64)).collect();
-            println!("cell {cell:>2}, {samples:>2} eye points: entries per face {entries:?}; added by the last step {}", growth.join(" "));
+            let entries: Vec<u64> = (0..6)
+                .map(|f| {
+                    (f * g2..(f + 1) * g2).map(|k| pvs.patches[k].len() + pvs.beams.get(k).map_or(0, |b| b.len())).sum()
+                })
+                .collect();
+            let growth: Vec<String> = entries
+                .iter()
+                .zip(previous)
+                .map(|(&e, p)| format!("{:5.1} %", 100.0 * (e - p.min(e)) as f64 / e.max(1) as f64))
+                .collect();
+            println!(
+                "cell {cell:>2}, {samples:>2} eye points: entries per face {entries:?}; added by the last step {}",
+                growth.join(" ")
+            );
             previous.copy_from_slice(&entries);
         }
     }

@@ -15,11 +15,16 @@ fn main() {
         eprintln!("usage: dump_rays MANIFEST VIEW WxH OUT_DIR");
         std::process::exit(2);
     }
-    let bvh = if std::env::var("MIRRORVIS_BVH").as_deref() == Ok("cwbvh") { mirrorvis::bvh::BvhKind::Cwbvh } else { mirrorvis::bvh::BvhKind::Bvh2 };
-    let world = World::load(std::path::Path::new(&args[1]), &PrepareOptions { bvh, ..Default::default() }).unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(1)
-    });
+    let bvh = if std::env::var("MIRRORVIS_BVH").as_deref() == Ok("cwbvh") {
+        mirrorvis::bvh::BvhKind::Cwbvh
+    } else {
+        mirrorvis::bvh::BvhKind::Bvh2
+    };
+    let world = World::load(std::path::Path::new(&args[1]), &PrepareOptions { bvh, ..Default::default() })
+        .unwrap_or_else(|e| {
+            eprintln!("error: {e}");
+            std::process::exit(1)
+        });
     let v = world.scene.views.get(&args[2]).expect("no such view");
     let (w, h) = mirrorvis::util::parse_size(&args[3]).unwrap();
     let cam = v.camera(w, h, world.scene.near);
@@ -64,9 +69,21 @@ fn main() {
     pool.install(|| {
         for _ in 0..12 {
             let t0 = Instant::now();
-            hits = rays.iter().filter(|r| world.bvh.closest_hit(r.origin, r.dir, 0.0, f32::INFINITY, mirrorvis::scene::NO_MIRROR).is_some()).count();
+            hits = rays
+                .iter()
+                .filter(|r| {
+                    world.bvh.closest_hit(r.origin, r.dir, 0.0, f32::INFINITY, mirrorvis::scene::NO_MIRROR).is_some()
+                })
+                .count();
             best = best.min(t0.elapsed().as_secs_f64());
         }
     });
-    println!("{{\"rays\": {}, \"triangles\": {}, \"hits\": {}, \"obvhs_seconds\": {}, \"obvhs_mrays_per_s\": {}}}", rays.len(), world.bvh.triangle_count(), hits, best, rays.len() as f64 / best / 1e6);
+    println!(
+        "{{\"rays\": {}, \"triangles\": {}, \"hits\": {}, \"obvhs_seconds\": {}, \"obvhs_mrays_per_s\": {}}}",
+        rays.len(),
+        world.bvh.triangle_count(),
+        hits,
+        best,
+        rays.len() as f64 / best / 1e6
+    );
 }

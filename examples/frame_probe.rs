@@ -18,7 +18,11 @@ fn main() {
     let renderer = Renderer::new(GpuContext::new().expect("a GPU adapter"), &world).expect("the raster core");
     let mut walk = WalkRenderer::new(&world, renderer, Some(pvs));
     let camera = |name: &str| world.scene.views[name].camera(w, h, world.scene.near);
-    let mut empty: Vec<f64> = (0..31).map(|_| walk.renderer.draw_visible(&camera("library"), 1, &VisibleSet::default()).expect("frame").wall_seconds * 1e3).collect();
+    let mut empty: Vec<f64> = (0..31)
+        .map(|_| {
+            walk.renderer.draw_visible(&camera("library"), 1, &VisibleSet::default()).expect("frame").wall_seconds * 1e3
+        })
+        .collect();
     empty.sort_by(f64::total_cmp);
     println!("{w}×{h}: a frame that draws nothing {:.2} ms", empty[15]);
     for name in ["library", "hall-wall", "mirror-close"] {

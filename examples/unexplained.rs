@@ -13,7 +13,12 @@ fn main() {
                 }
                 let p = mirrorvis::ids::PolygonId(id);
                 let va = scene.polygon_vector_area(p);
-                format!("{id} '{}' area {:.2e} normal {:.2}", scene.objects[scene.polygon_object[p.index()] as usize], va.length(), va.normalize_or_zero())
+                format!(
+                    "{id} '{}' area {:.2e} normal {:.2}",
+                    scene.objects[scene.polygon_object[p.index()] as usize],
+                    va.length(),
+                    va.normalize_or_zero()
+                )
             };
             println!("layer {layer} ({x},{y}): expected {} got {}", describe(e), describe(g));
         }

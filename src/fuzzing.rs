@@ -76,7 +76,10 @@ pub fn beam_patch_math(data: &[u8]) {
     assert!(r.origin.is_finite() && r.u.is_finite() && r.v.is_finite());
     // The quadtree against arbitrary planes (finite ones: the camera guarantees that much).
     let g = 1 + byte(32) as u32 % 32;
-    let planes: Vec<[f64; 4]> = (0..1 + byte(33) as usize % 6).map(|k| [f(34 + 16 * k) as f64, f(38 + 16 * k) as f64, f(42 + 16 * k) as f64, f(46 + 16 * k) as f64]).filter(|p| p.iter().all(|v| v.is_finite())).collect();
+    let planes: Vec<[f64; 4]> = (0..1 + byte(33) as usize % 6)
+        .map(|k| [f(34 + 16 * k) as f64, f(38 + 16 * k) as f64, f(42 + 16 * k) as f64, f(46 + 16 * k) as f64])
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .collect();
     let face = Rect3::new(Vec3::new(-1.0, -1.0, 2.0), Vec3::X * 2.0, Vec3::Y * 2.0);
     let mut out = Vec::new();
     crate::bake::quadtree::visible_patches(Vec3::ZERO, &face, g, &planes, &mut out);

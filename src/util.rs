@@ -61,7 +61,8 @@ impl Rng {
 /// Reads a TOML data file beside a scene (tolerances, snapshot specs); errors name the file.
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path).map_err(|e| crate::error::Error::io(path, e))?;
-    toml::from_str(&text).map_err(|e| crate::error::Error::Manifest { path: path.to_path_buf(), message: e.to_string() })
+    toml::from_str(&text)
+        .map_err(|e| crate::error::Error::Manifest { path: path.to_path_buf(), message: e.to_string() })
 }
 
 /// Geometric mean of positive ratios (speed-ups); 0 for none. Values are floored at 1e-12.
@@ -81,10 +82,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Like [`write_atomic`] but the content is produced by a writer callback.
-pub fn write_atomic_with(
-    path: &Path,
-    produce: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
-) -> Result<()> {
+pub fn write_atomic_with(path: &Path, produce: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();

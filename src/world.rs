@@ -97,6 +97,12 @@ impl World {
     /// rasteriser interpolates perspective-correctly).
     #[inline]
     pub fn diffuse_at(&self, hit: &crate::bvh::Hit, point: Vec3) -> Vec3 {
-        self.mesh.interpolate(&self.scene, hit.polygon, hit.fan, self.bvh.barycentrics(hit, point), &self.vertex_diffuse)
+        self.mesh.interpolate(
+            &self.scene,
+            hit.polygon,
+            hit.fan,
+            self.bvh.barycentrics(hit, point),
+            &self.vertex_diffuse,
+        )
     }
 }

@@ -34,7 +34,17 @@ fn box_door_cell_sees_room_b_through_the_door_and_nothing_provably_hidden() {
         assert!(union.iter().all(|id| object(id) != "divider_b"), "cell {cell}");
         // What dense rays from the cell through the door see in room B is (nearly all) in F.
         let door = Rect3::new(Vec3::new(1.5, 0.0, 4.05), Vec3::X, Vec3::Y * 2.0);
-        let vis = visible_from_region(&w, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target: door, rays: 20_000, seed: 3, beyond: None, free_origins: true });
+        let vis = visible_from_region(
+            &w,
+            &RegionQuery {
+                origins: Region::Box(grid.cell_bounds(cell)),
+                target: door,
+                rays: 20_000,
+                seed: 3,
+                beyond: None,
+                free_origins: true,
+            },
+        );
         let (mut total, mut missed) = (0u32, 0u32);
         for (id, n) in &vis.hits {
             if object(id.0) == "b_walls" {
@@ -73,10 +83,19 @@ fn gpu_and_ray_bakes_agree() {
         let mut p = params(&w);
         p.cells = [2, 1, 2];
         let (ray, _) = bake(&w, &p, &mut self::ray(&w, &p), false).unwrap();
-        let mut gpu_source = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &w, MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid)).unwrap();
+        let mut gpu_source = GpuIdSource::new(
+            GpuContext::new().expect("a GPU adapter"),
+            &w,
+            MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid),
+        )
+        .unwrap();
         let (gpu, _) = bake(&w, &p, &mut gpu_source, false).unwrap();
         let (mut both, mut only_ray, mut only_gpu) = (0u64, 0u64, 0u64);
-        let f_pairs = ray.cells.iter().zip(&gpu.cells).flat_map(|(a, b)| a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)));
+        let f_pairs = ray
+            .cells
+            .iter()
+            .zip(&gpu.cells)
+            .flat_map(|(a, b)| a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)));
         let g_pairs = ray.mirrors.iter().zip(&gpu.mirrors).flat_map(|(a, b)| a.sets.iter().zip(&b.sets));
         {
             for (pa, pb) in f_pairs.chain(g_pairs) {
@@ -86,7 +105,10 @@ fn gpu_and_ray_bakes_agree() {
             }
         }
         let differ = (only_ray + only_gpu) as f64 / (both + only_ray + only_gpu) as f64;
-        println!("{scene}: patch entries in both {both}, ray only {only_ray}, gpu only {only_gpu}: {:.2} % differ", differ * 100.0);
+        println!(
+            "{scene}: patch entries in both {both}, ray only {only_ray}, gpu only {only_gpu}: {:.2} % differ",
+            differ * 100.0
+        );
         // Same eye points and resolution: the sets differ only by sub-pixel edge decisions.
         assert!(differ < 0.02, "{scene}: {differ}");
     }
@@ -108,8 +130,10 @@ fn mirror_cells_replace_the_mirror_and_record_incident_beams() {
         assert!(cells_seen.len() > 10, "cell {c}: {}", cells_seen.len());
         // Every patch that sees a mirror cell has a beam for that cell, and only for cells it sees.
         for (patch, beams) in cell.patches.iter().zip(&cell.beams) {
-            let seen: std::collections::BTreeSet<_> = patch.iter().filter_map(|id| layout.decode(id)).map(|m| (m.i, m.j)).collect();
-            let beamed: std::collections::BTreeSet<_> = beams.iter().map(|b| layout.decode_beam(b).0).map(|m| (m.i, m.j)).collect();
+            let seen: std::collections::BTreeSet<_> =
+                patch.iter().filter_map(|id| layout.decode(id)).map(|m| (m.i, m.j)).collect();
+            let beamed: std::collections::BTreeSet<_> =
+                beams.iter().map(|b| layout.decode_beam(b).0).map(|m| (m.i, m.j)).collect();
             assert_eq!(seen, beamed, "cell {c}");
         }
     }
@@ -135,7 +159,14 @@ fn map_g_holds_what_rays_see_through_each_mirror_cell() {
                 let patch = rng.below(layout.patches_per_half_box());
                 let (i, j) = (rng.below(layout.mirror_grid), rng.below(layout.mirror_grid));
                 let cell = mirror.rect.sub_rect(i, j, layout.mirror_grid, layout.mirror_grid);
-                let q = RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, patch)), target: cell, rays: 2000, seed: rng.next_u32() as u64, beyond: Some((mirror.plane, m as u32)), free_origins: false };
+                let q = RegionQuery {
+                    origins: Region::Rect(layout.back_patch_rect(mirror, patch)),
+                    target: cell,
+                    rays: 2000,
+                    seed: rng.next_u32() as u64,
+                    beyond: Some((mirror.plane, m as u32)),
+                    free_origins: false,
+                };
                 let vis = visible_from_region(&w, &q);
                 let set = g.set(&layout, patch, i, j);
                 for (id, n) in &vis.hits {
@@ -159,7 +190,8 @@ fn map_g_holds_what_rays_see_through_each_mirror_cell() {
     let p = params(&w);
     let layout = MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid);
     let (db, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
-    let sees_b = db.mirrors[0].sets.iter().flat_map(|s| s.iter()).filter_map(|id| layout.decode(id)).any(|c| c.mirror == 1);
+    let sees_b =
+        db.mirrors[0].sets.iter().flat_map(|s| s.iter()).filter_map(|id| layout.decode(id)).any(|c| c.mirror == 1);
     assert!(sees_b);
 }
 
@@ -258,7 +290,13 @@ mod properties {
                 let frusta: Vec<OffAxisFrustum> = FACES
                     .iter()
                     .map(|f| {
-                        let mut fr = OffAxisFrustum { eye, rect: f.rect(&vbox), width: p.face_res, height: p.face_res, near: 0.0 };
+                        let mut fr = OffAxisFrustum {
+                            eye,
+                            rect: f.rect(&vbox),
+                            width: p.face_res,
+                            height: p.face_res,
+                            near: 0.0,
+                        };
                         fr.near = w.scene.near.min(fr.plane_distance() * 0.5);
                         fr
                     })
@@ -267,7 +305,10 @@ mod properties {
                     for (px, &id) in img.iter().enumerate().filter(|(_, id)| **id != 0) {
                         let (x, y) = (px as u32 % p.face_res, px as u32 / p.face_res);
                         let patch = f * (g * g) as usize + ((y / s) * g + x / s) as usize;
-                        assert!(baked.patches[patch].contains(id), "cell {cell} face {f} pixel ({x}, {y}): id {id} not in patch {patch}");
+                        assert!(
+                            baked.patches[patch].contains(id),
+                            "cell {cell} face {f} pixel ({x}, {y}): id {id} not in patch {patch}"
+                        );
                     }
                 }
             }

@@ -46,7 +46,11 @@ fn gpu_and_ray_id_sources_agree_on_view_box_faces() {
             pixels += c.layers[0].pixels;
         }
         let rate = unexplained as f64 / pixels as f64;
-        println!("{scene}: {} faces, {pixels} pixels: mismatch {:.2e}, unexplained {rate:.2e}", frusta.len(), mismatched as f64 / pixels as f64);
+        println!(
+            "{scene}: {} faces, {pixels} pixels: mismatch {:.2e}, unexplained {rate:.2e}",
+            frusta.len(),
+            mismatched as f64 / pixels as f64
+        );
         assert!(rate <= 1e-3, "{scene}: unexplained {rate}");
     }
 }

@@ -30,7 +30,9 @@ fn check(world: &World, bvh: &SceneBvh, rays: usize, seed: u64) -> (usize, usize
         let slow = bvh.closest_hit_brute_force(o, d, 0.0, f32::INFINITY, NO_MIRROR);
         match (fast, slow) {
             (None, None) => agree += 1,
-            (Some(f), Some(s)) if f.triangle == s.triangle || (f.polygon == s.polygon && (f.t - s.t).abs() <= 1e-5 * (1.0 + s.t)) => {
+            (Some(f), Some(s))
+                if f.triangle == s.triangle || (f.polygon == s.polygon && (f.t - s.t).abs() <= 1e-5 * (1.0 + s.t)) =>
+            {
                 assert!((f.t - s.t).abs() <= 1e-5 * (1.0 + s.t), "ray {i}: t {} vs {}", f.t, s.t);
                 agree += 1;
             }
@@ -41,7 +43,11 @@ fn check(world: &World, bvh: &SceneBvh, rays: usize, seed: u64) -> (usize, usize
                 }
                 coplanar_ties += 1
             }
-            (f, s) => panic!("{} ({:?}) ray {i} from {o} dir {d}: bvh {f:?} vs brute force {s:?}", world.scene.name, bvh.kind()),
+            (f, s) => panic!(
+                "{} ({:?}) ray {i} from {o} dir {d}: bvh {f:?} vs brute force {s:?}",
+                world.scene.name,
+                bvh.kind()
+            ),
         }
     }
     (agree, coplanar_ties)
@@ -55,7 +61,8 @@ fn closest_hit_equals_brute_force_on_every_scene_and_kind() {
         let rays = (40_000_000 / world.bvh.triangle_count().max(1)).clamp(200, 2000);
         // CWBVH is offered for comparison only: on staircase2 it fails obvhs' own validation
         // (tree depth ≥ its fixed traversal stack of 32), so it is not tested there.
-        let kinds: &[BvhKind] = if world.scene.name == "staircase2" { &[BvhKind::Bvh2] } else { &[BvhKind::Bvh2, BvhKind::Cwbvh] };
+        let kinds: &[BvhKind] =
+            if world.scene.name == "staircase2" { &[BvhKind::Bvh2] } else { &[BvhKind::Bvh2, BvhKind::Cwbvh] };
         for &kind in kinds {
             let bvh = SceneBvh::build(&world.scene, kind);
             let (agree, ties) = check(&world, &bvh, rays, 11);
@@ -73,7 +80,8 @@ fn cwbvh_finds_hits_nearer_than_its_box_epsilon() {
     let d = Vec3::new(0.1, 0.05, -1.0).normalize();
     for gap in [1e-3f32, 1e-4, 3e-5, 1e-5] {
         let o = Vec3::new(2.0, 1.0, gap); // room A's z = 0 wall, looking at it
-        let hit = bvh.closest_hit(o, d, 0.0, f32::INFINITY, NO_MIRROR).unwrap_or_else(|| panic!("near hit at {gap} missed"));
+        let hit =
+            bvh.closest_hit(o, d, 0.0, f32::INFINITY, NO_MIRROR).unwrap_or_else(|| panic!("near hit at {gap} missed"));
         assert!((hit.t * -d.z - gap).abs() < 1e-6, "gap {gap}: t {}", hit.t);
         let reference = w.bvh.closest_hit(o, d, 0.0, f32::INFINITY, NO_MIRROR).unwrap();
         assert_eq!(hit.polygon, reference.polygon);

@@ -32,7 +32,13 @@ fn export_obj_round_trips_polygon_ids() {
     let obj = dir.path().join("out.obj");
     let out = mirrorvis().args(["scene"]).arg(common::manifest("cornell_box_like_missing")).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
-    let out = mirrorvis().arg("scene").arg(common::manifest("CornellBox-Mirror")).arg("--export-obj").arg(&obj).output().unwrap();
+    let out = mirrorvis()
+        .arg("scene")
+        .arg(common::manifest("CornellBox-Mirror"))
+        .arg("--export-obj")
+        .arg(&obj)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     // Reload the export with a plain manifest and compare polygon by polygon.
     std::fs::write(dir.path().join("scene.toml"), "name = \"re\"\n[geometry]\nobj = \"out.obj\"\n").unwrap();
@@ -43,7 +49,10 @@ fn export_obj_round_trips_polygon_ids() {
         let pa: Vec<_> = a.polygon_points(id).collect();
         let pb: Vec<_> = b.polygon_points(id).collect();
         assert_eq!(pa, pb, "polygon {}", id.0);
-        assert_eq!(a.materials[a.polygon_material[id.index()] as usize].name, b.materials[b.polygon_material[id.index()] as usize].name);
+        assert_eq!(
+            a.materials[a.polygon_material[id.index()] as usize].name,
+            b.materials[b.polygon_material[id.index()] as usize].name
+        );
     }
 }
 
@@ -62,7 +71,8 @@ fn trace_writes_frame_files_and_stats() {
     }
     let frame = mirrorvis::output::read_frame(dir.path()).unwrap();
     assert_eq!((frame.width, frame.height, frame.ids.len()), (64, 48, 3));
-    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("stats.json")).unwrap()).unwrap();
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("stats.json")).unwrap()).unwrap();
     assert!(stats["trace"]["rays"].as_u64().unwrap() >= 64 * 48);
     assert!(stats["trace"]["mrays_per_second"].as_f64().unwrap() > 0.0);
     assert_eq!(stats["layers"][1]["layer"], 1);
@@ -91,7 +101,13 @@ fn bad_invocations_fail_cleanly() {
 fn render_without_an_adapter_names_the_driver_package() {
     let dir = tempfile::tempdir().unwrap();
     // No Metal on Linux: the environment asks for a backend that has no adapter here.
-    let out = mirrorvis().env("WGPU_BACKEND", "metal").args(["render", "--view", "front", "--size", "32x24", "--out"]).arg(dir.path()).arg(common::manifest("mirror-45")).output().unwrap();
+    let out = mirrorvis()
+        .env("WGPU_BACKEND", "metal")
+        .args(["render", "--view", "front", "--size", "32x24", "--out"])
+        .arg(dir.path())
+        .arg(common::manifest("mirror-45"))
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("no GPU adapter") && err.contains("mesa-vulkan-drivers"), "{err}");
@@ -103,15 +119,27 @@ fn render_and_compare_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     let (t, r, d) = (dir.path().join("t"), dir.path().join("r"), dir.path().join("diff"));
     let m = common::manifest("two-mirrors");
-    assert!(mirrorvis().args(["trace", "--view", "oblique", "--size", "96x64", "--depth", "2", "--out"]).arg(&t).arg(&m).status().unwrap().success());
-    let out = mirrorvis().args(["render", "--view", "oblique", "--size", "96x64", "--depth", "2", "--mode", "frustum", "--out"]).arg(&r).arg(&m).output().unwrap();
+    assert!(mirrorvis()
+        .args(["trace", "--view", "oblique", "--size", "96x64", "--depth", "2", "--out"])
+        .arg(&t)
+        .arg(&m)
+        .status()
+        .unwrap()
+        .success());
+    let out = mirrorvis()
+        .args(["render", "--view", "oblique", "--size", "96x64", "--depth", "2", "--mode", "frustum", "--out"])
+        .arg(&r)
+        .arg(&m)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("stats.json")).unwrap()).unwrap();
     assert!(stats["adapter"]["name"].as_str().unwrap().len() > 1);
     assert!(stats["frame"]["raster"]["triangles_reflected"].as_u64().unwrap() > 0);
     assert!(stats["frame"]["polygons_reflected"].as_u64().unwrap() > 0);
     let json = dir.path().join("c.json");
-    let out = mirrorvis().arg("compare").arg(&t).arg(&r).arg("--json").arg(&json).arg("--diff").arg(&d).output().unwrap();
+    let out =
+        mirrorvis().arg("compare").arg(&t).arg(&r).arg("--json").arg(&json).arg("--diff").arg(&d).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let c: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(c["layers"].as_array().unwrap().len(), 3);
@@ -130,16 +158,19 @@ fn bake_and_inspect_and_reject_a_corrupted_or_stale_database() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("bd.pvs");
     let m = common::manifest("box-door");
-    let out = mirrorvis().args(["bake", "--preset", "fast", "--source", "ray", "--out"]).arg(&db).arg(&m).output().unwrap();
+    let out =
+        mirrorvis().args(["bake", "--preset", "fast", "--source", "ray", "--out"]).arg(&db).arg(&m).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("bd.pvs.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("bd.pvs.json")).unwrap()).unwrap();
     assert_eq!(report["cells"], 4);
     assert!(report["renders_per_second"].as_f64().unwrap() > 0.0);
     let out = mirrorvis().arg("inspect").arg(&db).arg("--manifest").arg(&m).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("samples"));
     // Stale: checked against another scene.
-    let out = mirrorvis().arg("inspect").arg(&db).arg("--manifest").arg(common::manifest("mirror-45")).output().unwrap();
+    let out =
+        mirrorvis().arg("inspect").arg(&db).arg("--manifest").arg(common::manifest("mirror-45")).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("stale"));
     // Corrupted: one flipped byte in the middle.
@@ -162,44 +193,136 @@ fn bake_then_overlay_render_walk_and_table1() {
     let ok = |out: std::process::Output| assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     ok(mirrorvis().args(["bake", "--preset", "fast", "--source", "ray", "--out"]).arg(&db).arg(&m).output().unwrap());
     // Overlay without a database: a clear error, not a panic.
-    let out = mirrorvis().args(["render", "--view", "oblique", "--size", "64x48", "--mode", "overlay", "--out"]).arg(dir.path().join("x")).arg(&m).output().unwrap();
+    let out = mirrorvis()
+        .args(["render", "--view", "oblique", "--size", "64x48", "--mode", "overlay", "--out"])
+        .arg(dir.path().join("x"))
+        .arg(&m)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--pvs"));
     let r = dir.path().join("overlay");
-    ok(mirrorvis().args(["render", "--view", "oblique", "--size", "64x48", "--depth", "1", "--mode", "overlay", "--pvs"]).arg(&db).arg("--out").arg(&r).arg(&m).output().unwrap());
+    ok(mirrorvis()
+        .args(["render", "--view", "oblique", "--size", "64x48", "--depth", "1", "--mode", "overlay", "--pvs"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&r)
+        .arg(&m)
+        .output()
+        .unwrap());
     let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("stats.json")).unwrap()).unwrap();
     assert_eq!(stats["frame"]["mode"], "overlay");
     assert!(stats["frame"]["pvs"]["polygons_direct"].as_u64().unwrap() > 0);
     let w = dir.path().join("walk");
-    ok(mirrorvis().args(["walk", "--path", "down", "--size", "64x48", "--pvs"]).arg(&db).arg("--out").arg(&w).arg(&m).output().unwrap());
+    ok(mirrorvis()
+        .args(["walk", "--path", "down", "--size", "64x48", "--pvs"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&w)
+        .arg(&m)
+        .output()
+        .unwrap());
     for f in ["frames/frame_0000.png", "frames/frame_0005.png", "stats.csv", "stats.json", "contact.png"] {
         assert!(w.join(f).is_file(), "{f}");
     }
     let csv = std::fs::read_to_string(w.join("stats.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
-    let out = mirrorvis().args(["walk", "--path", "nowhere", "--pvs"]).arg(&db).arg("--out").arg(&w).arg(&m).output().unwrap();
+    let out = mirrorvis()
+        .args(["walk", "--path", "nowhere", "--pvs"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&w)
+        .arg(&m)
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("paths: down"));
     let t = dir.path().join("t1");
-    ok(mirrorvis().args(["table1", "--size", "64x48", "--repeats", "1", "--pvs"]).arg(&db).arg("--out").arg(&t).arg(&m).output().unwrap());
+    ok(mirrorvis()
+        .args(["table1", "--size", "64x48", "--repeats", "1", "--pvs"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&t)
+        .arg(&m)
+        .output()
+        .unwrap());
     let t1: serde_json::Value = serde_json::from_slice(&std::fs::read(t.join("table1.json")).unwrap()).unwrap();
     assert_eq!(t1["rows"].as_array().unwrap().len(), 2);
-    assert!(t1["rows"][0]["brute"]["polygons_drawn"].as_u64().unwrap() >= t1["rows"][0]["overlay"]["polygons_drawn"].as_u64().unwrap());
+    assert!(
+        t1["rows"][0]["brute"]["polygons_drawn"].as_u64().unwrap()
+            >= t1["rows"][0]["overlay"]["polygons_drawn"].as_u64().unwrap()
+    );
     // verify: the summary keys a CI puts thresholds on, and a threshold that fails the run.
     let j = dir.path().join("verify.json");
     let rep = dir.path().join("verify-report");
-    ok(mirrorvis().args(["verify", "--views", "2", "--size", "64x48", "--set-samples", "8", "--rays-per-beam", "512", "--repeats", "1", "--pvs"]).arg(&db).arg("--json").arg(&j).arg("--report").arg(&rep).arg(&m).output().unwrap());
+    ok(mirrorvis()
+        .args([
+            "verify",
+            "--views",
+            "2",
+            "--size",
+            "64x48",
+            "--set-samples",
+            "8",
+            "--rays-per-beam",
+            "512",
+            "--repeats",
+            "1",
+            "--pvs",
+        ])
+        .arg(&db)
+        .arg("--json")
+        .arg(&j)
+        .arg("--report")
+        .arg(&rep)
+        .arg(&m)
+        .output()
+        .unwrap());
     let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
     assert_eq!(md.matches("](views/").count(), 3, "{md}");
     assert!(std::fs::read_dir(rep.join("views")).unwrap().count() == 3);
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap();
-    for key in ["pvs_pixel_error", "set_miss_rate", "mirror_set_miss_rate", "overestimation", "unexplained_mismatch_rate", "flip_mean", "speedup_vs_brute", "speedup_vs_frustum", "views", "bake_seconds"] {
+    for key in [
+        "pvs_pixel_error",
+        "set_miss_rate",
+        "mirror_set_miss_rate",
+        "overestimation",
+        "unexplained_mismatch_rate",
+        "flip_mean",
+        "speedup_vs_brute",
+        "speedup_vs_frustum",
+        "views",
+        "bake_seconds",
+    ] {
         assert!(v["summary"][key].is_number(), "{key}: {}", v["summary"]);
     }
     assert_eq!(v["summary"]["views"], 4);
     assert_eq!(v["direct_sets"].as_array().unwrap().len(), 8);
-    let out = mirrorvis().args(["verify", "--views", "0", "--size", "64x48", "--set-samples", "2", "--rays-per-beam", "256", "--repeats", "1", "--max-pvs-pixel-error=-1", "--pvs"]).arg(&db).arg(&m).output().unwrap();
+    let out = mirrorvis()
+        .args([
+            "verify",
+            "--views",
+            "0",
+            "--size",
+            "64x48",
+            "--set-samples",
+            "2",
+            "--rays-per-beam",
+            "256",
+            "--repeats",
+            "1",
+            "--max-pvs-pixel-error=-1",
+            "--pvs",
+        ])
+        .arg(&db)
+        .arg(&m)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("pvs_pixel_error"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("pvs_pixel_error"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // A stale database (another scene's) is refused by name.
     let out = mirrorvis().args(["table1", "--pvs"]).arg(&db).arg(common::manifest("mirror-45")).output().unwrap();
     assert_eq!(out.status.code(), Some(1));

@@ -35,7 +35,14 @@ fn diffuse_matches_lambert_and_shadows() {
     let s = &w.scene;
     let floor = PolygonId(1);
     let albedo = s.materials[s.polygon_material[floor.index()] as usize].albedo;
-    let (v, _) = w.mesh.positions.iter().enumerate().filter(|(i, _)| w.mesh.vertex_polygon[*i] == floor).min_by(|a, b| (a.1.distance(Vec3::new(0.5, 0.0, 1.0))).total_cmp(&b.1.distance(Vec3::new(0.5, 0.0, 1.0)))).unwrap();
+    let (v, _) = w
+        .mesh
+        .positions
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| w.mesh.vertex_polygon[*i] == floor)
+        .min_by(|a, b| (a.1.distance(Vec3::new(0.5, 0.0, 1.0))).total_cmp(&b.1.distance(Vec3::new(0.5, 0.0, 1.0))))
+        .unwrap();
     let p = w.mesh.positions[v];
     let mut e = s.shading.ambient;
     // Light 1 is in room A (visible); light 2 in room B, behind the divider for most of A.

@@ -46,13 +46,17 @@ fn run(target: fn(&[u8]), seeds: &[Vec<u8>], iterations: usize, stream: u64) {
 
 #[test]
 fn manifest_parse_never_panics() {
-    let seeds: Vec<Vec<u8>> = ["two-mirrors", "mirror-45", "box-door"].iter().map(|n| std::fs::read(common::manifest(n)).unwrap()).collect();
+    let seeds: Vec<Vec<u8>> =
+        ["two-mirrors", "mirror-45", "box-door"].iter().map(|n| std::fs::read(common::manifest(n)).unwrap()).collect();
     run(mirrorvis::fuzzing::manifest_parse, &seeds, 300, 1);
 }
 
 #[test]
 fn obj_load_never_panics() {
-    let seeds = vec![common::QUAD_OBJ.as_bytes().to_vec(), b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\nf -1 -2 -3\n".to_vec()];
+    let seeds = vec![
+        common::QUAD_OBJ.as_bytes().to_vec(),
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\nf -1 -2 -3\n".to_vec(),
+    ];
     run(mirrorvis::fuzzing::obj_load, &seeds, 2000, 2);
 }
 

@@ -13,7 +13,10 @@ use mirrorvis::tracer::trace_frame;
 use mirrorvis::World;
 
 fn renderer(world: &World) -> Renderer {
-    let ctx = GpuContext::all(wgpu::Backends::VULKAN | wgpu::Backends::GL).into_iter().find_map(|c| c.ok()).expect("no GPU adapter: install mesa-vulkan-drivers (see .ci/run)");
+    let ctx = GpuContext::all(wgpu::Backends::VULKAN | wgpu::Backends::GL)
+        .into_iter()
+        .find_map(|c| c.ok())
+        .expect("no GPU adapter: install mesa-vulkan-drivers (see .ci/run)");
     Renderer::new(ctx, world).unwrap()
 }
 
@@ -36,12 +39,19 @@ fn error(world: &World, r: &mut Renderer, cam: &Camera, depth: u32) -> (f64, f64
 #[test]
 fn translated_and_scaled_scenes() {
     let mut rows = Vec::new();
-    for (scale, translate, must_pass) in [(1.0, 0.0, true), (1e-2, 0.0, true), (1e3, 0.0, true), (1.0, 1e3, true), (1.0, 1e5, false)] {
+    for (scale, translate, must_pass) in
+        [(1.0, 0.0, true), (1e-2, 0.0, true), (1e3, 0.0, true), (1.0, 1e3, true), (1.0, 1e5, false)]
+    {
         let (_d, w) = common::transformed("two-mirrors", scale, translate);
         let mut r = renderer(&w);
         let v = &w.scene.views["oblique"];
         let cam = v.camera(320, 240, w.scene.near);
-        record(&mut rows, format!("two-mirrors scale {scale:e} translate {translate:e}"), error(&w, &mut r, &cam, 3), must_pass);
+        record(
+            &mut rows,
+            format!("two-mirrors scale {scale:e} translate {translate:e}"),
+            error(&w, &mut r, &cam, 3),
+            must_pass,
+        );
     }
     println!("{}", rows.join("\n"));
 }
@@ -57,7 +67,15 @@ fn eye_close_to_the_mirror_plane() {
         let eye = Vec3::new(0.0, 0.3, 0.0) + n * d;
         let along = Vec3::new(1.0, 0.0, -1.0).normalize();
         let target = eye + along * 3f32.sqrt() - n;
-        let cam = Camera { eye, target, up: Vec3::Y, vfov_deg: 60.0, width: 320, height: 240, near: w.scene.near.min(d * 0.5) };
+        let cam = Camera {
+            eye,
+            target,
+            up: Vec3::Y,
+            vfov_deg: 60.0,
+            width: 320,
+            height: 240,
+            near: w.scene.near.min(d * 0.5),
+        };
         record(&mut rows, format!("mirror-45 eye {d:e} from the plane"), error(&w, &mut r, &cam, 2), must_pass);
     }
     println!("{}", rows.join("\n"));
@@ -73,7 +91,12 @@ fn grazing_views_of_the_floor_mirror() {
         let eye = Vec3::new(24.0, height, 12.0);
         let target = Vec3::new(24.0, height * 0.5, 0.0);
         let cam = Camera { eye, target, up: Vec3::Y, vfov_deg: 50.0, width: 320, height: 240, near: w.scene.near };
-        record(&mut rows, format!("paper-hall grazing, eye {height} m above the floor mirror"), error(&w, &mut r, &cam, 3), must_pass);
+        record(
+            &mut rows,
+            format!("paper-hall grazing, eye {height} m above the floor mirror"),
+            error(&w, &mut r, &cam, 3),
+            must_pass,
+        );
     }
     println!("{}", rows.join("\n"));
 }

@@ -10,7 +10,10 @@ use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
 use mirrorvis::tracer::trace_frame;
 
 fn adapters() -> Vec<GpuContext> {
-    let all: Vec<GpuContext> = GpuContext::all(wgpu::Backends::VULKAN | wgpu::Backends::GL).into_iter().filter_map(|c| c.map_err(|e| eprintln!("adapter skipped: {e}")).ok()).collect();
+    let all: Vec<GpuContext> = GpuContext::all(wgpu::Backends::VULKAN | wgpu::Backends::GL)
+        .into_iter()
+        .filter_map(|c| c.map_err(|e| eprintln!("adapter skipped: {e}")).ok())
+        .collect();
     assert!(!all.is_empty(), "no GPU adapter: install mesa-vulkan-drivers (see .ci/run)");
     all
 }
@@ -28,25 +31,51 @@ fn brute_matches_tracer_on_every_scene_view_and_adapter() {
             let adapter = format!("{} ({})", ctx.report.name, ctx.report.backend);
             let mut renderer = Renderer::new(ctx, &world).unwrap();
             for (name, v) in &world.scene.views {
-                let tol = tolerances.raster_vs_tracer.iter().find(|t| t.applies_to(name)).unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
+                let tol = tolerances
+                    .raster_vs_tracer
+                    .iter()
+                    .find(|t| t.applies_to(name))
+                    .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
                 let cam = v.camera(tol.size[0], tol.size[1], world.scene.near);
                 let (reference, _) = trace_frame(&world, &cam, tol.depth);
                 let (frame, stats) = renderer.render(&cam, tol.depth, RasterMode::Brute).unwrap();
                 let c = compare_frames(&reference, &frame).unwrap();
                 let worst = c.max_unexplained_rate();
-                report.push(format!("{:<20} {:<14} {:<34} unexplained {:.2e}  mismatch {:?}  FLIP {:.4}  paths {}", world.scene.name, name, adapter, worst, c.layers.iter().map(|l| format!("{:.1e}", l.mismatch_rate)).collect::<Vec<_>>(), c.flip_mean, stats.mirror_paths));
+                report.push(format!(
+                    "{:<20} {:<14} {:<34} unexplained {:.2e}  mismatch {:?}  FLIP {:.4}  paths {}",
+                    world.scene.name,
+                    name,
+                    adapter,
+                    worst,
+                    c.layers.iter().map(|l| format!("{:.1e}", l.mismatch_rate)).collect::<Vec<_>>(),
+                    c.flip_mean,
+                    stats.mirror_paths
+                ));
                 if worst > tol.max_unexplained_id_mismatch || c.flip_mean > tol.max_flip_mean {
-                    let dir = std::env::temp_dir().join(format!("mirrorvis-raster-fail-{}-{name}-{}", world.scene.name, renderer.ctx.report.backend));
+                    let dir = std::env::temp_dir().join(format!(
+                        "mirrorvis-raster-fail-{}-{name}-{}",
+                        world.scene.name, renderer.ctx.report.backend
+                    ));
                     std::fs::create_dir_all(&dir).unwrap();
                     mirrorvis::output::write_frame(&dir.join("actual"), &frame).unwrap();
                     mirrorvis::output::write_frame(&dir.join("expected"), &reference).unwrap();
                     write_difference_images(&reference, &frame, &dir).unwrap();
-                    failures.push(format!("{} / {name} / {adapter}: unexplained {worst:.2e} (max {}), FLIP {:.4} (max {}); images in {}", world.scene.name, tol.max_unexplained_id_mismatch, c.flip_mean, tol.max_flip_mean, dir.display()));
+                    failures.push(format!(
+                        "{} / {name} / {adapter}: unexplained {worst:.2e} (max {}), FLIP {:.4} (max {}); images in {}",
+                        world.scene.name,
+                        tol.max_unexplained_id_mismatch,
+                        c.flip_mean,
+                        tol.max_flip_mean,
+                        dir.display()
+                    ));
                 }
                 // Frustum culling must not change a single id.
                 let (culled, cstats) = renderer.render(&cam, tol.depth, RasterMode::Frustum).unwrap();
                 assert_eq!(culled.ids, frame.ids, "{} / {name} / {adapter}: frustum changed the ids", world.scene.name);
-                assert!(cstats.triangles_direct + cstats.triangles_reflected <= stats.triangles_direct + stats.triangles_reflected);
+                assert!(
+                    cstats.triangles_direct + cstats.triangles_reflected
+                        <= stats.triangles_direct + stats.triangles_reflected
+                );
             }
         }
     }
@@ -80,7 +109,11 @@ fn colour_matches_tracer_where_every_layer_agrees() {
         let tolerances = Tolerances::read(&tol_path).unwrap_or_else(|e| panic!("{e}"));
         let mut renderer = Renderer::new(GpuContext::new().unwrap(), &world).unwrap();
         for (name, v) in &world.scene.views {
-            let tol = tolerances.raster_vs_tracer.iter().find(|t| t.applies_to(name)).unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
+            let tol = tolerances
+                .raster_vs_tracer
+                .iter()
+                .find(|t| t.applies_to(name))
+                .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
             let cam = v.camera(160, 120, world.scene.near);
             // Depth 1 composites in place, depth 3 in the composite pass.
             for depth in [1, 3] {
@@ -101,7 +134,12 @@ fn colour_matches_tracer_where_every_layer_agrees() {
                 }
                 report.push(format!("{:<20} {:<14} depth {depth}: {agreeing} agreeing pixels, {reflected} of them seeing a reflection, max colour difference there {worst:.2e}", world.scene.name, name));
                 assert!(agreeing * 2 > frame.color.len(), "{} / {name}: most pixels must agree", world.scene.name);
-                assert!(worst as f64 <= tol.max_reflected_colour_difference, "{} / {name} / depth {depth}: colour differs by {worst:.2e} (max {}) where every ID layer agrees", world.scene.name, tol.max_reflected_colour_difference);
+                assert!(
+                    worst as f64 <= tol.max_reflected_colour_difference,
+                    "{} / {name} / depth {depth}: colour differs by {worst:.2e} (max {}) where every ID layer agrees",
+                    world.scene.name,
+                    tol.max_reflected_colour_difference
+                );
             }
         }
     }

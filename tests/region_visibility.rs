@@ -12,7 +12,14 @@ fn box_door_region_sees_room_b_through_the_door_and_never_its_hidden_face() {
     let s = &w.scene;
     // Origins in room A, rays through the door opening.
     let door = Rect3::new(Vec3::new(1.5, 0.0, 4.05), Vec3::X * 1.0, Vec3::Y * 2.0);
-    let q = RegionQuery { origins: Region::Box(Aabb::new(Vec3::new(1.0, 0.5, 1.0), Vec3::new(3.0, 1.8, 3.0))), target: door, rays: 20_000, seed: 7, beyond: None, free_origins: false };
+    let q = RegionQuery {
+        origins: Region::Box(Aabb::new(Vec3::new(1.0, 0.5, 1.0), Vec3::new(3.0, 1.8, 3.0))),
+        target: door,
+        rays: 20_000,
+        seed: 7,
+        beyond: None,
+        free_origins: false,
+    };
     let vis = visible_from_region(&w, &q);
     assert_eq!(vis.rays, 20_000);
     let object = |id: &mirrorvis::ids::PolygonId| s.objects[s.polygon_object[id.index()] as usize].as_str();
@@ -31,7 +38,14 @@ fn reflected_beam_counts_only_what_lies_beyond_the_mirror() {
     // Origins behind the mirror (its back side), through the mirror rectangle, beyond the plane:
     // the reflected beam of a viewer in front sees the target wall.
     let behind = Rect3::new(m.rect.origin - m.plane.normal * 1.0, m.rect.u, m.rect.v);
-    let q = RegionQuery { origins: Region::Rect(behind), target: m.rect, rays: 5_000, seed: 1, beyond: Some((m.plane, 0)), free_origins: false };
+    let q = RegionQuery {
+        origins: Region::Rect(behind),
+        target: m.rect,
+        rays: 5_000,
+        seed: 1,
+        beyond: Some((m.plane, 0)),
+        free_origins: false,
+    };
     let vis = visible_from_region(&w, &q);
     assert!(!vis.hits.contains_key(&mirrorvis::ids::PolygonId(1)), "the mirror itself is excluded");
     // Only the target wall is in front of the mirror; the rest of the beam sees the background.
@@ -65,7 +79,14 @@ fn a_wall_on_the_mirror_plane_is_not_seen_in_the_mirror() {
     let w = mirrorvis::World::load(&p, &common::no_cache()).unwrap();
     let m = &w.scene.mirrors[0];
     let behind = Rect3::new(m.rect.origin - m.plane.normal * 1.0, m.rect.u, m.rect.v);
-    let q = RegionQuery { origins: Region::Rect(behind), target: m.rect, rays: 4_000, seed: 2, beyond: Some((m.plane, 0)), free_origins: false };
+    let q = RegionQuery {
+        origins: Region::Rect(behind),
+        target: m.rect,
+        rays: 4_000,
+        seed: 2,
+        beyond: Some((m.plane, 0)),
+        free_origins: false,
+    };
     let vis = visible_from_region(&w, &q);
     assert!(!vis.hits.contains_key(&mirrorvis::ids::PolygonId(2)), "the coplanar wall was counted: {:?}", vis.hits);
     // Only the far wall is beyond the mirror (rays that pass beside it see the background).

@@ -44,7 +44,10 @@ fn nan_and_inf_coordinates_are_rejected() {
         let e = load_err(HEAD, &[("m.obj", &obj)]);
         assert!(e.contains("m.obj") && e.contains("non-finite") && e.contains("vertex 2"), "{bad}: {e}");
     }
-    let e = load_err(&format!("{HEAD}[[mirrors]]\nname = \"q\"\nreflectance = 0.5\nquad = [[0,0,0],[1,0,0],[1,nan,1],[0,0,1]]\n"), &[("m.obj", common::QUAD_OBJ)]);
+    let e = load_err(
+        &format!("{HEAD}[[mirrors]]\nname = \"q\"\nreflectance = 0.5\nquad = [[0,0,0],[1,0,0],[1,nan,1],[0,0,1]]\n"),
+        &[("m.obj", common::QUAD_OBJ)],
+    );
     assert!(e.contains("mirrors[0] 'q'.quad") && e.contains("non-finite"), "{e}");
 }
 
@@ -66,23 +69,33 @@ fn non_planar_mirror_names_polygon_and_distance() {
 #[test]
 fn zero_area_mirror_is_rejected() {
     let obj = "o z\nv 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\no other\nv 0 1 0\nv 1 1 0\nv 0 1 1\nf 4 5 6\n";
-    let e = load_err(&format!("{HEAD}[[mirrors]]\nname = \"m\"\nobject = \"z\"\nreflectance = 0.5\n"), &[("m.obj", obj)]);
+    let e =
+        load_err(&format!("{HEAD}[[mirrors]]\nname = \"m\"\nobject = \"z\"\nreflectance = 0.5\n"), &[("m.obj", obj)]);
     assert!(e.contains("zero area"), "{e}");
 }
 
 #[test]
 fn reflectance_outside_unit_interval_is_rejected() {
     for r in ["0.0", "1.5", "-0.2", "nan"] {
-        let e = load_err(&format!("{HEAD}[[mirrors]]\nname = \"m\"\npolygons = [1]\nreflectance = {r}\n"), &[("m.obj", common::QUAD_OBJ)]);
+        let e = load_err(
+            &format!("{HEAD}[[mirrors]]\nname = \"m\"\npolygons = [1]\nreflectance = {r}\n"),
+            &[("m.obj", common::QUAD_OBJ)],
+        );
         assert!(e.contains("reflectance") && e.contains("outside (0, 1]"), "{r}: {e}");
     }
 }
 
 #[test]
 fn unknown_selections_and_fields_are_named() {
-    let e = load_err(&format!("{HEAD}[[mirrors]]\nname = \"m\"\nobject = \"nope\"\nreflectance = 0.5\n"), &[("m.obj", common::QUAD_OBJ)]);
+    let e = load_err(
+        &format!("{HEAD}[[mirrors]]\nname = \"m\"\nobject = \"nope\"\nreflectance = 0.5\n"),
+        &[("m.obj", common::QUAD_OBJ)],
+    );
     assert!(e.contains("no object named 'nope'"), "{e}");
-    let e = load_err(&format!("{HEAD}[[mirrors]]\nname = \"m\"\npolygons = [7]\nreflectance = 0.5\n"), &[("m.obj", common::QUAD_OBJ)]);
+    let e = load_err(
+        &format!("{HEAD}[[mirrors]]\nname = \"m\"\npolygons = [7]\nreflectance = 0.5\n"),
+        &[("m.obj", common::QUAD_OBJ)],
+    );
     assert!(e.contains("polygon id 7"), "{e}");
     let e = load_err(&format!("{HEAD}colour = 3\n"), &[("m.obj", common::QUAD_OBJ)]);
     assert!(e.contains("scene.toml") && e.contains("colour"), "{e}");
@@ -94,9 +107,17 @@ fn unknown_selections_and_fields_are_named() {
 
 #[test]
 fn unknown_view_name_lists_the_views() {
-    let (_d, p) = temp_scene(&format!("{HEAD}[views.front]\neye = [0,1,3]\ntarget = [0,0,0]\n"), &[("m.obj", common::QUAD_OBJ)]);
+    let (_d, p) =
+        temp_scene(&format!("{HEAD}[views.front]\neye = [0,1,3]\ntarget = [0,0,0]\n"), &[("m.obj", common::QUAD_OBJ)]);
     let scene = load_scene(&p).unwrap();
-    let args = mirrorvis::cli::CameraArgs { view: Some("back".into()), eye: None, target: None, up: "0,1,0".into(), vfov: 60.0, size: "8x8".into() };
+    let args = mirrorvis::cli::CameraArgs {
+        view: Some("back".into()),
+        eye: None,
+        target: None,
+        up: "0,1,0".into(),
+        vfov: 60.0,
+        size: "8x8".into(),
+    };
     let e = args.camera(&scene).unwrap_err().to_string();
     assert!(e.contains("no view named 'back'") && e.contains("front"), "{e}");
 }
@@ -110,7 +131,8 @@ fn polygon_ids_follow_file_order_across_objects_and_materials() {
     assert_eq!(s.polygon_count(), 3);
     use mirrorvis::ids::PolygonId;
     assert_eq!(s.polygon(PolygonId(3)).len(), 4);
-    let names: Vec<&str> = s.polygon_ids().map(|id| s.materials[s.polygon_material[id.index()] as usize].name.as_str()).collect();
+    let names: Vec<&str> =
+        s.polygon_ids().map(|id| s.materials[s.polygon_material[id.index()] as usize].name.as_str()).collect();
     assert_eq!(names, ["red", "blue", "red"]);
     let objs: Vec<&str> = s.polygon_ids().map(|id| s.objects[s.polygon_object[id.index()] as usize].as_str()).collect();
     assert_eq!(objs, ["a", "a", "b"]);

@@ -23,7 +23,11 @@ fn paper_hall_frames_match_their_references() {
     let spec = SnapshotSpec::read(&spec_path).unwrap();
     let failures = tempfile::tempdir().unwrap();
     // References are read, never written, here (a missing one fails).
-    let o = SnapshotOptions { reference_dir: spec_path.with_file_name("snapshots"), failure_dir: failures.path().to_path_buf(), update: false };
+    let o = SnapshotOptions {
+        reference_dir: spec_path.with_file_name("snapshots"),
+        failure_dir: failures.path().to_path_buf(),
+        update: false,
+    };
     let world = common::world("paper-hall");
     let report = run_snapshots(&world, &spec, &o).unwrap();
     for r in &report.results {
@@ -32,7 +36,12 @@ fn paper_hall_frames_match_their_references() {
     let summary: Vec<CaseSummary> = report
         .results
         .iter()
-        .map(|r| CaseSummary { case: r.case.clone(), passed: r.passed, layers: r.comparison.as_ref().map_or(0, |c| c.layers.len()), within_tolerance: r.outcome == "compared" })
+        .map(|r| CaseSummary {
+            case: r.case.clone(),
+            passed: r.passed,
+            layers: r.comparison.as_ref().map_or(0, |c| c.layers.len()),
+            within_tolerance: r.outcome == "compared",
+        })
         .collect();
     insta::assert_json_snapshot!("paper_hall_snapshot_cases", summary);
 }
@@ -45,7 +54,11 @@ fn a_missing_reference_fails_and_is_not_written_and_a_changed_frame_leaves_its_d
     assert_eq!(spec.cases[0].mode, SnapshotMode::Trace);
     let refs = tempfile::tempdir().unwrap();
     let failures = tempfile::tempdir().unwrap();
-    let mut o = SnapshotOptions { reference_dir: refs.path().to_path_buf(), failure_dir: failures.path().to_path_buf(), update: false };
+    let mut o = SnapshotOptions {
+        reference_dir: refs.path().to_path_buf(),
+        failure_dir: failures.path().to_path_buf(),
+        update: false,
+    };
     let r = run_snapshots(&world, &spec, &o).unwrap();
     assert!(!r.passed());
     assert!(r.results[0].outcome.contains("no reference"), "{}", r.results[0].outcome);
@@ -60,7 +73,16 @@ fn a_missing_reference_fails_and_is_not_written_and_a_changed_frame_leaves_its_d
     let other = world.scene.views.keys().nth(1).unwrap().clone();
     let other_spec: SnapshotSpec = toml::from_str(&format!("[[cases]]\nview = \"{other}\"\nmode = \"trace\"\nsize = [48, 32]\ndepth = 2\nmax_unexplained_id_mismatch = 0.0\nmax_flip_mean = 0.0\n")).unwrap();
     let other_dir = tempfile::tempdir().unwrap();
-    run_snapshots(&world, &other_spec, &SnapshotOptions { reference_dir: other_dir.path().to_path_buf(), failure_dir: failures.path().to_path_buf(), update: true }).unwrap();
+    run_snapshots(
+        &world,
+        &other_spec,
+        &SnapshotOptions {
+            reference_dir: other_dir.path().to_path_buf(),
+            failure_dir: failures.path().to_path_buf(),
+            update: true,
+        },
+    )
+    .unwrap();
     let src = other_dir.path().join(other_spec.cases[0].name());
     for f in ["color.exr", "ids.exr", "color.png"] {
         std::fs::copy(src.join(f), refs.path().join(&case).join(f)).unwrap();

@@ -79,7 +79,15 @@ fn mirror_45_expected(o: DVec3, d: DVec3) -> Option<(u32, f64)> {
 #[test]
 fn mirror_45_reflects_the_wall_tile_in_closed_form() {
     let w = common::world("mirror-45");
-    let cam = Camera { eye: Vec3::new(0.0, 0.0, 4.0), target: Vec3::ZERO, up: Vec3::Y, vfov_deg: 40.0, width: 96, height: 96, near: w.scene.near };
+    let cam = Camera {
+        eye: Vec3::new(0.0, 0.0, 4.0),
+        target: Vec3::ZERO,
+        up: Vec3::Y,
+        vfov_deg: 40.0,
+        width: 96,
+        height: 96,
+        near: w.scene.near,
+    };
     let (frame, _) = trace_frame(&w, &cam, 2);
     let mut checked = 0;
     for y in 0..96 {

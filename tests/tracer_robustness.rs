@@ -19,11 +19,27 @@ fn grazing_obj() -> String {
     for j in 0..10 {
         for i in 0..20 {
             let (x, y) = (-10 + i, j);
-            s += &format!("v {x} {y} 50\nv {} {y} 50\nv {} {} 50\nv {x} {} 50\nf {} {} {} {}\n", x + 1, x + 1, y + 1, y + 1, n + 1, n + 2, n + 3, n + 4);
+            s += &format!(
+                "v {x} {y} 50\nv {} {y} 50\nv {} {} 50\nv {x} {} 50\nf {} {} {} {}\n",
+                x + 1,
+                x + 1,
+                y + 1,
+                y + 1,
+                n + 1,
+                n + 2,
+                n + 3,
+                n + 4
+            );
             n += 4;
         }
     }
-    s += &format!("o strip\nv -10 0 30\nv 10 0 30\nv 10 0.01 30\nv -10 0.01 30\nf {} {} {} {}\n", n + 1, n + 2, n + 3, n + 4);
+    s += &format!(
+        "o strip\nv -10 0 30\nv 10 0 30\nv 10 0.01 30\nv -10 0.01 30\nf {} {} {} {}\n",
+        n + 1,
+        n + 2,
+        n + 3,
+        n + 4
+    );
     s
 }
 
@@ -116,7 +132,15 @@ fn mirror_45_mismatch(scale: f32, translate: [f32; 3]) -> f64 {
     let (_d, p) = common::temp_scene(&manifest, &[]);
     let w = World::load(&p, &common::no_cache()).unwrap();
     let t = Vec3::from_array(translate);
-    let cam = Camera { eye: Vec3::new(0.0, 0.0, 4.0) * scale + t, target: t, up: Vec3::Y, vfov_deg: 40.0, width: 64, height: 64, near: w.scene.near };
+    let cam = Camera {
+        eye: Vec3::new(0.0, 0.0, 4.0) * scale + t,
+        target: t,
+        up: Vec3::Y,
+        vfov_deg: 40.0,
+        width: 64,
+        height: 64,
+        near: w.scene.near,
+    };
     let (frame, _) = trace_frame(&w, &cam, 1);
     let (mut total, mut bad) = (0, 0);
     for y in 0..64 {
@@ -133,8 +157,13 @@ fn mirror_45_mismatch(scale: f32, translate: [f32; 3]) -> f64 {
             }
             let r = DVec3::new(-d.z, d.y, -d.x);
             let q = p + r * ((5.0 - p.x) / r.x);
-            let Some(id) = mirrorvis::scene::generate::analytic::mirror_45_tile(8, q.y as f32, q.z as f32) else { continue };
-            let edge = |v: f64| { let f = ((v + 2.0) / 0.5).fract(); f.min(1.0 - f) };
+            let Some(id) = mirrorvis::scene::generate::analytic::mirror_45_tile(8, q.y as f32, q.z as f32) else {
+                continue;
+            };
+            let edge = |v: f64| {
+                let f = ((v + 2.0) / 0.5).fract();
+                f.min(1.0 - f)
+            };
             if edge(q.y).min(edge(q.z)) < 0.02 {
                 continue;
             }
@@ -151,7 +180,9 @@ fn mirror_45_mismatch(scale: f32, translate: [f32; 3]) -> f64 {
 
 #[test]
 fn mirror_45_is_exact_across_scales_and_offsets() {
-    for (scale, translate) in [(1.0, [0.0; 3]), (1e-2, [0.0; 3]), (1e3, [0.0; 3]), (1.0, [1e3, -1e3, 1e3]), (1.0, [1e5, 1e5, 1e5])] {
+    for (scale, translate) in
+        [(1.0, [0.0; 3]), (1e-2, [0.0; 3]), (1e3, [0.0; 3]), (1.0, [1e3, -1e3, 1e3]), (1.0, [1e5, 1e5, 1e5])]
+    {
         let rate = mirror_45_mismatch(scale, translate);
         assert_eq!(rate, 0.0, "scale {scale}, translate {translate:?}");
     }

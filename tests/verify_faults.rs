@@ -37,7 +37,8 @@ fn verify_flags_every_injected_fault() {
     let (db, _) = bake_with(&world, &p, SourceChoice::Ray, false).unwrap();
     let pvs = PvsRuntime::new(&world.scene, db).unwrap();
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new().unwrap(), &world).unwrap(), Some(pvs));
-    let o = VerifyOptions { random_views: 2, seed: 5, size: (160, 120), set_samples: 32, rays_per_beam: 1024, repeats: 1 };
+    let o =
+        VerifyOptions { random_views: 2, seed: 5, size: (160, 120), set_samples: 32, rays_per_beam: 1024, repeats: 1 };
     let base = verify(&mut walk, &o, 0.0).unwrap().summary;
     eprintln!("fault-free: {base:?}");
     assert!(exceeds(&base, &base).is_empty());
@@ -53,7 +54,10 @@ fn verify_flags_every_injected_fault() {
         walk.renderer.fault_skip_stencil_clip = skip_stencil;
         let s = verify(&mut walk, &o, 0.0).unwrap().summary;
         let flagged = exceeds(&s, &base);
-        eprintln!("{name}: flagged by {flagged:?} (pvs {:.2e}, unexplained {:.2e}, flip {:.4})", s.pvs_pixel_error, s.unexplained_mismatch_rate, s.flip_mean);
+        eprintln!(
+            "{name}: flagged by {flagged:?} (pvs {:.2e}, unexplained {:.2e}, flip {:.4})",
+            s.pvs_pixel_error, s.unexplained_mismatch_rate, s.flip_mean
+        );
         assert!(!flagged.is_empty(), "{name} was not caught: {s:?}");
     }
 }

@@ -27,7 +27,11 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
     let (overlay, stats) = walk.render(camera, 1, FrameMode::Overlay).unwrap();
     assert!(stats.fallback.is_none());
     // Overlay ⊆ brute in drawn polygons, level by level.
-    assert!(stats.polygons_direct <= brute_stats.polygons_direct && stats.polygons_reflected <= brute_stats.polygons_reflected, "{stats:?} vs {brute_stats:?}");
+    assert!(
+        stats.polygons_direct <= brute_stats.polygons_direct
+            && stats.polygons_reflected <= brute_stats.polygons_reflected,
+        "{stats:?} vs {brute_stats:?}"
+    );
     let all: std::collections::BTreeSet<u32> = walk.world.scene.drawn_polygon_ids().map(|id| id.0).collect();
     assert!(sets.direct.iter().chain(sets.reflected.iter().flat_map(|(_, v)| v)).all(|id| all.contains(id)));
     let mut shares = [0.0; 2];
@@ -48,7 +52,11 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
                 sets.direct.binary_search(&bi).is_ok()
             } else {
                 // The mirror this pixel reflects in: the direct layer's polygon.
-                let mirror = walk.world.scene.mirror_of(mirrorvis::ids::PolygonId(brute.ids[0][px])).expect("a layer-1 pixel lies on a mirror");
+                let mirror = walk
+                    .world
+                    .scene
+                    .mirror_of(mirrorvis::ids::PolygonId(brute.ids[0][px]))
+                    .expect("a layer-1 pixel lies on a mirror");
                 sets.reflected.iter().any(|(m, v)| *m == mirror && v.binary_search(&bi).is_ok())
             };
             assert!(bi != 0 && !drawn, "layer {layer} pixel {px}: brute shows polygon {bi}, overlay {oi}, yet polygon {bi} was drawn: not a PVS miss");
@@ -59,7 +67,11 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
 }
 
 fn walk_renderer(world: &World, preset: Preset) -> WalkRenderer<'_> {
-    WalkRenderer::new(world, Renderer::new(GpuContext::new().expect("a GPU adapter (lavapipe in CI)"), world).unwrap(), Some(baked(world, preset)))
+    WalkRenderer::new(
+        world,
+        Renderer::new(GpuContext::new().expect("a GPU adapter (lavapipe in CI)"), world).unwrap(),
+        Some(baked(world, preset)),
+    )
 }
 
 #[test]
@@ -94,7 +106,15 @@ fn no_mirror_in_sight_means_no_reflected_work() {
     let s = walk.draw(&camera, 1, FrameMode::Overlay).unwrap();
     assert_eq!((s.polygons_reflected, s.raster.triangles_reflected, s.raster.mirror_paths), (0, 0, 0), "{s:?}");
     // Looking away from both mirrors, in the hall itself: frustum and overlay skip them.
-    let away = Camera { eye: Vec3::new(24.0, 1.7, 10.0), target: Vec3::new(24.0, 1.7, 30.0), up: Vec3::Y, vfov_deg: 40.0, width: 160, height: 120, near: world.scene.near };
+    let away = Camera {
+        eye: Vec3::new(24.0, 1.7, 10.0),
+        target: Vec3::new(24.0, 1.7, 30.0),
+        up: Vec3::Y,
+        vfov_deg: 40.0,
+        width: 160,
+        height: 120,
+        near: world.scene.near,
+    };
     for mode in [FrameMode::Frustum, FrameMode::Overlay] {
         let s = walk.draw(&away, 1, mode).unwrap();
         assert_eq!(s.raster.triangles_reflected, 0, "{mode:?}: {s:?}");
@@ -110,9 +130,23 @@ fn eyes_on_cell_and_region_boundaries_and_outside() {
     let grid = *walk.pvs.as_ref().unwrap().grid();
     let region = world.scene.view_region;
     let cell = grid.cell_bounds(44);
-    let look = |eye: Vec3| Camera { eye, target: eye + Vec3::new(0.3, -0.1, -1.0), up: Vec3::Y, vfov_deg: 60.0, width: 160, height: 120, near: world.scene.near };
+    let look = |eye: Vec3| Camera {
+        eye,
+        target: eye + Vec3::new(0.3, -0.1, -1.0),
+        up: Vec3::Y,
+        vfov_deg: 60.0,
+        width: 160,
+        height: 120,
+        near: world.scene.near,
+    };
     // On an inner cell boundary and exactly on the region's faces and corners: overlay frames.
-    for eye in [Vec3::new(cell.max.x, 1.6, cell.center().z), Vec3::new(cell.min.x, 1.6, cell.min.z), region.min, region.max, Vec3::new(region.max.x, 1.6, 16.0)] {
+    for eye in [
+        Vec3::new(cell.max.x, 1.6, cell.center().z),
+        Vec3::new(cell.min.x, 1.6, cell.min.z),
+        region.min,
+        region.max,
+        Vec3::new(region.max.x, 1.6, 16.0),
+    ] {
         let s = walk.draw(&look(eye), 1, FrameMode::Overlay).unwrap();
         assert!(s.fallback.is_none(), "eye {eye}: {:?}", s.fallback);
         assert!(s.pvs.is_some());

@@ -30,7 +30,12 @@ pub fn is_cpu_adapter(ctx: &GpuContext) -> bool {
 }
 
 /// The ID source for `choice`; `ctx` is used (and required) only where the GPU is chosen.
-pub fn make_source<'w>(choice: SourceChoice, world: &'w World, layout: MirrorLayout, ctx: impl FnOnce() -> Result<GpuContext>) -> Result<Box<dyn IdSource + 'w>> {
+pub fn make_source<'w>(
+    choice: SourceChoice,
+    world: &'w World,
+    layout: MirrorLayout,
+    ctx: impl FnOnce() -> Result<GpuContext>,
+) -> Result<Box<dyn IdSource + 'w>> {
     Ok(match choice {
         SourceChoice::Ray => Box::new(RayIdSource::new(world, layout)),
         SourceChoice::Gpu => Box::new(GpuIdSource::new(ctx()?, world, layout)?),
@@ -55,10 +60,20 @@ pub struct CachedBake {
 
 /// The database for `world` and `params`, from `cache_dir` if an intact one is there, else
 /// baked (with `choice`) and stored.
-pub fn cached_bake(world: &World, params: &BakeParams, choice: SourceChoice, cache_dir: &Path, progress: bool) -> Result<CachedBake> {
+pub fn cached_bake(
+    world: &World,
+    params: &BakeParams,
+    choice: SourceChoice,
+    cache_dir: &Path,
+    progress: bool,
+) -> Result<CachedBake> {
     params.validate()?;
     let scene = &world.scene;
-    let key = ContentHasher::default().str(scene.content_hash()).str(&serde_json::to_string(params).unwrap_or_default()).str(&format!("{choice:?}")).finish_hex();
+    let key = ContentHasher::default()
+        .str(scene.content_hash())
+        .str(&serde_json::to_string(params).unwrap_or_default())
+        .str(&format!("{choice:?}"))
+        .finish_hex();
     let path = cache_dir.join("pvs").join(format!("{}-{}.pvs", scene.name, &key[..16]));
     if path.is_file() {
         match PvsDatabase::read(&path, scene.content_hash()) {

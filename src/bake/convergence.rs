@@ -16,7 +16,12 @@ pub struct Convergence {
 
 impl Convergence {
     pub fn new(params: &BakeParams) -> Self {
-        Convergence { window: VecDeque::new(), entries: 0, k: params.stop_after.max(1) as usize, growth: params.stop_growth as f64 }
+        Convergence {
+            window: VecDeque::new(),
+            entries: 0,
+            k: params.stop_after.max(1) as usize,
+            growth: params.stop_growth as f64,
+        }
     }
 
     /// One more eye point, which added `added` new entries.
@@ -30,7 +35,8 @@ impl Convergence {
 
     /// Have the last K eye points together added little enough?
     pub fn converged(&self) -> bool {
-        self.window.len() == self.k && self.window.iter().map(|&a| a as f64).sum::<f64>() <= self.growth * self.entries as f64
+        self.window.len() == self.k
+            && self.window.iter().map(|&a| a as f64).sum::<f64>() <= self.growth * self.entries as f64
     }
 }
 

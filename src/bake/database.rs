@@ -114,7 +114,8 @@ impl PvsDatabase {
         let mut f = Reader { bytes: fmap, pos: 0 };
         let fe = |m: &str| err(format!("section FMAP: {m}"));
         let n = f.u32().map_err(|_| fe("truncated"))? as usize;
-        let expected_cells = (header.params.cells[0] as u64 * header.params.cells[1] as u64 * header.params.cells[2] as u64) as usize;
+        let expected_cells =
+            (header.params.cells[0] as u64 * header.params.cells[1] as u64 * header.params.cells[2] as u64) as usize;
         if n != expected_cells {
             return Err(fe(&format!("{n} cells, the header's grid has {expected_cells}")));
         }
@@ -122,7 +123,8 @@ impl PvsDatabase {
         for c in 0..n {
             let samples = f.u32().map_err(|_| fe("truncated"))?;
             let renders = f.u32().map_err(|_| fe("truncated"))?;
-            let patches = get_sets(&mut f, Some(header.params.patches_per_cell())).map_err(|m| fe(&format!("cell {c}: {m}")))?;
+            let patches =
+                get_sets(&mut f, Some(header.params.patches_per_cell())).map_err(|m| fe(&format!("cell {c}: {m}")))?;
             cells.push(CellPvs { samples, renders, patches, beams: Vec::new() });
         }
         if f.pos != fmap.len() {
@@ -133,7 +135,11 @@ impl PvsDatabase {
         for (c, cell) in cells.iter_mut().enumerate() {
             cell.beams = get_sets(&mut b, None).map_err(|m| err(format!("section BEAM: cell {c}: {m}")))?;
             if !cell.beams.is_empty() && cell.beams.len() != cell.patches.len() {
-                return Err(err(format!("section BEAM: cell {c} has {} beam lists for {} patches", cell.beams.len(), cell.patches.len())));
+                return Err(err(format!(
+                    "section BEAM: cell {c} has {} beam lists for {} patches",
+                    cell.beams.len(),
+                    cell.patches.len()
+                )));
             }
         }
         if b.pos != beam.len() {
@@ -157,11 +163,21 @@ impl PvsDatabase {
             if ns > gmap.len() {
                 return Err(ge(format!("mirror {m}: {ns} sample counts cannot fit")));
             }
-            let samples = (0..ns).map(|_| g.u32()).collect::<std::result::Result<Vec<_>, _>>().map_err(|_| ge("truncated".into()))?;
+            let samples = (0..ns)
+                .map(|_| g.u32())
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map_err(|_| ge("truncated".into()))?;
             let sets = get_sets(&mut g, None).map_err(|e| ge(format!("mirror {m}: {e}")))?;
             let want = (5 * header.params.patch_grid * header.params.patch_grid) as usize;
-            if baked && (samples.len() != want || sets.len() != want * (header.params.mirror_grid * header.params.mirror_grid) as usize) {
-                return Err(ge(format!("mirror {m}: {} patches and {} sets do not match the parameters", samples.len(), sets.len())));
+            if baked
+                && (samples.len() != want
+                    || sets.len() != want * (header.params.mirror_grid * header.params.mirror_grid) as usize)
+            {
+                return Err(ge(format!(
+                    "mirror {m}: {} patches and {} sets do not match the parameters",
+                    samples.len(),
+                    sets.len()
+                )));
             }
             mirrors.push(MirrorPvs { baked, samples, sets });
         }
@@ -179,7 +195,13 @@ impl PvsDatabase {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         let db = PvsDatabase::decode(&bytes, path)?;
         if db.header.scene_hash != scene_hash {
-            return Err(Error::Cache { path: path.to_path_buf(), message: format!("stale: baked for scene hash {}, the manifest now hashes to {scene_hash}: re-bake", db.header.scene_hash) });
+            return Err(Error::Cache {
+                path: path.to_path_buf(),
+                message: format!(
+                    "stale: baked for scene hash {}, the manifest now hashes to {scene_hash}: re-bake",
+                    db.header.scene_hash
+                ),
+            });
         }
         Ok(db)
     }
@@ -260,18 +282,52 @@ mod tests {
     use proptest::prelude::*;
 
     fn db(sets: Vec<Vec<u32>>, cells: u32) -> PvsDatabase {
-        let params = BakeParams { cells: [cells, 1, 1], face_grid: 1, face_res: 4, min_samples: 1, max_samples: 2, stop_after: 1, stop_growth: 0.0, box_scale: 3.0, mirror_grid: 10, patch_grid: 5, seed: 9 };
-        let header = DatabaseHeader { scene: "t".into(), scene_hash: "abc".into(), params, region: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE), source: "ray".into(), renders: 12 };
+        let params = BakeParams {
+            cells: [cells, 1, 1],
+            face_grid: 1,
+            face_res: 4,
+            min_samples: 1,
+            max_samples: 2,
+            stop_after: 1,
+            stop_growth: 0.0,
+            box_scale: 3.0,
+            mirror_grid: 10,
+            patch_grid: 5,
+            seed: 9,
+        };
+        let header = DatabaseHeader {
+            scene: "t".into(),
+            scene_hash: "abc".into(),
+            params,
+            region: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE),
+            source: "ray".into(),
+            renders: 12,
+        };
         let cells = (0..cells as usize)
             .map(|c| {
-                let patches: Vec<RoaringBitmap> = (0..6).map(|p| sets.get((c * 6 + p) % sets.len().max(1)).map(|v| v.iter().copied().collect()).unwrap_or_default()).collect();
+                let patches: Vec<RoaringBitmap> = (0..6)
+                    .map(|p| {
+                        sets.get((c * 6 + p) % sets.len().max(1))
+                            .map(|v| v.iter().copied().collect())
+                            .unwrap_or_default()
+                    })
+                    .collect();
                 let beams = if c % 2 == 0 { patches.iter().rev().cloned().collect() } else { Vec::new() };
                 CellPvs { samples: c as u32, renders: 6 * c as u32, patches, beams }
             })
             .collect();
         let params = header.params;
         let per = (5 * params.patch_grid * params.patch_grid) as usize;
-        let mirrors = vec![MirrorPvs::unbaked(), MirrorPvs { baked: true, samples: vec![3; per], sets: (0..per * 100).map(|k| if k % 7 == 0 { [k as u32 + 1].into_iter().collect() } else { RoaringBitmap::new() }).collect() }];
+        let mirrors = vec![
+            MirrorPvs::unbaked(),
+            MirrorPvs {
+                baked: true,
+                samples: vec![3; per],
+                sets: (0..per * 100)
+                    .map(|k| if k % 7 == 0 { [k as u32 + 1].into_iter().collect() } else { RoaringBitmap::new() })
+                    .collect(),
+            },
+        ];
         PvsDatabase { header, cells, mirrors }
     }
 

@@ -6,15 +6,15 @@ use glam::Vec3;
 use roaring::RoaringBitmap;
 
 use super::cells::{CellGrid, FACES};
+use super::convergence::Convergence;
 use super::id_source::IdSource;
 use super::mirrors::MirrorLayout;
 use super::params::BakeParams;
 use crate::error::Result;
 use crate::geometry::OffAxisFrustum;
-use crate::util::Rng;
 use crate::tracer::inside_solid;
+use crate::util::Rng;
 use crate::world::World;
-use super::convergence::Convergence;
 
 /// The baked sets of one view cell.
 #[derive(Clone, Debug, PartialEq)]
@@ -35,7 +35,12 @@ impl CellPvs {
     /// A cell that was not sampled (unwalkable): zero samples, empty sets.
     pub fn skipped(params: &BakeParams, with_beams: bool) -> CellPvs {
         let n = params.patches_per_cell();
-        CellPvs { samples: 0, renders: 0, patches: vec![RoaringBitmap::new(); n], beams: vec![RoaringBitmap::new(); if with_beams { n } else { 0 }] }
+        CellPvs {
+            samples: 0,
+            renders: 0,
+            patches: vec![RoaringBitmap::new(); n],
+            beams: vec![RoaringBitmap::new(); if with_beams { n } else { 0 }],
+        }
     }
 
     /// Was this cell sampled? (Skipped cells have no samples.)
@@ -121,7 +126,14 @@ pub struct CellBake {
 
 /// Bakes F for one cell with `source`; eye points are drawn in batches, those inside solid
 /// geometry replaced by the next point of the sequence.
-pub fn bake_cell(source: &mut dyn IdSource, world: &World, layout: &MirrorLayout, grid: &CellGrid, cell: usize, params: &BakeParams) -> Result<CellBake> {
+pub fn bake_cell(
+    source: &mut dyn IdSource,
+    world: &World,
+    layout: &MirrorLayout,
+    grid: &CellGrid,
+    cell: usize,
+    params: &BakeParams,
+) -> Result<CellBake> {
     let scene = &world.scene;
     let near = scene.near;
     let g = params.face_grid;
@@ -129,11 +141,17 @@ pub fn bake_cell(source: &mut dyn IdSource, world: &World, layout: &MirrorLayout
     let vbox = grid.view_box(cell, params.box_scale);
     let mut eye_points = EyePoints::new(world, grid, cell, params);
     let beams_wanted = !scene.mirrors.is_empty();
-    let mut pvs = CellPvs { samples: 0, renders: 0, patches: vec![RoaringBitmap::new(); params.patches_per_cell()], beams: vec![RoaringBitmap::new(); if beams_wanted { params.patches_per_cell() } else { 0 }] };
+    let mut pvs = CellPvs {
+        samples: 0,
+        renders: 0,
+        patches: vec![RoaringBitmap::new(); params.patches_per_cell()],
+        beams: vec![RoaringBitmap::new(); if beams_wanted { params.patches_per_cell() } else { 0 }],
+    };
     let mut faces: Vec<Convergence> = (0..6).map(|_| Convergence::new(params)).collect();
     let per_batch = (super::id_source::GPU_BATCH / 6).max(1) as u32;
     while pvs.samples < params.max_samples {
-        let active: Vec<usize> = (0..6).filter(|&f| pvs.samples < params.min_samples || !faces[f].converged()).collect();
+        let active: Vec<usize> =
+            (0..6).filter(|&f| pvs.samples < params.min_samples || !faces[f].converged()).collect();
         if active.is_empty() {
             break;
         }

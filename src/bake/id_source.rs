@@ -55,10 +55,15 @@ impl IdSource for RayIdSource<'_> {
                     .map(|i| {
                         let r = f.pixel_ray(i % f.width, i / f.width);
                         let tmin = f.near_t(&r);
-                        let Some(h) = self.world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, self.skip) else { return 0 };
+                        let Some(h) = self.world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, self.skip)
+                        else {
+                            return 0;
+                        };
                         let scene = &self.world.scene;
                         match scene.mirror_of(h.polygon) {
-                            Some(m) if r.dir.dot(scene.mirrors[m].plane.normal) < 0.0 => self.mirrors.cell_id(self.mirrors.cell_at(&scene.mirrors[m], m as u32, r.origin + r.dir * h.t)),
+                            Some(m) if r.dir.dot(scene.mirrors[m].plane.normal) < 0.0 => self
+                                .mirrors
+                                .cell_id(self.mirrors.cell_at(&scene.mirrors[m], m as u32, r.origin + r.dir * h.t)),
                             _ => h.polygon.0,
                         }
                     })
@@ -149,7 +154,10 @@ struct VsOut { @builtin(position) position: vec4<f32>, @location(0) world: vec3<
 impl GpuIdSource {
     pub fn new(ctx: GpuContext, world: &World, mirrors: MirrorLayout) -> Result<GpuIdSource> {
         if world.scene.mirrors.len() > 64 {
-            return Err(Error::Gpu(format!("the GPU ID source supports 64 mirrors, the scene has {}", world.scene.mirrors.len())));
+            return Err(Error::Gpu(format!(
+                "the GPU ID source supports 64 mirrors, the scene has {}",
+                world.scene.mirrors.len()
+            )));
         }
         let scene = &world.scene;
         let device = &ctx.device;
@@ -183,12 +191,21 @@ impl GpuIdSource {
         table[1] = f32::from_bits(mirrors.mirror_grid);
         for (m, mi) in scene.mirrors.iter().enumerate() {
             let r = &mi.rect;
-            let rows = [r.origin.extend(0.0), (r.u / r.u.length_squared()).extend(0.0), (r.v / r.v.length_squared()).extend(0.0), mi.plane.normal.extend(0.0)];
+            let rows = [
+                r.origin.extend(0.0),
+                (r.u / r.u.length_squared()).extend(0.0),
+                (r.v / r.v.length_squared()).extend(0.0),
+                mi.plane.normal.extend(0.0),
+            ];
             for (k, row) in rows.iter().enumerate() {
                 table[4 + (4 * m + k) * 4..4 + (4 * m + k) * 4 + 4].copy_from_slice(&row.to_array());
             }
         }
-        let mirror_table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake mirrors"), contents: bytemuck::cast_slice(&table), usage: wgpu::BufferUsages::UNIFORM });
+        let mirror_table = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("bake mirrors"),
+            contents: bytemuck::cast_slice(&table),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
         let chunks = indices
             .chunks(3 * CHUNK_TRIANGLES)
             .enumerate()
@@ -200,17 +217,50 @@ impl GpuIdSource {
                 ((k * 3 * CHUNK_TRIANGLES) as u32, is.len() as u32, bounds)
             })
             .collect();
-        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
-        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake indices"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("bake id"), source: wgpu::ShaderSource::Wgsl(SHADER.into()) });
+        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("bake vertices"),
+            contents: bytemuck::cast_slice(&verts),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("bake indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("bake id"),
+            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("bake id"),
             entries: &[
-                wgpu::BindGroupLayoutEntry { binding: 0, visibility: wgpu::ShaderStages::VERTEX_FRAGMENT, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(96) }, count: None },
-                wgpu::BindGroupLayoutEntry { binding: 1, visibility: wgpu::ShaderStages::FRAGMENT, ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None }, count: None },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: true,
+                        min_binding_size: wgpu::BufferSize::new(96),
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
             ],
         });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("bake id"), bind_group_layouts: &[Some(&layout)], immediate_size: 0 });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("bake id"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("bake id"),
             layout: Some(&pl),
@@ -218,19 +268,45 @@ impl GpuIdSource {
                 module: &module,
                 entry_point: Some("vs_main"),
                 compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout { array_stride: 20, step_mode: wgpu::VertexStepMode::Vertex, attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32x2] })],
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: 20,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32x2],
+                })],
             },
             primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-            depth_stencil: Some(wgpu::DepthStencilState { format: wgpu::TextureFormat::Depth32Float, depth_write_enabled: Some(true), depth_compare: Some(wgpu::CompareFunction::Greater), stencil: Default::default(), bias: Default::default() }),
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: wgpu::TextureFormat::Depth32Float,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Greater),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
             multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_main"), compilation_options: Default::default(), targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::R32Uint))] }),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::R32Uint))],
+            }),
             multiview_mask: None,
             cache: None,
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("bake ID pipeline on '{}': {e}", ctx.report.name)));
         }
-        Ok(GpuIdSource { ctx, pipeline, layout, vertices, indices, mirror_table, chunks, target: None, skip: 0, triangles_drawn: 0 })
+        Ok(GpuIdSource {
+            ctx,
+            pipeline,
+            layout,
+            vertices,
+            indices,
+            mirror_table,
+            chunks,
+            target: None,
+            skip: 0,
+            triangles_drawn: 0,
+        })
     }
 
     /// Triangles submitted by every render so far (after each face's frustum culling).
@@ -244,7 +320,10 @@ impl GpuIdSource {
         }
         let d = &self.ctx.device;
         let mk = |format, usage| crate::gpu::frame::texture(d, "bake atlas", size, format, usage);
-        self.target = Some((mk(wgpu::TextureFormat::R32Uint, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC), mk(wgpu::TextureFormat::Depth32Float, wgpu::TextureUsages::RENDER_ATTACHMENT)));
+        self.target = Some((
+            mk(wgpu::TextureFormat::R32Uint, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC),
+            mk(wgpu::TextureFormat::Depth32Float, wgpu::TextureUsages::RENDER_ATTACHMENT),
+        ));
     }
 }
 
@@ -276,21 +355,38 @@ impl IdSource for GpuIdSource {
             for (k, f) in batch.iter().enumerate() {
                 let m = f.clip_from_world().to_cols_array();
                 uniforms[256 * k..256 * k + 64].copy_from_slice(bytemuck::cast_slice(&m));
-                uniforms[256 * k + 64..256 * k + 80].copy_from_slice(bytemuck::cast_slice(&f.eye.extend(1.0).to_array()));
+                uniforms[256 * k + 64..256 * k + 80]
+                    .copy_from_slice(bytemuck::cast_slice(&f.eye.extend(1.0).to_array()));
                 uniforms[256 * k + 80..256 * k + 84].copy_from_slice(&self.skip.to_le_bytes());
             }
-            let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("bake frusta"), contents: &uniforms, usage: wgpu::BufferUsages::UNIFORM });
+            let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("bake frusta"),
+                contents: &uniforms,
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
             let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("bake frusta"),
                 layout: &self.layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &ubuf, offset: 0, size: wgpu::BufferSize::new(96) }) },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: &ubuf,
+                            offset: 0,
+                            size: wgpu::BufferSize::new(96),
+                        }),
+                    },
                     wgpu::BindGroupEntry { binding: 1, resource: self.mirror_table.as_entire_binding() },
                 ],
             });
             let row = atlas.0 * 4;
             let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-            let readback = device.create_buffer(&wgpu::BufferDescriptor { label: Some("bake readback"), size: (padded * atlas.1) as u64, usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ, mapped_at_creation: false });
+            let readback = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("bake readback"),
+                size: (padded * atlas.1) as u64,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
             let mut enc = device.create_command_encoder(&Default::default());
             let (color, depth) = self.target.as_ref().expect("ensured above");
             {
@@ -298,8 +394,23 @@ impl IdSource for GpuIdSource {
                 let dv = depth.create_view(&Default::default());
                 let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("bake id"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &cv, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store } })],
-                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: &dv, depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }), stencil_ops: None }),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &cv,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                        view: &dv,
+                        depth_ops: Some(wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(0.0),
+                            store: wgpu::StoreOp::Store,
+                        }),
+                        stencil_ops: None,
+                    }),
                     timestamp_writes: None,
                     occlusion_query_set: None,
                     multiview_mask: None,
@@ -335,8 +446,20 @@ impl IdSource for GpuIdSource {
                 }
             }
             enc.copy_texture_to_buffer(
-                wgpu::TexelCopyTextureInfo { texture: color, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
-                wgpu::TexelCopyBufferInfo { buffer: &readback, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(atlas.1) } },
+                wgpu::TexelCopyTextureInfo {
+                    texture: color,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &readback,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(padded),
+                        rows_per_image: Some(atlas.1),
+                    },
+                },
                 wgpu::Extent3d { width: atlas.0, height: atlas.1, depth_or_array_layers: 1 },
             );
             self.ctx.queue.submit([enc.finish()]);

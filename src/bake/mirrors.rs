@@ -34,7 +34,14 @@ pub struct MirrorCell {
 
 impl MirrorLayout {
     pub fn new(scene: &Scene, mirror_grid: u32, patch_grid: u32) -> Self {
-        MirrorLayout { base_id: scene.polygon_count() as u32 + 1, mirrors: scene.mirrors.len() as u32, mirror_grid, patch_grid, margin: 0.25, depth: 1.0 }
+        MirrorLayout {
+            base_id: scene.polygon_count() as u32 + 1,
+            mirrors: scene.mirrors.len() as u32,
+            mirror_grid,
+            patch_grid,
+            margin: 0.25,
+            depth: 1.0,
+        }
     }
 
     pub fn cells_per_mirror(&self) -> u32 {
@@ -98,7 +105,8 @@ impl MirrorLayout {
     pub fn exit_patch(&self, mirror: &Mirror, x: Vec3, towards: Vec3) -> Option<u32> {
         let (o, u, v, n, ext) = self.frame(mirror);
         let d = towards - x;
-        let (p, dl) = (Vec3::new((x - o).dot(u), (x - o).dot(v), (x - o).dot(n)), Vec3::new(d.dot(u), d.dot(v), d.dot(n)));
+        let (p, dl) =
+            (Vec3::new((x - o).dot(u), (x - o).dot(v), (x - o).dot(n)), Vec3::new(d.dot(u), d.dot(v), d.dot(n)));
         if dl.z <= 0.0 {
             return None;
         }

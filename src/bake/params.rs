@@ -47,7 +47,19 @@ impl BakeParams {
             Preset::Fast => (4, 4, 16, 2, 0.01),
             Preset::Dense => (16, 16, 256, 8, 0.0005),
         };
-        BakeParams { cells, face_grid, face_res: face_grid * px, min_samples: min, max_samples: max, stop_after: k, stop_growth: growth, box_scale: 3.0, mirror_grid, patch_grid, seed: 1 }
+        BakeParams {
+            cells,
+            face_grid,
+            face_res: face_grid * px,
+            min_samples: min,
+            max_samples: max,
+            stop_after: k,
+            stop_growth: growth,
+            box_scale: 3.0,
+            mirror_grid,
+            patch_grid,
+            seed: 1,
+        }
     }
 
     /// The preset at the densities the scene's manifest asks for (`[bake]`).
@@ -58,14 +70,26 @@ impl BakeParams {
 
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::Usage(m));
-        if self.cells.contains(&0) || self.face_grid == 0 || self.mirror_grid == 0 || self.patch_grid == 0 || self.mirror_grid > 256 || self.patch_grid > 64 {
+        if self.cells.contains(&0)
+            || self.face_grid == 0
+            || self.mirror_grid == 0
+            || self.patch_grid == 0
+            || self.mirror_grid > 256
+            || self.patch_grid > 64
+        {
             return bad("--cells, --face-grid, --mirror-grid (≤ 256) and --patch-grid (≤ 64) must be at least 1".into());
         }
         if self.face_res == 0 || self.face_res % self.face_grid != 0 || self.face_res > 4096 {
-            return bad(format!("--face-res {} must be a multiple of --face-grid {} (at most 4096)", self.face_res, self.face_grid));
+            return bad(format!(
+                "--face-res {} must be a multiple of --face-grid {} (at most 4096)",
+                self.face_res, self.face_grid
+            ));
         }
         if self.min_samples == 0 || self.min_samples > self.max_samples {
-            return bad(format!("--min-samples {} must be in 1..=--max-samples {}", self.min_samples, self.max_samples));
+            return bad(format!(
+                "--min-samples {} must be in 1..=--max-samples {}",
+                self.min_samples, self.max_samples
+            ));
         }
         if !(self.stop_growth >= 0.0 && self.stop_growth < 1.0) {
             return bad(format!("--stop-growth {} must be in [0, 1)", self.stop_growth));

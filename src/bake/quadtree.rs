@@ -26,7 +26,18 @@ fn classify(eye: DVec3, corners: &[DVec3; 4], p: &[f64; 4]) -> (bool, bool) {
 pub fn visible_patches(eye: Vec3, face: &Rect3, g: u32, planes: &[[f64; 4]], out: &mut Vec<u32>) {
     let eye = eye.as_dvec3();
     // Patch (i, j_img) covers s ∈ [i/g, (i+1)/g], t ∈ [1 − (j+1)/g, 1 − j/g].
-    fn node(eye: DVec3, face: &Rect3, g: u32, i0: u32, i1: u32, j0: u32, j1: u32, planes: &[[f64; 4]], all_in: bool, out: &mut Vec<u32>) {
+    fn node(
+        eye: DVec3,
+        face: &Rect3,
+        g: u32,
+        i0: u32,
+        i1: u32,
+        j0: u32,
+        j1: u32,
+        planes: &[[f64; 4]],
+        all_in: bool,
+        out: &mut Vec<u32>,
+    ) {
         if i0 >= i1 || j0 >= j1 {
             return;
         }
@@ -97,7 +108,15 @@ mod tests {
         for k in 0..40 {
             let eye = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0));
             let dir = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-0.5, 0.5), rng.range_f32(-1.0, 1.0));
-            let cam = Camera { eye, target: eye + dir, up: Vec3::Y, vfov_deg: 40.0 + k as f32, width: 64, height: 48, near: 0.01 };
+            let cam = Camera {
+                eye,
+                target: eye + dir,
+                up: Vec3::Y,
+                vfov_deg: 40.0 + k as f32,
+                width: 64,
+                height: 48,
+                near: 0.01,
+            };
             let planes = crate::geometry::frustum_planes(&cam.view_projection_f64());
             for f in FACES {
                 let face = f.rect(&b);

@@ -41,14 +41,24 @@ fn halton2(k: u32, shift: Vec2) -> Vec2 {
     (Vec2::new(halton(k + 1, 2), halton(k + 1, 3)) + shift).fract()
 }
 
-pub fn bake_mirror(source: &mut dyn IdSource, scene: &Scene, layout: &MirrorLayout, m: u32, params: &BakeParams) -> Result<MirrorPvs> {
+pub fn bake_mirror(
+    source: &mut dyn IdSource,
+    scene: &Scene,
+    layout: &MirrorLayout,
+    m: u32,
+    params: &BakeParams,
+) -> Result<MirrorPvs> {
     let mirror = &scene.mirrors[m as usize];
     let nq = layout.mirror_grid;
     let s = (params.face_res / params.face_grid).max(1);
     let res = nq * s;
     let eps = scene.mirror_clip_epsilon();
     let patches = layout.patches_per_half_box();
-    let mut out = MirrorPvs { baked: true, samples: vec![0; patches as usize], sets: vec![RoaringBitmap::new(); (patches * layout.cells_per_mirror()) as usize] };
+    let mut out = MirrorPvs {
+        baked: true,
+        samples: vec![0; patches as usize],
+        sets: vec![RoaringBitmap::new(); (patches * layout.cells_per_mirror()) as usize],
+    };
     source.set_skip_mirror(Some(m));
     let batch = super::id_source::GPU_BATCH as u32;
     for p in 0..patches {

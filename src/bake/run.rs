@@ -66,13 +66,23 @@ pub fn write_database(path: &std::path::Path, db: &PvsDatabase, report: &mut Bak
 }
 
 /// [`bake`] with the ID source `choice` names (a GPU context is opened only if it is used).
-pub fn bake_with(world: &World, params: &BakeParams, choice: super::cache::SourceChoice, show_progress: bool) -> Result<(PvsDatabase, BakeReport)> {
+pub fn bake_with(
+    world: &World,
+    params: &BakeParams,
+    choice: super::cache::SourceChoice,
+    show_progress: bool,
+) -> Result<(PvsDatabase, BakeReport)> {
     let layout = MirrorLayout::new(&world.scene, params.mirror_grid, params.patch_grid);
     let mut source = super::cache::make_source(choice, world, layout, crate::gpu::GpuContext::new)?;
     bake(world, params, source.as_mut(), show_progress)
 }
 
-pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_progress: bool) -> Result<(PvsDatabase, BakeReport)> {
+pub fn bake(
+    world: &World,
+    params: &BakeParams,
+    source: &mut dyn IdSource,
+    show_progress: bool,
+) -> Result<(PvsDatabase, BakeReport)> {
     params.validate()?;
     let scene = &world.scene;
     let grid = CellGrid::new(scene.view_region, params.cells);
@@ -106,7 +116,10 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         samples += pvs.samples as u64;
         renders += pvs.renders as u64;
         cells.push(pvs);
-        bar.set_message(format!("{samples} samples, {:.0} renders/s", renders as f64 / start.elapsed().as_secs_f64().max(1e-9)));
+        bar.set_message(format!(
+            "{samples} samples, {:.0} renders/s",
+            renders as f64 / start.elapsed().as_secs_f64().max(1e-9)
+        ));
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -122,7 +135,9 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         skipped.push(format!("{rejected_eyes} eye points inside solid geometry: not sampled"));
     }
     if !crate::tracer::free_space_testable(world) {
-        skipped.push("free-space test not available (two-sided scene, winding not consistent): every eye point sampled".into());
+        skipped.push(
+            "free-space test not available (two-sided scene, winding not consistent): every eye point sampled".into(),
+        );
     }
     if scene.mirrors.is_empty() {
         skipped.push("no mirrors: no incident beams and no map G".into());
@@ -134,7 +149,11 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         seen[layout.decode_beam(code).0.mirror as usize] = true;
     }
     let g_start = Instant::now();
-    let gbar = if show_progress { ProgressBar::new(seen.iter().filter(|s| **s).count() as u64) } else { ProgressBar::hidden() };
+    let gbar = if show_progress {
+        ProgressBar::new(seen.iter().filter(|s| **s).count() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
     gbar.set_style(ProgressStyle::with_template("bake G {bar:30} {pos}/{len} mirrors  {msg}  eta {eta}").unwrap());
     let mut mirrors = Vec::with_capacity(scene.mirrors.len());
     let mut mirror_renders = 0u64;
@@ -147,12 +166,26 @@ pub fn bake(world: &World, params: &BakeParams, source: &mut dyn IdSource, show_
         let g = super::reflected::bake_mirror(source, scene, &layout, m as u32, params)?;
         mirror_renders += g.samples.iter().map(|&n| n as u64).sum::<u64>();
         mirrors.push(g);
-        gbar.set_message(format!("{mirror_renders} renders, {:.0} renders/s", mirror_renders as f64 / g_start.elapsed().as_secs_f64().max(1e-9)));
+        gbar.set_message(format!(
+            "{mirror_renders} renders, {:.0} renders/s",
+            mirror_renders as f64 / g_start.elapsed().as_secs_f64().max(1e-9)
+        ));
         gbar.inc(1);
     }
     gbar.finish_and_clear();
     let mirror_seconds = g_start.elapsed().as_secs_f64();
-    let db = PvsDatabase { header: DatabaseHeader { scene: scene.name.clone(), scene_hash: scene.content_hash().to_string(), params: *params, region: scene.view_region, source: source.name().into(), renders: renders + mirror_renders }, cells, mirrors };
+    let db = PvsDatabase {
+        header: DatabaseHeader {
+            scene: scene.name.clone(),
+            scene_hash: scene.content_hash().to_string(),
+            params: *params,
+            region: scene.view_region,
+            source: source.name().into(),
+            renders: renders + mirror_renders,
+        },
+        cells,
+        mirrors,
+    };
     let report = BakeReport {
         scene: scene.name.clone(),
         source: source.name().into(),

@@ -89,7 +89,8 @@ impl SceneBvh {
             k += 1;
         }
         let p = |v: u32| Vec3A::from(scene.positions[v as usize]);
-        let tris: Vec<Triangle> = scene_tris.iter().map(|([a, b, c], _)| Triangle { v0: p(*a), v1: p(*b), v2: p(*c) }).collect();
+        let tris: Vec<Triangle> =
+            scene_tris.iter().map(|([a, b, c], _)| Triangle { v0: p(*a), v1: p(*b), v2: p(*c) }).collect();
         let mut core = Duration::default();
         // The highest-quality preset: much faster traversal than `medium_build` on paper-hall
         // for a build that stays well under a second here (benches/README.md says how measured).
@@ -110,7 +111,16 @@ impl SceneBvh {
         let slot_polygon: Vec<u32> = indices.iter().map(|&i| scene_tris[i as usize].1 .0).collect();
         let slot_fan = indices.iter().map(|&i| fan_of[i as usize]).collect();
         let slot_mirror = slot_polygon.iter().map(|&p| scene.polygon_mirror[(p - 1) as usize]).collect();
-        SceneBvh { kind, tree, pre, slot_triangle: indices, slot_fan, slot_polygon, slot_mirror, build_time: start.elapsed() }
+        SceneBvh {
+            kind,
+            tree,
+            pre,
+            slot_triangle: indices,
+            slot_fan,
+            slot_polygon,
+            slot_mirror,
+            build_time: start.elapsed(),
+        }
     }
 
     pub fn kind(&self) -> BvhKind {
@@ -147,7 +157,13 @@ impl SceneBvh {
         }
         let (o, shift) = self.query_origin(origin, dir);
         let ray = Ray::new(o, dir.into(), tmin + shift, tmax + shift);
-        let f = |r: &Ray, slot: usize| if self.slot_polygon[slot] == skip.0 { f32::INFINITY } else { self.pre[slot].intersect(r) };
+        let f = |r: &Ray, slot: usize| {
+            if self.slot_polygon[slot] == skip.0 {
+                f32::INFINITY
+            } else {
+                self.pre[slot].intersect(r)
+            }
+        };
         let miss = match &self.tree {
             Tree::Bvh2(b) => b.ray_traverse_miss(ray, f),
             Tree::Cwbvh(b) => b.ray_traverse_miss(ray, f),
@@ -176,7 +192,14 @@ impl SceneBvh {
     }
 
     /// Brute force over every triangle: the reference the BVH is tested against.
-    pub fn closest_hit_brute_force(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32, skip_mirror: u32) -> Option<Hit> {
+    pub fn closest_hit_brute_force(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        tmin: f32,
+        tmax: f32,
+        skip_mirror: u32,
+    ) -> Option<Hit> {
         let ray = Ray::new(origin.into(), dir.into(), tmin, tmax);
         let mut best: Option<(f32, usize)> = None;
         for slot in 0..self.pre.len() {
@@ -189,7 +212,13 @@ impl SceneBvh {
     }
 
     fn hit(&self, slot: usize, t: f32) -> Hit {
-        Hit { t, triangle: self.slot_triangle[slot], polygon: PolygonId(self.slot_polygon[slot]), fan: self.slot_fan[slot], slot: slot as u32 }
+        Hit {
+            t,
+            triangle: self.slot_triangle[slot],
+            polygon: PolygonId(self.slot_polygon[slot]),
+            fan: self.slot_fan[slot],
+            slot: slot as u32,
+        }
     }
 
     /// Barycentrics (b1, b2) of `point` (on the hit's triangle) within the hit's fan triangle

@@ -55,12 +55,21 @@ pub fn run(a: BakeArgs) -> Result<()> {
     let s = &world.scene;
     let cells = match &a.cells {
         Some(c) => {
-            let v: Vec<u32> = c.split(['x', 'X']).map(|p| p.trim().parse().map_err(|_| Error::Usage(format!("--cells '{c}': expected NxMxK")))).collect::<Result<_>>()?;
+            let v: Vec<u32> = c
+                .split(['x', 'X'])
+                .map(|p| p.trim().parse().map_err(|_| Error::Usage(format!("--cells '{c}': expected NxMxK"))))
+                .collect::<Result<_>>()?;
             <[u32; 3]>::try_from(v).map_err(|_| Error::Usage(format!("--cells '{c}': expected NxMxK")))?
         }
         None => s.bake.cells,
     };
-    let mut params = BakeParams::preset(a.preset, cells, a.face_grid.unwrap_or(s.bake.face_grid), a.mirror_grid.unwrap_or(s.bake.mirror_grid), a.patch_grid.unwrap_or(s.bake.patch_grid));
+    let mut params = BakeParams::preset(
+        a.preset,
+        cells,
+        a.face_grid.unwrap_or(s.bake.face_grid),
+        a.mirror_grid.unwrap_or(s.bake.mirror_grid),
+        a.patch_grid.unwrap_or(s.bake.patch_grid),
+    );
     if let Some(r) = a.face_res {
         params.face_res = r;
     }
@@ -118,14 +127,26 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         println!("matches {} ({})", m.display(), scene.content_hash());
     }
     let h = &db.header;
-    println!("{}: {} bytes, scene {} (hash {}), source {}", a.database.display(), bytes.len(), h.scene, h.scene_hash, h.source);
+    println!(
+        "{}: {} bytes, scene {} (hash {}), source {}",
+        a.database.display(),
+        bytes.len(),
+        h.scene,
+        h.scene_hash,
+        h.source
+    );
     println!("params {}", serde_json::to_string(&h.params).unwrap_or_default());
     println!("cell  samples  renders  |union|  largest patch  empty patches  beams");
     for (i, c) in db.cells.iter().enumerate() {
         let largest = c.patches.iter().map(|p| p.len()).max().unwrap_or(0);
         let empty = c.patches.iter().filter(|p| p.is_empty()).count();
         let beams = c.beams.iter().fold(roaring::RoaringBitmap::new(), |a, b| a | b).len();
-        println!("{i:>4}  {:>7}  {:>7}  {:>7}  {largest:>13}  {empty:>13}  {beams:>5}", c.samples, c.renders, c.union().len());
+        println!(
+            "{i:>4}  {:>7}  {:>7}  {:>7}  {largest:>13}  {empty:>13}  {beams:>5}",
+            c.samples,
+            c.renders,
+            c.union().len()
+        );
     }
     println!("mirror  baked  renders  non-empty sets  largest set");
     for (m, g) in db.mirrors.iter().enumerate() {

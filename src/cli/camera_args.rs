@@ -37,11 +37,21 @@ impl CameraArgs {
             (Some(v), _, _) => {
                 let spec = scene.views.get(v).ok_or_else(|| {
                     let known: Vec<&str> = scene.views.keys().map(String::as_str).collect();
-                    Error::Usage(format!("scene '{}' has no view named '{v}' (views: {})", scene.name, if known.is_empty() { "none".into() } else { known.join(", ") }))
+                    Error::Usage(format!(
+                        "scene '{}' has no view named '{v}' (views: {})",
+                        scene.name,
+                        if known.is_empty() { "none".into() } else { known.join(", ") }
+                    ))
                 })?;
                 (spec.eye, spec.target, spec.up, spec.vfov_deg, v.clone())
             }
-            (None, Some(e), Some(t)) => (parse_vec3("--eye", e)?, parse_vec3("--target", t)?, parse_vec3("--up", &self.up)?, self.vfov, "custom".to_string()),
+            (None, Some(e), Some(t)) => (
+                parse_vec3("--eye", e)?,
+                parse_vec3("--target", t)?,
+                parse_vec3("--up", &self.up)?,
+                self.vfov,
+                "custom".to_string(),
+            ),
             _ => return Err(Error::Usage("give --view NAME, or --eye x,y,z and --target x,y,z".into())),
         };
         let camera = Camera { eye, target, up, vfov_deg: vfov, width, height, near: scene.near };

@@ -24,10 +24,16 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let r = read_frame(&a.reference)?;
     let t = read_frame(&a.test)?;
     let c = compare_frames(&r, &t)?;
-    println!("{}x{}  FLIP mean {:.4}  p95 {:.4}  p99 {:.4}  PSNR {:.2} dB", c.width, c.height, c.flip_mean, c.flip_p95, c.flip_p99, c.psnr_db);
+    println!(
+        "{}x{}  FLIP mean {:.4}  p95 {:.4}  p99 {:.4}  PSNR {:.2} dB",
+        c.width, c.height, c.flip_mean, c.flip_p95, c.flip_p99, c.psnr_db
+    );
     println!("layer  mismatch      explained  unexplained  unexplained rate");
     for l in &c.layers {
-        println!("{:>5}  {:>8} ({:.2e})  {:>9}  {:>11}  {:.2e}", l.layer, l.mismatched, l.mismatch_rate, l.explained, l.unexplained, l.unexplained_rate);
+        println!(
+            "{:>5}  {:>8} ({:.2e})  {:>9}  {:>11}  {:.2e}",
+            l.layer, l.mismatched, l.mismatch_rate, l.explained, l.unexplained, l.unexplained_rate
+        );
     }
     if let Some(p) = &a.json {
         write_json(p, &c)?;

@@ -14,8 +14,8 @@ use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
 use crate::scene::manifest::Manifest;
-use crate::verify::{decompose_view, ErrorDecomposition};
 use crate::util::{parse_size, write_atomic};
+use crate::verify::{decompose_view, ErrorDecomposition};
 use crate::walk::{table1, PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
 
@@ -80,14 +80,25 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let scene = &world.scene;
     let (w, h) = parse_size(&a.size)?;
     let table_size = parse_size(&a.table_size)?;
-    eprintln!("scene {}: {} polygons, {} mirrors, {} views", scene.name, scene.polygon_count(), scene.mirrors.len(), scene.views.len());
+    eprintln!(
+        "scene {}: {} polygons, {} mirrors, {} views",
+        scene.name,
+        scene.polygon_count(),
+        scene.mirrors.len(),
+        scene.views.len()
+    );
 
     let params = BakeParams::for_scene(a.preset, scene);
     let cache = crate::diffuse::cache::default_cache_dir();
     let bake_start = Instant::now();
     let baked = cached_bake(&world, &params, a.source, &cache, true)?;
     let bake_seconds = bake_start.elapsed().as_secs_f64();
-    eprintln!("{} {} ({:.1} s)", if baked.from_cache { "PVS from cache" } else { "baked" }, baked.path.display(), bake_seconds);
+    eprintln!(
+        "{} {} ({:.1} s)",
+        if baked.from_cache { "PVS from cache" } else { "baked" },
+        baked.path.display(),
+        bake_seconds
+    );
     let database = baked.path.display().to_string();
     let pvs = PvsRuntime::new(scene, baked.db)?;
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
@@ -120,12 +131,30 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let t1_md = t1.markdown();
     println!("\n{t1_md}");
 
-    let mut md = format!("# mirrorvis demo — {}\n\n{} polygons, {} mirrors; adapter {adapter}. PVS: `{database}` ({}).\n\n", scene.name, scene.polygon_count(), scene.mirrors.len(), if baked.from_cache { "from the cache".to_string() } else { format!("baked in {bake_seconds:.1} s") });
+    let mut md = format!(
+        "# mirrorvis demo — {}\n\n{} polygons, {} mirrors; adapter {adapter}. PVS: `{database}` ({}).\n\n",
+        scene.name,
+        scene.polygon_count(),
+        scene.mirrors.len(),
+        if baked.from_cache { "from the cache".to_string() } else { format!("baked in {bake_seconds:.1} s") }
+    );
     md += "## Accuracy (one bounce)\n\nUnexplained ID mismatch per layer (direct / reflected), FLIP mean and PSNR of colour. *total* = overlay vs ray tracer; *PVS* = overlay vs brute force (what the sampled PVS missed); *raster* = brute force vs ray tracer.\n\n| view | total L0 | total L1 | FLIP | PSNR dB | PVS L0 | PVS L1 | raster L0 | raster L1 |\n|---|---|---|---|---|---|---|---|---|\n";
     let l = |c: &FrameComparison, k: usize| c.layers.get(k).map_or(0.0, |l| l.unexplained_rate);
     for v in &accuracy {
         let (t, p, r) = (&v.errors.total, &v.errors.pvs, &v.errors.raster);
-        let _ = writeln!(md, "| {} | {:.1e} | {:.1e} | {:.4} | {:.1} | {:.1e} | {:.1e} | {:.1e} | {:.1e} |", v.view, l(t, 0), l(t, 1), t.flip_mean, t.psnr_db, l(p, 0), l(p, 1), l(r, 0), l(r, 1));
+        let _ = writeln!(
+            md,
+            "| {} | {:.1e} | {:.1e} | {:.4} | {:.1} | {:.1e} | {:.1e} | {:.1e} | {:.1e} |",
+            v.view,
+            l(t, 0),
+            l(t, 1),
+            t.flip_mean,
+            t.psnr_db,
+            l(p, 0),
+            l(p, 1),
+            l(r, 0),
+            l(r, 1)
+        );
     }
     md += "\n## Table 1\n\n";
     md += &t1_md;
@@ -138,7 +167,20 @@ pub fn run(a: DemoArgs) -> Result<()> {
     write_atomic(&a.out.join("report.md"), md.as_bytes())?;
     write_atomic(&a.out.join("table1.md"), t1_md.as_bytes())?;
     write_json(&a.out.join("table1.json"), &t1)?;
-    write_json(&a.out.join("report.json"), &DemoReport { scene: &scene.name, adapter: &adapter, bake_from_cache: baked.from_cache, bake_seconds, bake_report: &baked.report, database, views: &accuracy, table1: &t1, seconds })?;
+    write_json(
+        &a.out.join("report.json"),
+        &DemoReport {
+            scene: &scene.name,
+            adapter: &adapter,
+            bake_from_cache: baked.from_cache,
+            bake_seconds,
+            bake_report: &baked.report,
+            database,
+            views: &accuracy,
+            table1: &t1,
+            seconds,
+        },
+    )?;
     eprintln!("demo finished in {seconds:.1} s -> {}", a.out.join("report.md").display());
     Ok(())
 }

@@ -19,7 +19,11 @@ use clap::{Parser, Subcommand};
 pub use camera_args::CameraArgs;
 
 #[derive(Parser, Debug)]
-#[command(name = "mirrorvis", version, about = "Walkthrough rendering with planar mirrors (Hua & Peng 2000), verified against a ray tracer")]
+#[command(
+    name = "mirrorvis",
+    version,
+    about = "Walkthrough rendering with planar mirrors (Hua & Peng 2000), verified against a ray tracer"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -89,5 +93,7 @@ pub fn main() -> i32 {
 
 /// A logger, so that wgpu's and our `log::warn!`/`error!` reports are never silent.
 pub fn init_logging() {
-    let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).format_timestamp(None).try_init();
+    let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
+        .format_timestamp(None)
+        .try_init();
 }

@@ -6,8 +6,8 @@ use serde::Serialize;
 use super::CameraArgs;
 use crate::error::Result;
 use crate::gpu::{AdapterReport, GpuContext, Renderer};
-use crate::walk::{FrameMode, FrameStats, PvsRuntime, WalkRenderer};
 use crate::output::{write_frame, write_json, FrameHeader};
+use crate::walk::{FrameMode, FrameStats, PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
 
 #[derive(Args, Debug)]
@@ -44,7 +44,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let world = World::prepare(scene, &PrepareOptions::default())?;
     let pvs = match (&a.pvs, a.mode) {
         (Some(p), _) => Some(PvsRuntime::load(&world.scene, p)?),
-        (None, FrameMode::Overlay) => return Err(crate::Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into())),
+        (None, FrameMode::Overlay) => {
+            return Err(crate::Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()))
+        }
         (None, _) => None,
     };
     let ctx = GpuContext::new()?;

@@ -25,7 +25,10 @@ pub struct SnapshotArgs {
 
 pub fn run(a: SnapshotArgs) -> Result<()> {
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
-    let spec_path = a.spec.clone().unwrap_or_else(|| a.manifest.parent().unwrap_or(std::path::Path::new(".")).join("snapshots.toml"));
+    let spec_path = a
+        .spec
+        .clone()
+        .unwrap_or_else(|| a.manifest.parent().unwrap_or(std::path::Path::new(".")).join("snapshots.toml"));
     let spec = SnapshotSpec::read(&spec_path)?;
     let mut o = SnapshotOptions::beside(&spec_path, a.failures.clone());
     o.update |= a.update;
@@ -38,7 +41,11 @@ pub fn run(a: SnapshotArgs) -> Result<()> {
     }
     let failed = report.results.iter().filter(|r| !r.passed).count();
     if failed > 0 {
-        return Err(Error::Usage(format!("{failed} of {} snapshots failed for {} (to accept the new frames: {UPDATE_ENV}=1 or --update)", report.results.len(), spec_path.display())));
+        return Err(Error::Usage(format!(
+            "{failed} of {} snapshots failed for {} (to accept the new frames: {UPDATE_ENV}=1 or --update)",
+            report.results.len(),
+            spec_path.display()
+        )));
     }
     Ok(())
 }

@@ -39,9 +39,20 @@ pub struct SweepArgs {
 
 pub fn run(a: SweepArgs) -> Result<()> {
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
-    let densities: Vec<Density> = if a.densities.is_empty() { default_densities(&world.scene) } else { a.densities.iter().map(|d| Density::parse(d, &world.scene)).collect::<Result<_>>()? };
+    let densities: Vec<Density> = if a.densities.is_empty() {
+        default_densities(&world.scene)
+    } else {
+        a.densities.iter().map(|d| Density::parse(d, &world.scene)).collect::<Result<_>>()?
+    };
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, None);
-    let o = VerifyOptions { random_views: a.views, seed: a.seed, size: parse_size(&a.size)?, set_samples: a.set_samples, rays_per_beam: 2048, repeats: 3 };
+    let o = VerifyOptions {
+        random_views: a.views,
+        seed: a.seed,
+        size: parse_size(&a.size)?,
+        set_samples: a.set_samples,
+        rays_per_beam: 2048,
+        repeats: 3,
+    };
     let rows = sweep(&mut walk, &densities, &o, a.source, &crate::diffuse::cache::default_cache_dir(), true)?;
     let md = markdown(&world.scene.name, &rows);
     println!("{md}");
@@ -50,10 +61,34 @@ pub fn run(a: SweepArgs) -> Result<()> {
     }
     if let Some(dir) = &a.plot {
         write_atomic(&dir.join("sweep.md"), md.as_bytes())?;
-        let t: Vec<_> = rows.iter().map(|r| (r.bake_seconds, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_bake_time)).collect();
-        write_atomic(&dir.join("time-vs-error.svg"), plot_svg(&format!("{}: bake time against PVS pixel error", world.scene.name), "bake seconds", "PVS pixel error", &t).as_bytes())?;
-        let s: Vec<_> = rows.iter().map(|r| (r.summary.speedup_vs_brute, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_speedup)).collect();
-        write_atomic(&dir.join("speedup-vs-error.svg"), plot_svg(&format!("{}: frame speed-up against PVS pixel error", world.scene.name), "speed-up of overlay over brute force", "PVS pixel error", &s).as_bytes())?;
+        let t: Vec<_> = rows
+            .iter()
+            .map(|r| (r.bake_seconds, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_bake_time))
+            .collect();
+        write_atomic(
+            &dir.join("time-vs-error.svg"),
+            plot_svg(
+                &format!("{}: bake time against PVS pixel error", world.scene.name),
+                "bake seconds",
+                "PVS pixel error",
+                &t,
+            )
+            .as_bytes(),
+        )?;
+        let s: Vec<_> = rows
+            .iter()
+            .map(|r| (r.summary.speedup_vs_brute, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_speedup))
+            .collect();
+        write_atomic(
+            &dir.join("speedup-vs-error.svg"),
+            plot_svg(
+                &format!("{}: frame speed-up against PVS pixel error", world.scene.name),
+                "speed-up of overlay over brute force",
+                "PVS pixel error",
+                &s,
+            )
+            .as_bytes(),
+        )?;
     }
     Ok(())
 }

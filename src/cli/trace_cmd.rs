@@ -70,7 +70,13 @@ pub fn run(a: TraceArgs) -> Result<()> {
     write_json(&a.out.join("stats.json"), &report)?;
     eprintln!(
         "traced {}x{} ({} rays) in {:.3} s: {:.2} Mrays/s on {} threads -> {}",
-        camera.width, camera.height, stats.rays, stats.seconds, stats.mrays_per_second, stats.threads, a.out.display()
+        camera.width,
+        camera.height,
+        stats.rays,
+        stats.seconds,
+        stats.mrays_per_second,
+        stats.threads,
+        a.out.display()
     );
     Ok(())
 }

@@ -87,7 +87,8 @@ fn markdown(r: &VerifyReport) -> String {
         worst.sort_by(|a, b| b.miss_rate.total_cmp(&a.miss_rate));
         let _ = writeln!(md, "\n## Worst sampled {title} beams\n\n| beam | rays | miss rate | missed polygons (rays; pixels in the test views) |\n|---|---|---|---|");
         for s in worst.iter().take(10) {
-            let missed: Vec<String> = s.missed.iter().zip(&s.missed_pixels).map(|((id, n), px)| format!("{id} ({n}; {px} px)")).collect();
+            let missed: Vec<String> =
+                s.missed.iter().zip(&s.missed_pixels).map(|((id, n), px)| format!("{id} ({n}; {px} px)")).collect();
             let _ = writeln!(md, "| {} | {} | {:.3} | {} |", s.beam, s.rays_hitting, s.miss_rate, missed.join(", "));
         }
     }
@@ -99,7 +100,14 @@ pub fn run(a: VerifyArgs) -> Result<()> {
     let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
     let bake_seconds = crate::bake::BakeReport::read_sidecar(&a.pvs).map_or(0.0, |r| r.seconds());
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
-    let o = VerifyOptions { random_views: a.views, seed: a.seed, size: parse_size(&a.size)?, set_samples: a.set_samples, rays_per_beam: a.rays_per_beam, repeats: a.repeats };
+    let o = VerifyOptions {
+        random_views: a.views,
+        seed: a.seed,
+        size: parse_size(&a.size)?,
+        set_samples: a.set_samples,
+        rays_per_beam: a.rays_per_beam,
+        repeats: a.repeats,
+    };
     let r = verify(&mut walk, &o, bake_seconds)?;
     let md = markdown(&r);
     println!("{md}");

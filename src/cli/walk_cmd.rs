@@ -55,12 +55,19 @@ pub fn run(a: WalkArgs) -> Result<()> {
     let scene = &world.scene;
     let path = scene.paths.get(&a.path).ok_or_else(|| {
         let known: Vec<&str> = scene.paths.keys().map(String::as_str).collect();
-        Error::Usage(format!("scene '{}' has no camera path named '{}' (paths: {})", scene.name, a.path, if known.is_empty() { "none".into() } else { known.join(", ") }))
+        Error::Usage(format!(
+            "scene '{}' has no camera path named '{}' (paths: {})",
+            scene.name,
+            a.path,
+            if known.is_empty() { "none".into() } else { known.join(", ") }
+        ))
     })?;
     let (w, h) = parse_size(&a.size)?;
     let pvs = match (&a.pvs, a.mode) {
         (Some(p), _) => Some(PvsRuntime::load(scene, p)?),
-        (None, FrameMode::Overlay) => return Err(Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into())),
+        (None, FrameMode::Overlay) => {
+            return Err(Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()))
+        }
         (None, _) => None,
     };
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, pvs);
@@ -109,8 +116,26 @@ pub fn run(a: WalkArgs) -> Result<()> {
     let fallback_frames = stats.iter().filter(|s| s.fallback.is_some()).count();
     write_json(
         &a.out.join("stats.json"),
-        &WalkReport { tool: "mirrorvis walk", scene: &scene.name, path: &a.path, adapter: &walk.renderer.ctx.report.name, width: w, height: h, depth: a.depth, frames: &stats, mean_frame_seconds: mean, fallback_frames },
+        &WalkReport {
+            tool: "mirrorvis walk",
+            scene: &scene.name,
+            path: &a.path,
+            adapter: &walk.renderer.ctx.report.name,
+            width: w,
+            height: h,
+            depth: a.depth,
+            frames: &stats,
+            mean_frame_seconds: mean,
+            fallback_frames,
+        },
     )?;
-    eprintln!("walked '{}': {} frames, mean {:.1} ms/frame ({} in frustum fallback) -> {}", a.path, stats.len(), mean * 1e3, fallback_frames, a.out.display());
+    eprintln!(
+        "walked '{}': {} frames, mean {:.1} ms/frame ({} in frustum fallback) -> {}",
+        a.path,
+        stats.len(),
+        mean * 1e3,
+        fallback_frames,
+        a.out.display()
+    );
     Ok(())
 }

@@ -45,7 +45,10 @@ impl FrameComparison {
 /// Compares `test` against `reference`. Layers missing on one side count as all-zero ids.
 pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison> {
     if (reference.width, reference.height) != (test.width, test.height) {
-        return Err(Error::Usage(format!("frames differ in size: {}x{} vs {}x{}", reference.width, reference.height, test.width, test.height)));
+        return Err(Error::Usage(format!(
+            "frames differ in size: {}x{} vs {}x{}",
+            reference.width, reference.height, test.width, test.height
+        )));
     }
     let (w, h) = (reference.width as usize, reference.height as usize);
     let n = w * h;
@@ -69,19 +72,36 @@ pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison
             }
         }
         let unexplained = mismatched - explained;
-        out.push(LayerComparison { layer: k, pixels: n, mismatched, explained, unexplained, mismatch_rate: mismatched as f64 / n as f64, unexplained_rate: unexplained as f64 / n as f64 });
+        out.push(LayerComparison {
+            layer: k,
+            pixels: n,
+            mismatched,
+            explained,
+            unexplained,
+            mismatch_rate: mismatched as f64 / n as f64,
+            unexplained_rate: unexplained as f64 / n as f64,
+        });
     }
     let (a, b) = (srgb8(reference), srgb8(test));
     let mse = a.iter().zip(&b).map(|(x, y)| (*x as f64 - *y as f64).powi(2)).sum::<f64>() / a.len() as f64;
     let psnr_db = if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0f64 * 255.0 / mse).log10() };
     let (flip_mean, flip_p95, flip_p99, _) = flip(&a, &b, reference.width, reference.height);
-    Ok(FrameComparison { width: reference.width, height: reference.height, layers: out, flip_mean, flip_p95, flip_p99, psnr_db })
+    Ok(FrameComparison {
+        width: reference.width,
+        height: reference.height,
+        layers: out,
+        flip_mean,
+        flip_p95,
+        flip_p99,
+        psnr_db,
+    })
 }
 
 /// Does `id` appear in the 3 × 3 neighbourhood of (x, y) in `ids` (CONVENTIONS.md's
 /// "explained" mismatch)?
 fn in_neighbourhood(ids: &[u32], w: usize, h: usize, x: usize, y: usize, id: u32) -> bool {
-    (y.saturating_sub(1)..(y + 2).min(h)).any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| ids[yy * w + xx] == id))
+    (y.saturating_sub(1)..(y + 2).min(h))
+        .any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| ids[yy * w + xx] == id))
 }
 
 /// The unexplained mismatches of one layer: (x, y, expected id, actual id).
@@ -157,7 +177,12 @@ pub fn write_difference_images(reference: &Frame, test: &Frame, dir: &Path) -> R
     let (w, h) = (reference.width, reference.height);
     write_png_rgb8(&dir.join("difference.png"), w, h, &flip_heatmap(reference, test))?;
     for k in 0..reference.ids.len().max(test.ids.len()) {
-        write_png_rgb8(&dir.join(format!("ids-difference-layer{k}.png")), w, h, &id_difference_image(reference, test, k))?;
+        write_png_rgb8(
+            &dir.join(format!("ids-difference-layer{k}.png")),
+            w,
+            h,
+            &id_difference_image(reference, test, k),
+        )?;
     }
     Ok(())
 }

@@ -42,7 +42,10 @@ impl Tolerances {
     pub fn read(path: &Path) -> Result<Tolerances> {
         let t: Tolerances = crate::util::read_toml(path)?;
         if t.raster_vs_tracer.is_empty() {
-            return Err(Error::Manifest { path: path.to_path_buf(), message: "raster_vs_tracer: the tolerance list is empty".into() });
+            return Err(Error::Manifest {
+                path: path.to_path_buf(),
+                message: "raster_vs_tracer: the tolerance list is empty".into(),
+            });
         }
         Ok(t)
     }

@@ -62,7 +62,13 @@ pub fn read(path: &Path, key: &str, vertex_count: usize) -> Result<Option<Vec<Ve
     }
     let vals = body[header..]
         .chunks_exact(12)
-        .map(|c| Vec3::new(f32::from_le_bytes(c[0..4].try_into().unwrap()), f32::from_le_bytes(c[4..8].try_into().unwrap()), f32::from_le_bytes(c[8..12].try_into().unwrap())))
+        .map(|c| {
+            Vec3::new(
+                f32::from_le_bytes(c[0..4].try_into().unwrap()),
+                f32::from_le_bytes(c[4..8].try_into().unwrap()),
+                f32::from_le_bytes(c[8..12].try_into().unwrap()),
+            )
+        })
         .collect();
     Ok(Some(vals))
 }

@@ -16,7 +16,9 @@ pub fn vertex_diffuse(scene: &Scene, mesh: &ShadingMesh, bvh: &SceneBvh) -> Vec<
     let n = mesh.positions.len();
     let bar = if n > 200_000 {
         let b = ProgressBar::new(n as u64);
-        b.set_style(ProgressStyle::with_template("diffuse {bar:30} {pos}/{len} vertices  {per_sec}  eta {eta}").unwrap());
+        b.set_style(
+            ProgressStyle::with_template("diffuse {bar:30} {pos}/{len} vertices  {per_sec}  eta {eta}").unwrap(),
+        );
         b
     } else {
         ProgressBar::hidden()

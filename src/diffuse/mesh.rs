@@ -85,7 +85,9 @@ impl ShadingMesh {
     /// rasteriser interpolates the shading mesh: the sub-triangle containing the point is found
     /// analytically, then its vertex values are blended linearly.
     pub fn interpolate(&self, scene: &Scene, polygon: PolygonId, fan: u32, b: glam::Vec2, values: &[Vec3]) -> Vec3 {
-        let blend = |a: u32, b_: u32, c: u32, w1: f32, w2: f32| values[a as usize] * (1.0 - w1 - w2) + values[b_ as usize] * w1 + values[c as usize] * w2;
+        let blend = |a: u32, b_: u32, c: u32, w1: f32, w2: f32| {
+            values[a as usize] * (1.0 - w1 - w2) + values[b_ as usize] * w1 + values[c as usize] * w2
+        };
         match self.layouts[polygon.index()] {
             Layout::None => Vec3::ZERO,
             Layout::Grid { base, nu, nv } => {
@@ -196,7 +198,11 @@ fn quad_param(scene: &Scene, polygon: PolygonId, fan: u32, b: glam::Vec2) -> (f3
     let p: Vec<Vec3> = scene.polygon_points(polygon).collect();
     // Fan 0 is (p0, p1, p2), fan 1 is (p0, p2, p3); for a parallelogram p2 = p1 + p3 − p0.
     let (mut s, mut t) = if fan == 0 { (b.x + b.y, b.y) } else { (b.x, b.x + b.y) };
-    let target = if fan == 0 { p[0] + b.x * (p[1] - p[0]) + b.y * (p[2] - p[0]) } else { p[0] + b.x * (p[2] - p[0]) + b.y * (p[3] - p[0]) };
+    let target = if fan == 0 {
+        p[0] + b.x * (p[1] - p[0]) + b.y * (p[2] - p[0])
+    } else {
+        p[0] + b.x * (p[2] - p[0]) + b.y * (p[3] - p[0])
+    };
     let skew = p[2] - p[1] - p[3] + p[0];
     if skew.length_squared() > 1e-12 * (p[2] - p[0]).length_squared() {
         for _ in 0..4 {
@@ -232,9 +238,18 @@ mod tests {
         let mut soup = PolygonSoup::new();
         let (m, o) = (soup.material("m", Vec3::ONE), soup.object("o"));
         soup.quad(Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0), m, o);
-        soup.push_polygon(&[Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.5, 1.0, 0.2), Vec3::new(2.7, 1.1, 1.9), Vec3::new(-0.2, 1.0, 1.5)], m, o);
+        soup.push_polygon(
+            &[Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.5, 1.0, 0.2), Vec3::new(2.7, 1.1, 1.9), Vec3::new(-0.2, 1.0, 1.5)],
+            m,
+            o,
+        );
         soup.push_polygon(&[Vec3::new(5.0, 0.0, 0.0), Vec3::new(7.0, 0.0, 0.0), Vec3::new(6.0, 2.0, 0.0)], m, o);
-        let pent: Vec<Vec3> = (0..5).map(|k| { let a = k as f32 * std::f32::consts::TAU / 5.0; Vec3::new(10.0 + 2.0 * a.cos(), 2.0 * a.sin(), 0.0) }).collect();
+        let pent: Vec<Vec3> = (0..5)
+            .map(|k| {
+                let a = k as f32 * std::f32::consts::TAU / 5.0;
+                Vec3::new(10.0 + 2.0 * a.cos(), 2.0 * a.sin(), 0.0)
+            })
+            .collect();
         soup.push_polygon(&pent, m, o);
         let text = "name = \"t\"\n[geometry]\ngenerator = \"box-door\"\n";
         let manifest = crate::scene::manifest::Manifest::from_str(text, std::path::Path::new("t.toml")).unwrap();
@@ -268,7 +283,15 @@ mod tests {
     }
 
     fn area(p: &Piece) -> f32 {
-        p.triangles.iter().map(|t| (p.positions[t[1] as usize] - p.positions[t[0] as usize]).cross(p.positions[t[2] as usize] - p.positions[t[0] as usize]).length() * 0.5).sum()
+        p.triangles
+            .iter()
+            .map(|t| {
+                (p.positions[t[1] as usize] - p.positions[t[0] as usize])
+                    .cross(p.positions[t[2] as usize] - p.positions[t[0] as usize])
+                    .length()
+                    * 0.5
+            })
+            .sum()
     }
 
     fn longest_edge(p: &Piece) -> f32 {
@@ -303,7 +326,12 @@ mod tests {
 
     #[test]
     fn pentagon_is_fanned() {
-        let pts: Vec<Vec3> = (0..5).map(|k| { let a = k as f32 * std::f32::consts::TAU / 5.0; Vec3::new(a.cos(), a.sin(), 0.0) }).collect();
+        let pts: Vec<Vec3> = (0..5)
+            .map(|k| {
+                let a = k as f32 * std::f32::consts::TAU / 5.0;
+                Vec3::new(a.cos(), a.sin(), 0.0)
+            })
+            .collect();
         let p = subdivide_polygon(&pts, 100.0);
         assert_eq!(p.triangles.len(), 3);
     }

@@ -77,7 +77,11 @@ impl OffAxisFrustum {
 pub fn box_outside(planes: &[[f64; 4]], b: &Aabb) -> bool {
     planes.iter().any(|p| {
         // The box corner furthest along the plane normal.
-        let c = Vec3::new(if p[0] >= 0.0 { b.max.x } else { b.min.x }, if p[1] >= 0.0 { b.max.y } else { b.min.y }, if p[2] >= 0.0 { b.max.z } else { b.min.z });
+        let c = Vec3::new(
+            if p[0] >= 0.0 { b.max.x } else { b.min.x },
+            if p[1] >= 0.0 { b.max.y } else { b.min.y },
+            if p[2] >= 0.0 { b.max.z } else { b.min.z },
+        );
         p[0] * c.x as f64 + p[1] * c.y as f64 + p[2] * c.z as f64 + p[3] < 0.0
     })
 }

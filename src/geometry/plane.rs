@@ -57,12 +57,7 @@ impl Plane {
         let o = self.point.as_dvec3();
         let linear = glam::DMat3::IDENTITY - 2.0 * outer(n, n);
         let t = o - linear * o;
-        DMat4::from_cols(
-            linear.x_axis.extend(0.0),
-            linear.y_axis.extend(0.0),
-            linear.z_axis.extend(0.0),
-            t.extend(1.0),
-        )
+        DMat4::from_cols(linear.x_axis.extend(0.0), linear.y_axis.extend(0.0), linear.z_axis.extend(0.0), t.extend(1.0))
     }
 
     /// Parameter `t` where `origin + t·dir` meets the plane, if not parallel.

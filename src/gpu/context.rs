@@ -46,7 +46,10 @@ impl GpuContext {
 
     /// One context per adapter present on each of the given backends (tests run on all).
     pub fn all(backends: wgpu::Backends) -> Vec<Result<GpuContext>> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends, ..wgpu::InstanceDescriptor::new_without_display_handle() });
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
         pollster::block_on(instance.enumerate_adapters(backends)).into_iter().map(GpuContext::from_adapter).collect()
     }
 

@@ -176,7 +176,13 @@ pub struct Renderer {
 }
 
 /// A single-sample 2-D texture (shared by the raster core and the bake's ID source).
-pub fn texture(device: &wgpu::Device, label: &str, size: (u32, u32), format: wgpu::TextureFormat, usage: wgpu::TextureUsages) -> wgpu::Texture {
+pub fn texture(
+    device: &wgpu::Device,
+    label: &str,
+    size: (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d { width: size.0, height: size.1, depth_or_array_layers: 1 },
@@ -251,12 +257,15 @@ fn mat_f32(m: DMat4) -> [[f32; 4]; 4] {
     m.as_mat4().to_cols_array_2d()
 }
 
-
 impl Renderer {
     pub fn new(ctx: GpuContext, world: &World) -> Result<Renderer> {
         let scene = &world.scene;
         if scene.mirrors.len() > MAX_MIRRORS {
-            return Err(Error::Gpu(format!("scene '{}' has {} mirrors; the raster core supports {MAX_MIRRORS}", scene.name, scene.mirrors.len())));
+            return Err(Error::Gpu(format!(
+                "scene '{}' has {} mirrors; the raster core supports {MAX_MIRRORS}",
+                scene.name,
+                scene.mirrors.len()
+            )));
         }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -264,21 +273,36 @@ impl Renderer {
         let clip_distances = ctx.report.clip_distances;
         // blend.wgsl is shared with the composite; an `enable` must come first.
         let (blend, scene_wgsl) = (include_str!("blend.wgsl"), include_str!("scene.wgsl"));
-        let scene_source = if clip_distances { format!("enable clip_distances;\n{blend}\n{scene_wgsl}\n{}", include_str!("scene_clip_distances.wgsl")) } else { format!("{blend}\n{scene_wgsl}") };
-        let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("scene.wgsl"), source: wgpu::ShaderSource::Wgsl(scene_source.into()) });
+        let scene_source = if clip_distances {
+            format!("enable clip_distances;\n{blend}\n{scene_wgsl}\n{}", include_str!("scene_clip_distances.wgsl"))
+        } else {
+            format!("{blend}\n{scene_wgsl}")
+        };
+        let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("scene.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(scene_source.into()),
+        });
         let draw_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("draw"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
                 visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: true, min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<DrawUniform>() as u64) },
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<DrawUniform>() as u64),
+                },
                 count: None,
             }],
         });
         let tex_entry = |binding: u32, sample_type: wgpu::TextureSampleType| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Texture { sample_type, view_dimension: wgpu::TextureViewDimension::D2, multisampled: false },
+            ty: wgpu::BindingType::Texture {
+                sample_type,
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
             count: None,
         };
         let mark_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -288,76 +312,195 @@ impl Renderer {
         let mut comp_entries = vec![wgpu::BindGroupLayoutEntry {
             binding: 0,
             visibility: wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
             count: None,
         }];
         for k in 0..MAX_LAYERS as u32 {
             comp_entries.push(tex_entry(1 + k, wgpu::TextureSampleType::Uint));
             comp_entries.push(tex_entry(6 + k, wgpu::TextureSampleType::Uint));
         }
-        let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("composite"), entries: &comp_entries });
-        let layer0_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("layer0 copy"), entries: &[tex_entry(2, wgpu::TextureSampleType::Uint)] });
-        let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("scene"), bind_group_layouts: &[Some(&draw_layout)], immediate_size: 0 });
-        let in_place_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("reflected in place"), bind_group_layouts: &[Some(&draw_layout), Some(&layer0_layout)], immediate_size: 0 });
-        let mark_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("mark"), bind_group_layouts: &[Some(&draw_layout), Some(&mark_layout)], immediate_size: 0 });
-        let comp_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some("composite"), bind_group_layouts: &[Some(&composite_layout)], immediate_size: 0 });
+        let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("composite"),
+            entries: &comp_entries,
+        });
+        let layer0_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("layer0 copy"),
+            entries: &[tex_entry(2, wgpu::TextureSampleType::Uint)],
+        });
+        let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("scene"),
+            bind_group_layouts: &[Some(&draw_layout)],
+            immediate_size: 0,
+        });
+        let in_place_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("reflected in place"),
+            bind_group_layouts: &[Some(&draw_layout), Some(&layer0_layout)],
+            immediate_size: 0,
+        });
+        let mark_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mark"),
+            bind_group_layouts: &[Some(&draw_layout), Some(&mark_layout)],
+            immediate_size: 0,
+        });
+        let comp_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("composite"),
+            bind_group_layouts: &[Some(&composite_layout)],
+            immediate_size: 0,
+        });
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GpuVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32x2],
         };
-        let stencil_face = |compare, pass_op| wgpu::StencilFaceState { compare, fail_op: wgpu::StencilOperation::Keep, depth_fail_op: wgpu::StencilOperation::Keep, pass_op };
+        let stencil_face = |compare, pass_op| wgpu::StencilFaceState {
+            compare,
+            fail_op: wgpu::StencilOperation::Keep,
+            depth_fail_op: wgpu::StencilOperation::Keep,
+            pass_op,
+        };
         let depth_state = |depth_write: bool, depth_compare, compare, pass_op| wgpu::DepthStencilState {
             format: ctx.depth_format,
             depth_write_enabled: Some(depth_write),
             depth_compare: Some(depth_compare),
-            stencil: wgpu::StencilState { front: stencil_face(compare, pass_op), back: stencil_face(compare, pass_op), read_mask: 0xff, write_mask: 0xff },
+            stencil: wgpu::StencilState {
+                front: stencil_face(compare, pass_op),
+                back: stencil_face(compare, pass_op),
+                read_mask: 0xff,
+                write_mask: 0xff,
+            },
             bias: Default::default(),
         };
-        let scene_targets = [Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rg32Uint)), Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))];
-        let scene_pipeline = |label: &str, layout: &wgpu::PipelineLayout, stencil_compare, stencil_pass, (vertex_entry, fragment_entry): (&str, &str)| {
+        let scene_targets = [
+            Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rg32Uint)),
+            Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint)),
+        ];
+        let scene_pipeline = |label: &str,
+                              layout: &wgpu::PipelineLayout,
+                              stencil_compare,
+                              stencil_pass,
+                              (vertex_entry, fragment_entry): (&str, &str)| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
-                vertex: wgpu::VertexState { module: &scene_shader, entry_point: Some(vertex_entry), compilation_options: Default::default(), buffers: &[Some(vertex_layout.clone())] },
+                vertex: wgpu::VertexState {
+                    module: &scene_shader,
+                    entry_point: Some(vertex_entry),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vertex_layout.clone())],
+                },
                 // No culling: mirrored draws flip winding, and the scenes are not closed.
                 primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
                 depth_stencil: Some(depth_state(true, wgpu::CompareFunction::Greater, stencil_compare, stencil_pass)),
                 multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState { module: &scene_shader, entry_point: Some(fragment_entry), compilation_options: Default::default(), targets: &scene_targets }),
+                fragment: Some(wgpu::FragmentState {
+                    module: &scene_shader,
+                    entry_point: Some(fragment_entry),
+                    compilation_options: Default::default(),
+                    targets: &scene_targets,
+                }),
                 multiview_mask: None,
                 cache: None,
             })
         };
         // The direct view clips nothing: a fragment shader without `discard` keeps early depth
         // testing (CPU drivers shade every covered fragment otherwise).
-        let direct_pipeline = scene_pipeline("direct", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Replace, ("vs_main", "fs_direct"));
+        let direct_pipeline = scene_pipeline(
+            "direct",
+            &scene_layout,
+            wgpu::CompareFunction::Always,
+            wgpu::StencilOperation::Replace,
+            ("vs_main", "fs_direct"),
+        );
         // Reflected passes: clip distances where the adapter has them (the stencil test stays
         // early), else `discard`.
-        let (reflected_entries, in_place_entries) = if clip_distances { (("vs_clipped", "fs_clipped"), ("vs_clipped", "fs_clipped_in_place")) } else { (("vs_main", "fs_main"), ("vs_main", "fs_in_place")) };
-        let reflected_pipeline = scene_pipeline("reflected", &scene_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, reflected_entries);
-        let unclipped_pipeline = scene_pipeline("reflected-unclipped", &scene_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, reflected_entries);
-        let in_place_pipeline = scene_pipeline("reflected in place", &in_place_layout, wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep, in_place_entries);
-        let unclipped_in_place_pipeline = scene_pipeline("reflected in place, unclipped", &in_place_layout, wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep, in_place_entries);
+        let (reflected_entries, in_place_entries) = if clip_distances {
+            (("vs_clipped", "fs_clipped"), ("vs_clipped", "fs_clipped_in_place"))
+        } else {
+            (("vs_main", "fs_main"), ("vs_main", "fs_in_place"))
+        };
+        let reflected_pipeline = scene_pipeline(
+            "reflected",
+            &scene_layout,
+            wgpu::CompareFunction::Equal,
+            wgpu::StencilOperation::Keep,
+            reflected_entries,
+        );
+        let unclipped_pipeline = scene_pipeline(
+            "reflected-unclipped",
+            &scene_layout,
+            wgpu::CompareFunction::Always,
+            wgpu::StencilOperation::Keep,
+            reflected_entries,
+        );
+        let in_place_pipeline = scene_pipeline(
+            "reflected in place",
+            &in_place_layout,
+            wgpu::CompareFunction::Equal,
+            wgpu::StencilOperation::Keep,
+            in_place_entries,
+        );
+        let unclipped_in_place_pipeline = scene_pipeline(
+            "reflected in place, unclipped",
+            &in_place_layout,
+            wgpu::CompareFunction::Always,
+            wgpu::StencilOperation::Keep,
+            in_place_entries,
+        );
         let mark_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mark"),
             layout: Some(&mark_pl),
-            vertex: wgpu::VertexState { module: &scene_shader, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
+            vertex: wgpu::VertexState {
+                module: &scene_shader,
+                entry_point: Some("vs_fullscreen"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
             primitive: Default::default(),
-            depth_stencil: Some(depth_state(false, wgpu::CompareFunction::Always, wgpu::CompareFunction::Always, wgpu::StencilOperation::Replace)),
+            depth_stencil: Some(depth_state(
+                false,
+                wgpu::CompareFunction::Always,
+                wgpu::CompareFunction::Always,
+                wgpu::StencilOperation::Replace,
+            )),
             multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState { module: &scene_shader, entry_point: Some("fs_mark"), compilation_options: Default::default(), targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::R32Uint))] }),
+            fragment: Some(wgpu::FragmentState {
+                module: &scene_shader,
+                entry_point: Some("fs_mark"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::R32Uint))],
+            }),
             multiview_mask: None,
             cache: None,
         });
         let timestamps = ctx.report.timestamps.then(|| {
-            let qs = device.create_query_set(&wgpu::QuerySetDescriptor { label: Some("frame time"), ty: wgpu::QueryType::Timestamp, count: 2 });
-            let resolve = device.create_buffer(&wgpu::BufferDescriptor { label: Some("ts resolve"), size: 16, usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
-            let read = device.create_buffer(&wgpu::BufferDescriptor { label: Some("ts read"), size: 16, usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ, mapped_at_creation: false });
+            let qs = device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("frame time"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            });
+            let resolve = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("ts resolve"),
+                size: 16,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let read = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("ts read"),
+                size: 16,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
             (qs, resolve, read)
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu(format!("creating the raster pipelines on '{}' ({}): {e}", ctx.report.name, ctx.report.backend)));
+            return Err(Error::Gpu(format!(
+                "creating the raster pipelines on '{}' ({}): {e}",
+                ctx.report.name, ctx.report.backend
+            )));
         }
         Ok(Renderer {
             scene: gpu_scene,
@@ -396,11 +539,23 @@ impl Renderer {
                 let step = if k == 0 { "step_composited" } else { "step" };
                 layers += &format!("    a = {step}(a, textureLoad(ids{k}, px, 0).x, textureLoad(dif{k}, px, 0));\n");
             }
-            let source = format!("{}\n{}", include_str!("blend.wgsl"), include_str!("composite.wgsl").replace("//@BINDINGS", &bindings).replace("//@LAYERS", &layers));
+            let source = format!(
+                "{}\n{}",
+                include_str!("blend.wgsl"),
+                include_str!("composite.wgsl").replace("//@BINDINGS", &bindings).replace("//@LAYERS", &layers)
+            );
             let device = &self.ctx.device;
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("composite.wgsl"), source: wgpu::ShaderSource::Wgsl(source.into()) });
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("composite.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
             let compare = if marked { wgpu::CompareFunction::NotEqual } else { wgpu::CompareFunction::Equal };
-            let test = wgpu::StencilFaceState { compare, fail_op: wgpu::StencilOperation::Keep, depth_fail_op: wgpu::StencilOperation::Keep, pass_op: wgpu::StencilOperation::Keep };
+            let test = wgpu::StencilFaceState {
+                compare,
+                fail_op: wgpu::StencilOperation::Keep,
+                depth_fail_op: wgpu::StencilOperation::Keep,
+                pass_op: wgpu::StencilOperation::Keep,
+            };
             let depth_stencil = wgpu::DepthStencilState {
                 format: self.ctx.depth_format,
                 depth_write_enabled: Some(false),
@@ -408,17 +563,28 @@ impl Renderer {
                 stencil: wgpu::StencilState { front: test, back: test, read_mask: 0xff, write_mask: 0 },
                 bias: Default::default(),
             };
-            self.composite_pipelines[depth][marked as usize] = Some(device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("composite"),
-                layout: Some(&self.composite_pipeline_layout),
-                vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
-                primitive: Default::default(),
-                depth_stencil: Some(depth_stencil),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState { module: &module, entry_point: Some("fs_composite"), compilation_options: Default::default(), targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))] }),
-                multiview_mask: None,
-                cache: None,
-            }));
+            self.composite_pipelines[depth][marked as usize] =
+                Some(device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some("composite"),
+                    layout: Some(&self.composite_pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_fullscreen"),
+                        compilation_options: Default::default(),
+                        buffers: &[],
+                    },
+                    primitive: Default::default(),
+                    depth_stencil: Some(depth_stencil),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs_composite"),
+                        compilation_options: Default::default(),
+                        targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::Rgba32Uint))],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                }));
         }
         self.composite_pipelines[depth][marked as usize].as_ref().unwrap()
     }
@@ -428,7 +594,9 @@ impl Renderer {
             return;
         }
         let d = &self.ctx.device;
-        let rt = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
+        let rt = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC;
         let layers = (0..MAX_LAYERS)
             .map(|k| LayerTargets {
                 ids: texture(d, &format!("ids{k}"), size, wgpu::TextureFormat::Rg32Uint, rt),
@@ -440,14 +608,28 @@ impl Renderer {
             size,
             layers,
             depth: texture(d, "depth-stencil", size, self.ctx.depth_format, wgpu::TextureUsages::RENDER_ATTACHMENT),
-            layer0_copy: texture(d, "layer0 copy", size, wgpu::TextureFormat::Rgba32Uint, wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING),
+            layer0_copy: texture(
+                d,
+                "layer0 copy",
+                size,
+                wgpu::TextureFormat::Rgba32Uint,
+                wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
         });
     }
 
     /// The mirror paths to draw, level by level (path 0 is the direct view).
     fn mirror_paths(&self, camera: &Camera, depth: usize, plan: Plan, view_proj: DMat4) -> Result<Vec<MirrorPath>> {
         let full = (0, 0, camera.width, camera.height);
-        let mut paths = vec![MirrorPath { parent: 0, mirror: None, level: 0, unfold: DMat4::IDENTITY, eye: camera.eye.as_dvec3(), stencil: 0, scissor: full }];
+        let mut paths = vec![MirrorPath {
+            parent: 0,
+            mirror: None,
+            level: 0,
+            unfold: DMat4::IDENTITY,
+            eye: camera.eye.as_dvec3(),
+            stencil: 0,
+            scissor: full,
+        }];
         let mut level_start = 0;
         for level in 1..=depth {
             let level_end = paths.len();
@@ -480,14 +662,28 @@ impl Renderer {
                         return Err(Error::Gpu(format!("more than 255 mirror paths at bounce {level}: lower --depth")));
                     }
                     let r = plane.reflection_matrix_f64();
-                    let scissor = intersect_scissor(projected_bounds(&(view_proj * parent.unfold), &rect.corners(), camera.width, camera.height), parent.scissor);
-                    paths.push(MirrorPath { parent: q, mirror: Some(m), level, unfold: parent.unfold * r, eye: r.transform_point3(parent.eye), stencil, scissor });
+                    let scissor = intersect_scissor(
+                        projected_bounds(&(view_proj * parent.unfold), &rect.corners(), camera.width, camera.height),
+                        parent.scissor,
+                    );
+                    paths.push(MirrorPath {
+                        parent: q,
+                        mirror: Some(m),
+                        level,
+                        unfold: parent.unfold * r,
+                        eye: r.transform_point3(parent.eye),
+                        stencil,
+                        scissor,
+                    });
                 }
             }
             level_start = level_end;
         }
         if paths.len() > MAX_PATHS {
-            return Err(Error::Gpu(format!("{} mirror paths exceed the raster core's {MAX_PATHS}: lower --depth", paths.len())));
+            return Err(Error::Gpu(format!(
+                "{} mirror paths exceed the raster core's {MAX_PATHS}: lower --depth",
+                paths.len()
+            )));
         }
         Ok(paths)
     }
@@ -566,7 +762,12 @@ impl Renderer {
         let bytes = (frame_indices.len() * 4).max(4) as u64;
         if self.frame_indices.as_ref().is_none_or(|b| b.size() < bytes) {
             let size = bytes.next_power_of_two().max(1 << 16);
-            self.frame_indices = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("frame indices"), size, usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false }));
+            self.frame_indices = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("frame indices"),
+                size,
+                usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
         }
         if !frame_indices.is_empty() {
             self.ctx.queue.write_buffer(self.frame_indices.as_ref().unwrap(), 0, bytemuck::cast_slice(&frame_indices));
@@ -596,7 +797,14 @@ impl Renderer {
                         mirror_reflectance[m / 4][m % 4] = *kr;
                     }
                 }
-                DrawUniform { clip_from_world: mat_f32(view_proj * path.unfold), clip_plane, params: [path.parent as u32, mirror_plus_one, p as u32, path.level as u32], mirror_reflectance, background: self.background.extend(0.0).to_array(), _pad: [0.0; 36] }
+                DrawUniform {
+                    clip_from_world: mat_f32(view_proj * path.unfold),
+                    clip_plane,
+                    params: [path.parent as u32, mirror_plus_one, p as u32, path.level as u32],
+                    mirror_reflectance,
+                    background: self.background.extend(0.0).to_array(),
+                    _pad: [0.0; 36],
+                }
             })
             .collect()
     }
@@ -605,7 +813,11 @@ impl Renderer {
     /// its (virtual) frustum and beyond its mirror, merged into runs of one mirror or none.
     fn scene_draw(&self, path: &MirrorPath, culls: bool, view_proj: DMat4) -> PathDraw {
         if !culls {
-            return PathDraw { ranges: self.scene.runs.clone(), frame_list: false, polygons: self.scene.drawn_polygons as u64 };
+            return PathDraw {
+                ranges: self.scene.runs.clone(),
+                frame_list: false,
+                polygons: self.scene.drawn_polygons as u64,
+            };
         }
         let mut planes = frustum_planes(&(view_proj * path.unfold));
         if let Some(m) = path.mirror {
@@ -633,27 +845,62 @@ impl Renderer {
     /// the background either way). CPU drivers run every pipeline's loads for every pixel it
     /// covers, so this keeps the composite off the pixels that see no mirror. Returns the draw
     /// calls.
-    fn encode_composite(&self, enc: &mut wgpu::CommandEncoder, levels: usize, bounds: (u32, u32, u32, u32), depth_view: &wgpu::TextureView) -> u64 {
+    fn encode_composite(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        levels: usize,
+        bounds: (u32, u32, u32, u32),
+        depth_view: &wgpu::TextureView,
+    ) -> u64 {
         let device = &self.ctx.device;
         let t = self.targets.as_ref().expect("targets exist once a frame is drawn");
         let (x, y, w, h) = bounds;
         let cu = CompositeUniform { background: self.background.extend(1.0).to_array() };
-        let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(device, &wgpu::util::BufferInitDescriptor { label: Some("composite"), contents: bytemuck::bytes_of(&cu), usage: wgpu::BufferUsages::UNIFORM });
-        let layer_views: Vec<[wgpu::TextureView; 2]> = (0..MAX_LAYERS).map(|k| { let l = &t.layers[k.min(levels - 1)]; [view(&l.ids), view(if k == 0 { &t.layer0_copy } else { &l.diffuse })] }).collect();
+        let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("composite"),
+                contents: bytemuck::bytes_of(&cu),
+                usage: wgpu::BufferUsages::UNIFORM,
+            },
+        );
+        let layer_views: Vec<[wgpu::TextureView; 2]> = (0..MAX_LAYERS)
+            .map(|k| {
+                let l = &t.layers[k.min(levels - 1)];
+                [view(&l.ids), view(if k == 0 { &t.layer0_copy } else { &l.diffuse })]
+            })
+            .collect();
         let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: comp_buffer.as_entire_binding() }];
         for (k, v) in layer_views.iter().enumerate() {
             let k = k as u32;
             entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(&v[0]) });
             entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(&v[1]) });
         }
-        let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("composite"), layout: &self.composite_layout, entries: &entries });
+        let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("composite"),
+            layout: &self.composite_layout,
+            entries: &entries,
+        });
         let color_view = view(&t.layers[0].diffuse);
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("composite"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &color_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &color_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+            })],
             // Read-only: the deepest level's marks select the pipeline.
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment { view: depth_view, depth_ops: None, stencil_ops: None }),
-            timestamp_writes: self.timestamps.as_ref().map(|(qs, _, _)| wgpu::RenderPassTimestampWrites { query_set: qs, beginning_of_pass_write_index: None, end_of_pass_write_index: Some(1) }),
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth_view,
+                depth_ops: None,
+                stencil_ops: None,
+            }),
+            timestamp_writes: self.timestamps.as_ref().map(|(qs, _, _)| wgpu::RenderPassTimestampWrites {
+                query_set: qs,
+                beginning_of_pass_write_index: None,
+                end_of_pass_write_index: Some(1),
+            }),
             occlusion_query_set: None,
             multiview_mask: None,
         });
@@ -669,7 +916,10 @@ impl Renderer {
 
     fn draw_plan(&mut self, camera: &Camera, depth: u32, plan: Plan) -> Result<RasterStats> {
         if depth as usize >= MAX_LAYERS {
-            return Err(Error::Usage(format!("--depth {depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1)));
+            return Err(Error::Usage(format!(
+                "--depth {depth}: the raster core draws at most {} bounces",
+                MAX_LAYERS - 1
+            )));
         }
         camera.validate().map_err(Error::Usage)?;
         let size = (camera.width, camera.height);
@@ -693,19 +943,38 @@ impl Renderer {
         let t = self.targets.as_ref().unwrap();
 
         let draws = self.draw_uniforms(&paths, view_proj);
-        let draw_buffer = device.create_buffer(&wgpu::BufferDescriptor { label: Some("draws"), size: DRAW_STRIDE * draws.len() as u64, usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let draw_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("draws"),
+            size: DRAW_STRIDE * draws.len() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         self.ctx.queue.write_buffer(&draw_buffer, 0, bytemuck::cast_slice(&draws));
         let draw_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("draws"),
             layout: &self.draw_layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: &draw_buffer, offset: 0, size: wgpu::BufferSize::new(std::mem::size_of::<DrawUniform>() as u64) }) }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &draw_buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<DrawUniform>() as u64),
+                }),
+            }],
         });
 
         let mode_name = match plan {
             Plan::Whole(mode) => format!("{mode:?}").to_lowercase(),
             Plan::Sets(_) => "overlay".to_string(),
         };
-        let mut stats = RasterStats { mode: mode_name, width: size.0, height: size.1, depth, mirror_paths: paths.len() - 1, ..Default::default() };
+        let mut stats = RasterStats {
+            mode: mode_name,
+            width: size.0,
+            height: size.1,
+            depth,
+            mirror_paths: paths.len() - 1,
+            ..Default::default()
+        };
         // Draw ranges per path (merged runs of visible chunks, or the path's run of the frame's
         // index list), whether they index the frame's list, and the polygons they hold.
         let ranges: Vec<PathDraw> = paths
@@ -720,7 +989,8 @@ impl Renderer {
         // A clear value for an integer target is converted to the integer: f32 bits (< 2^32)
         // survive the f64 exactly.
         let bits = |v: f32| v.to_bits() as f64;
-        let background_bits = wgpu::Color { r: bits(self.background.x), g: bits(self.background.y), b: bits(self.background.z), a: 0.0 };
+        let background_bits =
+            wgpu::Color { r: bits(self.background.x), g: bits(self.background.y), b: bits(self.background.z), a: 0.0 };
         let start = Instant::now();
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         let depth_view = view(&t.depth);
@@ -739,7 +1009,16 @@ impl Renderer {
             mirror_stencil[path.mirror.expect("level-1 paths have a mirror")] = path.stencil;
         }
         let layer0_copy_view = view(&t.layer0_copy);
-        let layer0_group = (in_place && mirrors_in_sight).then(|| device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("layer0 copy"), layout: &self.layer0_layout, entries: &[wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&layer0_copy_view) }] }));
+        let layer0_group = (in_place && mirrors_in_sight).then(|| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("layer0 copy"),
+                layout: &self.layer0_layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&layer0_copy_view),
+                }],
+            })
+        });
         for level in 0..levels {
             let layer = &t.layers[level];
             let level_paths: Vec<usize> = (0..paths.len()).filter(|&p| paths[p].level == level).collect();
@@ -748,8 +1027,18 @@ impl Renderer {
                 // The colour is rewritten where mirrors are, reading layer 0 from this copy.
                 let (x, y, w, h) = mirror_bounds;
                 enc.copy_texture_to_texture(
-                    wgpu::TexelCopyTextureInfo { texture: &t.layers[0].diffuse, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
-                    wgpu::TexelCopyTextureInfo { texture: &t.layer0_copy, mip_level: 0, origin: wgpu::Origin3d { x, y, z: 0 }, aspect: wgpu::TextureAspect::All },
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &t.layers[0].diffuse,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d { x, y, z: 0 },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &t.layer0_copy,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d { x, y, z: 0 },
+                        aspect: wgpu::TextureAspect::All,
+                    },
                     wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
                 );
             }
@@ -761,17 +1050,34 @@ impl Renderer {
                 let mark_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("mark"),
                     layout: &self.mark_layout,
-                    entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view(&prev.ids)) }, wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view(&prev.path)) }],
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: wgpu::BindingResource::TextureView(&view(&prev.ids)),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(&view(&prev.path)),
+                        },
+                    ],
                 });
                 let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("mark"),
                     // No clear: the next level's mark reads a path id only where this level's
                     // ids show a mirror, which the stencil confines to pixels this pass marks.
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment { view: &path_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store } })],
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &path_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                    })],
                     depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                         view: &depth_view,
                         depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store }),
-                        stencil_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0), store: wgpu::StoreOp::Store }),
+                        stencil_ops: Some(wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(0),
+                            store: wgpu::StoreOp::Store,
+                        }),
                     }),
                     timestamp_writes: None,
                     occlusion_query_set: None,
@@ -790,24 +1096,43 @@ impl Renderer {
             let ids_view = view(&layer.ids);
             // In place, the last layer's colour goes straight into the frame's colour.
             let diffuse_view = view(if level > 0 && in_place { &t.layers[0].diffuse } else { &layer.diffuse });
-            let clear = wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store };
+            let clear =
+                wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store };
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
                 color_attachments: &[
-                    Some(wgpu::RenderPassColorAttachment { view: &ids_view, depth_slice: None, resolve_target: None, ops: clear }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &ids_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: clear,
+                    }),
                     // Layer 0's diffuse is the frame's colour: the background where nothing is
                     // drawn. Deeper layers' are read only where their ids are non-zero.
-                    Some(wgpu::RenderPassColorAttachment { view: &diffuse_view, depth_slice: None, resolve_target: None, ops: wgpu::Operations { load: if level == 0 { wgpu::LoadOp::Clear(background_bits) } else { wgpu::LoadOp::Load }, store: wgpu::StoreOp::Store } }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &diffuse_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: if level == 0 { wgpu::LoadOp::Clear(background_bits) } else { wgpu::LoadOp::Load },
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
                 ],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_view,
                     depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
-                    stencil_ops: Some(wgpu::Operations { load: if level == 0 { wgpu::LoadOp::Clear(0) } else { wgpu::LoadOp::Load }, store: wgpu::StoreOp::Store }),
+                    stencil_ops: Some(wgpu::Operations {
+                        load: if level == 0 { wgpu::LoadOp::Clear(0) } else { wgpu::LoadOp::Load },
+                        store: wgpu::StoreOp::Store,
+                    }),
                 }),
-                timestamp_writes: ts.filter(|_| level == 0 || (level + 1 == levels && !composite)).map(|(qs, _, _)| wgpu::RenderPassTimestampWrites {
-                    query_set: qs,
-                    beginning_of_pass_write_index: (level == 0).then_some(0),
-                    end_of_pass_write_index: (level + 1 == levels && !composite).then_some(1),
+                timestamp_writes: ts.filter(|_| level == 0 || (level + 1 == levels && !composite)).map(|(qs, _, _)| {
+                    wgpu::RenderPassTimestampWrites {
+                        query_set: qs,
+                        beginning_of_pass_write_index: (level == 0).then_some(0),
+                        end_of_pass_write_index: (level + 1 == levels && !composite).then_some(1),
+                    }
                 }),
                 occlusion_query_set: None,
                 multiview_mask: None,

@@ -12,4 +12,4 @@ pub mod readback;
 pub mod upload;
 
 pub use context::{AdapterReport, GpuContext};
-pub use frame::{VisibleSet, RasterMode, RasterStats, Renderer};
+pub use frame::{RasterMode, RasterStats, Renderer, VisibleSet};

@@ -5,7 +5,12 @@ use crate::error::{Error, Result};
 use super::GpuContext;
 
 /// Reads one layer of a 2-D (array) texture with `bytes_per_pixel`-sized texels.
-pub fn read_texture_layer(ctx: &GpuContext, texture: &wgpu::Texture, layer: u32, bytes_per_pixel: u32) -> Result<Vec<u8>> {
+pub fn read_texture_layer(
+    ctx: &GpuContext,
+    texture: &wgpu::Texture,
+    layer: u32,
+    bytes_per_pixel: u32,
+) -> Result<Vec<u8>> {
     let (w, h) = (texture.width(), texture.height());
     let row = w * bytes_per_pixel;
     let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -17,8 +22,16 @@ pub fn read_texture_layer(ctx: &GpuContext, texture: &wgpu::Texture, layer: u32,
     });
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     enc.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo { texture, mip_level: 0, origin: wgpu::Origin3d { x: 0, y: 0, z: layer }, aspect: wgpu::TextureAspect::All },
-        wgpu::TexelCopyBufferInfo { buffer: &buffer, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(h) } },
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d { x: 0, y: 0, z: layer },
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(h) },
+        },
         wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
     );
     ctx.queue.submit([enc.finish()]);

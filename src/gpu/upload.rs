@@ -65,7 +65,11 @@ impl GpuScene {
             .map(|v| {
                 let id = mesh.vertex_polygon[v];
                 let mirror = scene.mirror_of(id).map_or(0, |m| m as u32 + 1);
-                GpuVertex { position: mesh.positions[v].to_array(), diffuse: world.vertex_diffuse[v].to_array(), ids: [id.0, mirror] }
+                GpuVertex {
+                    position: mesh.positions[v].to_array(),
+                    diffuse: world.vertex_diffuse[v].to_array(),
+                    ids: [id.0, mirror],
+                }
             })
             .collect();
         // Triangle order: ordinary polygons, then each mirror's (each group in mesh order, so
@@ -102,9 +106,27 @@ impl GpuScene {
             }
         }
         let drawn_polygons = polygon_runs.iter().filter(|r| r.1 > 0).count() as u32;
-        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene vertices"), contents: bytemuck::cast_slice(&verts), usage: wgpu::BufferUsages::VERTEX });
-        let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("scene indices"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
-        GpuScene { vertices, indices: index_buffer, index_count: indices.len() as u32, triangle_count: mesh.triangles.len() as u32, chunks, runs, polygon_runs, index_data: indices, drawn_polygons }
+        let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("scene vertices"),
+            contents: bytemuck::cast_slice(&verts),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("scene indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        GpuScene {
+            vertices,
+            indices: index_buffer,
+            index_count: indices.len() as u32,
+            triangle_count: mesh.triangles.len() as u32,
+            chunks,
+            runs,
+            polygon_runs,
+            index_data: indices,
+            drawn_polygons,
+        }
     }
 
     /// The mirror whose run holds polygon `id`'s triangles (1-based; `None` for an ordinary

@@ -44,17 +44,27 @@ fn exr_err(path: &Path, e: impl std::fmt::Display) -> Error {
 
 pub fn write_color_exr(path: &Path, frame: &Frame) -> Result<()> {
     let (w, h) = (frame.width as usize, frame.height as usize);
-    let channel = |name: &str, k: usize| AnyChannel::new(name, FlatSamples::F32(frame.color.iter().map(|c| c[k]).collect()));
+    let channel =
+        |name: &str, k: usize| AnyChannel::new(name, FlatSamples::F32(frame.color.iter().map(|c| c[k]).collect()));
     let channels = AnyChannels::sort(vec![channel("R", 0), channel("G", 1), channel("B", 2)].into_iter().collect());
     let image = Image::from_channels((w, h), channels);
-    write_atomic_with(path, |file| image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other))
+    write_atomic_with(path, |file| {
+        image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other)
+    })
 }
 
 pub fn write_ids_exr(path: &Path, frame: &Frame) -> Result<()> {
     let (w, h) = (frame.width as usize, frame.height as usize);
-    let channels = frame.ids.iter().enumerate().map(|(k, ids)| AnyChannel::new(format!("layer{k}").as_str(), FlatSamples::U32(ids.clone()))).collect();
+    let channels = frame
+        .ids
+        .iter()
+        .enumerate()
+        .map(|(k, ids)| AnyChannel::new(format!("layer{k}").as_str(), FlatSamples::U32(ids.clone())))
+        .collect();
     let image = Image::from_channels((w, h), AnyChannels::sort(channels));
-    write_atomic_with(path, |file| image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other))
+    write_atomic_with(path, |file| {
+        image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other)
+    })
 }
 
 /// Writes the frame's image files into `dir` (created if needed).
@@ -77,8 +87,20 @@ pub struct FrameHeader<'a> {
 }
 
 impl<'a> FrameHeader<'a> {
-    pub fn new(tool: &'static str, scene: &'a crate::scene::Scene, view: &'a str, camera: &'a crate::geometry::Camera) -> Self {
-        FrameHeader { tool, version: env!("CARGO_PKG_VERSION"), scene: &scene.name, content_hash: scene.content_hash(), view, camera }
+    pub fn new(
+        tool: &'static str,
+        scene: &'a crate::scene::Scene,
+        view: &'a str,
+        camera: &'a crate::geometry::Camera,
+    ) -> Self {
+        FrameHeader {
+            tool,
+            version: env!("CARGO_PKG_VERSION"),
+            scene: &scene.name,
+            content_hash: scene.content_hash(),
+            view,
+            camera,
+        }
     }
 }
 
@@ -91,7 +113,14 @@ fn read_channels(path: &Path) -> Result<(usize, usize, Vec<(String, FlatSamples)
     if !path.is_file() {
         return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "file not found")));
     }
-    let image = read().no_deep_data().largest_resolution_level().all_channels().first_valid_layer().all_attributes().from_file(path).map_err(|e| exr_err(path, e))?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| exr_err(path, e))?;
     let size = image.layer_data.size;
     let chans = image.layer_data.channel_data.list.into_iter().map(|c| (c.name.to_string(), c.sample_data)).collect();
     Ok((size.0, size.1, chans))
@@ -102,7 +131,8 @@ pub fn read_frame(dir: &Path) -> Result<Frame> {
     let cpath = dir.join("color.exr");
     let (w, h, chans) = read_channels(&cpath)?;
     let get = |name: &str| -> Result<Vec<f32>> {
-        let (_, s) = chans.iter().find(|(n, _)| n == name).ok_or_else(|| exr_err(&cpath, format!("no channel {name}")))?;
+        let (_, s) =
+            chans.iter().find(|(n, _)| n == name).ok_or_else(|| exr_err(&cpath, format!("no channel {name}")))?;
         Ok(s.values_as_f32().collect())
     };
     let (r, g, b) = (get("R")?, get("G")?, get("B")?);

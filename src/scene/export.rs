@@ -12,7 +12,12 @@ pub fn export_obj(scene: &Scene, obj_path: &Path) -> Result<()> {
     let mtl_path = obj_path.with_extension("mtl");
     let mtl_name = mtl_path.file_name().unwrap().to_string_lossy().into_owned();
     let mut obj = String::new();
-    let _ = writeln!(obj, "# mirrorvis export of scene '{}' ({} polygons); face k is polygon id k", scene.name, scene.polygon_count());
+    let _ = writeln!(
+        obj,
+        "# mirrorvis export of scene '{}' ({} polygons); face k is polygon id k",
+        scene.name,
+        scene.polygon_count()
+    );
     let _ = writeln!(obj, "mtllib {mtl_name}");
     for p in &scene.positions {
         let _ = writeln!(obj, "v {} {} {}", p.x, p.y, p.z);

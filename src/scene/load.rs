@@ -21,10 +21,15 @@ pub fn load_scene(path: &Path) -> Result<Scene> {
 /// Builds a scene from a parsed manifest; relative paths resolve against `dir`.
 pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Scene> {
     let manifest_path = source.map(Path::to_path_buf).unwrap_or_else(|| dir.join("scene.toml"));
-    let field_err = |field: &str, message: String| Error::Manifest { path: manifest_path.clone(), message: format!("{field}: {message}") };
+    let field_err = |field: &str, message: String| Error::Manifest {
+        path: manifest_path.clone(),
+        message: format!("{field}: {message}"),
+    };
     let mut soup = match (&m.geometry.obj, &m.geometry.generator) {
         (Some(obj), None) => super::obj::load_obj(&dir.join(obj))?,
-        (None, Some(gen)) => super::generate::generate(gen, &m.geometry.params).map_err(|e| field_err("geometry.generator", e))?,
+        (None, Some(gen)) => {
+            super::generate::generate(gen, &m.geometry.params).map_err(|e| field_err("geometry.generator", e))?
+        }
         _ => return Err(field_err("geometry", "give exactly one of `obj` or `generator`".into())),
     };
     let scale = m.geometry.scale.unwrap_or(1.0);
@@ -51,25 +56,37 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         if !(spec.reflectance > 0.0 && spec.reflectance <= 1.0) {
             return Err(field_err(&format!("{field}.reflectance"), format!("{} is outside (0, 1]", spec.reflectance)));
         }
-        let n_sel = [spec.object.is_some(), spec.material.is_some(), spec.polygons.is_some(), spec.quad.is_some()].iter().filter(|b| **b).count();
+        let n_sel = [spec.object.is_some(), spec.material.is_some(), spec.polygons.is_some(), spec.quad.is_some()]
+            .iter()
+            .filter(|b| **b)
+            .count();
         if n_sel != 1 {
             return Err(field_err(&field, "give exactly one of `object`, `material`, `polygons` or `quad`".into()));
         }
         let ids: Vec<PolygonId> = if let Some(obj) = &spec.object {
             let Some(o) = soup.objects.iter().position(|n| n == obj) else {
-                return Err(field_err(&format!("{field}.object"), format!("no object named '{obj}' (objects: {})", list(&soup.objects))));
+                return Err(field_err(
+                    &format!("{field}.object"),
+                    format!("no object named '{obj}' (objects: {})", list(&soup.objects)),
+                ));
             };
             (0..soup.polygon_count()).filter(|&i| soup.object[i] == o as u32).map(PolygonId::from_index).collect()
         } else if let Some(mat) = &spec.material {
             let names: Vec<String> = soup.materials.iter().map(|(n, _)| n.clone()).collect();
             let Some(mi) = names.iter().position(|n| n == mat) else {
-                return Err(field_err(&format!("{field}.material"), format!("no material named '{mat}' (materials: {})", list(&names))));
+                return Err(field_err(
+                    &format!("{field}.material"),
+                    format!("no material named '{mat}' (materials: {})", list(&names)),
+                ));
             };
             (0..soup.polygon_count()).filter(|&i| soup.material[i] == mi as u32).map(PolygonId::from_index).collect()
         } else if let Some(ps) = &spec.polygons {
             for &p in ps {
                 if p == 0 || p as usize > soup.polygon_count() {
-                    return Err(field_err(&format!("{field}.polygons"), format!("polygon id {p} is not in 1..={}", soup.polygon_count())));
+                    return Err(field_err(
+                        &format!("{field}.polygons"),
+                        format!("polygon id {p} is not in 1..={}", soup.polygon_count()),
+                    ));
                 }
             }
             ps.iter().map(|&p| PolygonId(p)).collect()
@@ -124,7 +141,10 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     scene.polygon_hidden = vec![false; scene.polygon_count()];
     for &p in &m.geometry.hide_polygons {
         if p == 0 || p as usize > scene.polygon_count() {
-            return Err(field_err("geometry.hide_polygons", format!("polygon id {p} is not in 1..={}", scene.polygon_count())));
+            return Err(field_err(
+                "geometry.hide_polygons",
+                format!("polygon id {p} is not in 1..={}", scene.polygon_count()),
+            ));
         }
         scene.polygon_hidden[p as usize - 1] = true;
     }
@@ -132,7 +152,10 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         let albedo = Vec3::from_array(spec.albedo);
         let Some(mat) = scene.materials.iter_mut().find(|mat| &mat.name == name) else {
             let names: Vec<String> = scene.materials.iter().map(|m| m.name.clone()).collect();
-            return Err(field_err(&format!("materials.{name}"), format!("no such material (materials: {})", list(&names))));
+            return Err(field_err(
+                &format!("materials.{name}"),
+                format!("no such material (materials: {})", list(&names)),
+            ));
         };
         if !albedo.is_finite() || albedo.min_element() < 0.0 {
             return Err(field_err(&format!("materials.{name}.albedo"), "must be finite and non-negative".into()));
@@ -148,14 +171,25 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         };
         for (name, ids) in groups {
             let hint = spec.normal_hint.map(Vec3::from_array);
-            let mirror = fit_mirror(&scene, &name, spec.reflectance, ids, tol, hint).map_err(|e| field_err(&field, e))?;
+            let mirror =
+                fit_mirror(&scene, &name, spec.reflectance, ids, tol, hint).map_err(|e| field_err(&field, e))?;
             let index = scene.mirrors.len() as u32;
             for id in &mirror.polygon_ids {
                 if scene.polygon_hidden[id.index()] {
-                    return Err(field_err(&field, format!("polygon {} is hidden (geometry.hide_polygons) and cannot be a mirror", id.0)));
+                    return Err(field_err(
+                        &field,
+                        format!("polygon {} is hidden (geometry.hide_polygons) and cannot be a mirror", id.0),
+                    ));
                 }
                 if scene.polygon_mirror[id.index()] != NO_MIRROR {
-                    return Err(field_err(&field, format!("polygon {} already belongs to mirror '{}'", id.0, scene.mirrors[scene.polygon_mirror[id.index()] as usize].name)));
+                    return Err(field_err(
+                        &field,
+                        format!(
+                            "polygon {} already belongs to mirror '{}'",
+                            id.0,
+                            scene.mirrors[scene.polygon_mirror[id.index()] as usize].name
+                        ),
+                    ));
                 }
                 scene.polygon_mirror[id.index()] = index;
             }
@@ -163,9 +197,15 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         }
     }
     for (k, l) in m.lights.iter().enumerate() {
-        let light = PointLight { position: to_world(Vec3::from_array(l.position)), intensity: Vec3::from_array(l.intensity) * scale * scale };
+        let light = PointLight {
+            position: to_world(Vec3::from_array(l.position)),
+            intensity: Vec3::from_array(l.intensity) * scale * scale,
+        };
         if !light.position.is_finite() || !light.intensity.is_finite() || light.intensity.min_element() < 0.0 {
-            return Err(field_err(&format!("lights[{k}]"), "position and intensity must be finite, intensity non-negative".into()));
+            return Err(field_err(
+                &format!("lights[{k}]"),
+                "position and intensity must be finite, intensity non-negative".into(),
+            ));
         }
         scene.lights.push(light);
     }
@@ -183,7 +223,10 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     for (k, r) in m.bake.unwalkable.iter().enumerate() {
         let (a, b) = (to_world(Vec3::from_array(r.min)), to_world(Vec3::from_array(r.max)));
         if !a.is_finite() || !b.is_finite() || a.cmpgt(b).any() {
-            return Err(field_err(&format!("bake.unwalkable[{k}]"), format!("min {a} must be finite and not above max {b}")));
+            return Err(field_err(
+                &format!("bake.unwalkable[{k}]"),
+                format!("min {a} must be finite and not above max {b}"),
+            ));
         }
         scene.unwalkable.push(Aabb::new(a, b));
     }
@@ -194,7 +237,9 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         mirror_grid: b.mirror_grid.unwrap_or(scene.bake.mirror_grid),
         patch_grid: b.patch_grid.unwrap_or(scene.bake.patch_grid),
     };
-    if scene.bake.cells.contains(&0) || [scene.bake.face_grid, scene.bake.mirror_grid, scene.bake.patch_grid].contains(&0) {
+    if scene.bake.cells.contains(&0)
+        || [scene.bake.face_grid, scene.bake.mirror_grid, scene.bake.patch_grid].contains(&0)
+    {
         return Err(field_err("bake", "every density must be at least 1".into()));
     }
     for (name, v) in &m.views {
@@ -205,7 +250,12 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         if p.keyframes.len() < 2 || p.frames < 2 {
             return Err(field_err(&format!("paths.{name}"), "needs at least 2 keyframes and 2 frames".into()));
         }
-        let keyframes = p.keyframes.iter().map(|k| view_spec(k, &to_world)).collect::<Result<Vec<_>, _>>().map_err(|e| field_err(&format!("paths.{name}"), e))?;
+        let keyframes = p
+            .keyframes
+            .iter()
+            .map(|k| view_spec(k, &to_world))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| field_err(&format!("paths.{name}"), e))?;
         scene.paths.insert(name.clone(), CameraPath { keyframes, frames: p.frames });
     }
     if !(scene.near > 0.0 && scene.near.is_finite()) {
@@ -231,14 +281,34 @@ fn view_spec(v: &ViewSpecToml, to_world: &impl Fn(Vec3) -> Vec3) -> Result<ViewS
         }
         None => v.vfov,
     };
-    let spec = ViewSpec { eye: to_world(Vec3::from_array(v.eye)), target: to_world(Vec3::from_array(v.target)), up: Vec3::from_array(v.up), vfov_deg: vfov };
-    let cam = crate::geometry::Camera { eye: spec.eye, target: spec.target, up: spec.up, vfov_deg: vfov, width: 1, height: 1, near: 1.0 };
+    let spec = ViewSpec {
+        eye: to_world(Vec3::from_array(v.eye)),
+        target: to_world(Vec3::from_array(v.target)),
+        up: Vec3::from_array(v.up),
+        vfov_deg: vfov,
+    };
+    let cam = crate::geometry::Camera {
+        eye: spec.eye,
+        target: spec.target,
+        up: spec.up,
+        vfov_deg: vfov,
+        width: 1,
+        height: 1,
+        near: 1.0,
+    };
     cam.validate()?;
     Ok(spec)
 }
 
 /// Fits a plane to the polygons, checks coplanarity, and computes the mirror rectangle.
-fn fit_mirror(scene: &Scene, name: &str, reflectance: f32, ids: Vec<PolygonId>, tol: f32, hint: Option<Vec3>) -> Result<Mirror, String> {
+fn fit_mirror(
+    scene: &Scene,
+    name: &str,
+    reflectance: f32,
+    ids: Vec<PolygonId>,
+    tol: f32,
+    hint: Option<Vec3>,
+) -> Result<Mirror, String> {
     let mut vector_area = Vec3::ZERO;
     let mut area = 0.0f32;
     let mut weighted = Vec3::ZERO;
@@ -273,7 +343,10 @@ fn fit_mirror(scene: &Scene, name: &str, reflectance: f32, ids: Vec<PolygonId>, 
         }
     }
     // Rectangle axes: along the longest edge of the largest polygon, projected into the plane.
-    let largest = *ids.iter().max_by(|a, b| scene.polygon_vector_area(**a).length().total_cmp(&scene.polygon_vector_area(**b).length())).unwrap();
+    let largest = *ids
+        .iter()
+        .max_by(|a, b| scene.polygon_vector_area(**a).length().total_cmp(&scene.polygon_vector_area(**b).length()))
+        .unwrap();
     let pts: Vec<Vec3> = scene.polygon_points(largest).collect();
     let mut edge = Vec3::ZERO;
     for i in 0..pts.len() {

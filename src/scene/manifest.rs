@@ -165,7 +165,8 @@ pub struct PathSpec {
 
 impl Manifest {
     pub fn from_str(text: &str, path: &Path) -> Result<Manifest> {
-        toml::from_str(text).map_err(|e| Error::Manifest { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })
+        toml::from_str(text)
+            .map_err(|e| Error::Manifest { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })
     }
 
     pub fn read(path: &Path) -> Result<Manifest> {

@@ -74,7 +74,15 @@ pub struct ViewSpec {
 impl ViewSpec {
     /// This view as a camera of the given image size and near plane.
     pub fn camera(&self, width: u32, height: u32, near: f32) -> crate::geometry::Camera {
-        crate::geometry::Camera { eye: self.eye, target: self.target, up: self.up, vfov_deg: self.vfov_deg, width, height, near }
+        crate::geometry::Camera {
+            eye: self.eye,
+            target: self.target,
+            up: self.up,
+            vfov_deg: self.vfov_deg,
+            width,
+            height,
+            near,
+        }
     }
 }
 

@@ -43,17 +43,17 @@ pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
             soup.positions.push(v);
         }
         let n_verts = mesh.positions.len() / 3;
-        let arities: Vec<u32> = if mesh.face_arities.is_empty() {
-            vec![3; mesh.indices.len() / 3]
-        } else {
-            mesh.face_arities.clone()
-        };
+        let arities: Vec<u32> =
+            if mesh.face_arities.is_empty() { vec![3; mesh.indices.len() / 3] } else { mesh.face_arities.clone() };
         let mut cursor = 0usize;
         for arity in arities {
             face_no += 1;
             let arity = arity as usize;
             if arity < 3 {
-                return Err(err(format!("face {face_no} (object '{}') has {arity} vertices: lines and points are not polygons", model.name)));
+                return Err(err(format!(
+                    "face {face_no} (object '{}') has {arity} vertices: lines and points are not polygons",
+                    model.name
+                )));
             }
             let idx = &mesh.indices[cursor..cursor + arity];
             cursor += arity;

@@ -64,7 +64,11 @@ pub fn summarize(scene: &Scene) -> SceneSummary {
 impl std::fmt::Display for SceneSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "scene {}  (hash {})", self.name, &self.content_hash[..16])?;
-        writeln!(f, "  polygons {}  triangles {}  vertices {}  materials {}  objects {}", self.polygons, self.triangles, self.vertices, self.materials, self.objects)?;
+        writeln!(
+            f,
+            "  polygons {}  triangles {}  vertices {}  materials {}  objects {}",
+            self.polygons, self.triangles, self.vertices, self.materials, self.objects
+        )?;
         writeln!(f, "  bounds {} .. {}", self.bounds.min, self.bounds.max)?;
         writeln!(f, "  view region {} .. {}", self.view_region.min, self.view_region.max)?;
         writeln!(f, "  lights {}", self.lights)?;
@@ -73,7 +77,14 @@ impl std::fmt::Display for SceneSummary {
             writeln!(
                 f,
                 "    {:<16} k_r {:.2}  normal {:.3}  point {:.3}  area {:.3}  rect {:.3} x {:.3}  polygons {}",
-                m.name, m.reflectance, m.plane.normal, m.plane.point, m.area, m.rect_size[0], m.rect_size[1], m.polygon_ids.len()
+                m.name,
+                m.reflectance,
+                m.plane.normal,
+                m.plane.point,
+                m.area,
+                m.rect_size[0],
+                m.rect_size[1],
+                m.polygon_ids.len()
             )?;
         }
         writeln!(f, "  views {}", self.views.join(", "))?;

@@ -34,7 +34,14 @@ pub struct TraceStats {
 /// Traces one camera path; writes the polygon seen at each bounce into `layers` (which must
 /// be zeroed, length = max_depth + 1) and returns the radiance and the number of rays cast.
 #[inline(always)]
-pub fn trace_path(world: &World, mut origin: Vec3, mut dir: Vec3, mut tmin: f32, max_depth: u32, layers: &mut [u32]) -> (Vec3, u32) {
+pub fn trace_path(
+    world: &World,
+    mut origin: Vec3,
+    mut dir: Vec3,
+    mut tmin: f32,
+    max_depth: u32,
+    layers: &mut [u32],
+) -> (Vec3, u32) {
     let scene = &world.scene;
     let background = scene.shading.background;
     let mut radiance = Vec3::ZERO;
@@ -101,11 +108,14 @@ pub fn trace_frame(world: &World, camera: &Camera, max_depth: u32) -> (Frame, Tr
     // Tiles keep neighbouring rays together (coherent traversal); each tile is one task.
     let tiles: Vec<TileResult> = (0..tiles_x * tiles_y)
         .into_par_iter()
-        .map(|tile| {
-            trace_tile(&TileJob { world, camera, max_depth, tile, tiles_x })
-        })
+        .map(|tile| trace_tile(&TileJob { world, camera, max_depth, tile, tiles_x }))
         .collect();
-    let mut frame = Frame { width: w, height: h, color: vec![Vec3::ZERO; (w * h) as usize], ids: vec![vec![0; (w * h) as usize]; layers] };
+    let mut frame = Frame {
+        width: w,
+        height: h,
+        color: vec![Vec3::ZERO; (w * h) as usize],
+        ids: vec![vec![0; (w * h) as usize]; layers],
+    };
     let mut rays = 0;
     for (tile, (color, ids, r)) in tiles.into_iter().enumerate() {
         let (x0, y0, x1, y1) = tile_bounds(tile as u32, tiles_x, w, h);
@@ -123,7 +133,12 @@ pub fn trace_frame(world: &World, camera: &Camera, max_depth: u32) -> (Frame, Tr
         rays += r;
     }
     let seconds = start.elapsed().as_secs_f64();
-    let stats = TraceStats { rays, seconds, mrays_per_second: rays as f64 / seconds.max(1e-9) / 1e6, threads: rayon::current_num_threads() };
+    let stats = TraceStats {
+        rays,
+        seconds,
+        mrays_per_second: rays as f64 / seconds.max(1e-9) / 1e6,
+        threads: rayon::current_num_threads(),
+    };
     (frame, stats)
 }
 
@@ -161,7 +176,8 @@ fn trace_tile(job: &TileJob) -> TileResult {
             let ray = camera.ray_through_ndc(&basis, ndc);
             // The near plane clips by view depth: t·(dir·forward) ≥ near.
             let tmin = camera.near / ray.dir.dot(basis.forward);
-            let (c, r) = trace_path(job.world, ray.origin, ray.dir, tmin, job.max_depth, &mut ids[k * layers..(k + 1) * layers]);
+            let (c, r) =
+                trace_path(job.world, ray.origin, ray.dir, tmin, job.max_depth, &mut ids[k * layers..(k + 1) * layers]);
             color.push(c);
             rays += r as u64;
             k += 1;

@@ -22,7 +22,11 @@ pub enum Region {
 impl Region {
     fn sample(&self, rng: &mut Rng) -> Vec3 {
         match self {
-            Region::Box(b) => Vec3::new(rng.range_f32(b.min.x, b.max.x), rng.range_f32(b.min.y, b.max.y), rng.range_f32(b.min.z, b.max.z)),
+            Region::Box(b) => Vec3::new(
+                rng.range_f32(b.min.x, b.max.x),
+                rng.range_f32(b.min.y, b.max.y),
+                rng.range_f32(b.min.z, b.max.z),
+            ),
             Region::Rect(r) => r.point_at(rng.next_f32(), rng.next_f32()),
         }
     }
@@ -86,7 +90,9 @@ pub fn visible_from_region(world: &World, q: &RegionQuery) -> RegionVisibility {
                     Some((plane, mirror)) => match plane.intersect_ray(o, dir) {
                         // Beyond the plane by the tracer's (and rasteriser's) clip epsilon: what
                         // lies on the mirror's own plane is not seen in it.
-                        Some(t) if t >= 0.0 && dir.dot(plane.normal) > 0.0 => (t.max(super::frame::beyond_mirror_tmin(world, &plane, o, dir)), mirror),
+                        Some(t) if t >= 0.0 && dir.dot(plane.normal) > 0.0 => {
+                            (t.max(super::frame::beyond_mirror_tmin(world, &plane, o, dir)), mirror)
+                        }
                         _ => {
                             misses += 1;
                             continue;

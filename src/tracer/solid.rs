@@ -15,7 +15,9 @@ use crate::world::World;
 pub const INSIDE_SHARE: f32 = 0.5;
 
 fn directions() -> impl Iterator<Item = Vec3> {
-    (0..27).filter(|&k| k != 13).map(|k| Vec3::new((k % 3) as f32 - 1.0, ((k / 3) % 3) as f32 - 1.0, (k / 9) as f32 - 1.0).normalize())
+    (0..27)
+        .filter(|&k| k != 13)
+        .map(|k| Vec3::new((k % 3) as f32 - 1.0, ((k / 3) % 3) as f32 - 1.0, (k / 9) as f32 - 1.0).normalize())
 }
 
 /// Can the free-space test answer for this scene (consistent winding)?
@@ -31,7 +33,10 @@ pub fn inside_solid(world: &World, p: Vec3) -> bool {
     let needed = (INSIDE_SHARE * 26.0).ceil() as u32;
     let (mut back, mut other) = (0u32, 0u32);
     for d in directions() {
-        let is_back = world.bvh.closest_hit(p, d, 0.0, f32::INFINITY, NO_MIRROR).is_some_and(|hit| world.scene.polygon_vector_area(hit.polygon).dot(d) > 0.0);
+        let is_back = world
+            .bvh
+            .closest_hit(p, d, 0.0, f32::INFINITY, NO_MIRROR)
+            .is_some_and(|hit| world.scene.polygon_vector_area(hit.polygon).dot(d) > 0.0);
         if is_back {
             back += 1;
         } else {

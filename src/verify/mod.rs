@@ -116,7 +116,11 @@ pub fn random_views(walk: &WalkRenderer, n: u32, seed: u64) -> Vec<(String, View
     let mut tries = 0;
     while (out.len() as u32) < n && tries < 100 * n.max(1) {
         tries += 1;
-        let eye = Vec3::new(rng.range_f32(region.min.x, region.max.x), rng.range_f32(region.min.y, region.max.y), rng.range_f32(region.min.z, region.max.z));
+        let eye = Vec3::new(
+            rng.range_f32(region.min.x, region.max.x),
+            rng.range_f32(region.min.y, region.max.y),
+            rng.range_f32(region.min.z, region.max.z),
+        );
         let (yaw, pitch) = (rng.range_f32(0.0, std::f32::consts::TAU), rng.range_f32(-0.5, 0.5));
         if inside_solid(walk.world, eye) {
             continue;
@@ -136,7 +140,10 @@ pub struct ViewFrames {
 
 /// Renders `camera` with the tracer, brute force and overlay (one bounce) and decomposes the
 /// overlay's error; also returns the frames and the overlay frame's statistics.
-pub fn decompose_view(walk: &mut WalkRenderer, camera: &Camera) -> Result<(ErrorDecomposition, ViewFrames, crate::walk::FrameStats)> {
+pub fn decompose_view(
+    walk: &mut WalkRenderer,
+    camera: &Camera,
+) -> Result<(ErrorDecomposition, ViewFrames, crate::walk::FrameStats)> {
     let (truth, _) = trace_frame(walk.world, camera, 1);
     let (brute, _) = walk.render(camera, 1, FrameMode::Brute)?;
     let (overlay, stats) = walk.render(camera, 1, FrameMode::Overlay)?;
@@ -149,7 +156,12 @@ pub fn decompose_view(walk: &mut WalkRenderer, camera: &Camera) -> Result<(Error
     Ok((errors, ViewFrames { truth, brute, overlay }, stats))
 }
 
-fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyOptions) -> Result<(ViewResult, ViewFrames)> {
+fn verify_view(
+    walk: &mut WalkRenderer,
+    name: &str,
+    view: &ViewSpec,
+    o: &VerifyOptions,
+) -> Result<(ViewResult, ViewFrames)> {
     let camera = view.camera(o.size.0, o.size.1, walk.world.scene.near);
     let (errors, frames, stats) = decompose_view(walk, &camera)?;
     let overlay = walk.timed_draw(&camera, 1, FrameMode::Overlay, o.repeats)?;
@@ -172,7 +184,13 @@ fn verify_view(walk: &mut WalkRenderer, name: &str, view: &ViewSpec, o: &VerifyO
 
 /// Compares a baked set with the first hits of dense rays through the same beam. Mirror
 /// polygons count as in the set when one of their mirror's cells is.
-fn set_sample(beam: String, hits: &BTreeMap<crate::ids::PolygonId, u32>, set: &roaring::RoaringBitmap, layout: &MirrorLayout, scene: &crate::scene::Scene) -> SetSample {
+fn set_sample(
+    beam: String,
+    hits: &BTreeMap<crate::ids::PolygonId, u32>,
+    set: &roaring::RoaringBitmap,
+    layout: &MirrorLayout,
+    scene: &crate::scene::Scene,
+) -> SetSample {
     let in_set = |id: u32| {
         set.contains(id)
             || scene.mirror_of(crate::ids::PolygonId(id)).is_some_and(|m| {
@@ -185,7 +203,8 @@ fn set_sample(beam: String, hits: &BTreeMap<crate::ids::PolygonId, u32>, set: &r
     missed.sort_by_key(|m| std::cmp::Reverse(m.1));
     let missed_rays: u32 = missed.iter().map(|m| m.1).sum();
     let polygons_in_set = set.range(..layout.base_id).len();
-    let seen_in_set = set.range(..layout.base_id).filter(|id| hits.contains_key(&crate::ids::PolygonId(*id))).count() as u64;
+    let seen_in_set =
+        set.range(..layout.base_id).filter(|id| hits.contains_key(&crate::ids::PolygonId(*id))).count() as u64;
     missed.truncate(8);
     SetSample {
         beam,
@@ -224,8 +243,24 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         let (i, j) = (ij % g, ij / g);
         let face = FACES[f as usize].rect(&grid.view_box(cell, params.box_scale));
         let target = face.sub_rect(i, g - 1 - j, g, g);
-        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Box(grid.cell_bounds(cell)), target, rays: o.rays_per_beam, seed: o.seed ^ k as u64, beyond: None, free_origins: true });
-        direct_sets.push(set_sample(format!("cell {cell} patch {patch}"), &vis.hits, runtime.patch_set(cell, patch as usize), &layout, scene));
+        let vis = visible_from_region(
+            walk.world,
+            &RegionQuery {
+                origins: Region::Box(grid.cell_bounds(cell)),
+                target,
+                rays: o.rays_per_beam,
+                seed: o.seed ^ k as u64,
+                beyond: None,
+                free_origins: true,
+            },
+        );
+        direct_sets.push(set_sample(
+            format!("cell {cell} patch {patch}"),
+            &vis.hits,
+            runtime.patch_set(cell, patch as usize),
+            &layout,
+            scene,
+        ));
     }
     let baked_mirrors: Vec<usize> = (0..db.mirrors.len()).filter(|&m| db.mirrors[m].baked).collect();
     let mut mirror_sets = Vec::new();
@@ -239,12 +274,29 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         let nq = layout.mirror_grid;
         let (i, j) = (rng.below(nq), rng.below(nq));
         let target = mirror.rect.sub_rect(i, j, nq, nq);
-        let vis = visible_from_region(walk.world, &RegionQuery { origins: Region::Rect(layout.back_patch_rect(mirror, p)), target, rays: o.rays_per_beam, seed: o.seed ^ (k as u64) << 20, beyond: Some((mirror.plane, m as u32)), free_origins: false });
-        mirror_sets.push(set_sample(format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name), &vis.hits, runtime.mirror_set(m, p, i, j), &layout, scene));
+        let vis = visible_from_region(
+            walk.world,
+            &RegionQuery {
+                origins: Region::Rect(layout.back_patch_rect(mirror, p)),
+                target,
+                rays: o.rays_per_beam,
+                seed: o.seed ^ (k as u64) << 20,
+                beyond: Some((mirror.plane, m as u32)),
+                free_origins: false,
+            },
+        );
+        mirror_sets.push(set_sample(
+            format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name),
+            &vis.hits,
+            runtime.mirror_set(m, p, i, j),
+            &layout,
+            scene,
+        ));
     }
 
     // What each missed polygon covers in the test views (only missed ones are counted).
-    let mut coverage: BTreeMap<u32, u64> = direct_sets.iter().chain(&mirror_sets).flat_map(|s| s.missed.iter().map(|&(id, _)| (id, 0))).collect();
+    let mut coverage: BTreeMap<u32, u64> =
+        direct_sets.iter().chain(&mirror_sets).flat_map(|s| s.missed.iter().map(|&(id, _)| (id, 0))).collect();
     for f in &frames {
         for layer in &f.brute.ids {
             for id in layer {
@@ -259,11 +311,19 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
     }
     let mean = |v: &mut dyn Iterator<Item = f64>| {
         let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-        if n == 0 { 0.0 } else { s / n as f64 }
+        if n == 0 {
+            0.0
+        } else {
+            s / n as f64
+        }
     };
     let weighted = |s: &[SetSample]| {
         let total: f64 = s.iter().map(|x| x.rays_hitting as f64).sum();
-        if total == 0.0 { 0.0 } else { s.iter().map(|x| x.miss_rate * x.rays_hitting as f64).sum::<f64>() / total }
+        if total == 0.0 {
+            0.0
+        } else {
+            s.iter().map(|x| x.miss_rate * x.rays_hitting as f64).sum::<f64>() / total
+        }
     };
     let summary = Summary {
         pvs_pixel_error: mean(&mut results.iter().map(|r| r.errors.pvs_pixel_error)),
@@ -284,18 +344,29 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
 /// one PNG, overlay | brute force | ray tracer | direct-layer and reflected-layer ID
 /// differences of overlay against brute force (red: a polygon the PVS lacks). Returns
 /// (view, file name) pairs.
-pub fn write_worst_view_images(report: &VerifyReport, dir: &std::path::Path, worst: usize) -> Result<Vec<(String, String)>> {
+pub fn write_worst_view_images(
+    report: &VerifyReport,
+    dir: &std::path::Path,
+    worst: usize,
+) -> Result<Vec<(String, String)>> {
     let mut order: Vec<usize> = (0..report.views.len()).collect();
     order.sort_by(|&a, &b| {
         let (va, vb) = (&report.views[a], &report.views[b]);
-        vb.errors.pvs_pixel_error.total_cmp(&va.errors.pvs_pixel_error).then(vb.errors.total.max_unexplained_rate().total_cmp(&va.errors.total.max_unexplained_rate()))
+        vb.errors
+            .pvs_pixel_error
+            .total_cmp(&va.errors.pvs_pixel_error)
+            .then(vb.errors.total.max_unexplained_rate().total_cmp(&va.errors.total.max_unexplained_rate()))
     });
     let mut out = Vec::new();
     for &i in order.iter().take(worst) {
         let f = &report.frames[i];
         let (w, h) = (f.overlay.width, f.overlay.height);
-        let (o, b, t) = (crate::output::srgb8(&f.overlay), crate::output::srgb8(&f.brute), crate::output::srgb8(&f.truth));
-        let (d0, d1) = (crate::compare::id_difference_image(&f.brute, &f.overlay, 0), crate::compare::id_difference_image(&f.brute, &f.overlay, 1));
+        let (o, b, t) =
+            (crate::output::srgb8(&f.overlay), crate::output::srgb8(&f.brute), crate::output::srgb8(&f.truth));
+        let (d0, d1) = (
+            crate::compare::id_difference_image(&f.brute, &f.overlay, 0),
+            crate::compare::id_difference_image(&f.brute, &f.overlay, 1),
+        );
         let (sw, sh, px) = crate::output::sheet::tile(&[&o, &b, &t, &d0, &d1], w, h, 5, 1);
         let name = format!("views/{}.png", report.views[i].view);
         crate::output::write_png_rgb8(&dir.join(&name), sw, sh, &px)?;

@@ -67,7 +67,10 @@ impl SnapshotSpec {
     pub fn read(path: &Path) -> Result<SnapshotSpec> {
         let s: SnapshotSpec = crate::util::read_toml(path)?;
         if s.cases.is_empty() {
-            return Err(Error::Manifest { path: path.to_path_buf(), message: "cases: the snapshot list is empty".into() });
+            return Err(Error::Manifest {
+                path: path.to_path_buf(),
+                message: "cases: the snapshot list is empty".into(),
+            });
         }
         Ok(s)
     }
@@ -129,7 +132,9 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
     };
     let mut results = Vec::new();
     for case in &spec.cases {
-        let view = scene.views.get(&case.view).ok_or_else(|| Error::Usage(format!("snapshot case '{}': scene '{}' has no view '{}'", case.name(), scene.name, case.view)))?;
+        let view = scene.views.get(&case.view).ok_or_else(|| {
+            Error::Usage(format!("snapshot case '{}': scene '{}' has no view '{}'", case.name(), scene.name, case.view))
+        })?;
         let camera = view.camera(case.size[0], case.size[1], scene.near);
         let frame: Frame = match case.mode {
             SnapshotMode::Trace => trace_frame(world, &camera, case.depth).0,
@@ -152,17 +157,32 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
             }
             Err(e) => {
                 write_frame(&failed_dir, &frame)?;
-                SnapshotResult { case: name, passed: false, outcome: format!("no reference ({e}); set {UPDATE_ENV}=1 to write it; the actual frame is in {}", failed_dir.display()), comparison: None }
+                SnapshotResult {
+                    case: name,
+                    passed: false,
+                    outcome: format!(
+                        "no reference ({e}); set {UPDATE_ENV}=1 to write it; the actual frame is in {}",
+                        failed_dir.display()
+                    ),
+                    comparison: None,
+                }
             }
             Ok(reference) => {
                 let c = compare_frames(&reference, &frame)?;
                 let worst = c.max_unexplained_rate();
-                let passed = worst <= case.max_unexplained_id_mismatch && c.flip_mean <= case.max_flip_mean && c.layers.len() == reference.ids.len();
+                let passed = worst <= case.max_unexplained_id_mismatch
+                    && c.flip_mean <= case.max_flip_mean
+                    && c.layers.len() == reference.ids.len();
                 if passed {
                     SnapshotResult { case: name, passed, outcome: "compared".into(), comparison: Some(c) }
                 } else if o.update {
                     write_frame(&reference_dir, &frame)?;
-                    SnapshotResult { case: name, passed: true, outcome: "rewritten (update)".into(), comparison: Some(c) }
+                    SnapshotResult {
+                        case: name,
+                        passed: true,
+                        outcome: "rewritten (update)".into(),
+                        comparison: Some(c),
+                    }
                 } else {
                     write_frame(&failed_dir, &frame)?;
                     write_difference_images(&reference, &frame, &failed_dir)?;

@@ -36,24 +36,41 @@ impl Density {
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
-        let mut d = Density { name: name.to_string(), samples: 64, px_per_patch: 8, face_grid: b.face_grid, mirror_grid: b.mirror_grid, patch_grid: b.patch_grid };
+        let mut d = Density {
+            name: name.to_string(),
+            samples: 64,
+            px_per_patch: 8,
+            face_grid: b.face_grid,
+            mirror_grid: b.mirror_grid,
+            patch_grid: b.patch_grid,
+        };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
-            let (k, v) = kv.split_once('=').ok_or_else(|| Error::Usage(format!("--densities '{text}': expected key=value, got '{kv}'")))?;
-            let v: u32 = v.trim().parse().map_err(|_| Error::Usage(format!("--densities '{text}': '{v}' is not a whole number")))?;
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| Error::Usage(format!("--densities '{text}': expected key=value, got '{kv}'")))?;
+            let v: u32 = v
+                .trim()
+                .parse()
+                .map_err(|_| Error::Usage(format!("--densities '{text}': '{v}' is not a whole number")))?;
             match k.trim() {
                 "samples" => d.samples = v,
                 "px" => d.px_per_patch = v,
                 "face" => d.face_grid = v,
                 "mirror" => d.mirror_grid = v,
                 "patch" => d.patch_grid = v,
-                other => return Err(Error::Usage(format!("--densities '{text}': unknown key '{other}' (samples, px, face, mirror, patch)"))),
+                other => {
+                    return Err(Error::Usage(format!(
+                        "--densities '{text}': unknown key '{other}' (samples, px, face, mirror, patch)"
+                    )))
+                }
             }
         }
         Ok(d)
     }
 
     pub fn params(&self, scene: &crate::scene::Scene) -> BakeParams {
-        let mut p = BakeParams::preset(Preset::Paper, scene.bake.cells, self.face_grid, self.mirror_grid, self.patch_grid);
+        let mut p =
+            BakeParams::preset(Preset::Paper, scene.bake.cells, self.face_grid, self.mirror_grid, self.patch_grid);
         p.face_res = self.face_grid * self.px_per_patch;
         p.max_samples = self.samples;
         p.min_samples = p.min_samples.min(self.samples);
@@ -63,10 +80,17 @@ impl Density {
 
 /// The default series: from a quick look to the paper's densities and beyond it.
 pub fn default_densities(scene: &crate::scene::Scene) -> Vec<Density> {
-    ["s8-px4:samples=8,px=4", "s16-px4:samples=16,px=4", "s16-px8:samples=16,px=8", "s32-px8:samples=32,px=8", "paper:samples=64,px=8", "s64-face5:samples=64,px=8,face=5,mirror=5,patch=3"]
-        .iter()
-        .map(|t| Density::parse(t, scene).expect("valid built-in density"))
-        .collect()
+    [
+        "s8-px4:samples=8,px=4",
+        "s16-px4:samples=16,px=4",
+        "s16-px8:samples=16,px=8",
+        "s32-px8:samples=32,px=8",
+        "paper:samples=64,px=8",
+        "s64-face5:samples=64,px=8,face=5,mirror=5,patch=3",
+    ]
+    .iter()
+    .map(|t| Density::parse(t, scene).expect("valid built-in density"))
+    .collect()
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -86,13 +110,30 @@ fn mark_pareto(rows: &mut [SweepRow]) {
     for i in 0..n {
         let (a, e) = (rows[i].bake_seconds, rows[i].summary.pvs_pixel_error);
         let s = rows[i].summary.speedup_vs_brute;
-        rows[i].pareto_bake_time = !(0..n).any(|j| j != i && rows[j].bake_seconds <= a && rows[j].summary.pvs_pixel_error <= e && (rows[j].bake_seconds < a || rows[j].summary.pvs_pixel_error < e));
-        rows[i].pareto_speedup = !(0..n).any(|j| j != i && rows[j].summary.speedup_vs_brute >= s && rows[j].summary.pvs_pixel_error <= e && (rows[j].summary.speedup_vs_brute > s || rows[j].summary.pvs_pixel_error < e));
+        rows[i].pareto_bake_time = !(0..n).any(|j| {
+            j != i
+                && rows[j].bake_seconds <= a
+                && rows[j].summary.pvs_pixel_error <= e
+                && (rows[j].bake_seconds < a || rows[j].summary.pvs_pixel_error < e)
+        });
+        rows[i].pareto_speedup = !(0..n).any(|j| {
+            j != i
+                && rows[j].summary.speedup_vs_brute >= s
+                && rows[j].summary.pvs_pixel_error <= e
+                && (rows[j].summary.speedup_vs_brute > s || rows[j].summary.pvs_pixel_error < e)
+        });
     }
 }
 
 /// Bakes (or reuses) and verifies every density; one progress bar over the whole sweep.
-pub fn sweep(walk: &mut WalkRenderer, densities: &[Density], o: &VerifyOptions, source: SourceChoice, cache_dir: &Path, progress: bool) -> Result<Vec<SweepRow>> {
+pub fn sweep(
+    walk: &mut WalkRenderer,
+    densities: &[Density],
+    o: &VerifyOptions,
+    source: SourceChoice,
+    cache_dir: &Path,
+    progress: bool,
+) -> Result<Vec<SweepRow>> {
     let scene = &walk.world.scene;
     let bar = if progress { ProgressBar::new(densities.len() as u64) } else { ProgressBar::hidden() };
     bar.set_style(ProgressStyle::with_template("sweep {bar:30} {pos}/{len} densities  {msg}  eta {eta}").unwrap());
@@ -103,16 +144,32 @@ pub fn sweep(walk: &mut WalkRenderer, densities: &[Density], o: &VerifyOptions, 
         let baked = cached_bake(walk.world, &params, source, cache_dir, false)?;
         let bake_seconds = baked.report.as_ref().map_or(0.0, BakeReport::seconds);
         let database_bytes = std::fs::metadata(&baked.path).map_or(0, |m| m.len());
-        let key = ContentHasher::default().str(&baked.path.display().to_string()).str(&format!("{o:?}")).str(ROW_FORMAT).finish_hex();
+        let key = ContentHasher::default()
+            .str(&baked.path.display().to_string())
+            .str(&format!("{o:?}"))
+            .str(ROW_FORMAT)
+            .finish_hex();
         let row_cache = cache_dir.join("sweep").join(format!("{}-{}.json", scene.name, &key[..16]));
-        let cached: Option<SweepRow> = if baked.from_cache { std::fs::read(&row_cache).ok().and_then(|b| serde_json::from_slice(&b).ok()) } else { None };
+        let cached: Option<SweepRow> = if baked.from_cache {
+            std::fs::read(&row_cache).ok().and_then(|b| serde_json::from_slice(&b).ok())
+        } else {
+            None
+        };
         let row = match cached {
             Some(r) => r,
             None => {
                 bar.set_message(format!("{}: verify", d.name));
                 walk.pvs = Some(PvsRuntime::new(scene, baked.db)?);
                 let summary = verify(walk, o, bake_seconds)?.summary;
-                let row = SweepRow { density: d.clone(), params, bake_seconds, database_bytes, summary, pareto_bake_time: false, pareto_speedup: false };
+                let row = SweepRow {
+                    density: d.clone(),
+                    params,
+                    bake_seconds,
+                    database_bytes,
+                    summary,
+                    pareto_bake_time: false,
+                    pareto_speedup: false,
+                };
                 write_atomic(&row_cache, &serde_json::to_vec_pretty(&row).unwrap_or_default())?;
                 row
             }
@@ -162,7 +219,13 @@ pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, 
     let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
     let range = |v: &[f64]| {
         let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-        let (lo, hi) = if !lo.is_finite() { (0.0, 1.0) } else if hi - lo < 1e-12 { (lo - 0.5 * lo.abs().max(1e-6), hi + 0.5 * hi.abs().max(1e-6)) } else { (lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo)) };
+        let (lo, hi) = if !lo.is_finite() {
+            (0.0, 1.0)
+        } else if hi - lo < 1e-12 {
+            (lo - 0.5 * lo.abs().max(1e-6), hi + 0.5 * hi.abs().max(1e-6))
+        } else {
+            (lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo))
+        };
         // Non-negative measures keep a non-negative axis.
         (if v.iter().all(|&x| x >= 0.0) { lo.max(0.0) } else { lo }, hi)
     };
@@ -180,9 +243,18 @@ pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, 
     let mut front: Vec<&(f64, f64, String, bool)> = points.iter().filter(|p| p.3).collect();
     front.sort_by(|a, b| a.0.total_cmp(&b.0));
     let poly: Vec<String> = front.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
-    let _ = writeln!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"#d62728\" stroke-width=\"2\"/>", poly.join(" "));
+    let _ =
+        writeln!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"#d62728\" stroke-width=\"2\"/>", poly.join(" "));
     for (x, y, label, on_front) in points {
-        let _ = writeln!(s, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"{}\"/><text x=\"{:.1}\" y=\"{:.1}\">{label}</text>", px(*x), py(*y), if *on_front { "#d62728" } else { "#1f77b4" }, px(*x) + 7.0, py(*y) - 7.0);
+        let _ = writeln!(
+            s,
+            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"{}\"/><text x=\"{:.1}\" y=\"{:.1}\">{label}</text>",
+            px(*x),
+            py(*y),
+            if *on_front { "#d62728" } else { "#1f77b4" },
+            px(*x) + 7.0,
+            py(*y) - 7.0
+        );
     }
     s += "</svg>\n";
     s
@@ -193,7 +265,10 @@ mod tests {
     use super::*;
 
     fn scene() -> crate::scene::Scene {
-        crate::scene::load_scene(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/two-mirrors/scene.toml")).unwrap()
+        crate::scene::load_scene(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/two-mirrors/scene.toml"),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -221,13 +296,22 @@ mod tests {
             pareto_bake_time: false,
             pareto_speedup: false,
         };
-        let mut rows = vec![row("a", 1.0, 0.1, 2.0), row("b", 2.0, 0.05, 2.5), row("c", 3.0, 0.2, 1.0), row("d", 2.0, 0.05, 2.5)];
+        let mut rows =
+            vec![row("a", 1.0, 0.1, 2.0), row("b", 2.0, 0.05, 2.5), row("c", 3.0, 0.2, 1.0), row("d", 2.0, 0.05, 2.5)];
         mark_pareto(&mut rows);
         let t: Vec<bool> = rows.iter().map(|r| r.pareto_bake_time).collect();
         assert_eq!(t, [true, true, false, true], "c is dominated by a and b; b and d tie");
         let sp: Vec<bool> = rows.iter().map(|r| r.pareto_speedup).collect();
         assert_eq!(sp, [false, true, false, true]);
-        let svg = plot_svg("t", "x", "y", &rows.iter().map(|r| (r.bake_seconds, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_bake_time)).collect::<Vec<_>>());
+        let svg = plot_svg(
+            "t",
+            "x",
+            "y",
+            &rows
+                .iter()
+                .map(|r| (r.bake_seconds, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_bake_time))
+                .collect::<Vec<_>>(),
+        );
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert_eq!(svg.matches("<circle").count(), 4);
     }

@@ -65,7 +65,10 @@ impl<'w> WalkRenderer<'w> {
             FrameMode::Brute => (self.renderer.draw(camera, depth, RasterMode::Brute)?, None, None),
             FrameMode::Frustum => (self.renderer.draw(camera, depth, RasterMode::Frustum)?, None, None),
             FrameMode::Overlay => {
-                let runtime = self.pvs.as_ref().ok_or_else(|| Error::Usage("--mode overlay needs a PVS database (--pvs FILE)".into()))?;
+                let runtime = self
+                    .pvs
+                    .as_ref()
+                    .ok_or_else(|| Error::Usage("--mode overlay needs a PVS database (--pvs FILE)".into()))?;
                 // (A non-finite eye is outside every cell: the frustum draw rejects the camera.)
                 match runtime.lookup(&self.world.scene, camera) {
                     Lookup::Sets(sets, stats) => (self.renderer.draw_visible(camera, depth, &sets)?, Some(stats), None),

@@ -37,7 +37,12 @@ mod tests {
 
     #[test]
     fn passes_through_every_keyframe() {
-        let v = |x: f32| ViewSpec { eye: Vec3::new(x, 1.0, x * x), target: Vec3::new(x, 1.0, 10.0), up: Vec3::Y, vfov_deg: 60.0 };
+        let v = |x: f32| ViewSpec {
+            eye: Vec3::new(x, 1.0, x * x),
+            target: Vec3::new(x, 1.0, 10.0),
+            up: Vec3::Y,
+            vfov_deg: 60.0,
+        };
         let path = CameraPath { keyframes: vec![v(0.0), v(1.0), v(3.0), v(4.0)], frames: 13 };
         let views = path_views(&path);
         assert_eq!(views.len(), 13);

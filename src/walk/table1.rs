@@ -6,12 +6,19 @@ use serde::Serialize;
 
 use super::frame::{FrameMode, FrameStats, WalkRenderer};
 use crate::error::Result;
-use crate::util::geometric_mean;
 use crate::scene::model::ViewSpec;
+use crate::util::geometric_mean;
 
 /// The paper's Table 1 (SGI Octane, 23,872 quadrilaterals): direct, through mirrors, total,
 /// frame seconds — in order of increasing reflection.
-pub const PAPER_TABLE1: [(u32, u32, u32, f64); 6] = [(2369, 0, 2369, 0.05), (5119, 439, 5558, 0.07), (4581, 1328, 5909, 0.09), (3260, 2888, 6148, 0.11), (5292, 3015, 8307, 0.13), (7701, 3038, 10739, 0.15)];
+pub const PAPER_TABLE1: [(u32, u32, u32, f64); 6] = [
+    (2369, 0, 2369, 0.05),
+    (5119, 439, 5558, 0.07),
+    (4581, 1328, 5909, 0.09),
+    (3260, 2888, 6148, 0.11),
+    (5292, 3015, 8307, 0.13),
+    (7701, 3038, 10739, 0.15),
+];
 
 #[derive(Clone, Debug, Serialize)]
 pub struct ModeFigures {
@@ -62,7 +69,13 @@ pub struct Table1 {
 }
 
 /// Measures every view in every mode: one warm-up frame, then the median of `repeats`.
-pub fn measure(walk: &mut WalkRenderer, views: &[(String, ViewSpec)], size: (u32, u32), depth: u32, repeats: u32) -> Result<Table1> {
+pub fn measure(
+    walk: &mut WalkRenderer,
+    views: &[(String, ViewSpec)],
+    size: (u32, u32),
+    depth: u32,
+    repeats: u32,
+) -> Result<Table1> {
     let near = walk.world.scene.near;
     let mut rows = Vec::new();
     for (name, view) in views {
@@ -83,12 +96,24 @@ pub fn measure(walk: &mut WalkRenderer, views: &[(String, ViewSpec)], size: (u32
     }
     // The paper lists its views by increasing reflection.
     rows.sort_by_key(|r| (r.overlay.polygons_reflected, r.overlay.polygons_direct));
-    Ok(Table1 { scene: walk.world.scene.name.clone(), adapter: walk.renderer.ctx.report.name.clone(), width: size.0, height: size.1, depth, repeats, scene_polygons: walk.world.scene.polygon_count(), rows })
+    Ok(Table1 {
+        scene: walk.world.scene.name.clone(),
+        adapter: walk.renderer.ctx.report.name.clone(),
+        width: size.0,
+        height: size.1,
+        depth,
+        repeats,
+        scene_polygons: walk.world.scene.polygon_count(),
+        rows,
+    })
 }
 
 impl Table1 {
     pub fn speedups(&self) -> (f64, f64) {
-        (geometric_mean(self.rows.iter().map(|r| r.speedup_vs_brute)), geometric_mean(self.rows.iter().map(|r| r.speedup_vs_frustum)))
+        (
+            geometric_mean(self.rows.iter().map(|r| r.speedup_vs_brute)),
+            geometric_mean(self.rows.iter().map(|r| r.speedup_vs_frustum)),
+        )
     }
 
     pub fn markdown(&self) -> String {

@@ -66,11 +66,21 @@ impl PvsRuntime {
     /// `db` must have been baked for `scene` (the caller loaded it with the scene hash check).
     pub fn new(scene: &Scene, db: PvsDatabase) -> Result<PvsRuntime> {
         if db.mirrors.len() != scene.mirrors.len() {
-            return Err(Error::Usage(format!("the PVS database has {} mirrors, the scene {}", db.mirrors.len(), scene.mirrors.len())));
+            return Err(Error::Usage(format!(
+                "the PVS database has {} mirrors, the scene {}",
+                db.mirrors.len(),
+                scene.mirrors.len()
+            )));
         }
         let p = db.header.params;
         let layout = MirrorLayout::new(scene, p.mirror_grid, p.patch_grid);
-        Ok(PvsRuntime { grid: db.grid(), layout, mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(), db, fault: None })
+        Ok(PvsRuntime {
+            grid: db.grid(),
+            layout,
+            mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(),
+            db,
+            fault: None,
+        })
     }
 
     /// Reads the database at `path`, checking it against `scene` (magic, version, checksums,
@@ -93,7 +103,11 @@ impl PvsRuntime {
     /// G(B_in(q, p')) = F_m[q, mirror(p')] for mirror cell (i, j) of `mirror` and front patch
     /// `front` (back patch p is stored under its front twin's index), as the runtime reads it.
     pub fn mirror_set(&self, mirror: usize, front: u32, i: u32, j: u32) -> &RoaringBitmap {
-        let front = if self.fault == Some(Fault::WrongMirrorPatch) { (front + 1) % self.layout.patches_per_half_box() } else { front };
+        let front = if self.fault == Some(Fault::WrongMirrorPatch) {
+            (front + 1) % self.layout.patches_per_half_box()
+        } else {
+            front
+        };
         self.db.mirrors[mirror].set(&self.layout, front, i, j)
     }
 
@@ -121,7 +135,10 @@ impl PvsRuntime {
         };
         let pvs = &self.db.cells[cell];
         if !pvs.is_baked() {
-            return Lookup::Fallback(format!("eye {} is in view cell {cell}, which was not baked (unwalkable or no free space)", camera.eye));
+            return Lookup::Fallback(format!(
+                "eye {} is in view cell {cell}, which was not baked (unwalkable or no free space)",
+                camera.eye
+            ));
         }
         let params = self.db.header.params;
         let g = params.face_grid;
@@ -158,8 +175,16 @@ impl PvsRuntime {
             }
             reflected_sets[c.mirror as usize].push(self.mirror_set(c.mirror as usize, front, c.i, c.j));
         }
-        let reflected_ids: Vec<Option<RoaringBitmap>> = reflected_sets.into_iter().map(|sets| (!sets.is_empty()).then(|| sets.union())).collect();
-        let mut stats = PvsStats { cell, patches_kept, patches_total: 6 * g * g, incident_beams: beams.len() as u32, polygons_direct: direct.len(), ..Default::default() };
+        let reflected_ids: Vec<Option<RoaringBitmap>> =
+            reflected_sets.into_iter().map(|sets| (!sets.is_empty()).then(|| sets.union())).collect();
+        let mut stats = PvsStats {
+            cell,
+            patches_kept,
+            patches_total: 6 * g * g,
+            incident_beams: beams.len() as u32,
+            polygons_direct: direct.len(),
+            ..Default::default()
+        };
         let mut reflected = Vec::new();
         for (m, ids) in reflected_ids.iter().enumerate() {
             if let Some(ids) = ids {

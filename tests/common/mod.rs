@@ -52,7 +52,11 @@ pub const QUAD_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nf 1 2 3 4\n";
 /// temporary folder that must outlive the world's use.
 pub fn transformed(name: &str, scale: f32, translate: f32) -> (tempfile::TempDir, World) {
     let text = std::fs::read_to_string(manifest(name)).unwrap();
-    let text = text.replacen("[geometry]\n", &format!("[geometry]\nscale = {scale}\ntranslate = [{translate}, {translate}, {translate}]\n"), 1);
+    let text = text.replacen(
+        "[geometry]\n",
+        &format!("[geometry]\nscale = {scale}\ntranslate = [{translate}, {translate}, {translate}]\n"),
+        1,
+    );
     let (dir, p) = temp_scene(&text, &[]);
     let w = World::load(&p, &no_cache()).unwrap();
     (dir, w)

@@ -114,7 +114,8 @@ pub fn paper_hall(seed: u64, quads: usize) -> Result<PolygonSoup, String> {
             let (s0, s1) = (seg[0], seg[1]);
             let jamb_start = k > 0;
             let jamb_end = k < doors.len();
-            wall_mirror_ids += wall_segment(&mut s, &m, *axis, *pos, s0, s1, 0.0, HEIGHT, jamb_start, jamb_end, walls_obj, wm_obj);
+            wall_mirror_ids +=
+                wall_segment(&mut s, &m, *axis, *pos, s0, s1, 0.0, HEIGHT, jamb_start, jamb_end, walls_obj, wm_obj);
             if k < doors.len() {
                 let (d0, d1) = doors[k];
                 lintel(&mut s, &m, *axis, *pos, d0, d1, walls_obj);
@@ -164,11 +165,29 @@ pub fn paper_hall(seed: u64, quads: usize) -> Result<PolygonSoup, String> {
             let z_back = rz + h + 0.01;
             let (x1, depth) = (x0 + 3.0, 0.35);
             // Frame: two sides and five boards.
-            s.aabb_box(Vec3::new(x0 - 0.04, 0.0, z_back), Vec3::new(x0, 2.2, z_back + depth), m.wood, shelves_obj, true);
-            s.aabb_box(Vec3::new(x1, 0.0, z_back), Vec3::new(x1 + 0.04, 2.2, z_back + depth), m.wood, shelves_obj, true);
+            s.aabb_box(
+                Vec3::new(x0 - 0.04, 0.0, z_back),
+                Vec3::new(x0, 2.2, z_back + depth),
+                m.wood,
+                shelves_obj,
+                true,
+            );
+            s.aabb_box(
+                Vec3::new(x1, 0.0, z_back),
+                Vec3::new(x1 + 0.04, 2.2, z_back + depth),
+                m.wood,
+                shelves_obj,
+                true,
+            );
             for b in 0..5 {
                 let y = 0.1 + 0.5 * b as f32;
-                s.aabb_box(Vec3::new(x0, y - 0.03, z_back), Vec3::new(x1, y, z_back + depth), m.wood, shelves_obj, false);
+                s.aabb_box(
+                    Vec3::new(x0, y - 0.03, z_back),
+                    Vec3::new(x1, y, z_back + depth),
+                    m.wood,
+                    shelves_obj,
+                    false,
+                );
                 if b < 4 {
                     rows.push((x0, x1, y, z_back));
                 }
@@ -181,7 +200,10 @@ pub fn paper_hall(seed: u64, quads: usize) -> Result<PolygonSoup, String> {
     }
     let remaining = quads - structural;
     let (books, splits) = (remaining / 5, remaining % 5);
-    log::debug!("paper-hall: {structural} structural quads, {books} books, {splits} split tiles, {} shelf rows", rows.len());
+    log::debug!(
+        "paper-hall: {structural} structural quads, {books} books, {splits} split tiles, {} shelf rows",
+        rows.len()
+    );
     // Spread the books evenly over the shelf rows, left-aligned on each row.
     let quota = books.div_ceil(rows.len().max(1));
     let mut placed = 0;
@@ -196,7 +218,13 @@ pub fn paper_hall(seed: u64, quads: usize) -> Result<PolygonSoup, String> {
             let hgt = rng.range_f32(0.22, 0.42);
             let d = rng.range_f32(0.2, 0.3);
             let mat = m.books[rng.below(m.books.len() as u32) as usize];
-            s.aabb_box(Vec3::new(x, y, z_back + 0.02), Vec3::new(x + w, y + hgt, z_back + 0.02 + d), mat, books_obj, true);
+            s.aabb_box(
+                Vec3::new(x, y, z_back + 0.02),
+                Vec3::new(x + w, y + hgt, z_back + 0.02 + d),
+                mat,
+                books_obj,
+                true,
+            );
             x += w + 0.004;
             placed += 1;
             on_row += 1;
@@ -256,7 +284,20 @@ fn in_wall_mirror(axis: char, pos: f32, across: f32, along: f32, y: f32) -> bool
 }
 
 #[allow(clippy::too_many_arguments)]
-fn wall_segment(s: &mut PolygonSoup, m: &Mats, axis: char, pos: f32, a: f32, b: f32, y0: f32, y1: f32, jamb_start: bool, jamb_end: bool, obj: u32, mirror_obj: u32) -> usize {
+fn wall_segment(
+    s: &mut PolygonSoup,
+    m: &Mats,
+    axis: char,
+    pos: f32,
+    a: f32,
+    b: f32,
+    y0: f32,
+    y1: f32,
+    jamb_start: bool,
+    jamb_end: bool,
+    obj: u32,
+    mirror_obj: u32,
+) -> usize {
     let h = WALL * 0.5;
     let mut mirror_tiles = 0;
     let along_cuts = tile_cuts(a, b);
@@ -285,7 +326,8 @@ fn wall_segment(s: &mut PolygonSoup, m: &Mats, axis: char, pos: f32, a: f32, b: 
             let o = wall_point(axis, pos, at, y0, -h);
             let u = wall_point(axis, pos, at, y0, h) - o;
             let v = Vec3::Y * DOOR_H.min(y1 - y0);
-            let outward = (wall_point(axis, pos, at + sign, 0.0, 0.0) - wall_point(axis, pos, at, 0.0, 0.0)).normalize();
+            let outward =
+                (wall_point(axis, pos, at + sign, 0.0, 0.0) - wall_point(axis, pos, at, 0.0, 0.0)).normalize();
             let (u, v) = if u.cross(v).dot(outward) > 0.0 { (u, v) } else { (v, u) };
             s.quad(o, u, v, m.wall, obj);
         }
