@@ -3,12 +3,12 @@
 //! `cargo bench --bench bake`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{
-    bake_cell, bake_mirror, BakeParams, CellGrid, GpuIdSource, IdSource, Preset, RayIdSource, FACES,
-};
+use mirrorvis::bake::{bake_cell, bake_mirror, IdSource, RayIdSource};
 use mirrorvis::geometry::OffAxisFrustum;
 use mirrorvis::gpu::GpuContext;
+use mirrorvis::gpu::IdPass;
+use mirrorvis::pvs::mirrors::MirrorLayout;
+use mirrorvis::pvs::{BakeParams, CellGrid, Preset, FACES};
 use mirrorvis::{PrepareOptions, World};
 
 fn bake(c: &mut Criterion) {
@@ -32,7 +32,7 @@ fn bake(c: &mut Criterion) {
             })
         })
         .collect();
-    let mut gpu = GpuIdSource::new(GpuContext::new().expect("a GPU adapter"), &world, layout).unwrap();
+    let mut gpu = IdPass::new(GpuContext::new().expect("a GPU adapter"), &world, &layout).unwrap();
     let mut ray = RayIdSource::new(&world, layout);
     gpu.render_batch(&frusta).unwrap();
     println!(

@@ -3,8 +3,8 @@
 //! back half-box patch through a mirror cell beyond its plane). `cargo bench --bench verify`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{BakeParams, CellGrid, Preset, FACES};
+use mirrorvis::pvs::mirrors::MirrorLayout;
+use mirrorvis::pvs::{BakeParams, CellGrid, Preset, FACES};
 use mirrorvis::tracer::{trace_frame, visible_from_region, Region, RegionQuery};
 use mirrorvis::{PrepareOptions, World};
 

@@ -4,8 +4,9 @@
 //! per-pixel floor). `cargo bench --bench walk`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mirrorvis::bake::{cached_bake, BakeParams, Preset, SourceChoice};
+use mirrorvis::bake::{cached_bake, SourceChoice};
 use mirrorvis::gpu::{GpuContext, Renderer};
+use mirrorvis::pvs::{BakeParams, Preset};
 use mirrorvis::walk::path::path_views;
 use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
 use mirrorvis::{PrepareOptions, World};

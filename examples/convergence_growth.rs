@@ -3,8 +3,9 @@
 //! baked at exactly 8 … 64 eye points; per face, the share of entries the last step added.
 //! `cargo run --release --example convergence_growth`.
 
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{bake_cell, BakeParams, CellGrid, Preset, RayIdSource};
+use mirrorvis::bake::{bake_cell, RayIdSource};
+use mirrorvis::pvs::mirrors::MirrorLayout;
+use mirrorvis::pvs::{BakeParams, CellGrid, Preset};
 use mirrorvis::{PrepareOptions, World};
 
 fn main() {

@@ -26,7 +26,7 @@ fn main() {
             std::process::exit(1)
         });
     let v = world.scene.views.get(&args[2]).expect("no such view");
-    let (w, h) = mirrorvis::util::parse_size(&args[3]).unwrap();
+    let (w, h) = mirrorvis::cli::parse::parse_size(&args[3]).unwrap();
     let cam = v.camera(w, h, world.scene.near);
     let out = std::path::Path::new(&args[4]);
     std::fs::create_dir_all(out).unwrap();

@@ -11,7 +11,7 @@ use mirrorvis::{PrepareOptions, World};
 fn main() {
     let mut args = std::env::args().skip(1);
     let db = args.next().expect("usage: frame_probe DB [WxH]");
-    let (w, h) = args.next().map_or((1024, 768), |s| mirrorvis::util::parse_size(&s).expect("a size WxH"));
+    let (w, h) = args.next().map_or((1024, 768), |s| mirrorvis::cli::parse::parse_size(&s).expect("a size WxH"));
     let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-hall/scene.toml");
     let world = World::load(&manifest, &PrepareOptions::default()).expect("paper-hall loads");
     let pvs = PvsRuntime::load(&world.scene, std::path::Path::new(&db)).expect("the database loads");

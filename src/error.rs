@@ -22,8 +22,16 @@ pub enum Error {
     Image { path: PathBuf, message: String },
     #[error("{path}: {message}")]
     Cache { path: PathBuf, message: String },
+    /// A command-line value the CLI itself could not parse (only `cli` raises it).
     #[error("{0}")]
     Usage(String),
+    /// A parameter outside what the code supports or means; `field` is its library name
+    /// (`depth`, `face_res`); the CLI prints it as the flag that sets it.
+    #[error("{field}: {message}")]
+    Param { field: &'static str, message: String },
+    /// A camera that cannot render (the message names the camera field).
+    #[error("camera: {0}")]
+    Camera(String),
     #[error("GPU: {0}")]
     Gpu(String),
 }

@@ -7,8 +7,8 @@ use std::sync::OnceLock;
 
 use glam::Vec3;
 
-use crate::bake::mirrors::{MirrorCell, MirrorLayout};
 use crate::geometry::Rect3;
+use crate::pvs::mirrors::{MirrorCell, MirrorLayout};
 use crate::scene::Scene;
 
 /// A scene manifest: parsed, and built when its geometry is a small generator.
@@ -36,7 +36,7 @@ pub fn obj_load(data: &[u8]) {
 
 /// A PVS database decoded.
 pub fn database_decode(data: &[u8]) {
-    let _ = crate::bake::PvsDatabase::decode(data, Path::new("fuzz.pvs"));
+    let _ = crate::pvs::PvsDatabase::decode(data, Path::new("fuzz.pvs"));
 }
 
 fn mirror_scene() -> &'static Scene {
@@ -82,7 +82,7 @@ pub fn beam_patch_math(data: &[u8]) {
         .collect();
     let face = Rect3::new(Vec3::new(-1.0, -1.0, 2.0), Vec3::X * 2.0, Vec3::Y * 2.0);
     let mut out = Vec::new();
-    crate::bake::quadtree::visible_patches(Vec3::ZERO, &face, g, &planes, &mut out);
+    crate::pvs::quadtree::visible_patches(Vec3::ZERO, &face, g, &planes, &mut out);
     assert!(out.iter().all(|&p| p < g * g));
     let mut sorted = out.clone();
     sorted.sort_unstable();

@@ -1,4 +1,4 @@
-//! Ids (CONVENTIONS.md): polygon ids count from 1 in file order, 0 is "nothing".
+//! Ids (docs/CONVENTIONS.md): polygon ids count from 1 in file order, 0 is "nothing".
 //! The one place that says how ids are numbered, for the tracer, the GPU passes and the bake.
 
 use serde::{Deserialize, Serialize};
@@ -25,5 +25,22 @@ impl PolygonId {
     #[inline]
     pub fn from_index(i: usize) -> Self {
         PolygonId(i as u32 + 1)
+    }
+}
+
+/// A mirror: its 0-based index in the scene's mirror list (manifest order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct MirrorId(pub u32);
+
+impl MirrorId {
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    #[inline]
+    pub fn from_index(i: usize) -> Self {
+        MirrorId(i as u32)
     }
 }

@@ -12,6 +12,7 @@ pub mod geometry;
 pub mod gpu;
 pub mod ids;
 pub mod output;
+pub mod pvs;
 pub mod scene;
 pub mod tracer;
 pub mod util;

@@ -137,35 +137,44 @@ impl ContentHasher {
     }
 }
 
-/// Parses "WxH".
-pub fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| Error::Usage(format!("--size '{s}': expected WIDTHxHEIGHT, e.g. 640x480")))?;
-    let w: u32 = w.trim().parse().map_err(|_| Error::Usage(format!("--size '{s}': bad width")))?;
-    let h: u32 = h.trim().parse().map_err(|_| Error::Usage(format!("--size '{s}': bad height")))?;
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(Error::Usage(format!("--size '{s}': each side must be in 1..=16384")));
-    }
-    Ok((w, h))
+/// A field-less enum with one spelling per variant, used by the CLI, reports and cache keys
+/// alike (never `Debug` output). Implemented by [`named_enum!`].
+pub trait Named: Copy + std::str::FromStr<Err = String> + Send + Sync + 'static {
+    const ALL: &'static [Self];
+    fn name(self) -> &'static str;
 }
 
-/// Parses "x,y,z" into a finite vector.
-pub fn parse_vec3(flag: &str, s: &str) -> Result<glam::Vec3> {
-    let parts: Vec<&str> = s.split(',').collect();
-    let bad = || Error::Usage(format!("{flag} '{s}': expected three finite numbers x,y,z"));
-    if parts.len() != 3 {
-        return Err(bad());
-    }
-    let mut v = [0.0f32; 3];
-    for (i, p) in parts.iter().enumerate() {
-        v[i] = p.trim().parse().map_err(|_| bad())?;
-        if !v[i].is_finite() {
-            return Err(bad());
+/// Gives a field-less enum its one spelling: [`Named`], `Display` and `FromStr` (whose error
+/// lists the choices).
+#[macro_export]
+macro_rules! named_enum {
+    ($ty:ident { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl $crate::util::Named for $ty {
+            const ALL: &'static [$ty] = &[$($ty::$variant),+];
+            fn name(self) -> &'static str {
+                match self { $($ty::$variant => $name),+ }
+            }
         }
-    }
-    Ok(glam::Vec3::from_array(v))
+        impl std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str($crate::util::Named::name(*self))
+            }
+        }
+        impl std::str::FromStr for $ty {
+            type Err = String;
+            fn from_str(s: &str) -> std::result::Result<Self, String> {
+                match s {
+                    $($name => Ok($ty::$variant),)+
+                    _ => Err(format!(
+                        "'{s}' is not one of: {}",
+                        [$($name),+].join(", ")
+                    )),
+                }
+            }
+        }
+    };
 }
+pub use named_enum;
 
 #[cfg(test)]
 mod tests {
@@ -200,14 +209,5 @@ mod tests {
         assert_eq!(std::fs::read(&p).unwrap(), b"second");
         let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(leftovers.len(), 1, "temporary file left behind");
-    }
-
-    #[test]
-    fn parse_size_rejects_garbage() {
-        assert_eq!(parse_size("640x480").unwrap(), (640, 480));
-        assert!(parse_size("640").is_err());
-        assert!(parse_size("0x10").is_err());
-        assert!(parse_vec3("--eye", "1,nan,2").is_err());
-        assert!(parse_vec3("--eye", "1,2").is_err());
     }
 }

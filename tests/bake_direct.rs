@@ -3,11 +3,13 @@
 mod common;
 
 use glam::Vec3;
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{bake, BakeParams, CellGrid, GpuIdSource, Preset, PvsDatabase, RayIdSource};
+use mirrorvis::bake::{bake, RayIdSource, Skipped};
 use mirrorvis::geometry::Rect3;
 use mirrorvis::gpu::GpuContext;
+use mirrorvis::gpu::IdPass;
 use mirrorvis::ids::PolygonId;
+use mirrorvis::pvs::mirrors::MirrorLayout;
+use mirrorvis::pvs::{BakeParams, CellGrid, Preset, PvsDatabase};
 use mirrorvis::tracer::{visible_from_region, Region, RegionQuery};
 
 fn params(world: &mirrorvis::World) -> BakeParams {
@@ -24,7 +26,7 @@ fn box_door_cell_sees_room_b_through_the_door_and_nothing_provably_hidden() {
     let w = common::world("box-door");
     let p = params(&w);
     let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
-    assert!(report.skipped.iter().any(|s| s.contains("no mirrors")));
+    assert!(report.skipped.contains(&Skipped::NoMirrors));
     let s = &w.scene;
     let object = |id: u32| s.objects[s.polygon_object[PolygonId(id).index()] as usize].clone();
     let grid = CellGrid::new(s.view_region, p.cells);
@@ -83,10 +85,10 @@ fn gpu_and_ray_bakes_agree() {
         let mut p = params(&w);
         p.cells = [2, 1, 2];
         let (ray, _) = bake(&w, &p, &mut self::ray(&w, &p), false).unwrap();
-        let mut gpu_source = GpuIdSource::new(
+        let mut gpu_source = IdPass::new(
             GpuContext::new().expect("a GPU adapter"),
             &w,
-            MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid),
+            &MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid),
         )
         .unwrap();
         let (gpu, _) = bake(&w, &p, &mut gpu_source, false).unwrap();
@@ -208,7 +210,7 @@ fn unwalkable_cells_are_not_sampled_and_are_reported() {
     let baked: Vec<bool> = db.cells.iter().map(|c| c.is_baked()).collect();
     assert_eq!(baked.iter().filter(|b| !**b).count(), 2, "{baked:?}");
     assert!(db.cells.iter().filter(|c| !c.is_baked()).all(|c| c.union().is_empty() && c.renders == 0));
-    assert!(report.skipped.iter().any(|s| s.contains("2 view cells marked unwalkable")), "{:?}", report.skipped);
+    assert!(report.skipped.contains(&Skipped::UnwalkableCells { cells: 2 }), "{:?}", report.skipped);
     assert_ne!(w.scene.content_hash(), common::world("box-door").scene.content_hash());
 }
 
@@ -226,19 +228,24 @@ fn cells_inside_solid_geometry_are_skipped_and_reported() {
     let p = params(&w);
     let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
     assert!(!db.cells[0].is_baked());
-    assert!(report.skipped.iter().any(|s| s.contains("1 view cells with no free space")), "{:?}", report.skipped);
+    assert!(report.skipped.contains(&Skipped::SolidCells { cells: 1 }), "{:?}", report.skipped);
     // The room itself has free space everywhere: nothing skipped, no eye point rejected.
     let w = common::world("box-door");
     let p = params(&w);
     let (db, report) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
     assert!(db.cells.iter().all(|c| c.is_baked()));
-    assert!(!report.skipped.iter().any(|s| s.contains("solid")), "{:?}", report.skipped);
+    assert!(
+        !report.skipped.iter().any(|s| matches!(s, Skipped::SolidCells { .. } | Skipped::SolidEyePoints { .. })),
+        "{:?}",
+        report.skipped
+    );
 }
 
 mod properties {
     use super::*;
-    use mirrorvis::bake::{bake_cell, EyePoints, IdSource, FACES};
+    use mirrorvis::bake::{bake_cell, EyePoints, IdSource};
     use mirrorvis::geometry::OffAxisFrustum;
+    use mirrorvis::pvs::FACES;
     use proptest::prelude::*;
 
     proptest! {

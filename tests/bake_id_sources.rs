@@ -4,11 +4,13 @@
 
 mod common;
 
-use mirrorvis::bake::mirrors::MirrorLayout;
-use mirrorvis::bake::{CellGrid, GpuIdSource, IdSource, RayIdSource, FACES};
+use mirrorvis::bake::{IdSource, RayIdSource};
 use mirrorvis::compare::compare_frames;
 use mirrorvis::geometry::OffAxisFrustum;
 use mirrorvis::gpu::GpuContext;
+use mirrorvis::gpu::IdPass;
+use mirrorvis::pvs::mirrors::MirrorLayout;
+use mirrorvis::pvs::{CellGrid, FACES};
 use mirrorvis::tracer::Frame;
 
 fn as_frame(ids: Vec<u32>, w: u32, h: u32) -> Frame {
@@ -34,7 +36,7 @@ fn gpu_and_ray_id_sources_agree_on_view_box_faces() {
         }
         let ctx = GpuContext::new().expect("a GPU adapter (mesa-vulkan-drivers)");
         let layout = MirrorLayout::new(&w.scene, 10, 5);
-        let mut gpu = GpuIdSource::new(ctx, &w, layout).unwrap();
+        let mut gpu = IdPass::new(ctx, &w, &layout).unwrap();
         let mut ray = RayIdSource::new(&w, layout);
         let a = gpu.render_batch(&frusta).unwrap();
         let b = ray.render_batch(&frusta).unwrap();

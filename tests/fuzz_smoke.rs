@@ -62,7 +62,8 @@ fn obj_load_never_panics() {
 
 #[test]
 fn database_decode_never_panics() {
-    use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
+    use mirrorvis::bake::{bake_with, SourceChoice};
+    use mirrorvis::pvs::{BakeParams, Preset};
     let w = common::world("two-mirrors");
     let mut p = BakeParams::for_scene(Preset::Fast, &w.scene);
     p.cells = [1, 1, 1];

@@ -7,10 +7,11 @@
 mod common;
 
 use glam::Vec3;
-use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
+use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::compare::{compare_frames, id_differing_share};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, Renderer};
+use mirrorvis::pvs::{BakeParams, Preset};
 use mirrorvis::tracer::trace_frame;
 use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
 use mirrorvis::World;

@@ -4,8 +4,9 @@
 
 mod common;
 
-use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
+use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::gpu::{GpuContext, Renderer};
+use mirrorvis::pvs::{BakeParams, Preset};
 use mirrorvis::verify::{verify, Summary, VerifyOptions};
 use mirrorvis::walk::{Fault, PvsRuntime, WalkRenderer};
 

@@ -5,10 +5,12 @@
 mod common;
 
 use glam::Vec3;
-use mirrorvis::bake::{bake_with, BakeParams, Preset, SourceChoice};
+use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, Renderer};
-use mirrorvis::walk::{FrameMode, Lookup, PvsRuntime, WalkRenderer};
+use mirrorvis::ids::PolygonId;
+use mirrorvis::pvs::{BakeParams, Preset};
+use mirrorvis::walk::{Fallback, FrameMode, Lookup, PvsRuntime, WalkRenderer};
 use mirrorvis::World;
 
 fn baked(world: &World, preset: Preset) -> PvsRuntime {
@@ -32,7 +34,7 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
             && stats.polygons_reflected <= brute_stats.polygons_reflected,
         "{stats:?} vs {brute_stats:?}"
     );
-    let all: std::collections::BTreeSet<u32> = walk.world.scene.drawn_polygon_ids().map(|id| id.0).collect();
+    let all: std::collections::BTreeSet<PolygonId> = walk.world.scene.drawn_polygon_ids().collect();
     assert!(sets.direct.iter().chain(sets.reflected.iter().flat_map(|(_, v)| v)).all(|id| all.contains(id)));
     let mut shares = [0.0; 2];
     for layer in 0..2 {
@@ -49,15 +51,12 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
                 continue;
             }
             let drawn = if layer == 0 {
-                sets.direct.binary_search(&bi).is_ok()
+                sets.direct.binary_search(&PolygonId(bi)).is_ok()
             } else {
                 // The mirror this pixel reflects in: the direct layer's polygon.
-                let mirror = walk
-                    .world
-                    .scene
-                    .mirror_of(mirrorvis::ids::PolygonId(brute.ids[0][px]))
-                    .expect("a layer-1 pixel lies on a mirror");
-                sets.reflected.iter().any(|(m, v)| *m == mirror && v.binary_search(&bi).is_ok())
+                let mirror =
+                    walk.world.scene.mirror_of(PolygonId(brute.ids[0][px])).expect("a layer-1 pixel lies on a mirror");
+                sets.reflected.iter().any(|(m, v)| m.index() == mirror && v.binary_search(&PolygonId(bi)).is_ok())
             };
             assert!(bi != 0 && !drawn, "layer {layer} pixel {px}: brute shows polygon {bi}, overlay {oi}, yet polygon {bi} was drawn: not a PVS miss");
         }
@@ -154,9 +153,10 @@ fn eyes_on_cell_and_region_boundaries_and_outside() {
     // Just outside: a frustum frame that says why, not an error.
     for eye in [region.max + Vec3::splat(1e-3), Vec3::new(24.0, 3.5, 16.0), Vec3::new(-5.0, 1.6, 16.0)] {
         let (frame, s) = walk.render(&look(eye), 1, FrameMode::Overlay).unwrap();
-        let why = s.fallback.as_deref().unwrap_or_else(|| panic!("eye {eye} is outside the region"));
-        assert!(why.contains("outside the view region"), "{why}");
-        assert_eq!(s.mode, "overlay (frustum fallback)");
+        let why = s.fallback.unwrap_or_else(|| panic!("eye {eye} is outside the region"));
+        assert_eq!(why, Fallback::OutsideRegion { eye });
+        assert!(why.to_string().contains("outside the view region"), "{why}");
+        assert_eq!((s.mode, s.raster.mode), (FrameMode::Overlay, FrameMode::Frustum));
         assert_eq!(frame.ids.len(), 2);
     }
 }

@@ -1,10 +1,10 @@
 //! When to stop sampling a set family (a view-box face's patches in F, a back patch's mirror
-//! cells in G): ALGORITHM.md's "until the union tends to be unchanged", made precise as "the
+//! cells in G): docs/METHOD.md's "until the union tends to be unchanged", made precise as "the
 //! last K eye points together added at most `stop_growth` × the entries held".
 
 use std::collections::VecDeque;
 
-use super::params::BakeParams;
+use crate::pvs::params::BakeParams;
 
 #[derive(Clone, Debug)]
 pub struct Convergence {
@@ -45,7 +45,7 @@ mod tests {
     use super::*;
 
     fn params(k: u32, growth: f32) -> BakeParams {
-        let mut p = BakeParams::preset(super::super::params::Preset::Fast, [1, 1, 1], 1, 1, 1);
+        let mut p = BakeParams::preset(crate::pvs::Preset::Fast, [1, 1, 1], 1, 1, 1);
         p.stop_after = k;
         p.stop_growth = growth;
         p

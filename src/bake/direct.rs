@@ -1,57 +1,21 @@
-//! Map F (ALGORITHM.md §2): per view cell and face patch, the union over sampled eye points of
+//! Map F (docs/METHOD.md §2): per view cell and face patch, the union over sampled eye points of
 //! the polygons seen through the patch. One off-axis ID render per face per eye point; pixel
 //! block (i, j) of a face image is patch (i, j) whatever the eye.
 
 use glam::Vec3;
 use roaring::RoaringBitmap;
 
-use super::cells::{CellGrid, FACES};
 use super::convergence::Convergence;
-use super::id_source::IdSource;
-use super::mirrors::MirrorLayout;
-use super::params::BakeParams;
+use super::source::IdSource;
 use crate::error::Result;
 use crate::geometry::OffAxisFrustum;
+use crate::pvs::cells::{CellGrid, FACES};
+use crate::pvs::mirrors::MirrorLayout;
+use crate::pvs::params::BakeParams;
+use crate::pvs::CellPvs;
 use crate::tracer::inside_solid;
 use crate::util::Rng;
 use crate::world::World;
-
-/// The baked sets of one view cell.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CellPvs {
-    /// Eye points rendered.
-    pub samples: u32,
-    /// Face renders made (converged faces are no longer rendered).
-    pub renders: u32,
-    /// `patches[face * g² + j * g + i]`: patch (i, j) of the face image (j = image row):
-    /// polygon ids and mirror-cell ids seen through it.
-    pub patches: Vec<RoaringBitmap>,
-    /// Per patch, the incident beams its pixels see: [`MirrorLayout::beam_code`]s of
-    /// (mirror cell, front half-box patch). Empty for scenes without mirrors.
-    pub beams: Vec<RoaringBitmap>,
-}
-
-impl CellPvs {
-    /// A cell that was not sampled (unwalkable): zero samples, empty sets.
-    pub fn skipped(params: &BakeParams, with_beams: bool) -> CellPvs {
-        let n = params.patches_per_cell();
-        CellPvs {
-            samples: 0,
-            renders: 0,
-            patches: vec![RoaringBitmap::new(); n],
-            beams: vec![RoaringBitmap::new(); if with_beams { n } else { 0 }],
-        }
-    }
-
-    /// Was this cell sampled? (Skipped cells have no samples.)
-    pub fn is_baked(&self) -> bool {
-        self.samples > 0
-    }
-
-    pub fn union(&self) -> RoaringBitmap {
-        self.patches.iter().fold(RoaringBitmap::new(), |a, b| a | b)
-    }
-}
 
 /// The radical inverse of `i` in base `b` (the Halton sequence's coordinate).
 pub fn halton(mut i: u32, b: u32) -> f32 {
@@ -148,7 +112,7 @@ pub fn bake_cell(
         beams: vec![RoaringBitmap::new(); if beams_wanted { params.patches_per_cell() } else { 0 }],
     };
     let mut faces: Vec<Convergence> = (0..6).map(|_| Convergence::new(params)).collect();
-    let per_batch = (super::id_source::GPU_BATCH / 6).max(1) as u32;
+    let per_batch = (super::source::RENDERS_PER_CALL / 6).max(1) as u32;
     while pvs.samples < params.max_samples {
         let active: Vec<usize> =
             (0..6).filter(|&f| pvs.samples < params.min_samples || !faces[f].converged()).collect();

@@ -1,4 +1,4 @@
-//! Map G (ALGORITHM.md §3): per mirror and back half-box patch p, per mirror cell q, the
+//! Map G (docs/METHOD.md §3): per mirror and back half-box patch p, per mirror cell q, the
 //! polygons seen first along the reflected beam B_r(q, p) beyond the mirror plane. Baked like
 //! F with the roles swapped: eye points on p, the mirror rectangle as the image plane (near
 //! plane just beyond the mirror plane), the mirror itself excluded; pixel block q is cell q.
@@ -6,34 +6,14 @@
 use glam::{Vec2, Vec3};
 use roaring::RoaringBitmap;
 
-use super::id_source::IdSource;
-use super::mirrors::MirrorLayout;
-use super::params::BakeParams;
+use super::source::IdSource;
 use crate::error::Result;
 use crate::geometry::OffAxisFrustum;
+use crate::pvs::mirrors::MirrorLayout;
+use crate::pvs::params::BakeParams;
+use crate::pvs::MirrorPvs;
 use crate::scene::Scene;
 use crate::util::Rng;
-
-/// G of one mirror.
-#[derive(Clone, Debug, PartialEq)]
-pub struct MirrorPvs {
-    /// False for a mirror no view cell sees (nothing computed, nothing stored).
-    pub baked: bool,
-    /// Eye points rendered per back patch.
-    pub samples: Vec<u32>,
-    /// `sets[p * n_q² + j * n_q + i]` = F_m[(i, j), p].
-    pub sets: Vec<RoaringBitmap>,
-}
-
-impl MirrorPvs {
-    pub fn unbaked() -> Self {
-        MirrorPvs { baked: false, samples: Vec::new(), sets: Vec::new() }
-    }
-
-    pub fn set(&self, layout: &MirrorLayout, patch: u32, i: u32, j: u32) -> &RoaringBitmap {
-        &self.sets[(patch * layout.cells_per_mirror() + j * layout.mirror_grid + i) as usize]
-    }
-}
 
 /// Stratified points on a back patch: Halton (2, 3) with a seeded shift, as for cells.
 fn halton2(k: u32, shift: Vec2) -> Vec2 {
@@ -60,7 +40,7 @@ pub fn bake_mirror(
         sets: vec![RoaringBitmap::new(); (patches * layout.cells_per_mirror()) as usize],
     };
     source.set_skip_mirror(Some(m));
-    let batch = super::id_source::GPU_BATCH as u32;
+    let batch = super::source::RENDERS_PER_CALL as u32;
     for p in 0..patches {
         let rect = layout.back_patch_rect(mirror, p);
         let mut rng = Rng::for_stream(params.seed ^ 0x6d69_7272_6f72, (m as u64) << 32 | p as u64);

@@ -5,19 +5,57 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use super::cells::CellGrid;
-use super::database::{DatabaseHeader, PvsDatabase};
-use super::direct::{bake_cell, CellPvs};
-use super::id_source::IdSource;
-use super::mirrors::MirrorLayout;
-use super::params::BakeParams;
+use super::direct::bake_cell;
+use super::source::IdSource;
 use crate::error::Result;
+use crate::pvs::cells::CellGrid;
+use crate::pvs::database::{DatabaseHeader, PvsDatabase};
+use crate::pvs::mirrors::MirrorLayout;
+use crate::pvs::params::BakeParams;
+use crate::pvs::CellPvs;
 use crate::world::World;
+
+/// Work a bake left out, and why (the report lists each; `Display` says it in words).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Skipped {
+    /// View cells whose centre lies in a manifest `bake.unwalkable` box.
+    UnwalkableCells { cells: usize },
+    /// View cells none of whose eye points is in free space.
+    SolidCells { cells: usize },
+    /// Eye points inside solid geometry, replaced by the next of the sequence.
+    SolidEyePoints { eye_points: u64 },
+    /// The free-space test cannot answer for this scene (two-sided, inconsistent winding).
+    NoFreeSpaceTest,
+    /// A scene without mirrors: no incident beams, no map G.
+    NoMirrors,
+    /// A mirror no cell sees: no map G for it.
+    UnseenMirror { mirror: String },
+}
+
+impl std::fmt::Display for Skipped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Skipped::UnwalkableCells { cells } => write!(f, "{cells} view cells marked unwalkable: not sampled"),
+            Skipped::SolidCells { cells } => {
+                write!(f, "{cells} view cells with no free space (inside solid geometry): not sampled")
+            }
+            Skipped::SolidEyePoints { eye_points } => {
+                write!(f, "{eye_points} eye points inside solid geometry: not sampled")
+            }
+            Skipped::NoFreeSpaceTest => f.write_str(
+                "free-space test not available (two-sided scene, winding not consistent): every eye point sampled",
+            ),
+            Skipped::NoMirrors => f.write_str("no mirrors: no incident beams and no map G"),
+            Skipped::UnseenMirror { mirror } => write!(f, "mirror '{mirror}' is seen from no cell: no map G for it"),
+        }
+    }
+}
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BakeReport {
     pub scene: String,
-    pub source: String,
+    pub source: crate::pvs::SourceName,
     pub params: BakeParams,
     pub cells: usize,
     pub samples: u64,
@@ -28,7 +66,7 @@ pub struct BakeReport {
     pub renders_per_second: f64,
     pub seconds_per_cell: f64,
     /// What the scene did not need (and was therefore not computed).
-    pub skipped: Vec<String>,
+    pub skipped: Vec<Skipped>,
     /// Size of the encoded file; set by whoever encodes it ([`PvsDatabase::encode`] once).
     pub database_bytes: usize,
     pub distinct_polygons_in_pvs: u64,
@@ -69,11 +107,11 @@ pub fn write_database(path: &std::path::Path, db: &PvsDatabase, report: &mut Bak
 pub fn bake_with(
     world: &World,
     params: &BakeParams,
-    choice: super::cache::SourceChoice,
+    choice: super::source::SourceChoice,
     show_progress: bool,
 ) -> Result<(PvsDatabase, BakeReport)> {
     let layout = MirrorLayout::new(&world.scene, params.mirror_grid, params.patch_grid);
-    let mut source = super::cache::make_source(choice, world, layout, crate::gpu::GpuContext::new)?;
+    let mut source = super::source::make_source(choice, world, layout, crate::gpu::GpuContext::new)?;
     bake(world, params, source.as_mut(), show_progress)
 }
 
@@ -124,23 +162,21 @@ pub fn bake(
     }
     bar.finish_and_clear();
     let direct_seconds = start.elapsed().as_secs_f64();
-    let mut skipped: Vec<String> = Vec::new();
+    let mut skipped: Vec<Skipped> = Vec::new();
     if unwalkable > 0 {
-        skipped.push(format!("{unwalkable} view cells marked unwalkable: not sampled"));
+        skipped.push(Skipped::UnwalkableCells { cells: unwalkable });
     }
     if solid > 0 {
-        skipped.push(format!("{solid} view cells with no free space (inside solid geometry): not sampled"));
+        skipped.push(Skipped::SolidCells { cells: solid });
     }
     if rejected_eyes > 0 {
-        skipped.push(format!("{rejected_eyes} eye points inside solid geometry: not sampled"));
+        skipped.push(Skipped::SolidEyePoints { eye_points: rejected_eyes });
     }
     if !crate::tracer::free_space_testable(world) {
-        skipped.push(
-            "free-space test not available (two-sided scene, winding not consistent): every eye point sampled".into(),
-        );
+        skipped.push(Skipped::NoFreeSpaceTest);
     }
     if scene.mirrors.is_empty() {
-        skipped.push("no mirrors: no incident beams and no map G".into());
+        skipped.push(Skipped::NoMirrors);
     }
     let union = cells.iter().fold(roaring::RoaringBitmap::new(), |a, c| a | c.union());
     let beams = cells.iter().flat_map(|c| c.beams.iter()).fold(roaring::RoaringBitmap::new(), |a, b| a | b);
@@ -159,8 +195,8 @@ pub fn bake(
     let mut mirror_renders = 0u64;
     for (m, s) in seen.iter().enumerate() {
         if !s {
-            skipped.push(format!("mirror '{}' is seen from no cell: no map G for it", scene.mirrors[m].name));
-            mirrors.push(super::reflected::MirrorPvs::unbaked());
+            skipped.push(Skipped::UnseenMirror { mirror: scene.mirrors[m].name.clone() });
+            mirrors.push(crate::pvs::MirrorPvs::unbaked());
             continue;
         }
         let g = super::reflected::bake_mirror(source, scene, &layout, m as u32, params)?;
@@ -180,7 +216,7 @@ pub fn bake(
             scene_hash: scene.content_hash().to_string(),
             params: *params,
             region: scene.view_region,
-            source: source.name().into(),
+            source: source.name(),
             renders: renders + mirror_renders,
         },
         cells,
@@ -188,7 +224,7 @@ pub fn bake(
     };
     let report = BakeReport {
         scene: scene.name.clone(),
-        source: source.name().into(),
+        source: source.name(),
         params: *params,
         cells: grid.cell_count(),
         samples,

@@ -1,8 +1,9 @@
-//! The ray-casting core: an obvhs BVH over the shading mesh's triangles, closest hit (polygon
-//! id, distance, barycentrics) and occlusion queries. Used by the diffuse precompute (shadow
-//! rays) and by the tracer; knows nothing of cameras, frames or the GPU.
+//! The ray-casting core: an obvhs BVH over the scene's own polygons, fan-triangulated (not the
+//! finer shading mesh, which only interpolates the diffuse component), closest hit (polygon id,
+//! fan triangle, distance, barycentrics) and occlusion queries. Used by the diffuse precompute
+//! (shadow rays), the tracer and the ray ID source; knows nothing of cameras, frames or the GPU.
 //!
-//! Robustness (PLATFORM.md): obvhs' CWBVH raises the box entry distance to 1e-4, so a hit
+//! Robustness (docs/PLATFORM.md): obvhs' CWBVH raises the box entry distance to 1e-4, so a hit
 //! nearer than that to the origin can be missed. BVH2 has no such gap. For CWBVH every query is
 //! started [`CWBVH_PULLBACK`] behind its origin and the interval shifted by as much, which
 //! restores the near hits in exact arithmetic; hits behind the true origin are excluded by the
@@ -24,7 +25,7 @@ use crate::scene::{Scene, NO_MIRROR};
 /// Distance a CWBVH query starts behind its origin (twice obvhs' 1e-4 box epsilon).
 pub const CWBVH_PULLBACK: f32 = 2e-4;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum BvhKind {
     /// Binary BVH (PLOC + reinsertion), no near-hit gap. The default: as fast as CWBVH on this
@@ -34,6 +35,8 @@ pub enum BvhKind {
     /// Compressed wide BVH8 (SIMD traversal).
     Cwbvh,
 }
+
+crate::util::named_enum!(BvhKind { Bvh2 => "bvh2", Cwbvh => "cwbvh" });
 
 enum Tree {
     Bvh2(Bvh2),

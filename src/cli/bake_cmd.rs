@@ -2,15 +2,17 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::bake::{bake_with, write_database, BakeParams, Preset, PvsDatabase, SourceChoice};
+use crate::bake::{bake_with, write_database, SourceChoice};
+use crate::cli::parse::named;
 use crate::error::{Error, Result};
+use crate::pvs::{BakeParams, Preset, PvsDatabase};
 use crate::world::{PrepareOptions, World};
 
 #[derive(Args, Debug)]
 pub struct BakeArgs {
     /// The scene manifest.
     pub manifest: PathBuf,
-    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    #[arg(long, default_value_t = Preset::Paper, value_parser = named::<Preset>())]
     pub preset: Preset,
     /// View cells NxMxK (default: the manifest's).
     #[arg(long)]
@@ -40,7 +42,7 @@ pub struct BakeArgs {
     /// of its entries; 0 = added nothing (default: the preset's).
     #[arg(long)]
     pub stop_growth: Option<f32>,
-    #[arg(long, value_enum, default_value_t = SourceChoice::Gpu)]
+    #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
     #[arg(long, default_value_t = 1)]

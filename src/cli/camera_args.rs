@@ -2,10 +2,10 @@
 
 use clap::Args;
 
+use crate::cli::parse::{parse_size, parse_vec3};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
 use crate::scene::Scene;
-use crate::util::{parse_size, parse_vec3};
 
 #[derive(Args, Debug, Clone)]
 pub struct CameraArgs {

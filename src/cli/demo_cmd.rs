@@ -8,13 +8,16 @@ use std::time::Instant;
 use clap::Args;
 use serde::Serialize;
 
-use crate::bake::{cached_bake, BakeParams, Preset, SourceChoice};
+use crate::bake::{cached_bake, SourceChoice};
+use crate::cli::parse::named;
+use crate::cli::parse::parse_size;
 use crate::compare::{flip_heatmap, FrameComparison};
 use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
+use crate::pvs::{BakeParams, Preset};
 use crate::scene::manifest::Manifest;
-use crate::util::{parse_size, write_atomic};
+use crate::util::write_atomic;
 use crate::verify::{decompose_view, ErrorDecomposition};
 use crate::walk::{table1, PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
@@ -27,10 +30,10 @@ pub struct DemoArgs {
     /// Another scene instead of the built-in paper-hall.
     #[arg(long)]
     pub manifest: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    #[arg(long, default_value_t = Preset::Paper, value_parser = named::<Preset>())]
     pub preset: Preset,
     /// Who renders the bake's ID buffers (auto: rays on a CPU adapter, where they are faster).
-    #[arg(long, value_enum, default_value_t = SourceChoice::Auto)]
+    #[arg(long, default_value_t = SourceChoice::Auto, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Size of the compared frames.
     #[arg(long, default_value = "640x480")]

@@ -5,6 +5,7 @@ mod bake_cmd;
 mod camera_args;
 mod compare_cmd;
 mod demo_cmd;
+pub mod parse;
 mod render_cmd;
 mod scene_cmd;
 mod snapshot_cmd;
@@ -85,9 +86,18 @@ pub fn main() -> i32 {
     match result {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", cli_message(&e));
             1
         }
+    }
+}
+
+/// An error as the command line says it: a library parameter is named by the flag that sets
+/// it (`face_res` → `--face-res`).
+pub fn cli_message(e: &crate::Error) -> String {
+    match e {
+        crate::Error::Param { field, message } => format!("--{} {message}", field.replace('_', "-")),
+        other => other.to_string(),
     }
 }
 

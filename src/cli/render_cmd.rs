@@ -4,6 +4,7 @@ use clap::Args;
 use serde::Serialize;
 
 use super::CameraArgs;
+use crate::cli::parse::named;
 use crate::error::Result;
 use crate::gpu::{AdapterReport, GpuContext, Renderer};
 use crate::output::{write_frame, write_json, FrameHeader};
@@ -17,7 +18,7 @@ pub struct RenderArgs {
     pub camera: CameraArgs,
     /// brute: every mirror, no culling; frustum: the same with frustum culling; overlay: only
     /// the baked PVS (needs --pvs).
-    #[arg(long, value_enum, default_value_t = FrameMode::Brute)]
+    #[arg(long, default_value_t = FrameMode::Brute, value_parser = named::<FrameMode>())]
     pub mode: FrameMode,
     /// The PVS database (`mirrorvis bake`) for --mode overlay.
     #[arg(long)]

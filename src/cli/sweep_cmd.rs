@@ -3,10 +3,12 @@ use std::path::PathBuf;
 use clap::Args;
 
 use crate::bake::SourceChoice;
+use crate::cli::parse::named;
+use crate::cli::parse::parse_size;
 use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::write_json;
-use crate::util::{parse_size, write_atomic};
+use crate::util::write_atomic;
 use crate::verify::sweep::{default_densities, markdown, plot_svg, sweep, Density};
 use crate::verify::VerifyOptions;
 use crate::walk::WalkRenderer;
@@ -19,7 +21,7 @@ pub struct SweepArgs {
     /// at 4 px per patch to the paper's and a coarser grid).
     #[arg(long, value_delimiter = ';')]
     pub densities: Vec<String>,
-    #[arg(long, value_enum, default_value_t = SourceChoice::Auto)]
+    #[arg(long, default_value_t = SourceChoice::Auto, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Random views per verify, on top of the named ones.
     #[arg(long, default_value_t = 2)]

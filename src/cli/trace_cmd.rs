@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use super::CameraArgs;
 use crate::bvh::BvhKind;
+use crate::cli::parse::named;
 use crate::error::Result;
 use crate::output::{write_frame, write_json, FrameHeader};
 use crate::tracer::{trace_frame, TraceStats};
@@ -19,7 +20,7 @@ pub struct TraceArgs {
     #[arg(long, default_value_t = 3)]
     pub depth: u32,
     /// BVH kind.
-    #[arg(long, value_enum, default_value_t = BvhKind::Bvh2)]
+    #[arg(long, default_value_t = BvhKind::Bvh2, value_parser = named::<BvhKind>())]
     pub bvh: BvhKind,
     /// Output folder.
     #[arg(long)]

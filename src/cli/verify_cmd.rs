@@ -3,10 +3,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use crate::cli::parse::parse_size;
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::write_json;
-use crate::util::{parse_size, write_atomic};
+use crate::util::write_atomic;
 use crate::verify::{verify, write_worst_view_images, VerifyOptions, VerifyReport};
 use crate::walk::{PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};

@@ -5,10 +5,12 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use crate::cli::parse::named;
+use crate::cli::parse::parse_size;
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
-use crate::util::{parse_size, write_atomic};
+use crate::util::write_atomic;
 use crate::walk::path::path_views;
 use crate::walk::{FrameMode, FrameStats, PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
@@ -22,7 +24,7 @@ pub struct WalkArgs {
     /// A camera path named in the manifest (`[paths.NAME]`).
     #[arg(long)]
     pub path: String,
-    #[arg(long, value_enum, default_value_t = FrameMode::Overlay)]
+    #[arg(long, default_value_t = FrameMode::Overlay, value_parser = named::<FrameMode>())]
     pub mode: FrameMode,
     #[arg(long, default_value = "640x480")]
     pub size: String,
@@ -105,7 +107,7 @@ pub fn run(a: WalkArgs) -> Result<()> {
             s.cpu_cull_seconds * 1e3,
             s.gpu_wall_seconds * 1e3,
             s.frame_seconds * 1e3,
-            s.fallback.as_deref().unwrap_or("").replace(',', ";")
+            s.fallback.map_or(String::new(), |f| f.to_string()).replace(',', ";")
         );
     }
     write_atomic(&a.out.join("stats.csv"), csv.as_bytes())?;

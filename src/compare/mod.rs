@@ -1,4 +1,4 @@
-//! Comparing two frames (CONVENTIONS.md's error measures): per ID layer the mismatch rate and
+//! Comparing two frames (docs/CONVENTIONS.md's error measures): per ID layer the mismatch rate and
 //! its explained/unexplained split, FLIP mean and percentiles and PSNR on colour, and
 //! difference images. A library API (tests and users' CI call it) behind `mirrorvis compare`.
 
@@ -45,10 +45,13 @@ impl FrameComparison {
 /// Compares `test` against `reference`. Layers missing on one side count as all-zero ids.
 pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison> {
     if (reference.width, reference.height) != (test.width, test.height) {
-        return Err(Error::Usage(format!(
-            "frames differ in size: {}x{} vs {}x{}",
-            reference.width, reference.height, test.width, test.height
-        )));
+        return Err(Error::Param {
+            field: "frames",
+            message: format!(
+                "frames differ in size: {}x{} vs {}x{}",
+                reference.width, reference.height, test.width, test.height
+            ),
+        });
     }
     let (w, h) = (reference.width as usize, reference.height as usize);
     let n = w * h;
@@ -97,7 +100,7 @@ pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison
     })
 }
 
-/// Does `id` appear in the 3 × 3 neighbourhood of (x, y) in `ids` (CONVENTIONS.md's
+/// Does `id` appear in the 3 × 3 neighbourhood of (x, y) in `ids` (docs/CONVENTIONS.md's
 /// "explained" mismatch)?
 fn in_neighbourhood(ids: &[u32], w: usize, h: usize, x: usize, y: usize, id: u32) -> bool {
     (y.saturating_sub(1)..(y + 2).min(h))

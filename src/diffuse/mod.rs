@@ -1,4 +1,4 @@
-//! The precomputed, view-independent diffuse component (paper §2, CONVENTIONS.md):
+//! The precomputed, view-independent diffuse component (paper §2, docs/CONVENTIONS.md):
 //! subdivide, light each vertex with shadow rays through the BVH, cache it on disk.
 
 pub mod cache;

@@ -1,4 +1,4 @@
-//! The camera and pixel conventions (CONVENTIONS.md), owned here and nowhere else.
+//! The camera and pixel conventions (docs/CONVENTIONS.md), owned here and nowhere else.
 //!
 //! Right-handed, y up, look-at view, **reversed-Z infinite** perspective (depth = near / view
 //! depth, in (0, 1]), pixel (0, 0) at the top left, pixel centres at +0.5. The tracer's primary
@@ -15,7 +15,7 @@ pub struct Ray {
     pub dir: Vec3,
 }
 
-/// NDC of the centre of pixel (x, y) in a w × h image (CONVENTIONS.md).
+/// NDC of the centre of pixel (x, y) in a w × h image (docs/CONVENTIONS.md).
 #[inline]
 pub fn pixel_center_ndc(x: u32, y: u32, w: u32, h: u32) -> Vec2 {
     Vec2::new((x as f32 + 0.5) / w as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / h as f32 * 2.0)

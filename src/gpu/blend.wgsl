@@ -1,4 +1,4 @@
-// The mirror blend L = (1 - k)·D + k·L_reflected (CONVENTIONS.md) where the raster core writes a
+// The mirror blend L = (1 - k)·D + k·L_reflected (docs/CONVENTIONS.md) where the raster core writes a
 // layer before what its mirror shows is known: one owner for scene.wgsl and composite.wgsl, which
 // frame.rs prepends it to. `k` is the surface's reflectance for the path (0: it does not
 // reflect — not a mirror, or a mirror seen from behind).

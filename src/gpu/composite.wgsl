@@ -1,4 +1,4 @@
-// Composite: L = (1 - k_r)·D + k_r·L_reflected down the layers (CONVENTIONS.md), the same
+// Composite: L = (1 - k_r)·D + k_r·L_reflected down the layers (docs/CONVENTIONS.md), the same
 // loop as the tracer's trace_path.
 //
 // A template: gpu/frame.rs appends one binding pair and one LAYER step per ID layer of the

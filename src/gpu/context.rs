@@ -9,12 +9,52 @@ use crate::error::{Error, Result};
 pub struct AdapterReport {
     pub name: String,
     pub backend: String,
-    pub device_type: String,
+    pub device_type: DeviceKind,
     pub driver: String,
     pub timestamps: bool,
     /// Reflected passes clip by clip distances (else by `discard`).
     pub clip_distances: bool,
     pub depth_format: String,
+}
+
+/// What kind of device an adapter is (wgpu's `DeviceType`, spelled once for reports).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DeviceKind {
+    Discrete,
+    Integrated,
+    Virtual,
+    Cpu,
+    Other,
+}
+
+crate::util::named_enum!(DeviceKind {
+    Discrete => "discrete",
+    Integrated => "integrated",
+    Virtual => "virtual",
+    Cpu => "cpu",
+    Other => "other",
+});
+
+impl From<wgpu::DeviceType> for DeviceKind {
+    fn from(t: wgpu::DeviceType) -> Self {
+        match t {
+            wgpu::DeviceType::DiscreteGpu => DeviceKind::Discrete,
+            wgpu::DeviceType::IntegratedGpu => DeviceKind::Integrated,
+            wgpu::DeviceType::VirtualGpu => DeviceKind::Virtual,
+            wgpu::DeviceType::Cpu => DeviceKind::Cpu,
+            wgpu::DeviceType::Other => DeviceKind::Other,
+        }
+    }
+}
+
+impl AdapterReport {
+    /// A CPU implementation (Mesa's lavapipe or llvmpipe), where per-pixel work dominates and
+    /// the ray ID source beats the GPU one. Mesa's GL driver reports its type as `Other`, hence
+    /// the name test.
+    pub fn is_cpu(&self) -> bool {
+        self.device_type == DeviceKind::Cpu || self.name.contains("llvmpipe") || self.name.contains("lavapipe")
+    }
 }
 
 pub struct GpuContext {
@@ -84,7 +124,7 @@ impl GpuContext {
         let report = AdapterReport {
             name: info.name.clone(),
             backend: format!("{:?}", info.backend).to_lowercase(),
-            device_type: format!("{:?}", info.device_type),
+            device_type: info.device_type.into(),
             driver: format!("{} {}", info.driver, info.driver_info).trim().to_string(),
             timestamps,
             clip_distances,

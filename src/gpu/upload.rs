@@ -5,6 +5,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
+use super::chunks::{Chunk, IndexRun};
 use crate::geometry::Aabb;
 use crate::world::World;
 
@@ -16,26 +17,6 @@ pub struct GpuVertex {
     pub diffuse: [f32; 3],
     /// Polygon id and mirror index + 1 (0: not a mirror).
     pub ids: [u32; 2],
-}
-
-/// A run of consecutive triangles (of consecutive polygons) with its bounds.
-#[derive(Clone, Copy, Debug)]
-pub struct Chunk {
-    pub first_index: u32,
-    pub index_count: u32,
-    pub bounds: Aabb,
-    /// Polygons whose first triangle is in this chunk (so chunk sums count each polygon once).
-    pub polygons: u32,
-    /// The mirror whose polygons the chunk holds (a chunk holds one mirror's or none).
-    pub mirror: Option<usize>,
-}
-
-/// A run of indices to draw, and the mirror whose polygons it holds (if it holds one's).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct IndexRun {
-    pub first: u32,
-    pub count: u32,
-    pub mirror: Option<usize>,
 }
 
 /// Triangles per culling chunk: small enough to cull well, large enough to keep draw calls few.

@@ -105,7 +105,8 @@ impl<'a> FrameHeader<'a> {
 }
 
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| Error::Usage(e.to_string()))?;
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| Error::Image { path: path.to_path_buf(), message: format!("encoding JSON: {e}") })?;
     write_atomic(path, (text + "\n").as_bytes())
 }
 

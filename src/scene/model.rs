@@ -48,7 +48,7 @@ pub struct Shading {
     pub two_sided: bool,
 }
 
-/// Bake densities (ALGORITHM.md §2–§4); defaults are the paper's.
+/// Bake densities (docs/METHOD.md §2–§4); defaults are the paper's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BakeDensities {
     pub cells: [u32; 3],

@@ -1,5 +1,5 @@
 //! The ground truth: an exact ray tracer over the BVH (mirror reflections to a maximum depth,
-//! the shading model of CONVENTIONS.md) and from-region visibility by ray sampling.
+//! the shading model of docs/CONVENTIONS.md) and from-region visibility by ray sampling.
 //!
 //! Architecture invariant: the tracer never depends on the GPU module.
 

@@ -16,17 +16,17 @@ use std::collections::BTreeMap;
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::bake::cells::FACES;
-use crate::bake::mirrors::MirrorLayout;
 use crate::compare::{compare_frames, FrameComparison};
 use crate::error::Result;
 use crate::geometry::Camera;
+use crate::pvs::cells::FACES;
+use crate::pvs::mirrors::MirrorLayout;
 use crate::scene::model::ViewSpec;
 use crate::tracer::{inside_solid, trace_frame, visible_from_region, Region, RegionQuery};
 use crate::util::{geometric_mean, Rng};
 use crate::walk::{FrameMode, WalkRenderer};
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 pub struct VerifyOptions {
     pub random_views: u32,
     pub seed: u64,
@@ -37,7 +37,15 @@ pub struct VerifyOptions {
     pub repeats: u32,
 }
 
-/// The error decomposition of one overlay frame (CONVENTIONS.md's measures, one bounce).
+impl VerifyOptions {
+    /// Feeds every option to `h` field by field (a cache key independent of `Debug`).
+    pub fn hash_into(&self, h: &mut crate::util::ContentHasher) {
+        let VerifyOptions { random_views, seed, size, set_samples, rays_per_beam, repeats } = *self;
+        h.u32s(&[random_views, seed as u32, (seed >> 32) as u32, size.0, size.1, set_samples, rays_per_beam, repeats]);
+    }
+}
+
+/// The error decomposition of one overlay frame (docs/CONVENTIONS.md's measures, one bounce).
 #[derive(Clone, Debug, Serialize)]
 pub struct ErrorDecomposition {
     /// Overlay against the ray tracer.
@@ -62,7 +70,7 @@ pub struct ViewResult {
     pub brute_seconds: f64,
     pub polygons_overlay: u64,
     pub polygons_brute: u64,
-    pub fallback: Option<String>,
+    pub fallback: Option<crate::walk::visible::Fallback>,
 }
 
 #[derive(Clone, Debug, Serialize)]

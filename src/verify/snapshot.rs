@@ -10,11 +10,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::bake::{bake_with, BakeParams, Preset, SourceChoice};
+use crate::bake::{bake_with, SourceChoice};
 use crate::compare::{compare_frames, write_difference_images, FrameComparison};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::{read_frame, write_frame};
+use crate::pvs::{BakeParams, Preset};
 use crate::tracer::{trace_frame, Frame};
 use crate::walk::{FrameMode, PvsRuntime, WalkRenderer};
 use crate::world::World;
@@ -133,7 +134,7 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
     let mut results = Vec::new();
     for case in &spec.cases {
         let view = scene.views.get(&case.view).ok_or_else(|| {
-            Error::Usage(format!("snapshot case '{}': scene '{}' has no view '{}'", case.name(), scene.name, case.view))
+            Error::scene(&scene.name, format!("snapshot case '{}': no view '{}'", case.name(), case.view))
         })?;
         let camera = view.camera(case.size[0], case.size[1], scene.near);
         let frame: Frame = match case.mode {

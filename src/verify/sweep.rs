@@ -9,14 +9,15 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
 use super::{verify, Summary, VerifyOptions};
-use crate::bake::{cached_bake, BakeParams, BakeReport, Preset, SourceChoice};
+use crate::bake::{cached_bake, BakeReport, SourceChoice};
 use crate::error::{Error, Result};
+use crate::pvs::{BakeParams, Preset};
 use crate::util::{write_atomic, ContentHasher};
 use crate::walk::{PvsRuntime, WalkRenderer};
 
 /// Bump when verify's measures or the renderer they time change, so cached sweep rows are
 /// recomputed (v4: the raster frame rework changed every speed-up).
-const ROW_FORMAT: &str = "verify-rows-v4";
+const ROW_FORMAT: &str = "verify-rows-v5";
 
 /// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
 /// grid, mirror grid and half-box grid.
@@ -45,13 +46,14 @@ impl Density {
             patch_grid: b.patch_grid,
         };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
-            let (k, v) = kv
-                .split_once('=')
-                .ok_or_else(|| Error::Usage(format!("--densities '{text}': expected key=value, got '{kv}'")))?;
-            let v: u32 = v
-                .trim()
-                .parse()
-                .map_err(|_| Error::Usage(format!("--densities '{text}': '{v}' is not a whole number")))?;
+            let (k, v) = kv.split_once('=').ok_or_else(|| Error::Param {
+                field: "densities",
+                message: format!("'{text}': expected key=value, got '{kv}'"),
+            })?;
+            let v: u32 = v.trim().parse().map_err(|_| Error::Param {
+                field: "densities",
+                message: format!("'{text}': '{v}' is not a whole number"),
+            })?;
             match k.trim() {
                 "samples" => d.samples = v,
                 "px" => d.px_per_patch = v,
@@ -59,9 +61,10 @@ impl Density {
                 "mirror" => d.mirror_grid = v,
                 "patch" => d.patch_grid = v,
                 other => {
-                    return Err(Error::Usage(format!(
-                        "--densities '{text}': unknown key '{other}' (samples, px, face, mirror, patch)"
-                    )))
+                    return Err(Error::Param {
+                        field: "densities",
+                        message: format!("'{text}': unknown key '{other}' (samples, px, face, mirror, patch)"),
+                    })
                 }
             }
         }
@@ -144,11 +147,10 @@ pub fn sweep(
         let baked = cached_bake(walk.world, &params, source, cache_dir, false)?;
         let bake_seconds = baked.report.as_ref().map_or(0.0, BakeReport::seconds);
         let database_bytes = std::fs::metadata(&baked.path).map_or(0, |m| m.len());
-        let key = ContentHasher::default()
-            .str(&baked.path.display().to_string())
-            .str(&format!("{o:?}"))
-            .str(ROW_FORMAT)
-            .finish_hex();
+        let mut key = ContentHasher::default();
+        key.str(&baked.path.display().to_string()).str(ROW_FORMAT);
+        o.hash_into(&mut key);
+        let key = key.finish_hex();
         let row_cache = cache_dir.join("sweep").join(format!("{}-{}.json", scene.name, &key[..16]));
         let cached: Option<SweepRow> = if baked.from_cache {
             std::fs::read(&row_cache).ok().and_then(|b| serde_json::from_slice(&b).ok())

@@ -1,33 +1,25 @@
 //! One walkthrough frame in any mode: `brute` and `frustum` straight from the raster core,
-//! `overlay` from the PVS lookup (ALGORITHM.md §5) — falling back to `frustum`, and saying so,
+//! `overlay` from the PVS lookup (docs/METHOD.md §5) — falling back to `frustum`, and saying so,
 //! where the database has nothing for the eye.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
-use super::visible::{Lookup, PvsRuntime, PvsStats};
+use super::visible::{Fallback, Lookup, PvsRuntime, PvsStats};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
 use crate::gpu::{RasterMode, RasterStats, Renderer};
 use crate::tracer::Frame;
 use crate::world::World;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum FrameMode {
-    /// Everything, every mirror path (the reference method).
-    Brute,
-    /// Per-chunk frustum culling of direct and reflected draws.
-    Frustum,
-    /// Only the baked PVS and the reflected PVS through the mirrors with incident beams.
-    Overlay,
-}
+pub use crate::gpu::FrameMode;
 
 /// A frame's statistics: the paper's Table 1 columns, what was submitted, and the timings.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct FrameStats {
-    pub mode: String,
+    /// The mode asked for (an overlay frame that fell back says so in `fallback`).
+    pub mode: FrameMode,
     /// Polygons drawn in the direct view / through mirrors / in all (Table 1).
     pub polygons_direct: u64,
     pub polygons_reflected: u64,
@@ -41,7 +33,7 @@ pub struct FrameStats {
     /// CPU culling + GPU wall: what a frame costs end to end without the readback.
     pub frame_seconds: f64,
     /// Why an overlay frame was drawn in frustum mode instead, if it was.
-    pub fallback: Option<String>,
+    pub fallback: Option<Fallback>,
     pub pvs: Option<PvsStats>,
     pub raster: RasterStats,
 }
@@ -68,7 +60,7 @@ impl<'w> WalkRenderer<'w> {
                 let runtime = self
                     .pvs
                     .as_ref()
-                    .ok_or_else(|| Error::Usage("--mode overlay needs a PVS database (--pvs FILE)".into()))?;
+                    .ok_or(Error::Param { field: "pvs", message: "overlay frames need a PVS database".into() })?;
                 // (A non-finite eye is outside every cell: the frustum draw rejects the camera.)
                 match runtime.lookup(&self.world.scene, camera) {
                     Lookup::Sets(sets, stats) => (self.renderer.draw_visible(camera, depth, &sets)?, Some(stats), None),
@@ -80,10 +72,7 @@ impl<'w> WalkRenderer<'w> {
         // What was submitted, in every mode (for overlay: the sets' polygons that have triangles).
         let (polygons_direct, polygons_reflected) = (raster.polygons_direct, raster.polygons_reflected);
         Ok(FrameStats {
-            mode: match (&fallback, mode) {
-                (Some(_), _) => "overlay (frustum fallback)".into(),
-                (None, m) => format!("{m:?}").to_lowercase(),
-            },
+            mode,
             polygons_direct,
             polygons_reflected,
             polygons_drawn: polygons_direct + polygons_reflected,

@@ -1,6 +1,6 @@
 //! The paper's Table 1 for a scene's named views: polygons directly visible, visible through
 //! mirrors, total drawn and frame time, for the overlay, frustum and brute-force modes side by
-//! side, with the paper's own figures (ALGORITHM.md §7) for reference.
+//! side, with the paper's own figures (docs/METHOD.md §7) for reference.
 
 use serde::Serialize;
 
@@ -29,7 +29,7 @@ pub struct ModeFigures {
     /// The median frame's CPU culling + GPU wall time (over the repeats).
     pub frame_seconds: f64,
     pub cpu_cull_seconds: f64,
-    pub fallback: Option<String>,
+    pub fallback: Option<crate::walk::visible::Fallback>,
 }
 
 impl ModeFigures {

@@ -1,4 +1,4 @@
-//! The runtime PVS lookup (ALGORITHM.md §5, steps 1–2 and the reflected sets of step 4): the
+//! The runtime PVS lookup (docs/METHOD.md §5, steps 1–2 and the reflected sets of step 4): the
 //! eye's view cell, its face patches culled against the frustum by the per-face quadtrees, the
 //! union of their F sets and incident beams, the direct set split into ordinary polygons and
 //! mirror cells, and per mirror with beams the reflected set ∪ F_m[q, mirror(p')].
@@ -8,13 +8,14 @@ use std::time::Instant;
 use roaring::{MultiOps, RoaringBitmap};
 use serde::Serialize;
 
-use crate::bake::cells::{CellGrid, FACES};
-use crate::bake::mirrors::MirrorLayout;
-use crate::bake::quadtree::visible_patches;
-use crate::bake::PvsDatabase;
 use crate::error::{Error, Result};
 use crate::geometry::{frustum_planes, Camera};
 use crate::gpu::VisibleSet;
+use crate::ids::{MirrorId, PolygonId};
+use crate::pvs::cells::{CellGrid, FACES};
+use crate::pvs::mirrors::MirrorLayout;
+use crate::pvs::quadtree::visible_patches;
+use crate::pvs::PvsDatabase;
 use crate::scene::Scene;
 
 /// What the PVS lookup found for one eye and frustum (the paper's Table 1 columns among them).
@@ -33,11 +34,32 @@ pub struct PvsStats {
     pub cull_seconds: f64,
 }
 
+/// Why an overlay frame was drawn in frustum mode instead.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum Fallback {
+    /// The eye is in no view cell.
+    OutsideRegion { eye: glam::Vec3 },
+    /// The eye's cell was not sampled (unwalkable, or no free space).
+    UnbakedCell { eye: glam::Vec3, cell: usize },
+}
+
+impl std::fmt::Display for Fallback {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Fallback::OutsideRegion { eye } => write!(f, "eye {eye} is outside the view region"),
+            Fallback::UnbakedCell { eye, cell } => {
+                write!(f, "eye {eye} is in view cell {cell}, which was not baked (unwalkable or no free space)")
+            }
+        }
+    }
+}
+
 /// The lookup's answer: sets to draw, or why the frame must fall back to frustum culling.
 #[derive(Clone, Debug)]
 pub enum Lookup {
     Sets(VisibleSet, PvsStats),
-    Fallback(String),
+    Fallback(Fallback),
 }
 
 /// Deliberate faults, for testing that verification catches them (never set in production).
@@ -65,12 +87,20 @@ pub struct PvsRuntime {
 impl PvsRuntime {
     /// `db` must have been baked for `scene` (the caller loaded it with the scene hash check).
     pub fn new(scene: &Scene, db: PvsDatabase) -> Result<PvsRuntime> {
+        db.validate_for(scene, std::path::Path::new("the PVS database"))?;
+        PvsRuntime::checked(scene, db)
+    }
+
+    fn checked(scene: &Scene, db: PvsDatabase) -> Result<PvsRuntime> {
         if db.mirrors.len() != scene.mirrors.len() {
-            return Err(Error::Usage(format!(
-                "the PVS database has {} mirrors, the scene {}",
-                db.mirrors.len(),
-                scene.mirrors.len()
-            )));
+            return Err(Error::Param {
+                field: "pvs",
+                message: format!(
+                    "the PVS database has {} mirrors, the scene {}",
+                    db.mirrors.len(),
+                    scene.mirrors.len()
+                ),
+            });
         }
         let p = db.header.params;
         let layout = MirrorLayout::new(scene, p.mirror_grid, p.patch_grid);
@@ -86,7 +116,9 @@ impl PvsRuntime {
     /// Reads the database at `path`, checking it against `scene` (magic, version, checksums,
     /// scene hash).
     pub fn load(scene: &Scene, path: &std::path::Path) -> Result<PvsRuntime> {
-        PvsRuntime::new(scene, PvsDatabase::read(path, scene.content_hash())?)
+        let db = PvsDatabase::read(path, scene.content_hash())?;
+        db.validate_for(scene, path)?;
+        PvsRuntime::checked(scene, db)
     }
 
     pub fn grid(&self) -> &CellGrid {
@@ -131,14 +163,11 @@ impl PvsRuntime {
     pub fn lookup(&self, scene: &Scene, camera: &Camera) -> Lookup {
         let start = Instant::now();
         let Some(cell) = self.grid.locate(camera.eye) else {
-            return Lookup::Fallback(format!("eye {} is outside the view region", camera.eye));
+            return Lookup::Fallback(Fallback::OutsideRegion { eye: camera.eye });
         };
         let pvs = &self.db.cells[cell];
         if !pvs.is_baked() {
-            return Lookup::Fallback(format!(
-                "eye {} is in view cell {cell}, which was not baked (unwalkable or no free space)",
-                camera.eye
-            ));
+            return Lookup::Fallback(Fallback::UnbakedCell { eye: camera.eye, cell });
         }
         let params = self.db.header.params;
         let g = params.face_grid;
@@ -192,10 +221,10 @@ impl PvsRuntime {
                 self.add_ids(ids, &mut set);
                 stats.polygons_reflected += set.len();
                 stats.mirrors_reflected.push(scene.mirrors[m].name.clone());
-                reflected.push((m, set.iter().collect()));
+                reflected.push((MirrorId::from_index(m), set.iter().map(PolygonId).collect()));
             }
         }
         stats.cull_seconds = start.elapsed().as_secs_f64();
-        Lookup::Sets(VisibleSet { direct: direct.iter().collect(), reflected }, stats)
+        Lookup::Sets(VisibleSet { direct: direct.iter().map(PolygonId).collect(), reflected }, stats)
     }
 }

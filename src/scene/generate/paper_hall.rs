@@ -1,4 +1,4 @@
-//! `paper-hall`: a generated building in the spirit of the paper's test scene (ALGORITHM.md §7):
+//! `paper-hall`: a generated building in the spirit of the paper's test scene (docs/METHOD.md §7):
 //! exactly 23,872 quadrilaterals; six rooms in two rows joined by a corridor and doors; pillars,
 //! tables, crates and book shelves so that most of it is hidden from most places; a floor mirror
 //! (reflectance 0.18, set in the manifest) and a wall mirror (0.85) facing each other in the

@@ -1,4 +1,4 @@
-//! Mirror cells and half-boxes (ALGORITHM.md §3–§4): each mirror's rectangle is split into
+//! Mirror cells and half-boxes (docs/METHOD.md §3–§4): each mirror's rectangle is split into
 //! n_q × n_q cells with ids of their own (above every polygon id), and its front half-box
 //! (the rectangle grown by a margin, extruded a depth h along the normal) has 5 faces of
 //! n_p × n_p patches. An incident beam (q, p') is the mirror cell a viewer ray hits and the

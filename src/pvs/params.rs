@@ -21,7 +21,7 @@ pub struct BakeParams {
     /// cell ran to the maximum), so the presets allow a small growth.
     #[serde(default)]
     pub stop_growth: f32,
-    /// View box = cell scaled by this (ALGORITHM.md §2, k ≥ 1).
+    /// View box = cell scaled by this (docs/METHOD.md §2, k ≥ 1).
     pub box_scale: f32,
     /// Mirror cells per mirror side (n_q) and half-box patches per face side (n_p).
     pub mirror_grid: u32,
@@ -29,7 +29,7 @@ pub struct BakeParams {
     pub seed: u64,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// The paper's densities: the manifest's cells (10 × 10), 10 × 10 patches, 8 px per patch.
@@ -40,7 +40,29 @@ pub enum Preset {
     Dense,
 }
 
+crate::util::named_enum!(Preset { Paper => "paper", Fast => "fast", Dense => "dense" });
+
 impl BakeParams {
+    /// Feeds every parameter to `h` field by field (bit patterns, fixed order): a cache key
+    /// that does not change with a serializer's formatting or a `Debug` impl.
+    pub fn hash_into(&self, h: &mut crate::util::ContentHasher) {
+        let BakeParams {
+            cells,
+            face_grid,
+            face_res,
+            min_samples,
+            max_samples,
+            stop_after,
+            stop_growth,
+            box_scale,
+            mirror_grid,
+            patch_grid,
+            seed,
+        } = *self;
+        h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
+        h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32]);
+    }
+
     pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
         let (px, min, max, k, growth) = match preset {
             Preset::Paper => (8, 8, 64, 4, 0.002),
@@ -68,34 +90,39 @@ impl BakeParams {
         BakeParams::preset(preset, b.cells, b.face_grid, b.mirror_grid, b.patch_grid)
     }
 
+    /// Checks every parameter; the error names the first bad field (its library name: the
+    /// CLI prints the flag that sets it).
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(Error::Usage(m));
-        if self.cells.contains(&0)
-            || self.face_grid == 0
-            || self.mirror_grid == 0
-            || self.patch_grid == 0
-            || self.mirror_grid > 256
-            || self.patch_grid > 64
-        {
-            return bad("--cells, --face-grid, --mirror-grid (≤ 256) and --patch-grid (≤ 64) must be at least 1".into());
+        let bad = |field: &'static str, message: String| Err(Error::Param { field, message });
+        if let Some(&c) = self.cells.iter().find(|&&c| c == 0 || c > 1024) {
+            return bad("cells", format!("{c} cells along an axis: must be in 1..=1024"));
+        }
+        for (field, v, max) in [
+            ("face_grid", self.face_grid, 256),
+            ("mirror_grid", self.mirror_grid, 256),
+            ("patch_grid", self.patch_grid, 64),
+        ] {
+            if v == 0 || v > max {
+                return bad(field, format!("{v} must be in 1..={max}"));
+            }
         }
         if self.face_res == 0 || self.face_res % self.face_grid != 0 || self.face_res > 4096 {
-            return bad(format!(
-                "--face-res {} must be a multiple of --face-grid {} (at most 4096)",
-                self.face_res, self.face_grid
-            ));
+            return bad(
+                "face_res",
+                format!("{} must be a multiple of the face grid {} (at most 4096)", self.face_res, self.face_grid),
+            );
         }
         if self.min_samples == 0 || self.min_samples > self.max_samples {
-            return bad(format!(
-                "--min-samples {} must be in 1..=--max-samples {}",
-                self.min_samples, self.max_samples
-            ));
+            return bad(
+                "min_samples",
+                format!("{} must be in 1..=max_samples ({})", self.min_samples, self.max_samples),
+            );
         }
         if !(self.stop_growth >= 0.0 && self.stop_growth < 1.0) {
-            return bad(format!("--stop-growth {} must be in [0, 1)", self.stop_growth));
+            return bad("stop_growth", format!("{} must be in [0, 1)", self.stop_growth));
         }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
-            return bad(format!("box scale {} must be at least 1", self.box_scale));
+            return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));
         }
         Ok(())
     }
@@ -104,3 +131,13 @@ impl BakeParams {
         6 * (self.face_grid * self.face_grid) as usize
     }
 }
+
+/// The ID source a bake used, as its report and cache key name it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SourceName {
+    Gpu,
+    Ray,
+}
+
+crate::util::named_enum!(SourceName { Gpu => "gpu", Ray => "ray" });

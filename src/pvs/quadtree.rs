@@ -1,4 +1,4 @@
-//! Runtime culling of a view box's face patches (ALGORITHM.md §2): per face an implicit
+//! Runtime culling of a view box's face patches (docs/METHOD.md §2): per face an implicit
 //! quadtree over its g × g patches; a node whose pyramid (eye through the node's rectangle) is
 //! outside the view frustum is dropped with its children, a node fully inside takes all of
 //! them, only straddling nodes are refined.
@@ -21,7 +21,7 @@ fn classify(eye: DVec3, corners: &[DVec3; 4], p: &[f64; 4]) -> (bool, bool) {
     (outside, inside)
 }
 
-/// Patches (index `j · g + i`, j = image row as in [`super::direct::CellPvs`]) of `face`
+/// Patches (index `j · g + i`, j = image row as in [`super::sets::CellPvs`]) of `face`
 /// whose pyramid from `eye` may meet the frustum `planes`. Appends to `out`.
 pub fn visible_patches(eye: Vec3, face: &Rect3, g: u32, planes: &[[f64; 4]], out: &mut Vec<u32>) {
     let eye = eye.as_dvec3();
@@ -79,8 +79,8 @@ pub fn visible_patches(eye: Vec3, face: &Rect3, g: u32, planes: &[[f64; 4]], out
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::cells::FACES;
     use crate::geometry::{Aabb, Camera};
+    use crate::pvs::cells::FACES;
     use crate::util::Rng;
 
     /// Brute force: a patch is visible iff some ray from the eye through it lies in the

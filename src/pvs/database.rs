@@ -1,17 +1,24 @@
-//! The PVS database file: one per bake.
+//! The PVS database file: one per bake, depending only on the scene and the bake parameters
+//! (timings go to the `FILE.json` report beside it), so the same seed gives the same bytes.
 //!
-//! Layout (little endian): magic `MIRRORVS`, format version (u32), then sections, each
+//! Layout (little endian): magic `MIRRORVS`, format version (u32), then four sections, each
 //! `tag (u32) · length (u64) · payload · xxh3-128 of the payload (u128)`:
-//! - `HEAD`: JSON with the scene's content hash, every bake parameter, the cell grid, the ID
-//!   source and per-stage timings;
-//! - `FMAP`: per cell `samples u32 · renders u32`, then per patch a length-prefixed
-//!   serialized roaring bitmap of polygon ids.
+//! - `HEAD`: JSON [`DatabaseHeader`]: scene name and content hash, every bake parameter, the view
+//!   region, the ID source and the renders made;
+//! - `FMAP` (map F): cell count (u32), then per cell `samples u32 · renders u32` and per face
+//!   patch a set of polygon ids and mirror-cell ids;
+//! - `BEAM`: per cell, per patch a set of incident-beam codes (none for a scene without
+//!   mirrors);
+//! - `GMAP` (map G): mirror count (u32), then per mirror a baked flag (u8), the sample count
+//!   per back patch, and per (back patch, mirror cell) the reflected set.
 //!
-//! Roaring bitmaps because PVS sets are sets of small integers with long runs (ids are file
-//! order, and neighbouring polygons are seen together): they compress runs and sparse sets
-//! alike, union fast at runtime, and have a stable, documented serialization.
-//! Written atomically; loading checks magic, version, every checksum and the scene hash, so a
-//! truncated, corrupted or stale file is an error, never a wrong PVS.
+//! A set is a length-prefixed serialized roaring bitmap: PVS sets are sets of small integers
+//! with long runs (ids are file order, and neighbouring polygons are seen together); roaring
+//! compresses runs and sparse sets alike, unions fast at runtime and has a stable, documented
+//! serialization. Written atomically. Loading checks the magic, the version, every checksum,
+//! every count against the header; [`PvsDatabase::validate_for`] checks every code against the
+//! scene, and [`PvsDatabase::read`] the scene hash: a truncated, corrupted, stale or foreign file
+//! is an error, never a wrong PVS.
 
 use std::path::Path;
 
@@ -19,9 +26,9 @@ use roaring::RoaringBitmap;
 use serde::{Deserialize, Serialize};
 
 use super::cells::CellGrid;
-use super::direct::CellPvs;
 use super::params::BakeParams;
-use super::reflected::MirrorPvs;
+use super::sets::CellPvs;
+use super::sets::MirrorPvs;
 use crate::error::{Error, Result};
 use crate::geometry::Aabb;
 use crate::util::write_atomic;
@@ -41,7 +48,7 @@ pub struct DatabaseHeader {
     pub region: Aabb,
     /// Which ID source baked it (`gpu` or `ray`). Timings live in the JSON sidecar, not here,
     /// so the same inputs give the same file byte for byte.
-    pub source: String,
+    pub source: super::params::SourceName,
     pub renders: u64,
 }
 
@@ -190,6 +197,57 @@ impl PvsDatabase {
         Ok(PvsDatabase { header, cells, mirrors })
     }
 
+    /// Checks that every count and code means something in `scene`: one G entry per mirror,
+    /// the scene's view region, F sets of polygon or mirror-cell ids only, beam codes of
+    /// existing mirror cells and half-box patches, G sets of existing ids. A file whose
+    /// checksums hold but whose contents do not fit the scene is an error naming the section.
+    pub fn validate_for(&self, scene: &crate::scene::Scene, path: &Path) -> Result<()> {
+        let err = |m: String| Err(Error::Cache { path: path.to_path_buf(), message: m });
+        let p = &self.header.params;
+        if self.mirrors.len() != scene.mirrors.len() {
+            return err(format!(
+                "section GMAP: {} mirrors, scene '{}' has {}",
+                self.mirrors.len(),
+                scene.name,
+                scene.mirrors.len()
+            ));
+        }
+        if self.header.region != scene.view_region {
+            return err(format!(
+                "section HEAD: view region {:?}, scene '{}' has {:?}: re-bake",
+                self.header.region, scene.name, scene.view_region
+            ));
+        }
+        let layout = super::MirrorLayout::new(scene, p.mirror_grid, p.patch_grid);
+        // Ids a set may hold: polygons 1..=n, then every mirror cell (u64: no wrap-around).
+        let id_end = layout.base_id as u64 + layout.mirrors as u64 * layout.cells_per_mirror() as u64;
+        let beam_end = layout.mirrors as u64 * layout.cells_per_mirror() as u64 * layout.patches_per_half_box() as u64;
+        let out_of = |set: &RoaringBitmap, end: u64| set.min() == Some(0) || set.max().is_some_and(|m| m as u64 >= end);
+        for (c, cell) in self.cells.iter().enumerate() {
+            if let Some(k) = cell.patches.iter().position(|s| out_of(s, id_end)) {
+                return err(format!("section FMAP: cell {c} patch {k} holds an id outside 1..{id_end}"));
+            }
+            if scene.mirrors.is_empty() && !cell.beams.is_empty() {
+                return err(format!("section BEAM: cell {c} has beams, scene '{}' has no mirrors", scene.name));
+            }
+            if let Some(k) = cell.beams.iter().position(|s| s.max().is_some_and(|m| m as u64 >= beam_end)) {
+                return err(format!("section BEAM: cell {c} patch {k} holds a beam code outside 0..{beam_end}"));
+            }
+            if !cell.is_baked() && (cell.patches.iter().any(|s| !s.is_empty()) || cell.renders > 0) {
+                return err(format!("section FMAP: cell {c} has no samples but holds sets or renders"));
+            }
+        }
+        for (m, g) in self.mirrors.iter().enumerate() {
+            if !g.baked && (!g.sets.is_empty() || !g.samples.is_empty()) {
+                return err(format!("section GMAP: mirror {m} is marked unbaked but holds sets"));
+            }
+            if let Some(k) = g.sets.iter().position(|s| out_of(s, id_end)) {
+                return err(format!("section GMAP: mirror {m} set {k} holds an id outside 1..{id_end}"));
+            }
+        }
+        Ok(())
+    }
+
     /// Reads `path` and checks that it was baked from the scene with `scene_hash`.
     pub fn read(path: &Path, scene_hash: &str) -> Result<PvsDatabase> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
@@ -300,7 +358,7 @@ mod tests {
             scene_hash: "abc".into(),
             params,
             region: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE),
-            source: "ray".into(),
+            source: crate::pvs::SourceName::Ray,
             renders: 12,
         };
         let cells = (0..cells as usize)

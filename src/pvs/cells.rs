@@ -1,5 +1,5 @@
 //! View cells (a grid over the manifest's view region), their view boxes (the cell scaled by
-//! k, ALGORITHM.md §2), and the six faces of a box as image planes seen from inside.
+//! k, docs/METHOD.md §2), and the six faces of a box as image planes seen from inside.
 
 use glam::Vec3;
 

@@ -1,0 +1,208 @@
+//! Raster frames (docs/METHOD.md §5, docs/CONVENTIONS.md): the direct view, then for each mirror
+//! path (a chain of mirrors seen in one another) the scene drawn through the path's reflection
+//! transform, stencil-limited to the pixels where the parent layer shows that mirror and
+//! clipped beyond the mirror's plane; then the composite `L = (1 − k_r)·D + k_r·L_reflected`.
+//!
+//! `plan` decides what a frame draws (pure, unit-tested); `pipelines` holds the wgpu pipelines;
+//! `encode` records the passes. Clipping beyond the mirror plane uses the tracer's
+//! `mirror_clip_epsilon` against the plane, not an oblique near plane, because that keeps the
+//! reversed-Z depth precision: by clip distances where the adapter has them (the fragment
+//! shader then has no `discard` and the stencil test stays early), else by `discard`.
+
+mod encode;
+mod pipelines;
+pub mod plan;
+
+use std::time::Instant;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use self::encode::Targets;
+use self::pipelines::Pipelines;
+use self::plan::FrameMirror;
+pub use self::plan::MAX_LAYERS;
+use super::context::GpuContext;
+use super::readback::read_texture_layer;
+use super::upload::GpuScene;
+use crate::error::{Error, Result};
+use crate::geometry::Camera;
+use crate::ids::{MirrorId, PolygonId};
+use crate::tracer::Frame;
+use crate::world::World;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RasterMode {
+    /// Everything, every mirror path.
+    Brute,
+    /// The same, with per-chunk frustum culling of direct and reflected draws and mirrors
+    /// outside the (virtual) frustum skipped.
+    Frustum,
+}
+
+/// What a frame drew: the whole scene, frustum-culled, or the walkthrough's sets (overlay).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameMode {
+    /// Everything, every mirror path (the reference method).
+    #[default]
+    Brute,
+    /// Per-chunk frustum culling of direct and reflected draws.
+    Frustum,
+    /// Only the baked PVS and the reflected PVS through the mirrors with incident beams.
+    Overlay,
+}
+
+crate::util::named_enum!(FrameMode { Brute => "brute", Frustum => "frustum", Overlay => "overlay" });
+
+/// Polygons chosen by the caller (the walkthrough's PVS), drawn instead of the whole scene in
+/// the direct view and through the first bounce; deeper bounces are frustum-culled.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VisibleSet {
+    /// Polygons drawn in the direct view (ascending).
+    pub direct: Vec<PolygonId>,
+    /// Per mirror to reflect in: the polygons drawn through it (ascending). A mirror not listed
+    /// gets no reflection pass at all.
+    pub reflected: Vec<(MirrorId, Vec<PolygonId>)>,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RasterStats {
+    pub mode: FrameMode,
+    pub width: u32,
+    pub height: u32,
+    pub depth: u32,
+    pub mirror_paths: usize,
+    pub triangles_direct: u64,
+    pub triangles_reflected: u64,
+    /// Polygons submitted in the direct view and through mirrors (each path counts its own).
+    pub polygons_direct: u64,
+    pub polygons_reflected: u64,
+    pub draw_calls: u64,
+    /// Submission to completion, without the readback.
+    pub wall_seconds: f64,
+    /// From timestamp queries, where the adapter has them.
+    pub gpu_seconds: Option<f64>,
+    pub readback_seconds: f64,
+}
+
+pub struct Renderer {
+    pub ctx: GpuContext,
+    pub scene: GpuScene,
+    pipelines: Pipelines,
+    /// Test-only fault: draw reflections without the stencil clip (verification must flag it).
+    pub fault_skip_stencil_clip: bool,
+    targets: Option<Targets>,
+    mirrors: Vec<FrameMirror>,
+    background: Vec3,
+    clip_epsilon: f32,
+    timestamps: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
+    /// Per-frame index lists of visible sets (grown as needed, never shrunk).
+    frame_indices: Option<wgpu::Buffer>,
+    /// ID layers the last frame drew (levels without mirror paths are skipped).
+    drawn_levels: usize,
+}
+
+impl Renderer {
+    pub fn new(ctx: GpuContext, world: &World) -> Result<Renderer> {
+        let scene = &world.scene;
+        if scene.mirrors.len() > plan::MAX_MIRRORS {
+            return Err(Error::Gpu(format!(
+                "scene '{}' has {} mirrors; the raster core supports {}",
+                scene.name,
+                scene.mirrors.len(),
+                plan::MAX_MIRRORS
+            )));
+        }
+        let device = &ctx.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let gpu_scene = GpuScene::upload(device, world);
+        let pipelines = Pipelines::new(&ctx);
+        let timestamps = ctx.report.timestamps.then(|| {
+            let qs = device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("frame time"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            });
+            let resolve = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("ts resolve"),
+                size: 16,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let read = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("ts read"),
+                size: 16,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            (qs, resolve, read)
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "creating the raster pipelines on '{}' ({}): {e}",
+                ctx.report.name, ctx.report.backend
+            )));
+        }
+        Ok(Renderer {
+            scene: gpu_scene,
+            pipelines,
+            fault_skip_stencil_clip: false,
+            targets: None,
+            mirrors: scene
+                .mirrors
+                .iter()
+                .map(|m| FrameMirror { plane: m.plane, reflectance: m.reflectance, rect: m.rect })
+                .collect(),
+            background: scene.shading.background,
+            clip_epsilon: scene.mirror_clip_epsilon(),
+            timestamps,
+            frame_indices: None,
+            drawn_levels: 0,
+            ctx,
+        })
+    }
+
+    /// Renders `camera` with up to `depth` bounces and reads the frame back.
+    pub fn render(&mut self, camera: &Camera, depth: u32, mode: RasterMode) -> Result<(Frame, RasterStats)> {
+        let mut stats = self.draw(camera, depth, mode)?;
+        let rb = Instant::now();
+        let frame = self.read_back(depth)?;
+        stats.readback_seconds = rb.elapsed().as_secs_f64();
+        Ok((frame, stats))
+    }
+
+    /// Reads back the last drawn frame: `depth + 1` ID layers and the composited colour.
+    pub fn read_back(&self, depth: u32) -> Result<Frame> {
+        let t = self.targets.as_ref().ok_or_else(|| Error::Gpu("nothing drawn yet".into()))?;
+        let size = t.size;
+        let n = (size.0 * size.1) as usize;
+        let mut ids = Vec::with_capacity(depth as usize + 1);
+        for k in 0..=depth as usize {
+            // Levels without mirror paths were not drawn: nothing is seen there.
+            if k >= self.drawn_levels {
+                ids.push(vec![0; n]);
+                continue;
+            }
+            let bytes = read_texture_layer(&self.ctx, &t.layers[k].ids, 0, 8)?;
+            let v: &[u32] = bytemuck::cast_slice(&bytes);
+            ids.push((0..n).map(|i| v[2 * i]).collect::<Vec<u32>>());
+        }
+        let cbytes = read_texture_layer(&self.ctx, &t.layers[0].diffuse, 0, 16)?;
+        let c: &[f32] = bytemuck::cast_slice(&cbytes);
+        let color = (0..n).map(|i| Vec3::new(c[4 * i], c[4 * i + 1], c[4 * i + 2])).collect();
+        Ok(Frame { width: size.0, height: size.1, color, ids })
+    }
+
+    /// Draws `camera` with up to `depth` bounces and waits for the GPU; no readback.
+    pub fn draw(&mut self, camera: &Camera, depth: u32, mode: RasterMode) -> Result<RasterStats> {
+        self.draw_plan(camera, depth, plan::Plan::Whole(mode))
+    }
+
+    /// Draws only `sets` in the direct view and through the first bounce (deeper bounces
+    /// frustum-culled), and waits for the GPU; no readback.
+    pub fn draw_visible(&mut self, camera: &Camera, depth: u32, sets: &VisibleSet) -> Result<RasterStats> {
+        self.draw_plan(camera, depth, plan::Plan::Sets(sets))
+    }
+}
