@@ -37,7 +37,7 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
     let all: std::collections::BTreeSet<PolygonId> = walk.world.scene.drawn_polygon_ids().collect();
     assert!(sets.direct.iter().chain(sets.reflected.iter().flat_map(|(_, v)| v)).all(|id| all.contains(id)));
     let mut shares = [0.0; 2];
-    for layer in 0..2 {
+    for (layer, share) in shares.iter_mut().enumerate() {
         let (b, o) = (&brute.ids[layer], &overlay.ids[layer]);
         let mut differing = 0;
         for (px, (&bi, &oi)) in b.iter().zip(o).enumerate() {
@@ -60,7 +60,7 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
             };
             assert!(bi != 0 && !drawn, "layer {layer} pixel {px}: brute shows polygon {bi}, overlay {oi}, yet polygon {bi} was drawn: not a PVS miss");
         }
-        shares[layer] = differing as f64 / b.len() as f64;
+        *share = differing as f64 / b.len() as f64;
     }
     shares
 }

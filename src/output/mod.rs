@@ -110,7 +110,10 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     write_atomic(path, (text + "\n").as_bytes())
 }
 
-fn read_channels(path: &Path) -> Result<(usize, usize, Vec<(String, FlatSamples)>)> {
+/// Width, height and the named channels of an EXR file.
+type Channels = (usize, usize, Vec<(String, FlatSamples)>);
+
+fn read_channels(path: &Path) -> Result<Channels> {
     if !path.is_file() {
         return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "file not found")));
     }

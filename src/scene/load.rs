@@ -34,7 +34,7 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     };
     let scale = m.geometry.scale.unwrap_or(1.0);
     let translate = Vec3::from_array(m.geometry.translate.unwrap_or([0.0; 3]));
-    if !(scale.is_finite() && scale > 0.0) || !translate.is_finite() {
+    if !(scale.is_finite() && scale > 0.0 && translate.is_finite()) {
         return Err(field_err("geometry.scale/translate", "must be finite (and scale positive)".into()));
     }
     let to_world = |p: Vec3| p * scale + translate;
@@ -210,7 +210,7 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         scene.lights.push(light);
     }
     let s = &scene.shading;
-    if !(s.subdivision.is_finite() && s.subdivision > 0.0) || !s.ambient.is_finite() || !s.background.is_finite() {
+    if !(s.subdivision.is_finite() && s.subdivision > 0.0 && s.ambient.is_finite() && s.background.is_finite()) {
         return Err(field_err("shading", "ambient, background must be finite and subdivision positive".into()));
     }
     if let Some(r) = &m.view_region {

@@ -86,7 +86,9 @@ pub fn paper_hall(seed: u64, quads: usize) -> Result<PolygonSoup, String> {
     let walls_obj = s.object("walls");
     let wm_obj = s.object(WALL_MIRROR_OBJECT);
     let h = WALL * 0.5;
-    let mut walls: Vec<(char, f32, f32, f32, Vec<(f32, f32)>)> = vec![
+    // (axis, position, from, to, door openings (from, to)).
+    type Wall = (char, f32, f32, f32, Vec<(f32, f32)>);
+    let mut walls: Vec<Wall> = vec![
         ('z', 0.0, -h, total_x + h, vec![]),
         ('z', total_z, -h, total_x + h, vec![]),
         ('x', 0.0, h, total_z - h, vec![]),
