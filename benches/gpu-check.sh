@@ -6,7 +6,8 @@
 #   benches/gpu-check.sh [--reduced] [--out DIR]
 #
 # On a real GPU the whole run (release build included) fits in 8 minutes. --reduced runs the
-# same steps small (fast preset, 320×240 and 640×360, one timed frame, no criterion bench) so
+# same steps small (two-mirrors, fast preset, 320×240 and 640×360, one timed frame, no
+# criterion bench) so
 # that lavapipe can run it in the tests (tests/gpu_check.rs). MIRRORVIS=PATH uses that binary
 # instead of building one.
 set -euo pipefail
@@ -31,7 +32,7 @@ if [ -z "$bin" ]; then
 fi
 scene=scenes/paper-hall/scene.toml
 if [ "$reduced" = 1 ]; then
-    preset=fast; sizes="320x240 640x360"; repeats=1
+    scene=scenes/two-mirrors/scene.toml; preset=fast; sizes="320x240 640x360"; repeats=1
 else
     preset=paper; sizes="1024x768 1920x1080"; repeats=9
 fi

@@ -166,6 +166,8 @@ fn overlay_without_a_database_is_a_clear_error() {
     let world = common::world("two-mirrors");
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new().unwrap(), &world).unwrap(), None);
     let camera = world.scene.views.values().next().unwrap().camera(64, 48, world.scene.near);
-    let e = walk.draw(&camera, 1, FrameMode::Overlay).unwrap_err().to_string();
-    assert!(e.contains("--pvs"), "{e}");
+    let e = walk.draw(&camera, 1, FrameMode::Overlay).unwrap_err();
+    assert!(matches!(e, mirrorvis::Error::Param { field: "pvs", .. }), "{e}");
+    // The command line names the flag.
+    assert!(mirrorvis::cli::cli_message(&e).starts_with("--pvs "), "{e}");
 }

@@ -378,18 +378,22 @@ mod tests {
         assert_eq!(culled.len(), 1);
         let brute = mirror_paths(&mirrors, &cam, 1, Plan::Whole(RasterMode::Brute), vp).unwrap();
         assert_eq!(brute.len(), 3);
-        // A visible set decides level 1: only mirror 1 has a reflected set.
-        let sets = VisibleSet { direct: vec![], reflected: vec![(MirrorId(1), vec![PolygonId(3)])] };
+        // Looking at mirror 0 (mirror 1 is behind the eye and culled): a visible set decides
+        // level 1, so a set for mirror 1 alone gives no path, a set for mirror 0 gives its path.
         let cam = camera(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0));
-        let with_sets = mirror_paths(&mirrors, &cam, 1, Plan::Sets(&sets), cam.view_projection_f64()).unwrap();
-        assert_eq!(with_sets.iter().map(|p| p.mirror).collect::<Vec<_>>(), vec![None, Some(1)]);
+        let vp = cam.view_projection_f64();
+        let levels = |m: u32| {
+            let sets = VisibleSet { direct: vec![], reflected: vec![(MirrorId(m), vec![PolygonId(3)])] };
+            mirror_paths(&mirrors, &cam, 1, Plan::Sets(&sets), vp).unwrap().iter().map(|p| p.mirror).collect::<Vec<_>>()
+        };
+        assert_eq!(levels(1), vec![None]);
+        assert_eq!(levels(0), vec![None, Some(0)]);
     }
 
     #[test]
     fn scissor_of_a_mirror_in_view_is_its_projected_rectangle_with_a_pixel_margin() {
         let (mirrors, cam) = (facing_mirrors(), camera(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0)));
-        let paths =
-            mirror_paths(&mirrors, &cam, 1, Plan::Whole(RasterMode::Frustum), cam.view_projection_f64()).unwrap();
+        let paths = mirror_paths(&mirrors, &cam, 1, Plan::Whole(RasterMode::Brute), cam.view_projection_f64()).unwrap();
         // The mirror at distance 1 spans ±0.5 in x and y; tan(30°) = 0.577 is the frame's
         // half-height, so it covers x ∈ 32 ± 32·0.5/(0.577·64/48), y ∈ 24 ± 24·0.5/0.577.
         let (x, y, w, h) = paths[1].scissor;
