@@ -5,7 +5,7 @@
 mod common;
 
 use mirrorvis::compare::tolerance::Tolerances;
-use mirrorvis::compare::{compare_frames, write_difference_images};
+use mirrorvis::compare::{compare_and_classify, write_difference_images};
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
 use mirrorvis::tracer::trace_frame;
 
@@ -18,6 +18,10 @@ fn adapters() -> Vec<GpuContext> {
     all
 }
 
+/// Every mismatch of every (scene, view, depth 1 and 3, adapter) is classified by the tracer:
+/// `real` (nothing explains it) must stay at `max_real` (0), ties and edges within their
+/// measured bounds. `cargo test --test raster_vs_tracer brute -- --nocapture` prints the table
+/// the bounds in tolerances.toml were set from.
 #[test]
 fn brute_matches_tracer_on_every_scene_view_and_adapter() {
     let mut report = Vec::new();
@@ -37,50 +41,133 @@ fn brute_matches_tracer_on_every_scene_view_and_adapter() {
                     .find(|t| t.applies_to(name))
                     .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
                 let cam = v.camera(tol.size[0], tol.size[1], world.scene.near);
-                let (reference, _) = trace_frame(&world, &cam, tol.depth);
-                let (frame, stats) = renderer.render(&cam, tol.depth, RasterMode::Brute).unwrap();
-                let c = compare_frames(&reference, &frame).unwrap();
-                let worst = c.max_unexplained_rate();
-                report.push(format!(
-                    "{:<20} {:<14} {:<34} unexplained {:.2e}  mismatch {:?}  FLIP {:.4}  paths {}",
-                    world.scene.name,
-                    name,
-                    adapter,
-                    worst,
-                    c.layers.iter().map(|l| format!("{:.1e}", l.mismatch_rate)).collect::<Vec<_>>(),
-                    c.flip_mean,
-                    stats.mirror_paths
-                ));
-                if worst > tol.max_unexplained_id_mismatch || c.flip_mean > tol.max_flip_mean {
-                    let dir = std::env::temp_dir().join(format!(
-                        "mirrorvis-raster-fail-{}-{name}-{}",
-                        world.scene.name, renderer.ctx.report.backend
-                    ));
-                    std::fs::create_dir_all(&dir).unwrap();
-                    mirrorvis::output::write_frame(&dir.join("actual"), &frame).unwrap();
-                    mirrorvis::output::write_frame(&dir.join("expected"), &reference).unwrap();
-                    write_difference_images(&reference, &frame, &dir).unwrap();
-                    failures.push(format!(
-                        "{} / {name} / {adapter}: unexplained {worst:.2e} (max {}), FLIP {:.4} (max {}); images in {}",
+                assert!(!tol.depths.is_empty(), "{}: no depths", tol_path.display());
+                for &depth in &tol.depths {
+                    let (reference, _) = trace_frame(&world, &cam, depth);
+                    let (frame, stats) = renderer.render(&cam, depth, RasterMode::Brute).unwrap();
+                    let c = compare_and_classify(&world, &cam, depth, &reference, &frame, None, &tolerances.classify)
+                        .unwrap();
+                    let classes = c.classes.as_ref().unwrap();
+                    let per_layer: Vec<String> = classes
+                        .layers
+                        .iter()
+                        .map(|l| format!("{}/{}/{}", l.counts.tie, l.counts.edge, l.counts.real))
+                        .collect();
+                    report.push(format!(
+                        "{:<20} {:<14} d{depth} {:<34} tie/edge/real per layer {:<40} 3x3-unexplained {:.2e}  FLIP {:.4}  paths {}",
                         world.scene.name,
-                        tol.max_unexplained_id_mismatch,
+                        name,
+                        adapter,
+                        per_layer.join(" "),
+                        c.max_unexplained_rate(),
                         c.flip_mean,
-                        tol.max_flip_mean,
-                        dir.display()
+                        stats.mirror_paths
                     ));
+                    let mut why = Vec::new();
+                    for l in &classes.layers {
+                        let px = l.pixels as f64;
+                        if l.counts.real > tol.max_real {
+                            why.push(format!("layer {}: {} real (max {})", l.layer, l.counts.real, tol.max_real));
+                        }
+                        if l.counts.tie as f64 / px > tol.max_tie_rate {
+                            why.push(format!(
+                                "layer {}: tie rate {:.2e} (max {:.2e})",
+                                l.layer,
+                                l.counts.tie as f64 / px,
+                                tol.max_tie_rate
+                            ));
+                        }
+                        if l.counts.edge as f64 / px > tol.max_edge_rate {
+                            why.push(format!(
+                                "layer {}: edge rate {:.2e} (max {:.2e})",
+                                l.layer,
+                                l.counts.edge as f64 / px,
+                                tol.max_edge_rate
+                            ));
+                        }
+                    }
+                    if c.flip_mean > tol.max_flip_mean {
+                        why.push(format!("FLIP {:.4} (max {})", c.flip_mean, tol.max_flip_mean));
+                    }
+                    if !why.is_empty() {
+                        let dir = std::env::temp_dir().join(format!(
+                            "mirrorvis-raster-fail-{}-{name}-d{depth}-{}",
+                            world.scene.name, renderer.ctx.report.backend
+                        ));
+                        std::fs::create_dir_all(&dir).unwrap();
+                        mirrorvis::output::write_frame(&dir.join("actual"), &frame).unwrap();
+                        mirrorvis::output::write_frame(&dir.join("expected"), &reference).unwrap();
+                        write_difference_images(&reference, &frame, Some(classes), &dir).unwrap();
+                        failures.push(format!(
+                            "{} / {name} / depth {depth} / {adapter}: {}; worst real {:?}; images in {}",
+                            world.scene.name,
+                            why.join(", "),
+                            classes.worst_real.iter().take(4).collect::<Vec<_>>(),
+                            dir.display()
+                        ));
+                    }
+                    // Frustum culling must not change a single id.
+                    let (culled, cstats) = renderer.render(&cam, depth, RasterMode::Frustum).unwrap();
+                    assert_eq!(
+                        culled.ids, frame.ids,
+                        "{} / {name} / {adapter}: frustum changed the ids",
+                        world.scene.name
+                    );
+                    assert!(
+                        cstats.triangles_direct + cstats.triangles_reflected
+                            <= stats.triangles_direct + stats.triangles_reflected
+                    );
                 }
-                // Frustum culling must not change a single id.
-                let (culled, cstats) = renderer.render(&cam, tol.depth, RasterMode::Frustum).unwrap();
-                assert_eq!(culled.ids, frame.ids, "{} / {name} / {adapter}: frustum changed the ids", world.scene.name);
-                assert!(
-                    cstats.triangles_direct + cstats.triangles_reflected
-                        <= stats.triangles_direct + stats.triangles_reflected
-                );
             }
         }
     }
     println!("{}", report.join("\n"));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Every bound beside a scene is at most `BOUND_FACTOR` × its measured value (or the floor for
+/// a measured 0), unless the entry says why; and no measured value exceeds its bound.
+#[test]
+fn tolerance_bounds_stay_near_their_measured_values() {
+    for manifest in common::all_manifests() {
+        let tol_path = manifest.with_file_name("tolerances.toml");
+        let tolerances = Tolerances::read(&tol_path).unwrap_or_else(|e| panic!("{e}"));
+        for t in &tolerances.raster_vs_tracer {
+            let loose = t.loose_bounds();
+            assert!(
+                loose.is_empty() || t.reason.is_some(),
+                "{}: bounds loose without a reason: {loose:?}",
+                tol_path.display()
+            );
+            let m = &t.measured;
+            for (name, measured, bound) in [
+                ("tie_rate", m.tie_rate, t.max_tie_rate),
+                ("edge_rate", m.edge_rate, t.max_edge_rate),
+                ("flip_mean", m.flip_mean, t.max_flip_mean),
+                ("reflected_colour_difference", m.reflected_colour_difference, t.max_reflected_colour_difference),
+            ] {
+                assert!(
+                    measured <= bound,
+                    "{}: measured {name} {measured} above its bound {bound}",
+                    tol_path.display()
+                );
+            }
+            // `real` > 0 is an open bug, never a tolerance: it must say which pixels and why.
+            assert!(
+                t.max_real == 0 || t.reason.is_some(),
+                "{}: max_real {} without a reason",
+                tol_path.display(),
+                t.max_real
+            );
+        }
+    }
+    // The check itself bites: a bound 10x its measured value, without a reason, is reported.
+    let t: mirrorvis::compare::tolerance::Tolerances = toml::from_str(
+        "[[raster_vs_tracer]]\nviews = [\"*\"]\nsize = [320, 240]\ndepths = [1]\nmax_real = 0\nmax_tie_rate = 1e-3\nmax_edge_rate = 1e-4\nmax_flip_mean = 0.02\nmax_reflected_colour_difference = 1e-3\nmeasured = { tie_rate = 1e-4, edge_rate = 1e-4, flip_mean = 0.002, reflected_colour_difference = 7e-4 }\n",
+    )
+    .unwrap();
+    let names: Vec<&str> = t.raster_vs_tracer[0].loose_bounds().iter().map(|l| l.0).collect();
+    assert_eq!(names, ["max_tie_rate", "max_flip_mean"]);
 }
 
 #[test]

@@ -1,10 +1,13 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use crate::compare::{compare_frames, write_difference_images};
+use crate::compare::tolerance::Tolerances;
+use crate::compare::{compare_and_classify, compare_frames, write_difference_images};
 use crate::error::{Error, Result};
+use crate::geometry::Camera;
 use crate::output::{read_frame, write_json};
+use crate::world::{PrepareOptions, World};
 
 #[derive(Args, Debug)]
 pub struct CompareArgs {
@@ -12,6 +15,16 @@ pub struct CompareArgs {
     pub reference: PathBuf,
     /// The tested frame folder (e.g. a `render` output).
     pub test: PathBuf,
+    /// The scene both frames show: classifies every mismatch with the tracer (tie / edge /
+    /// real), with the camera from the reference's stats.json and the tolerances beside it.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Bounce depth of the frames (default: their number of ID layers − 1).
+    #[arg(long)]
+    pub depth: Option<u32>,
+    /// Fail (exit 1) when any layer's `real` share exceeds this (needs --scene).
+    #[arg(long)]
+    pub max_real_rate: Option<f64>,
     /// Write the comparison as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -20,27 +33,65 @@ pub struct CompareArgs {
     pub diff: Option<PathBuf>,
 }
 
+/// The camera recorded in a frame folder's stats.json (`header.camera`, written by trace and
+/// render).
+fn recorded_camera(dir: &Path) -> Result<Camera> {
+    let p = dir.join("stats.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| Error::Usage(format!("{}: {e}", p.display())))?;
+    serde_json::from_value(v["header"]["camera"].clone())
+        .map_err(|e| Error::Usage(format!("{}: no header.camera ({e})", p.display())))
+}
+
 pub fn run(a: CompareArgs) -> Result<()> {
     let r = read_frame(&a.reference)?;
     let t = read_frame(&a.test)?;
-    let c = compare_frames(&r, &t)?;
+    let c = match &a.scene {
+        Some(manifest) => {
+            let world = World::load(manifest, &PrepareOptions::default())?;
+            let camera = recorded_camera(&a.reference)?;
+            let depth = a.depth.unwrap_or(r.ids.len().max(t.ids.len()) as u32 - 1);
+            compare_and_classify(&world, &camera, depth, &r, &t, None, &Tolerances::classify_beside(manifest)?)?
+        }
+        None if a.max_real_rate.is_some() => return Err(Error::Usage("--max-real-rate needs --scene".into())),
+        None => compare_frames(&r, &t)?,
+    };
     println!(
         "{}x{}  FLIP mean {:.4}  p95 {:.4}  p99 {:.4}  PSNR {:.2} dB",
         c.width, c.height, c.flip_mean, c.flip_p95, c.flip_p99, c.psnr_db
     );
-    println!("layer  mismatch      explained  unexplained  unexplained rate");
+    println!("layer  mismatch      3x3-explained  unexplained  unexplained rate");
     for l in &c.layers {
         println!(
-            "{:>5}  {:>8} ({:.2e})  {:>9}  {:>11}  {:.2e}",
+            "{:>5}  {:>8} ({:.2e})  {:>13}  {:>11}  {:.2e}",
             l.layer, l.mismatched, l.mismatch_rate, l.explained, l.unexplained, l.unexplained_rate
         );
+    }
+    if let Some(cl) = &c.classes {
+        println!("layer  tie  edge  pvs  real  real rate");
+        for l in &cl.layers {
+            let k = &l.counts;
+            println!("{:>5}  {:>3}  {:>4}  {:>3}  {:>4}  {:.2e}", l.layer, k.tie, k.edge, k.pvs, k.real, l.real_rate);
+        }
+        for g in &cl.worst_real {
+            println!(
+                "real: layer {} expected {} got {}: {} px, first at ({}, {})",
+                g.layer, g.reference, g.test, g.pixels, g.at.0, g.at.1
+            );
+        }
     }
     if let Some(p) = &a.json {
         write_json(p, &c)?;
     }
     if let Some(d) = &a.diff {
         std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
-        write_difference_images(&r, &t, d)?;
+        write_difference_images(&r, &t, c.classes.as_ref(), d)?;
     }
-    Ok(())
+    match (a.max_real_rate, c.max_real_rate()) {
+        (Some(max), Some(real)) if real > max => {
+            Err(Error::Usage(format!("compare failed: real mismatch rate {real:.3e} > {max:.3e}")))
+        }
+        _ => Ok(()),
+    }
 }

@@ -47,6 +47,16 @@ pub struct VerifyArgs {
     pub max_mirror_set_miss_rate: Option<f64>,
     #[arg(long)]
     pub max_unexplained_mismatch_rate: Option<f64>,
+    /// Mean over views of the largest per-layer share the tracer classifies `real` (overlay vs
+    /// tracer): the gate that holds on real scenes (ties and edges excluded).
+    #[arg(long)]
+    pub max_real_mismatch_rate: Option<f64>,
+    /// The same for brute force vs tracer.
+    #[arg(long)]
+    pub max_raster_real_rate: Option<f64>,
+    /// Mean over views of the largest per-layer `pvs` share (a polygon the baked set lacks).
+    #[arg(long)]
+    pub max_pvs_class_rate: Option<f64>,
     #[arg(long)]
     pub max_flip_mean: Option<f64>,
     /// Fail below this speed-up of overlay over brute force.
@@ -57,17 +67,27 @@ pub struct VerifyArgs {
 fn markdown(r: &VerifyReport) -> String {
     let s = &r.summary;
     let mut md = format!(
-        "# verify — {}\n\n| measure | value |\n|---|---|\n| PVS pixel error (overlay vs brute) | {:.2e} |\n| F set miss rate (by rays) | {:.2e} |\n| G set miss rate (by rays) | {:.2e} |\n| F overestimation | {:.3} |\n| unexplained ID mismatch vs tracer | {:.2e} |\n| FLIP mean vs tracer | {:.4} |\n| speed-up vs brute / frustum | {:.2} / {:.2} |\n| views | {} |\n| bake seconds | {:.1} |\n\n",
-        r.scene, s.pvs_pixel_error, s.set_miss_rate, s.mirror_set_miss_rate, s.overestimation, s.unexplained_mismatch_rate, s.flip_mean, s.speedup_vs_brute, s.speedup_vs_frustum, s.views, s.bake_seconds
+        "# verify — {}\n\n| measure | value |\n|---|---|\n| PVS pixel error (overlay vs brute) | {:.2e} |\n| F set miss rate (by rays) | {:.2e} |\n| G set miss rate (by rays) | {:.2e} |\n| F overestimation | {:.3} |\n| unexplained ID mismatch vs tracer (3x3 rule) | {:.2e} |\n| real mismatch vs tracer (overlay / brute) | {:.2e} / {:.2e} |\n| pvs-class mismatch vs tracer | {:.2e} |\n| FLIP mean vs tracer | {:.4} |\n| speed-up vs brute / frustum | {:.2} / {:.2} |\n| views | {} |\n| bake seconds | {:.1} |\n\n",
+        r.scene, s.pvs_pixel_error, s.set_miss_rate, s.mirror_set_miss_rate, s.overestimation, s.unexplained_mismatch_rate, s.real_mismatch_rate, s.raster_real_rate, s.pvs_class_rate, s.flip_mean, s.speedup_vs_brute, s.speedup_vs_frustum, s.views, s.bake_seconds
     );
-    md += "| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | FLIP | overlay / frustum / brute ms | polygons overlay / brute |\n|---|---|---|---|---|---|---|\n";
+    md += "| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | total tie / edge / pvs / real | raster tie / edge / real | FLIP | overlay / frustum / brute ms | polygons overlay / brute |\n|---|---|---|---|---|---|---|---|---|\n";
+    let classes = |c: &crate::compare::FrameComparison, pvs: bool| {
+        c.classes.as_ref().map_or("-".to_string(), |cl| {
+            let t = cl.totals();
+            if pvs {
+                format!("{} / {} / {} / {}", t.tie, t.edge, t.pvs, t.real)
+            } else {
+                format!("{} / {} / {}", t.tie, t.edge, t.real)
+            }
+        })
+    };
     let l = |c: &crate::compare::FrameComparison, k: usize| c.layers.get(k).map_or(0.0, |l| l.unexplained_rate);
     let mut views: Vec<_> = r.views.iter().collect();
     views.sort_by(|a, b| b.errors.pvs_pixel_error.total_cmp(&a.errors.pvs_pixel_error));
     for v in views {
         let _ = writeln!(
             md,
-            "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {:.4} | {:.1} / {:.1} / {:.1} | {} / {} |",
+            "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {} | {} | {:.4} | {:.1} / {:.1} / {:.1} | {} / {} |",
             v.view,
             v.fallback.as_ref().map_or(String::new(), |f| format!(" ({f})")),
             v.errors.pvs_pixel_error,
@@ -75,6 +95,8 @@ fn markdown(r: &VerifyReport) -> String {
             l(&v.errors.total, 1),
             l(&v.errors.raster, 0),
             l(&v.errors.raster, 1),
+            classes(&v.errors.total, true),
+            classes(&v.errors.raster, false),
             v.errors.total.flip_mean,
             v.overlay_seconds * 1e3,
             v.frustum_seconds * 1e3,
@@ -117,7 +139,7 @@ pub fn run(a: VerifyArgs) -> Result<()> {
     }
     if let Some(d) = &a.report {
         let mut md = md.clone();
-        md += "\n## Worst views\n\nEach: overlay | brute force | ray tracer | ID differences of overlay against brute force, direct and reflected layer (red: a polygon the PVS lacks; yellow: a neighbour explains it).\n\n";
+        md += "\n## Worst views\n\nEach: overlay | brute force | ray tracer | ID differences of overlay against brute force, direct and reflected layer, coloured by class (magenta: pvs, a polygon the set lacks; red: real; yellow: edge; blue: tie).\n\n";
         for (view, file) in write_worst_view_images(&r, d, 3)? {
             md += &format!("### {view}\n\n![{view}]({file})\n\n");
         }
@@ -130,6 +152,9 @@ pub fn run(a: VerifyArgs) -> Result<()> {
         ("set_miss_rate", s.set_miss_rate, a.max_set_miss_rate),
         ("mirror_set_miss_rate", s.mirror_set_miss_rate, a.max_mirror_set_miss_rate),
         ("unexplained_mismatch_rate", s.unexplained_mismatch_rate, a.max_unexplained_mismatch_rate),
+        ("real_mismatch_rate", s.real_mismatch_rate, a.max_real_mismatch_rate),
+        ("raster_real_rate", s.raster_real_rate, a.max_raster_real_rate),
+        ("pvs_class_rate", s.pvs_class_rate, a.max_pvs_class_rate),
         ("flip_mean", s.flip_mean, a.max_flip_mean),
     ] {
         if let Some(max) = max {

@@ -1,8 +1,13 @@
 //! Comparing two frames (docs/CONVENTIONS.md's error measures): per ID layer the mismatch rate and
-//! its explained/unexplained split, FLIP mean and percentiles and PSNR on colour, and
-//! difference images. A library API (tests and users' CI call it) behind `mirrorvis compare`.
+//! its explained/unexplained split (3 × 3 rule), FLIP mean and percentiles and PSNR on colour,
+//! difference images; with a world and camera, every mismatch classified by the tracer
+//! ([`classify`]: tie / edge / pvs / real), which is what gates read. A library API (tests and
+//! users' CI call it) behind `mirrorvis compare`, `verify` and `snapshot`.
 
+pub mod classify;
 pub mod tolerance;
+
+pub use classify::{classify_mismatches, ClassCounts, Classified, MismatchClass};
 
 use std::path::Path;
 
@@ -34,16 +39,41 @@ pub struct FrameComparison {
     pub flip_p99: f64,
     /// PSNR of the sRGB 8-bit colour images, in dB (infinite when equal).
     pub psnr_db: f64,
+    /// Every mismatch classified by the tracer, where the comparison had a world and camera.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub classes: Option<Classified>,
 }
 
 impl FrameComparison {
+    /// Largest 3 × 3-unexplained share over the layers (not a gate: see [`Self::max_real_rate`]).
     pub fn max_unexplained_rate(&self) -> f64 {
         self.layers.iter().map(|l| l.unexplained_rate).fold(0.0, f64::max)
     }
+
+    /// Largest `real` share over the layers, if classified.
+    pub fn max_real_rate(&self) -> Option<f64> {
+        self.classes.as_ref().map(Classified::max_real_rate)
+    }
 }
 
-/// Compares `test` against `reference`. Layers missing on one side count as all-zero ids.
-pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison> {
+/// [`compare_frames`] plus [`classify_mismatches`]: what `compare --scene`, `verify`,
+/// `snapshot` and the tests gate on.
+#[allow(clippy::too_many_arguments)]
+pub fn compare_and_classify(
+    world: &crate::world::World,
+    camera: &crate::geometry::Camera,
+    depth: u32,
+    reference: &Frame,
+    test: &Frame,
+    sets: Option<&crate::gpu::VisibleSet>,
+    tol: &tolerance::ClassifyTolerance,
+) -> Result<FrameComparison> {
+    let mut c = compare_frames(reference, test)?;
+    c.classes = Some(classify_mismatches(world, camera, depth, reference, test, sets, tol)?);
+    Ok(c)
+}
+
+pub(crate) fn check_sizes(reference: &Frame, test: &Frame) -> Result<()> {
     if (reference.width, reference.height) != (test.width, test.height) {
         return Err(Error::Param {
             field: "frames",
@@ -53,6 +83,12 @@ pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison
             ),
         });
     }
+    Ok(())
+}
+
+/// Compares `test` against `reference`. Layers missing on one side count as all-zero ids.
+pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison> {
+    check_sizes(reference, test)?;
     let (w, h) = (reference.width as usize, reference.height as usize);
     let n = w * h;
     let zeros = vec![0u32; n];
@@ -97,6 +133,7 @@ pub fn compare_frames(reference: &Frame, test: &Frame) -> Result<FrameComparison
         flip_p95,
         flip_p99,
         psnr_db,
+        classes: None,
     })
 }
 
@@ -174,18 +211,52 @@ pub fn id_difference_image(reference: &Frame, test: &Frame, k: usize) -> Vec<u8>
     img
 }
 
-/// Writes `difference.png` (FLIP heat map) and `ids-difference-layer<k>.png`
-/// ([`id_difference_image`]) into `dir`.
-pub fn write_difference_images(reference: &Frame, test: &Frame, dir: &Path) -> Result<()> {
+/// The colour of each class in [`class_difference_image`].
+pub fn class_colour(c: MismatchClass) -> [u8; 3] {
+    match c {
+        MismatchClass::Tie => [0, 120, 255],
+        MismatchClass::Edge => [255, 200, 0],
+        MismatchClass::Pvs => [255, 0, 255],
+        MismatchClass::Real => [255, 0, 0],
+    }
+}
+
+/// ID layer `k` with every mismatch coloured by its class ([`class_colour`]: tie blue, edge
+/// yellow, pvs magenta, real red) over black (background) and dark grey (agreeing), as sRGB8.
+pub fn class_difference_image(reference: &Frame, classes: &Classified, k: usize) -> Vec<u8> {
+    let (w, n) = (reference.width as usize, (reference.width * reference.height) as usize);
+    let mut img = vec![0u8; n * 3];
+    if let Some(layer) = reference.ids.get(k) {
+        for (i, id) in layer.iter().enumerate() {
+            if *id != 0 {
+                img[3 * i..3 * i + 3].copy_from_slice(&[40, 40, 40]);
+            }
+        }
+    }
+    for p in classes.pixels.iter().filter(|p| p.layer == k) {
+        let i = p.y as usize * w + p.x as usize;
+        img[3 * i..3 * i + 3].copy_from_slice(&class_colour(p.class));
+    }
+    img
+}
+
+/// Writes `difference.png` (FLIP heat map) and per layer `ids-difference-layer<k>.png`: by class
+/// ([`class_difference_image`]) where `classes` is given, else by the 3 × 3 rule
+/// ([`id_difference_image`]).
+pub fn write_difference_images(
+    reference: &Frame,
+    test: &Frame,
+    classes: Option<&Classified>,
+    dir: &Path,
+) -> Result<()> {
     let (w, h) = (reference.width, reference.height);
     write_png_rgb8(&dir.join("difference.png"), w, h, &flip_heatmap(reference, test))?;
     for k in 0..reference.ids.len().max(test.ids.len()) {
-        write_png_rgb8(
-            &dir.join(format!("ids-difference-layer{k}.png")),
-            w,
-            h,
-            &id_difference_image(reference, test, k),
-        )?;
+        let img = match classes {
+            Some(c) => class_difference_image(reference, c, k),
+            None => id_difference_image(reference, test, k),
+        };
+        write_png_rgb8(&dir.join(format!("ids-difference-layer{k}.png")), w, h, &img)?;
     }
     Ok(())
 }
@@ -224,5 +295,66 @@ mod tests {
         assert!(c.flip_mean.abs() < 1e-6);
         let g = frame(vec![3; 16], 0.9);
         assert!(compare_frames(&f, &g).unwrap().flip_mean > 0.1);
+    }
+
+    /// Every measure on an input with a known, non-zero answer (a measure that returned 0 or a
+    /// count instead of a rate would fail here).
+    #[test]
+    fn measures_give_known_answers() {
+        // 4 × 4, one layer, both frames see 5 at (2, 2). (0, 0) differs and the test has no 7
+        // near it; (3, 3) differs but its 5 is the test's diagonal neighbour.
+        let mut r = vec![1u32; 16];
+        r[10] = 5;
+        let mut b = r.clone();
+        r[0] = 7;
+        r[15] = 5;
+        b[15] = 2;
+        let c = compare_frames(&frame(r.clone(), 0.5), &frame(b.clone(), 0.5)).unwrap();
+        let l = &c.layers[0];
+        assert_eq!((l.mismatched, l.explained, l.unexplained), (2, 1, 1));
+        assert_eq!(l.mismatch_rate, 2.0 / 16.0);
+        assert_eq!(l.unexplained_rate, 1.0 / 16.0);
+        assert_eq!(c.max_unexplained_rate(), 1.0 / 16.0);
+        assert_eq!(c.max_real_rate(), None, "not classified without a world");
+        assert_eq!(unexplained_pixels(&frame(r, 0.5), &frame(b, 0.5), 0), vec![(0, 0, 7, 1)]);
+    }
+
+    #[test]
+    fn neighbourhood_is_three_by_three_and_clipped_at_the_border() {
+        let mut ids = vec![0u32; 16];
+        ids[2 * 4 + 2] = 9; // (2, 2)
+        assert!(in_neighbourhood(&ids, 4, 4, 1, 1, 9) && in_neighbourhood(&ids, 4, 4, 3, 3, 9));
+        assert!(!in_neighbourhood(&ids, 4, 4, 0, 0, 9) && !in_neighbourhood(&ids, 4, 4, 0, 2, 9));
+        ids[3] = 4; // (3, 0): the top-right corner sees only its clipped block
+        assert!(in_neighbourhood(&ids, 4, 4, 2, 1, 4) && !in_neighbourhood(&ids, 4, 4, 1, 0, 4));
+    }
+
+    #[test]
+    fn psnr_and_flip_on_known_inputs() {
+        // One of 16 pixels black against white in all three channels: MSE = 255² / 16.
+        let white = frame(vec![1; 16], 1.0);
+        let mut one_black = white.clone();
+        one_black.color[5] = Vec3::ZERO;
+        let c = compare_frames(&white, &one_black).unwrap();
+        assert!((c.psnr_db - 10.0 * 16f64.log10()).abs() < 1e-9, "{}", c.psnr_db);
+        // FLIP: 0 for equal images, grows with the difference, and black against white is
+        // (nearly) its maximum of 1.
+        let black = frame(vec![1; 16], 0.0);
+        let full = compare_frames(&white, &black).unwrap().flip_mean;
+        let grey = compare_frames(&white, &frame(vec![1; 16], 0.8)).unwrap().flip_mean;
+        assert!(full > 0.9 && full <= 1.0, "{full}");
+        assert!(grey > 0.01 && grey < full, "{grey}");
+        assert!(c.flip_mean > 0.0 && c.flip_mean < full);
+        assert_eq!(compare_frames(&white, &white).unwrap().flip_mean, 0.0);
+    }
+
+    #[test]
+    fn id_differing_share_counts_any_layer_as_a_rate() {
+        let a =
+            Frame { width: 2, height: 2, color: vec![Vec3::ZERO; 4], ids: vec![vec![1, 1, 1, 1], vec![0, 0, 2, 0]] };
+        let mut b = a.clone();
+        b.ids[0][0] = 3;
+        b.ids.truncate(1); // a missing layer counts as background: pixel 2 differs there
+        assert_eq!(id_differing_share(&a, &b), 0.5);
     }
 }

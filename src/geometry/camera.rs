@@ -155,6 +155,19 @@ impl Camera {
         Ray { origin: self.eye, dir: d.normalize() }
     }
 
+    /// [`Camera::ray_through_ndc`] in f64: (origin, unit direction), the same formula, for
+    /// re-intersecting a pixel's ray without the tracer's f32 rounding.
+    pub fn ray_through_ndc_f64(&self, ndc: glam::DVec2) -> (glam::DVec3, glam::DVec3) {
+        let eye = self.eye.as_dvec3();
+        let forward = (self.target.as_dvec3() - eye).normalize();
+        let right = forward.cross(self.up.as_dvec3()).normalize();
+        let up = right.cross(forward);
+        let th = (self.vfov_deg as f64).to_radians().mul_add(0.5, 0.0).tan();
+        let aspect = self.width as f64 / self.height as f64;
+        let d = forward + ndc.x * th * aspect * right + ndc.y * th * up;
+        (eye, d.normalize())
+    }
+
     /// The primary ray of pixel (x, y): from the eye through the pixel centre.
     pub fn primary_ray(&self, x: u32, y: u32) -> Ray {
         self.ray_through_ndc(&self.basis(), pixel_center_ndc(x, y, self.width, self.height))

@@ -47,6 +47,12 @@ impl Plane {
         d - 2.0 * d.dot(self.normal) * self.normal
     }
 
+    /// [`Plane::reflect_dir`] in f64 (the mismatch classifier re-traces reflected rays in f64).
+    pub fn reflect_dir_f64(&self, d: DVec3) -> DVec3 {
+        let n = self.normal.as_dvec3();
+        d - 2.0 * d.dot(n) * n
+    }
+
     /// The reflection as a 4×4 matrix (computed in f64, then rounded once), for the GPU.
     pub fn reflection_matrix(&self) -> Mat4 {
         self.reflection_matrix_f64().as_mat4()

@@ -144,6 +144,23 @@ pub fn trace_frame(world: &World, camera: &Camera, max_depth: u32) -> (Frame, Tr
 
 const TILE: u32 = 16;
 
+/// The camera path through NDC point `ndc` (a pixel centre in [`trace_frame`]; the mismatch
+/// classifier's rays a fraction of a pixel away use the same function): ids into `layers`.
+#[inline]
+pub fn trace_ndc(
+    world: &World,
+    camera: &Camera,
+    basis: &crate::geometry::camera::CameraBasis,
+    ndc: glam::Vec2,
+    max_depth: u32,
+    layers: &mut [u32],
+) -> (Vec3, u32) {
+    let ray = camera.ray_through_ndc(basis, ndc);
+    // The near plane clips by view depth: t·(dir·forward) ≥ near.
+    let tmin = camera.near / ray.dir.dot(basis.forward);
+    trace_path(world, ray.origin, ray.dir, tmin, max_depth, layers)
+}
+
 type TileResult = (Vec<Vec3>, Vec<u32>, u64);
 
 struct TileJob<'a> {
@@ -173,11 +190,8 @@ fn trace_tile(job: &TileJob) -> TileResult {
     for y in y0..y1 {
         for x in x0..x1 {
             let ndc = crate::geometry::pixel_center_ndc(x, y, w, h);
-            let ray = camera.ray_through_ndc(&basis, ndc);
-            // The near plane clips by view depth: t·(dir·forward) ≥ near.
-            let tmin = camera.near / ray.dir.dot(basis.forward);
             let (c, r) =
-                trace_path(job.world, ray.origin, ray.dir, tmin, job.max_depth, &mut ids[k * layers..(k + 1) * layers]);
+                trace_ndc(job.world, camera, &basis, ndc, job.max_depth, &mut ids[k * layers..(k + 1) * layers]);
             color.push(c);
             rays += r as u64;
             k += 1;

@@ -7,6 +7,6 @@ pub mod frame;
 pub mod region;
 pub mod solid;
 
-pub use frame::{trace_frame, trace_path, Frame, TraceStats};
+pub use frame::{trace_frame, trace_ndc, trace_path, Frame, TraceStats};
 pub use region::{visible_from_region, Region, RegionQuery, RegionVisibility};
 pub use solid::{free_space_testable, inside_solid};

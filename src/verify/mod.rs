@@ -16,7 +16,8 @@ use std::collections::BTreeMap;
 use glam::Vec3;
 use serde::Serialize;
 
-use crate::compare::{compare_frames, FrameComparison};
+use crate::compare::tolerance::{ClassifyTolerance, Tolerances};
+use crate::compare::{compare_and_classify, FrameComparison};
 use crate::error::Result;
 use crate::geometry::Camera;
 use crate::pvs::cells::FACES;
@@ -95,7 +96,18 @@ pub struct Summary {
     pub set_miss_rate: f64,
     pub mirror_set_miss_rate: f64,
     pub overestimation: f64,
+    /// Mean over views of the total's largest 3 × 3-unexplained share (reported, not a gate).
     pub unexplained_mismatch_rate: f64,
+    /// Mean over views of the largest per-layer `real` share, overlay against the tracer: what
+    /// nothing (no tie, edge or missing set entry) explains.
+    #[serde(default)]
+    pub real_mismatch_rate: f64,
+    /// The same for brute force against the tracer (the rasteriser's own errors).
+    #[serde(default)]
+    pub raster_real_rate: f64,
+    /// Mean over views of the largest per-layer `pvs` share, overlay against the tracer.
+    #[serde(default)]
+    pub pvs_class_rate: f64,
     pub flip_mean: f64,
     pub speedup_vs_brute: f64,
     pub speedup_vs_frustum: f64,
@@ -152,16 +164,35 @@ pub fn decompose_view(
     walk: &mut WalkRenderer,
     camera: &Camera,
 ) -> Result<(ErrorDecomposition, ViewFrames, crate::walk::FrameStats)> {
-    let (truth, _) = trace_frame(walk.world, camera, 1);
+    let world = walk.world;
+    let (truth, _) = trace_frame(world, camera, 1);
     let (brute, _) = walk.render(camera, 1, FrameMode::Brute)?;
     let (overlay, stats) = walk.render(camera, 1, FrameMode::Overlay)?;
+    // The sets the overlay drew (the lookup is deterministic), for the `pvs` class.
+    let sets = match walk.pvs.as_ref().map(|p| p.lookup(&world.scene, camera)) {
+        Some(crate::walk::visible::Lookup::Sets(sets, _)) => Some(sets),
+        _ => None,
+    };
+    let tol = classify_tolerance(world);
     let errors = ErrorDecomposition {
-        total: compare_frames(&truth, &overlay)?,
-        raster: compare_frames(&truth, &brute)?,
-        pvs: compare_frames(&brute, &overlay)?,
+        total: compare_and_classify(world, camera, 1, &truth, &overlay, sets.as_ref(), &tol)?,
+        raster: compare_and_classify(world, camera, 1, &truth, &brute, None, &tol)?,
+        pvs: compare_and_classify(world, camera, 1, &brute, &overlay, sets.as_ref(), &tol)?,
         pvs_pixel_error: crate::compare::id_differing_share(&brute, &overlay),
     };
     Ok((errors, ViewFrames { truth, brute, overlay }, stats))
+}
+
+/// The classifier's tolerances beside the scene's manifest (defaults for generated scenes or
+/// a manifest without `tolerances.toml`; a malformed file is reported and the defaults used).
+fn classify_tolerance(world: &crate::world::World) -> ClassifyTolerance {
+    match &world.scene.source {
+        Some(m) => Tolerances::classify_beside(m).unwrap_or_else(|e| {
+            log::warn!("{e}; classifying with the default tolerances");
+            ClassifyTolerance::default()
+        }),
+        None => ClassifyTolerance::default(),
+    }
 }
 
 fn verify_view(
@@ -339,6 +370,11 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         mirror_set_miss_rate: weighted(&mirror_sets),
         overestimation: mean(&mut direct_sets.iter().map(|s| s.overestimation)),
         unexplained_mismatch_rate: mean(&mut results.iter().map(|r| r.errors.total.max_unexplained_rate())),
+        real_mismatch_rate: mean(&mut results.iter().map(|r| r.errors.total.max_real_rate().unwrap_or(0.0))),
+        raster_real_rate: mean(&mut results.iter().map(|r| r.errors.raster.max_real_rate().unwrap_or(0.0))),
+        pvs_class_rate: mean(
+            &mut results.iter().map(|r| r.errors.total.classes.as_ref().map_or(0.0, |c| c.max_pvs_rate())),
+        ),
         flip_mean: mean(&mut results.iter().map(|r| r.errors.total.flip_mean)),
         speedup_vs_brute: geometric_mean(results.iter().map(|r| r.brute_seconds / r.overlay_seconds)),
         speedup_vs_frustum: geometric_mean(results.iter().map(|r| r.frustum_seconds / r.overlay_seconds)),
@@ -371,10 +407,12 @@ pub fn write_worst_view_images(
         let (w, h) = (f.overlay.width, f.overlay.height);
         let (o, b, t) =
             (crate::output::srgb8(&f.overlay), crate::output::srgb8(&f.brute), crate::output::srgb8(&f.truth));
-        let (d0, d1) = (
-            crate::compare::id_difference_image(&f.brute, &f.overlay, 0),
-            crate::compare::id_difference_image(&f.brute, &f.overlay, 1),
-        );
+        // By class where classified (pvs magenta, real red, edge yellow, tie blue).
+        let diff = |k: usize| match &report.views[i].errors.pvs.classes {
+            Some(c) => crate::compare::class_difference_image(&f.brute, c, k),
+            None => crate::compare::id_difference_image(&f.brute, &f.overlay, k),
+        };
+        let (d0, d1) = (diff(0), diff(1));
         let (sw, sh, px) = crate::output::sheet::tile(&[&o, &b, &t, &d0, &d1], w, h, 5, 1);
         let name = format!("views/{}.png", report.views[i].view);
         crate::output::write_png_rgb8(&dir.join(&name), sw, sh, &px)?;

@@ -1,5 +1,6 @@
 //! Snapshot testing for users' CI: render a declared set of views, compare them against stored
-//! reference frames with declared tolerances (unexplained ID mismatch, FLIP), write the actual
+//! reference frames with declared tolerances (`real` mismatches as the tracer classifies them,
+//! the 3 × 3-unexplained share, FLIP), write the actual
 //! frame and difference images on failure, and never write a missing reference unless asked
 //! (`MIRRORVIS_UPDATE_SNAPSHOTS=1` or `update = true`).
 //!
@@ -11,7 +12,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::bake::{bake_with, SourceChoice};
-use crate::compare::{compare_frames, write_difference_images, FrameComparison};
+use crate::compare::tolerance::ClassifyTolerance;
+use crate::compare::{compare_and_classify, write_difference_images, FrameComparison};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::{read_frame, write_frame};
@@ -40,8 +42,12 @@ pub struct SnapshotCase {
     pub mode: SnapshotMode,
     pub size: [u32; 2],
     pub depth: u32,
-    /// Per ID layer, against the reference.
+    /// Per ID layer, against the reference (the 3 × 3 rule).
     pub max_unexplained_id_mismatch: f64,
+    /// Per ID layer, the share of the frame the tracer classifies `real` (default 0: a
+    /// difference nothing explains fails).
+    #[serde(default)]
+    pub max_real_rate: f64,
     pub max_flip_mean: f64,
 }
 
@@ -51,6 +57,9 @@ pub struct SnapshotSpec {
     /// The bake preset for overlay cases.
     #[serde(default = "default_preset")]
     pub bake_preset: Preset,
+    /// How mismatches are classified.
+    #[serde(default)]
+    pub classify: ClassifyTolerance,
     pub cases: Vec<SnapshotCase>,
 }
 
@@ -169,9 +178,11 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
                 }
             }
             Ok(reference) => {
-                let c = compare_frames(&reference, &frame)?;
+                let c = compare_and_classify(world, &camera, case.depth, &reference, &frame, None, &spec.classify)?;
                 let worst = c.max_unexplained_rate();
+                let real = c.max_real_rate().unwrap_or(0.0);
                 let passed = worst <= case.max_unexplained_id_mismatch
+                    && real <= case.max_real_rate
                     && c.flip_mean <= case.max_flip_mean
                     && c.layers.len() == reference.ids.len();
                 if passed {
@@ -186,8 +197,8 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
                     }
                 } else {
                     write_frame(&failed_dir, &frame)?;
-                    write_difference_images(&reference, &frame, &failed_dir)?;
-                    let outcome = format!("unexplained ID mismatch {worst:.2e} (max {:.2e}), FLIP {:.4} (max {:.4}); actual and difference images in {}", case.max_unexplained_id_mismatch, c.flip_mean, case.max_flip_mean, failed_dir.display());
+                    write_difference_images(&reference, &frame, c.classes.as_ref(), &failed_dir)?;
+                    let outcome = format!("real mismatch {real:.2e} (max {:.2e}), unexplained ID mismatch {worst:.2e} (max {:.2e}), FLIP {:.4} (max {:.4}); actual and difference images in {}", case.max_real_rate, case.max_unexplained_id_mismatch, c.flip_mean, case.max_flip_mean, failed_dir.display());
                     SnapshotResult { case: name, passed, outcome, comparison: Some(c) }
                 }
             }

@@ -1,0 +1,367 @@
+//! The mismatch classifier (docs/CONVENTIONS.md, "Mismatch classes"): for every pixel and ID
+//! layer whose ids differ between a reference and a tested frame, the tracer decides why.
+//!
+//! - `tie`: the pixel's ray (for layer k ≥ 1 the reflected ray, rebuilt in f64 along the
+//!   reference's mirrors with `Plane::reflect_dir_f64`) hits both polygons at the same distance
+//!   within a relative ε — coplanar or overlapping surfaces, where either answer is right.
+//! - `pvs` (only when the overlay's sets are given): the reference's polygon is missing from the
+//!   set the overlay drew for that layer (direct set for layer 0, the mirror's reflected set for
+//!   layer 1; deeper levels are whole-scene draws, so never).
+//! - `edge`: among the tracer's paths ([`crate::tracer::trace_ndc`], the frame's own function)
+//!   through points within δ pixels of the centre, one shows the tested ids up to layer k and
+//!   one the reference's: the pixel centre lies within δ of an edge between them.
+//! - `real`: everything else — a wrong surface, a leak, a wrong reflection.
+//!
+//! A layer that differs below the first differing layer of its pixel inherits that layer's class
+//! unless it is an edge on its own: its ray follows another surface, so the first difference is
+//! the cause. Why the tracer and not the 3 × 3 rule: on sub-pixel triangles the neighbours are
+//! other triangles (the rule misses true edges), and a whole-pixel shift puts every reference id
+//! in the neighbourhood (the rule explains a real error).
+
+use glam::{DVec2, DVec3, Vec2};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::tolerance::ClassifyTolerance;
+use crate::geometry::Camera;
+use crate::gpu::VisibleSet;
+use crate::ids::PolygonId;
+use crate::tracer::{trace_ndc, Frame};
+use crate::world::World;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MismatchClass {
+    Tie,
+    Edge,
+    Pvs,
+    Real,
+}
+
+crate::util::named_enum!(MismatchClass { Tie => "tie", Edge => "edge", Pvs => "pvs", Real => "real" });
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ClassCounts {
+    pub tie: usize,
+    pub edge: usize,
+    pub pvs: usize,
+    pub real: usize,
+}
+
+impl ClassCounts {
+    fn add(&mut self, c: MismatchClass) {
+        *match c {
+            MismatchClass::Tie => &mut self.tie,
+            MismatchClass::Edge => &mut self.edge,
+            MismatchClass::Pvs => &mut self.pvs,
+            MismatchClass::Real => &mut self.real,
+        } += 1;
+    }
+
+    pub fn total(&self) -> usize {
+        self.tie + self.edge + self.pvs + self.real
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LayerClasses {
+    pub layer: usize,
+    pub pixels: usize,
+    #[serde(flatten)]
+    pub counts: ClassCounts,
+    /// `real / pixels`: the share of the frame, not a count.
+    pub real_rate: f64,
+    pub pvs_rate: f64,
+}
+
+/// One classified pixel of one layer.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ClassifiedPixel {
+    pub x: u32,
+    pub y: u32,
+    pub layer: usize,
+    pub class: MismatchClass,
+    pub reference: u32,
+    pub test: u32,
+}
+
+/// The `real` pixels of one (layer, reference id, tested id), the largest groups first.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RealGroup {
+    pub layer: usize,
+    pub reference: u32,
+    pub test: u32,
+    pub pixels: usize,
+    /// The first such pixel in row order, to look at.
+    pub at: (u32, u32),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Classified {
+    pub tolerance: ClassifyTolerance,
+    pub layers: Vec<LayerClasses>,
+    /// At most [`WORST_GROUPS`] groups of `real` pixels, the largest first.
+    pub worst_real: Vec<RealGroup>,
+    /// Every mismatched pixel and layer (for the difference images; not in the JSON).
+    #[serde(skip)]
+    pub pixels: Vec<ClassifiedPixel>,
+}
+
+pub const WORST_GROUPS: usize = 16;
+
+impl Classified {
+    /// Largest `real` share over the layers.
+    pub fn max_real_rate(&self) -> f64 {
+        self.layers.iter().map(|l| l.real_rate).fold(0.0, f64::max)
+    }
+
+    pub fn max_pvs_rate(&self) -> f64 {
+        self.layers.iter().map(|l| l.pvs_rate).fold(0.0, f64::max)
+    }
+
+    /// Counts over every layer.
+    pub fn totals(&self) -> ClassCounts {
+        let mut t = ClassCounts::default();
+        for l in &self.layers {
+            t.tie += l.counts.tie;
+            t.edge += l.counts.edge;
+            t.pvs += l.counts.pvs;
+            t.real += l.counts.real;
+        }
+        t
+    }
+}
+
+/// Classifies every mismatch of `test` against `reference`, both frames of `camera` with up to
+/// `depth` bounces. `sets` are the overlay's visible sets (enables `pvs`). Layers missing on one
+/// side count as background, as in [`super::compare_frames`].
+pub fn classify_mismatches(
+    world: &World,
+    camera: &Camera,
+    depth: u32,
+    reference: &Frame,
+    test: &Frame,
+    sets: Option<&VisibleSet>,
+    tol: &ClassifyTolerance,
+) -> crate::error::Result<Classified> {
+    super::check_sizes(reference, test)?;
+    if (camera.width, camera.height) != (reference.width, reference.height) {
+        return Err(crate::error::Error::Param {
+            field: "camera",
+            message: format!(
+                "camera is {}x{}, the frames {}x{}",
+                camera.width, camera.height, reference.width, reference.height
+            ),
+        });
+    }
+    let n = (reference.width * reference.height) as usize;
+    let layers = reference.ids.len().max(test.ids.len());
+    let id = |f: &Frame, k: usize, i: usize| f.ids.get(k).map_or(0, |l| l[i]);
+    let differing: Vec<usize> =
+        (0..n).filter(|&i| (0..layers).any(|k| id(reference, k, i) != id(test, k, i))).collect();
+    let job = Job { world, camera, basis: camera.basis(), depth: depth.max(layers as u32 - 1), sets, tol };
+    let mut pixels: Vec<ClassifiedPixel> = differing
+        .par_iter()
+        .flat_map_iter(|&i| {
+            let r: Vec<u32> = (0..layers).map(|k| id(reference, k, i)).collect();
+            let t: Vec<u32> = (0..layers).map(|k| id(test, k, i)).collect();
+            let (x, y) = ((i % reference.width as usize) as u32, (i / reference.width as usize) as u32);
+            job.pixel(x, y, &r, &t)
+        })
+        .collect();
+    pixels.sort_by_key(|p| (p.layer, p.y, p.x));
+    let mut out: Vec<LayerClasses> = (0..layers)
+        .map(|layer| LayerClasses { layer, pixels: n, counts: ClassCounts::default(), real_rate: 0.0, pvs_rate: 0.0 })
+        .collect();
+    let mut groups: std::collections::BTreeMap<(usize, u32, u32), RealGroup> = Default::default();
+    for p in &pixels {
+        out[p.layer].counts.add(p.class);
+        if p.class == MismatchClass::Real {
+            groups
+                .entry((p.layer, p.reference, p.test))
+                .or_insert(RealGroup {
+                    layer: p.layer,
+                    reference: p.reference,
+                    test: p.test,
+                    pixels: 0,
+                    at: (p.x, p.y),
+                })
+                .pixels += 1;
+        }
+    }
+    for l in &mut out {
+        l.real_rate = l.counts.real as f64 / n as f64;
+        l.pvs_rate = l.counts.pvs as f64 / n as f64;
+    }
+    let mut worst_real: Vec<RealGroup> = groups.into_values().collect();
+    worst_real.sort_by(|a, b| b.pixels.cmp(&a.pixels).then((a.layer, a.at.1, a.at.0).cmp(&(b.layer, b.at.1, b.at.0))));
+    worst_real.truncate(WORST_GROUPS);
+    Ok(Classified { tolerance: *tol, layers: out, worst_real, pixels })
+}
+
+struct Job<'a> {
+    world: &'a World,
+    camera: &'a Camera,
+    basis: crate::geometry::camera::CameraBasis,
+    depth: u32,
+    sets: Option<&'a VisibleSet>,
+    tol: &'a ClassifyTolerance,
+}
+
+/// Directions of the rays around the pixel centre, at radius δ and δ/2 (eight each): an edge
+/// within 0.92·δ of the centre is crossed by one of the outer ring, a sliver narrower than δ
+/// by the inner one.
+const RING: usize = 8;
+
+impl Job<'_> {
+    fn pixel(&self, x: u32, y: u32, r: &[u32], t: &[u32]) -> Vec<ClassifiedPixel> {
+        let paths = self.nearby_paths(x, y);
+        let first = (0..r.len()).find(|&k| r[k] != t[k]).expect("a differing pixel");
+        let first_class = self.classify_first(x, y, first, r, t, &paths);
+        (first..r.len())
+            .filter(|&k| r[k] != t[k])
+            .map(|k| {
+                let class = if k == first || !edge(&paths, r, t, k) { first_class } else { MismatchClass::Edge };
+                ClassifiedPixel { x, y, layer: k, class, reference: r[k], test: t[k] }
+            })
+            .collect()
+    }
+
+    fn classify_first(&self, x: u32, y: u32, k: usize, r: &[u32], t: &[u32], paths: &[Vec<u32>]) -> MismatchClass {
+        if let Some(ray) = self.reference_ray(x, y, k, r) {
+            if let (Some(ta), Some(tb)) = (ray.hit(self.world, r[k]), ray.hit(self.world, t[k])) {
+                if (ta - tb).abs() <= self.tol.tie_epsilon * ta.max(tb) {
+                    return MismatchClass::Tie;
+                }
+            }
+        }
+        if self.missing_from_sets(k, r) {
+            return MismatchClass::Pvs;
+        }
+        if edge(paths, r, t, k) {
+            return MismatchClass::Edge;
+        }
+        MismatchClass::Real
+    }
+
+    /// Is the reference's polygon of layer `k` absent from the set the overlay drew there?
+    fn missing_from_sets(&self, k: usize, r: &[u32]) -> bool {
+        let Some(sets) = self.sets else { return false };
+        if r[k] == 0 {
+            return false;
+        }
+        let id = PolygonId(r[k]);
+        match k {
+            0 => sets.direct.binary_search(&id).is_err(),
+            1 => match self.world.scene.mirror_of(PolygonId(r[0])).filter(|_| r[0] != 0) {
+                Some(m) => !sets.reflected.iter().any(|(mm, s)| mm.index() == m && s.binary_search(&id).is_ok()),
+                None => false,
+            },
+            _ => false,
+        }
+    }
+
+    /// The tracer's id layers for the pixel centre and the two rings around it.
+    fn nearby_paths(&self, x: u32, y: u32) -> Vec<Vec<u32>> {
+        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
+        let delta = self.tol.edge_delta_px;
+        let mut offsets = vec![(0.0, 0.0)];
+        for radius in [delta, 0.5 * delta] {
+            for j in 0..RING {
+                let a = std::f64::consts::TAU * j as f64 / RING as f64;
+                offsets.push((radius * a.cos(), radius * a.sin()));
+            }
+        }
+        offsets
+            .into_iter()
+            .map(|(dx, dy)| {
+                let ndc = Vec2::new(
+                    ((x as f64 + 0.5 + dx) / w * 2.0 - 1.0) as f32,
+                    (1.0 - (y as f64 + 0.5 + dy) / h * 2.0) as f32,
+                );
+                let mut layers = vec![0; self.depth as usize + 1];
+                trace_ndc(self.world, self.camera, &self.basis, ndc, self.depth, &mut layers);
+                layers
+            })
+            .collect()
+    }
+
+    /// The ray of layer `k` of pixel (x, y) in f64, bounced off the reference's mirrors (None
+    /// where the reference's path does not reach layer k by a front-side mirror hit).
+    fn reference_ray(&self, x: u32, y: u32, k: usize, r: &[u32]) -> Option<RayF64> {
+        let scene = &self.world.scene;
+        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
+        let ndc = DVec2::new((x as f64 + 0.5) / w * 2.0 - 1.0, 1.0 - (y as f64 + 0.5) / h * 2.0);
+        let (mut origin, mut dir) = self.camera.ray_through_ndc_f64(ndc);
+        let forward = (self.camera.target.as_dvec3() - origin).normalize();
+        let mut ray = RayF64 { origin, dir, tmin: self.camera.near as f64 / dir.dot(forward), skip: None };
+        for &id in &r[..k] {
+            let m = (id != 0).then(|| scene.mirror_of(PolygonId(id))).flatten()?;
+            let plane = &scene.mirrors[m].plane;
+            let n = plane.normal.as_dvec3();
+            let towards = dir.dot(n);
+            if towards >= 0.0 {
+                return None;
+            }
+            origin += dir * (-plane.signed_distance_f64(origin) / towards);
+            dir = plane.reflect_dir_f64(dir);
+            // The tracer's clip: only what lies beyond the plane by mirror_clip_epsilon.
+            let eps = scene.mirror_clip_epsilon() as f64;
+            let tmin = ((eps - plane.signed_distance_f64(origin)) / dir.dot(n)).max(0.0);
+            ray = RayF64 { origin, dir, tmin, skip: Some(m) };
+        }
+        Some(ray)
+    }
+}
+
+/// Do the paths within δ show the tested ids, and the reference's, up to layer `k`?
+fn edge(paths: &[Vec<u32>], r: &[u32], t: &[u32], k: usize) -> bool {
+    let shows = |want: &[u32]| paths.iter().any(|p| (0..=k).all(|j| p.get(j).copied().unwrap_or(0) == want[j]));
+    shows(t) && shows(r)
+}
+
+struct RayF64 {
+    origin: DVec3,
+    dir: DVec3,
+    tmin: f64,
+    skip: Option<usize>,
+}
+
+impl RayF64 {
+    /// Nearest t ≥ tmin at which the ray meets polygon `id` (its fan triangles, Möller–Trumbore
+    /// in f64 with the tracer's barycentric slack); None for the background, hidden polygons
+    /// and the mirror the ray left.
+    fn hit(&self, world: &World, id: u32) -> Option<f64> {
+        let scene = &world.scene;
+        if id == 0 || id as usize > scene.polygon_count() {
+            return None;
+        }
+        let pid = PolygonId(id);
+        if scene.polygon_hidden[pid.index()] || (self.skip.is_some() && scene.mirror_of(pid) == self.skip) {
+            return None;
+        }
+        let p: Vec<DVec3> = scene.polygon_points(pid).map(|v| v.as_dvec3()).collect();
+        let slack = crate::bvh::EDGE_SLACK as f64;
+        let mut best: Option<f64> = None;
+        for j in 1..p.len().saturating_sub(1) {
+            let (e1, e2) = (p[j] - p[0], p[j + 1] - p[0]);
+            let pv = self.dir.cross(e2);
+            let det = e1.dot(pv);
+            if det == 0.0 {
+                continue;
+            }
+            let s = self.origin - p[0];
+            let u = s.dot(pv) / det;
+            let q = s.cross(e1);
+            let v = self.dir.dot(q) / det;
+            if u < -slack || v < -slack || u + v > 1.0 + slack {
+                continue;
+            }
+            let t = e2.dot(q) / det;
+            if t >= self.tmin && best.is_none_or(|b| t < b) {
+                best = Some(t);
+            }
+        }
+        best
+    }
+}

@@ -1,0 +1,102 @@
+//! The mismatch classifier (src/compare/classify.rs) on inputs whose answer is known: a frame
+//! shifted by one pixel is `real` although the 3 × 3 rule explains it, a sub-δ shift is `edge`,
+//! coplanar duplicates are `tie`, a polygon dropped from the overlay's set is `pvs`.
+
+mod common;
+
+use mirrorvis::compare::tolerance::ClassifyTolerance;
+use mirrorvis::compare::{classify_mismatches, compare_and_classify, compare_frames};
+use mirrorvis::gpu::VisibleSet;
+use mirrorvis::ids::PolygonId;
+use mirrorvis::tracer::{trace_frame, Frame};
+
+/// `f` moved right by one pixel (the first column repeated).
+fn shifted(f: &Frame) -> Frame {
+    let w = f.width as usize;
+    let mut g = f.clone();
+    for layer in &mut g.ids {
+        for row in layer.chunks_mut(w) {
+            row.copy_within(0..w - 1, 1);
+        }
+    }
+    g
+}
+
+#[test]
+fn a_whole_pixel_shift_is_real_though_the_3x3_rule_explains_it() {
+    let world = common::world("two-mirrors");
+    let cam = world.scene.views["oblique"].camera(160, 120, world.scene.near);
+    let (truth, _) = trace_frame(&world, &cam, 3);
+    let moved = shifted(&truth);
+    let plain = compare_frames(&truth, &moved).unwrap();
+    assert!(plain.layers[0].mismatched > 100, "the view must have edges: {:?}", plain.layers[0]);
+    // The 3x3 rule is fooled: every reference id is in the neighbourhood.
+    assert!(plain.max_unexplained_rate() < 0.1 * plain.layers[0].mismatch_rate, "{:?}", plain.layers[0]);
+    let c = compare_and_classify(&world, &cam, 3, &truth, &moved, None, &ClassifyTolerance::default()).unwrap();
+    let cl = c.classes.as_ref().unwrap();
+    let l0 = &cl.layers[0].counts;
+    // The classifier is not: (almost) all of them are real, and the gate sees a non-zero rate.
+    assert!(l0.real as f64 >= 0.9 * plain.layers[0].mismatched as f64, "{l0:?}");
+    assert_eq!(l0.total(), plain.layers[0].mismatched);
+    let expected_rate = l0.real as f64 / (160.0 * 120.0);
+    assert!((cl.layers[0].real_rate - expected_rate).abs() < 1e-15);
+    assert!(c.max_real_rate().unwrap() >= expected_rate);
+    assert!(!cl.worst_real.is_empty() && cl.worst_real[0].pixels >= cl.worst_real.last().unwrap().pixels);
+}
+
+/// Rotating the camera by `px` pixels moves every ray by about that much: below δ every
+/// difference is an edge, well above it they are real.
+#[test]
+fn sub_delta_shifts_are_edges_and_larger_ones_are_real() {
+    let world = common::world("two-mirrors");
+    let cam = world.scene.views["oblique"].camera(160, 120, world.scene.near);
+    let (truth, _) = trace_frame(&world, &cam, 2);
+    let turned = |px: f32| {
+        let mut c = cam;
+        let b = cam.basis();
+        let dist = (cam.target - cam.eye).length();
+        c.target += b.right * (px * 2.0 * cam.tan_half_vfov() * cam.aspect() / cam.width as f32 * dist);
+        trace_frame(&world, &c, 2).0
+    };
+    let tol = ClassifyTolerance { tie_epsilon: 1e-6, edge_delta_px: 0.05 };
+    let small = classify_mismatches(&world, &cam, 2, &truth, &turned(0.02), None, &tol).unwrap();
+    let t = small.totals();
+    assert!(t.edge > 10, "a 0.02 px turn must move some edges across pixel centres: {t:?}");
+    assert_eq!(t.real, 0, "{:?}", small.worst_real);
+    let large = classify_mismatches(&world, &cam, 2, &truth, &turned(0.3), None, &tol).unwrap();
+    let t = large.totals();
+    // Mismatched pixels have an edge within 0.3 px of their centre; only those within δ = 0.05
+    // (about a sixth) may be edges (measured 104 edge, 629 real).
+    assert!(t.real > 3 * t.edge && t.real > 100, "a 0.3 px turn is beyond δ = 0.05: {t:?}");
+}
+
+#[test]
+fn coplanar_duplicates_tie_and_a_dropped_set_entry_is_pvs() {
+    // Two quads on the same floor (the second a copy of the first) and a wall behind.
+    let obj = "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 0 -3\nv 1 0 -3\nv 1 2 -3\nv -1 2 -3\nf 1 2 3 4\nf 1 2 3 4\nf 5 6 7 8\n";
+    let manifest = "name = \"dup\"\n[geometry]\nobj = \"dup.obj\"\n[[lights]]\nposition = [0, 3, 0]\nintensity = [1, 1, 1]\n[view_region]\nmin = [-0.5, 0.5, 0.5]\nmax = [0.5, 1.5, 1.5]\n[views.down]\neye = [0, 1, 1.5]\ntarget = [0, 0, -1]\n";
+    let (_dir, p) = common::temp_scene(manifest, &[("dup.obj", obj)]);
+    let world = mirrorvis::World::load(&p, &common::no_cache()).unwrap();
+    let cam = world.scene.views["down"].camera(64, 48, world.scene.near);
+    let (truth, _) = trace_frame(&world, &cam, 0);
+    let seen = |id: u32| truth.ids[0].iter().filter(|&&i| i == id).count();
+    let (a, b) = if seen(1) > 0 { (1, 2) } else { (2, 1) };
+    assert!(seen(a) > 100, "the floor must be in view");
+    // The other duplicate everywhere the tracer saw one of them.
+    let mut swapped = truth.clone();
+    swapped.ids[0].iter_mut().filter(|i| **i == a).for_each(|i| *i = b);
+    let c = classify_mismatches(&world, &cam, 0, &truth, &swapped, None, &ClassifyTolerance::default()).unwrap();
+    assert_eq!(c.totals().tie, seen(a));
+    assert_eq!(c.totals().real + c.totals().edge + c.totals().pvs, 0);
+    // The floor drawn as the wall (id 3) instead: the wall is behind, so not a tie; with a set
+    // that lacks the floor it is pvs, without sets real.
+    let mut wrong = truth.clone();
+    wrong.ids[0].iter_mut().filter(|i| **i == a).for_each(|i| *i = 3);
+    let sets = VisibleSet { direct: vec![PolygonId(3)], reflected: Vec::new() };
+    let c = classify_mismatches(&world, &cam, 0, &truth, &wrong, Some(&sets), &ClassifyTolerance::default()).unwrap();
+    assert!(c.totals().pvs as f64 >= 0.95 * seen(a) as f64, "{:?}", c.totals());
+    assert_eq!(c.totals().tie, 0);
+    let c = classify_mismatches(&world, &cam, 0, &truth, &wrong, None, &ClassifyTolerance::default()).unwrap();
+    assert!(c.totals().real as f64 >= 0.95 * seen(a) as f64, "{:?}", c.totals());
+    assert!(c.max_real_rate() > 0.0 && c.max_pvs_rate() == 0.0);
+}
