@@ -3,6 +3,7 @@
 pub mod builder;
 pub mod export;
 pub mod generate;
+pub mod lint;
 pub mod load;
 pub mod manifest;
 pub mod model;
