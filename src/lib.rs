@@ -2,6 +2,7 @@
 //! (Hua & Peng 2000) and the ray tracer that measures it. See ARCHITECTURE.md.
 
 pub mod bake;
+pub mod budget;
 pub mod bvh;
 pub mod cli;
 pub mod compare;

@@ -30,7 +30,7 @@ pub fn cached_bake(
     cache_dir: &Path,
     progress: bool,
 ) -> Result<CachedBake> {
-    params.validate()?;
+    params.validate_budget(world.scene.mirrors.len())?;
     let scene = &world.scene;
     let mut key = ContentHasher::default();
     key.str(CACHE_KEY_VERSION).u32s(&[crate::pvs::database::FORMAT_VERSION]).str(scene.content_hash());

@@ -121,7 +121,7 @@ pub fn bake(
     source: &mut dyn IdSource,
     show_progress: bool,
 ) -> Result<(PvsDatabase, BakeReport)> {
-    params.validate()?;
+    params.validate_budget(world.scene.mirrors.len())?;
     let scene = &world.scene;
     let grid = CellGrid::new(scene.view_region, params.cells);
     let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);

@@ -4,7 +4,21 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
+/// The largest densities the bake accepts (the manifest's `[bake]` is held to the same).
+pub const MAX_CELLS_PER_AXIS: u32 = 1024;
+pub const MAX_FACE_GRID: u32 = 256;
+pub const MAX_MIRROR_GRID: u32 = 256;
+pub const MAX_PATCH_GRID: u32 = 64;
+pub const MAX_FACE_RES: u32 = 4096;
+/// Eye points per cell or back patch: far beyond any convergence seen (the dense preset's
+/// maximum is 256), and small enough that a bake always ends.
+pub const MAX_SAMPLES: u32 = 65_536;
+
+/// What one stored set costs at least in memory: the bitmap's header and one container.
+const BYTES_PER_SET: u64 = 64;
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BakeParams {
     pub cells: [u32; 3],
     /// Face patches per view-box face side (g).
@@ -72,7 +86,8 @@ impl BakeParams {
         BakeParams {
             cells,
             face_grid,
-            face_res: face_grid * px,
+            // Saturating: an absurd face grid is refused by `validate`, not an overflow here.
+            face_res: face_grid.saturating_mul(px),
             min_samples: min,
             max_samples: max,
             stop_after: k,
@@ -94,29 +109,39 @@ impl BakeParams {
     /// CLI prints the flag that sets it).
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &'static str, message: String| Err(Error::Param { field, message });
-        if let Some(&c) = self.cells.iter().find(|&&c| c == 0 || c > 1024) {
-            return bad("cells", format!("{c} cells along an axis: must be in 1..=1024"));
+        if let Some(&c) = self.cells.iter().find(|&&c| c == 0 || c > MAX_CELLS_PER_AXIS) {
+            return bad("cells", format!("{c} cells along an axis: must be in 1..={MAX_CELLS_PER_AXIS}"));
         }
         for (field, v, max) in [
-            ("face_grid", self.face_grid, 256),
-            ("mirror_grid", self.mirror_grid, 256),
-            ("patch_grid", self.patch_grid, 64),
+            ("face_grid", self.face_grid, MAX_FACE_GRID),
+            ("mirror_grid", self.mirror_grid, MAX_MIRROR_GRID),
+            ("patch_grid", self.patch_grid, MAX_PATCH_GRID),
         ] {
             if v == 0 || v > max {
                 return bad(field, format!("{v} must be in 1..={max}"));
             }
         }
-        if self.face_res == 0 || self.face_res % self.face_grid != 0 || self.face_res > 4096 {
+        if self.face_res == 0 || self.face_res % self.face_grid != 0 || self.face_res > MAX_FACE_RES {
             return bad(
                 "face_res",
-                format!("{} must be a multiple of the face grid {} (at most 4096)", self.face_res, self.face_grid),
+                format!(
+                    "{} must be a multiple of the face grid {} (at most {MAX_FACE_RES})",
+                    self.face_res, self.face_grid
+                ),
             );
+        }
+        if self.max_samples > MAX_SAMPLES {
+            return bad("max_samples", format!("{} must be at most {MAX_SAMPLES}", self.max_samples));
         }
         if self.min_samples == 0 || self.min_samples > self.max_samples {
             return bad(
                 "min_samples",
                 format!("{} must be in 1..=max_samples ({})", self.min_samples, self.max_samples),
             );
+        }
+        // K = 0 would judge convergence over no eye points at all.
+        if self.stop_after == 0 || self.stop_after > MAX_SAMPLES {
+            return bad("stop_after", format!("{} must be in 1..={MAX_SAMPLES}", self.stop_after));
         }
         if !(self.stop_growth >= 0.0 && self.stop_growth < 1.0) {
             return bad("stop_growth", format!("{} must be in [0, 1)", self.stop_growth));
@@ -125,6 +150,33 @@ impl BakeParams {
             return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));
         }
         Ok(())
+    }
+
+    /// [`validate`](Self::validate), then the memory the bake's sets will take for a scene
+    /// with `mirrors` mirrors, against [`crate::budget`]: map F with its beams (cells × face
+    /// patches × 2) and map G (mirrors × half-box patches × mirror cells), refused before any
+    /// work. The estimate counts one small container per set, a lower bound.
+    pub fn validate_budget(&self, mirrors: usize) -> Result<()> {
+        self.validate()?;
+        let cells = self.cells.iter().map(|&c| c as u64).product::<u64>();
+        let f_sets = crate::budget::times(cells, 2 * self.patches_per_cell() as u64);
+        crate::budget::check(
+            "cells",
+            format!("map F of {cells} cells × {} face patches (with beams)", self.patches_per_cell()),
+            crate::budget::times(f_sets, BYTES_PER_SET),
+        )?;
+        let per_mirror = 5 * (self.patch_grid as u64).pow(2) * (self.mirror_grid as u64).pow(2);
+        crate::budget::check(
+            "mirror_grid",
+            format!(
+                "map G of {mirrors} mirrors × {} half-box patches × {} mirror cells (mirror_grid {}, patch_grid {})",
+                5 * (self.patch_grid as u64).pow(2),
+                (self.mirror_grid as u64).pow(2),
+                self.mirror_grid,
+                self.patch_grid
+            ),
+            crate::budget::times(crate::budget::times(per_mirror, mirrors as u64), BYTES_PER_SET),
+        )
     }
 
     pub fn patches_per_cell(&self) -> usize {

@@ -12,6 +12,22 @@ use crate::ids::BACKGROUND;
 use crate::scene::NO_MIRROR;
 use crate::world::World;
 
+/// Bounces the tracer follows at most: beyond this a mirror chain's contribution is below any
+/// reflectance's 64th power, and each bounce is an ID layer per pixel.
+pub const MAX_TRACE_DEPTH: u32 = 64;
+
+/// Refuses a depth above [`MAX_TRACE_DEPTH`], or a frame whose colour and ID layers (and their
+/// encoded copies) would not fit in memory, before anything is traced.
+pub fn check_trace(camera: &Camera, depth: u32) -> crate::Result<()> {
+    if depth > MAX_TRACE_DEPTH {
+        return Err(crate::Error::Param {
+            field: "depth",
+            message: format!("{depth}: at most {MAX_TRACE_DEPTH} bounces"),
+        });
+    }
+    crate::budget::check_frame("size", camera.width, camera.height, depth + 1)
+}
+
 /// A rendered frame (from the tracer or the GPU): linear colour and ID layers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {

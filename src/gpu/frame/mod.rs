@@ -22,6 +22,17 @@ use self::encode::Targets;
 use self::pipelines::Pipelines;
 use self::plan::FrameMirror;
 pub use self::plan::MAX_LAYERS;
+
+/// Refuses a bounce count the raster core cannot draw, before a GPU is opened.
+pub fn check_depth(depth: u32) -> crate::Result<()> {
+    if depth as usize >= MAX_LAYERS {
+        return Err(crate::Error::Param {
+            field: "depth",
+            message: format!("{depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1),
+        });
+    }
+    Ok(())
+}
 use super::context::GpuContext;
 use super::readback::read_texture_layer;
 use super::upload::GpuScene;
