@@ -27,6 +27,9 @@ pub fn ndc_to_pixel(ndc: Vec2, w: u32, h: u32) -> Vec2 {
     Vec2::new((ndc.x + 1.0) * 0.5 * w as f32 - 0.5, (1.0 - ndc.y) * 0.5 * h as f32 - 0.5)
 }
 
+/// The largest camera coordinate: its square (1e36) still fits in f32.
+pub const MAX_COORDINATE: f32 = 1e18;
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Camera {
     pub eye: Vec3,
@@ -55,6 +58,10 @@ impl Camera {
         for (name, v) in [("eye", self.eye), ("target", self.target), ("up", self.up)] {
             if !v.is_finite() {
                 return Err(format!("camera {name} {v} is not finite"));
+            }
+            // Beyond this, squared lengths overflow f32 and a far eye reads as "target equals eye".
+            if v.abs().max_element() > MAX_COORDINATE {
+                return Err(format!("camera {name} {v} is too large: coordinates must be within ±{MAX_COORDINATE:e}"));
             }
         }
         let f = self.target - self.eye;

@@ -25,6 +25,23 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         path: manifest_path.clone(),
         message: format!("{field}: {message}"),
     };
+    // The name becomes part of cache file names: a plain name only, never a path.
+    if m.name.is_empty()
+        || m.name.contains(['/', '\\', '\0'])
+        || m.name.contains("..")
+        || m.name.chars().any(char::is_control)
+    {
+        return Err(field_err(
+            "name",
+            format!("{:?} must be a plain, non-empty name (no '/', '\\', '..' or control characters)", m.name),
+        ));
+    }
+    if !(m.planarity_tolerance.is_finite() && m.planarity_tolerance >= 0.0) {
+        return Err(field_err(
+            "planarity_tolerance",
+            format!("{} must be a finite, non-negative share of the scene diagonal", m.planarity_tolerance),
+        ));
+    }
     let mut soup = match (&m.geometry.obj, &m.geometry.generator) {
         (Some(obj), None) => super::obj::load_obj(&dir.join(obj))?,
         (None, Some(gen)) => {
@@ -44,6 +61,12 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         }
     }
     if let Some((i, p)) = soup.positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+        if scale != 1.0 || translate != Vec3::ZERO {
+            return Err(field_err(
+                "geometry.scale/translate",
+                format!("overflow: scale {scale} and translate {translate} take vertex {} to {p}", i + 1),
+            ));
+        }
         return Err(Error::scene(&m.name, format!("vertex {} has a non-finite coordinate {p}", i + 1)));
     }
     if soup.polygon_count() == 0 {
@@ -89,6 +112,10 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
                     ));
                 }
             }
+            let mut seen = std::collections::HashSet::new();
+            if let Some(p) = ps.iter().find(|p| !seen.insert(**p)) {
+                return Err(field_err(&format!("{field}.polygons"), format!("polygon id {p} is listed twice")));
+            }
             ps.iter().map(|&p| PolygonId(p)).collect()
         } else {
             let q = spec.quad.unwrap();
@@ -97,12 +124,23 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
                 return Err(field_err(&format!("{field}.quad"), "has a non-finite corner".into()));
             }
             let albedo = Vec3::from_array(spec.albedo.unwrap_or([0.9; 3]));
+            if !albedo.is_finite() || albedo.min_element() < 0.0 {
+                return Err(field_err(&format!("{field}.albedo"), format!("{albedo} must be finite and non-negative")));
+            }
             let mat = soup.material(&format!("mirror:{}", spec.name), albedo);
             let obj = soup.object(&format!("mirror:{}", spec.name));
             vec![PolygonId(soup.push_polygon(&pts, mat, obj))]
         };
         if ids.is_empty() {
             return Err(field_err(&field, "selects no polygons".into()));
+        }
+        if let Some(h) = spec.normal_hint.map(Vec3::from_array) {
+            if !h.is_finite() || h.length_squared() == 0.0 {
+                return Err(field_err(
+                    &format!("{field}.normal_hint"),
+                    format!("{h} must be a finite, non-zero direction"),
+                ));
+            }
         }
         selections.push((field, spec, ids));
     }
@@ -139,7 +177,11 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     };
     scene.polygon_mirror = vec![NO_MIRROR; scene.polygon_count()];
     scene.polygon_hidden = vec![false; scene.polygon_count()];
+    let mut hidden_seen = std::collections::HashSet::new();
     for &p in &m.geometry.hide_polygons {
+        if !hidden_seen.insert(p) {
+            return Err(field_err("geometry.hide_polygons", format!("polygon id {p} is listed twice")));
+        }
         if p == 0 || p as usize > scene.polygon_count() {
             return Err(field_err(
                 "geometry.hide_polygons",
@@ -163,6 +205,7 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         mat.albedo = albedo;
     }
     let tol = m.planarity_tolerance * diag;
+    let mut mirror_names = std::collections::HashSet::new();
     for (field, spec, ids) in selections {
         let groups: Vec<(String, Vec<PolygonId>)> = if spec.each_polygon {
             ids.iter().enumerate().map(|(k, id)| (format!("{}-{}", spec.name, k + 1), vec![*id])).collect()
@@ -170,6 +213,9 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
             vec![(spec.name.clone(), ids)]
         };
         for (name, ids) in groups {
+            if !mirror_names.insert(name.clone()) {
+                return Err(field_err(&field, format!("duplicate mirror name '{name}': mirror names must be unique")));
+            }
             let hint = spec.normal_hint.map(Vec3::from_array);
             let mirror =
                 fit_mirror(&scene, &name, spec.reflectance, ids, tol, hint).map_err(|e| field_err(&field, e))?;
@@ -210,13 +256,32 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         scene.lights.push(light);
     }
     let s = &scene.shading;
-    if !(s.subdivision.is_finite() && s.subdivision > 0.0 && s.ambient.is_finite() && s.background.is_finite()) {
-        return Err(field_err("shading", "ambient, background must be finite and subdivision positive".into()));
+    for (name, v) in [("ambient", s.ambient), ("background", s.background)] {
+        if !v.is_finite() || v.min_element() < 0.0 {
+            return Err(field_err(&format!("shading.{name}"), format!("{v} must be finite and non-negative")));
+        }
     }
+    if !(s.subdivision.is_finite() && s.subdivision > 0.0) {
+        return Err(field_err("shading.subdivision", format!("{} must be a finite positive length", s.subdivision)));
+    }
+    let triangles = shading_triangles(&scene);
+    crate::budget::check_manifest(
+        &manifest_path,
+        "shading.subdivision",
+        format!("a shading mesh of about {triangles:.3e} triangles (subdivision {})", s.subdivision),
+        (triangles * BYTES_PER_SHADING_TRIANGLE) as u64,
+    )?;
     if let Some(r) = &m.view_region {
         let (a, b) = (to_world(Vec3::from_array(r.min)), to_world(Vec3::from_array(r.max)));
         if !a.is_finite() || !b.is_finite() || a.cmpgt(b).any() {
             return Err(field_err("view_region", format!("min {a} must be finite and not above max {b}")));
+        }
+        // A flat region has no cells to bake: its PVS would be empty and every overlay frame too.
+        if (b - a).min_element() <= 0.0 {
+            return Err(field_err(
+                "view_region",
+                format!("has zero volume (min {a}, max {b}): it needs an extent on every axis"),
+            ));
         }
         scene.view_region = Aabb::new(a, b);
     }
@@ -237,10 +302,18 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         mirror_grid: b.mirror_grid.unwrap_or(scene.bake.mirror_grid),
         patch_grid: b.patch_grid.unwrap_or(scene.bake.patch_grid),
     };
-    if scene.bake.cells.contains(&0)
-        || [scene.bake.face_grid, scene.bake.mirror_grid, scene.bake.patch_grid].contains(&0)
-    {
-        return Err(field_err("bake", "every density must be at least 1".into()));
+    use crate::pvs::params::{MAX_CELLS_PER_AXIS, MAX_FACE_GRID, MAX_MIRROR_GRID, MAX_PATCH_GRID};
+    if let Some(c) = scene.bake.cells.iter().find(|&&c| c == 0 || c > MAX_CELLS_PER_AXIS) {
+        return Err(field_err("bake.cells", format!("{c} cells along an axis: must be in 1..={MAX_CELLS_PER_AXIS}")));
+    }
+    for (name, v, max) in [
+        ("bake.face_grid", scene.bake.face_grid, MAX_FACE_GRID),
+        ("bake.mirror_grid", scene.bake.mirror_grid, MAX_MIRROR_GRID),
+        ("bake.patch_grid", scene.bake.patch_grid, MAX_PATCH_GRID),
+    ] {
+        if v == 0 || v > max {
+            return Err(field_err(name, format!("{v} must be in 1..={max}")));
+        }
     }
     for (name, v) in &m.views {
         let spec = view_spec(v, &to_world).map_err(|e| field_err(&format!("views.{name}"), e))?;
@@ -249,6 +322,12 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     for (name, p) in &m.paths {
         if p.keyframes.len() < 2 || p.frames < 2 {
             return Err(field_err(&format!("paths.{name}"), "needs at least 2 keyframes and 2 frames".into()));
+        }
+        if p.frames > MAX_PATH_FRAMES {
+            return Err(field_err(
+                &format!("paths.{name}.frames"),
+                format!("{} frames: at most {MAX_PATH_FRAMES} (over nine hours at 30 frames/s)", p.frames),
+            ));
         }
         let keyframes = p
             .keyframes
@@ -265,6 +344,29 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     Ok(scene)
 }
 
+/// A camera path's frames are computed up front and rendered one by one: bounded here.
+pub const MAX_PATH_FRAMES: u32 = 1_000_000;
+
+/// What one shading-mesh triangle costs at least: three vertices (position, normal, diffuse,
+/// id) on the CPU, the same uploaded, and the diffuse precompute's per-vertex state.
+const BYTES_PER_SHADING_TRIANGLE: f64 = 3.0 * 2.0 * 44.0;
+
+/// The shading mesh's triangle count by the subdivision rule (docs/CONVENTIONS.md): a polygon
+/// of n vertices and longest edge e gives about (n − 2)·⌈e / L⌉² triangles. In f64, so that a
+/// tiny L gives a large number rather than an overflow.
+fn shading_triangles(scene: &Scene) -> f64 {
+    let l = scene.shading.subdivision as f64;
+    scene
+        .polygon_ids()
+        .map(|id| {
+            let pts: Vec<Vec3> = scene.polygon_points(id).collect();
+            let longest = (0..pts.len()).map(|i| (pts[(i + 1) % pts.len()] - pts[i]).length()).fold(0.0f32, f32::max);
+            let k = (longest as f64 / l).ceil().max(1.0);
+            (pts.len().saturating_sub(2)) as f64 * k * k
+        })
+        .sum()
+}
+
 fn list(names: &[String]) -> String {
     let mut s: Vec<&str> = names.iter().map(String::as_str).take(12).collect();
     if names.len() > 12 {
@@ -277,6 +379,12 @@ fn view_spec(v: &ViewSpecToml, to_world: &impl Fn(Vec3) -> Vec3) -> Result<ViewS
     let vfov = match v.hfov {
         Some(h) => {
             let aspect = v.hfov_aspect.unwrap_or(4.0 / 3.0);
+            if !(aspect.is_finite() && aspect > 0.0) {
+                return Err(format!("hfov_aspect {aspect} must be a finite positive width/height ratio"));
+            }
+            if !(h > 0.0 && h < 179.0) {
+                return Err(format!("hfov {h} must be in (0, 179) degrees"));
+            }
             2.0 * ((h.to_radians() * 0.5).tan() / aspect).atan().to_degrees()
         }
         None => v.vfov,
@@ -322,6 +430,10 @@ fn fit_mirror(
         area += a;
         let c = pts.iter().map(|p| *p - reference).sum::<Vec3>() / pts.len() as f32;
         weighted += c * a;
+    }
+    // Overflow first: an infinite area would otherwise read as "cancels out" below.
+    if !area.is_finite() || !vector_area.is_finite() || !weighted.is_finite() {
+        return Err(format!("mirror '{name}': its area overflows f32 (coordinates too large for this scene)"));
     }
     if area <= 1e-12 * scene.bounds.diagonal().powi(2) || vector_area.length() <= 1e-6 * area {
         return Err(format!("mirror '{name}' has zero area (or its polygons cancel out)"));

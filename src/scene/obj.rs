@@ -7,6 +7,18 @@ use glam::Vec3;
 use super::builder::PolygonSoup;
 use crate::error::{Error, Result};
 
+/// The MTL files an OBJ names (`mtllib`), resolved beside it: inputs that outputs must not
+/// overwrite, and the names a failed MTL load reports.
+pub fn mtl_paths(obj: &Path) -> Vec<std::path::PathBuf> {
+    let dir = obj.parent().unwrap_or(Path::new("."));
+    let Ok(bytes) = std::fs::read(obj) else { return Vec::new() };
+    String::from_utf8_lossy(&bytes)
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("mtllib"))
+        .flat_map(|rest| rest.split_whitespace().map(|n| dir.join(n)).collect::<Vec<_>>())
+        .collect()
+}
+
 /// Loads `path` as a polygon soup: faces in file order (tobj keeps models and their faces in
 /// file order; faces are not triangulated), one object per `o`/`g` name, materials from the MTL.
 pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
@@ -18,8 +30,18 @@ pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
     let (models, materials) = tobj::load_obj(path, &options).map_err(|e| err(format!("malformed OBJ: {e}")))?;
     let materials = match materials {
         Ok(m) => m,
-        Err(e) => return Err(err(format!("its MTL library could not be loaded: {e}"))),
+        Err(e) => {
+            let names: Vec<String> = mtl_paths(path).iter().map(|p| p.display().to_string()).collect();
+            return Err(err(format!("its MTL library ({}) could not be loaded: {e}", names.join(", "))));
+        }
     };
+    for m in &materials {
+        if let Some(kd) = m.diffuse {
+            if !kd.iter().all(|c| c.is_finite() && *c >= 0.0) {
+                return Err(err(format!("material '{}': albedo (Kd) {kd:?} must be finite and non-negative", m.name)));
+            }
+        }
+    }
     let mut soup = PolygonSoup::new();
     let mat_ids: Vec<u32> = materials
         .iter()
