@@ -117,6 +117,10 @@ impl PvsDatabase {
         let head = r.section(TAG_HEAD, "HEAD").map_err(err)?;
         let header: DatabaseHeader = serde_json::from_slice(head).map_err(|e| err(format!("section HEAD: {e}")))?;
         header.params.validate().map_err(|e| err(format!("section HEAD: {e}")))?;
+        let region = &header.region;
+        if !(region.min.is_finite() && region.max.is_finite() && (region.max - region.min).min_element() > 0.0) {
+            return Err(err(format!("section HEAD: view region {region:?} is not a finite box with volume")));
+        }
         let fmap = r.section(TAG_FMAP, "FMAP").map_err(err)?;
         let mut f = Reader { bytes: fmap, pos: 0 };
         let fe = |m: &str| err(format!("section FMAP: {m}"));
@@ -236,10 +240,24 @@ impl PvsDatabase {
             if !cell.is_baked() && (cell.patches.iter().any(|s| !s.is_empty()) || cell.renders > 0) {
                 return err(format!("section FMAP: cell {c} has no samples but holds sets or renders"));
             }
+            // Counts a bake cannot have produced: more eye points than the maximum, or more
+            // face renders than six per eye point.
+            if cell.samples > p.max_samples || cell.renders as u64 > 6 * cell.samples as u64 {
+                return err(format!(
+                    "section FMAP: cell {c} has {} samples and {} renders (max_samples {}, six renders per sample)",
+                    cell.samples, cell.renders, p.max_samples
+                ));
+            }
         }
         for (m, g) in self.mirrors.iter().enumerate() {
             if !g.baked && (!g.sets.is_empty() || !g.samples.is_empty()) {
                 return err(format!("section GMAP: mirror {m} is marked unbaked but holds sets"));
+            }
+            if let Some(k) = g.samples.iter().position(|&s| s > p.max_samples) {
+                return err(format!(
+                    "section GMAP: mirror {m} back patch {k} has {} samples (max_samples {})",
+                    g.samples[k], p.max_samples
+                ));
             }
             if let Some(k) = g.sets.iter().position(|s| out_of(s, id_end)) {
                 return err(format!("section GMAP: mirror {m} set {k} holds an id outside 1..{id_end}"));
