@@ -5,6 +5,7 @@ use clap::Args;
 use crate::bake::{bake_with, write_database, SourceChoice};
 use crate::cli::parse::named;
 use crate::error::{Error, Result};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::pvs::{BakeParams, Preset, PvsDatabase};
 use crate::world::{PrepareOptions, World};
 
@@ -53,8 +54,10 @@ pub struct BakeArgs {
 }
 
 pub fn run(a: BakeArgs) -> Result<()> {
-    let world = World::load(&a.manifest, &PrepareOptions::default())?;
-    let s = &world.scene;
+    let outputs = [Output::file("out", &a.out), Output::file("out", crate::bake::run::sidecar_path(&a.out))];
+    check_outputs(&scene_inputs(&a.manifest), &outputs)?;
+    let scene = crate::scene::load_scene(&a.manifest)?;
+    let s = &scene;
     let cells = match &a.cells {
         Some(c) => {
             let v: Vec<u32> = c
@@ -88,7 +91,9 @@ pub fn run(a: BakeArgs) -> Result<()> {
         params.max_samples = m;
     }
     params.seed = a.seed;
-    params.validate()?;
+    // Every parameter and the memory its sets take are checked before the scene is prepared.
+    params.validate_budget(s.mirrors.len())?;
+    let world = World::prepare(scene, &PrepareOptions::default())?;
     let (db, mut report) = bake_with(&world, &params, a.source, true)?;
     write_database(&a.out, &db, &mut report)?;
     eprintln!(
@@ -125,7 +130,7 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
     let db = PvsDatabase::decode(&bytes, &a.database)?;
     if let Some(m) = &a.manifest {
         let scene = crate::scene::load_scene(m)?;
-        PvsDatabase::read(&a.database, scene.content_hash())?;
+        PvsDatabase::read(&a.database, scene.content_hash())?.validate_for(&scene, &a.database)?;
         println!("matches {} ({})", m.display(), scene.content_hash());
     }
     let h = &db.header;

@@ -25,7 +25,7 @@ pub struct CameraArgs {
     #[arg(long, default_value_t = 60.0)]
     pub vfov: f32,
     /// Image size WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x480")]
+    #[arg(long, default_value = "640x480", allow_hyphen_values = true)]
     pub size: String,
 }
 

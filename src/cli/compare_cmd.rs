@@ -45,6 +45,7 @@ fn recorded_camera(dir: &Path) -> Result<Camera> {
 }
 
 pub fn run(a: CompareArgs) -> Result<()> {
+    crate::output::guard::check_compare(&a.reference, &a.test, a.json.as_deref(), a.diff.as_deref())?;
     let r = read_frame(&a.reference)?;
     let t = read_frame(&a.test)?;
     let c = match &a.scene {

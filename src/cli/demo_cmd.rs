@@ -10,10 +10,11 @@ use serde::Serialize;
 
 use crate::bake::{cached_bake, SourceChoice};
 use crate::cli::parse::named;
-use crate::cli::parse::parse_size;
+use crate::cli::parse::{parse_size, parse_size_flag};
 use crate::compare::{flip_heatmap, FrameComparison};
 use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
 use crate::pvs::{BakeParams, Preset};
 use crate::scene::manifest::Manifest;
@@ -79,10 +80,17 @@ fn load_world(a: &DemoArgs) -> Result<World> {
 
 pub fn run(a: DemoArgs) -> Result<()> {
     let start = Instant::now();
+    let inputs = a.manifest.as_deref().map(scene_inputs).unwrap_or_default();
+    let mut outputs: Vec<Output> =
+        ["report.md", "table1.md", "table1.json", "report.json"].map(|n| Output::file("out", a.out.join(n))).into();
+    outputs.push(Output::folder("out", a.out.join("views")));
+    check_outputs(&inputs, &outputs)?;
+    let (w, h) = parse_size(&a.size)?;
+    let table_size = parse_size_flag("--table-size", &a.table_size)?;
+    crate::budget::check_frame("size", w, h, 2)?;
+    crate::budget::check_frame("table_size", table_size.0, table_size.1, 2)?;
     let world = load_world(&a)?;
     let scene = &world.scene;
-    let (w, h) = parse_size(&a.size)?;
-    let table_size = parse_size(&a.table_size)?;
     eprintln!(
         "scene {}: {} polygons, {} mirrors, {} views",
         scene.name,

@@ -9,17 +9,38 @@ pub fn named<T: Named>() -> impl clap::builder::TypedValueParser<Value = T> {
     clap::builder::PossibleValuesParser::new(T::ALL.iter().map(|v| v.name())).try_map(|s| s.parse::<T>())
 }
 
-/// Parses "WxH".
+/// Parses "WxH" given to `--size`.
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    parse_size_flag("--size", s)
+}
+
+/// Parses "WxH" given to `flag` (the message names it).
+pub fn parse_size_flag(flag: &str, s: &str) -> Result<(u32, u32)> {
     let (w, h) = s
         .split_once(['x', 'X'])
-        .ok_or_else(|| Error::Usage(format!("--size '{s}': expected WIDTHxHEIGHT, e.g. 640x480")))?;
-    let w: u32 = w.trim().parse().map_err(|_| Error::Usage(format!("--size '{s}': bad width")))?;
-    let h: u32 = h.trim().parse().map_err(|_| Error::Usage(format!("--size '{s}': bad height")))?;
+        .ok_or_else(|| Error::Usage(format!("{flag} '{s}': expected WIDTHxHEIGHT, e.g. 640x480")))?;
+    let w: u32 = w.trim().parse().map_err(|_| Error::Usage(format!("{flag} '{s}': bad width")))?;
+    let h: u32 = h.trim().parse().map_err(|_| Error::Usage(format!("{flag} '{s}': bad height")))?;
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(Error::Usage(format!("--size '{s}': each side must be in 1..=16384")));
+        return Err(Error::Usage(format!("{flag} '{s}': each side must be in 1..=16384")));
     }
     Ok((w, h))
+}
+
+/// Refuses a count flag outside `1..=max` (zero samples would report a miss rate of 0).
+pub fn check_count(flag: &str, v: u32, max: u32) -> Result<()> {
+    if v == 0 || v > max {
+        return Err(Error::Usage(format!("{flag} {v}: must be in 1..={max}")));
+    }
+    Ok(())
+}
+
+/// Refuses a non-finite threshold: a NaN comparison never fails, so the check would be void.
+pub fn check_threshold(flag: &str, v: Option<f64>) -> Result<()> {
+    match v {
+        Some(x) if !x.is_finite() => Err(Error::Usage(format!("{flag} {x}: a threshold must be a finite number"))),
+        _ => Ok(()),
+    }
 }
 
 /// Parses "x,y,z" into a finite vector.

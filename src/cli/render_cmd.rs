@@ -7,6 +7,7 @@ use super::CameraArgs;
 use crate::cli::parse::named;
 use crate::error::Result;
 use crate::gpu::{AdapterReport, GpuContext, Renderer};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::{write_frame, write_json, FrameHeader};
 use crate::walk::{FrameMode, FrameStats, PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
@@ -24,7 +25,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub pvs: Option<PathBuf>,
     /// Maximum number of mirror bounces (at most 4).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, allow_hyphen_values = true)]
     pub depth: u32,
     #[arg(long)]
     pub out: PathBuf,
@@ -40,8 +41,16 @@ struct RenderReport<'a> {
 }
 
 pub fn run(a: RenderArgs) -> Result<()> {
+    let mut inputs = scene_inputs(&a.manifest);
+    inputs.extend(a.pvs.clone());
+    check_outputs(&inputs, &Output::files_in("out", &a.out, &["color.exr", "color.png", "ids.exr", "stats.json"]))?;
+    crate::gpu::frame::check_depth(a.depth)?;
+    if a.mode == FrameMode::Overlay && a.pvs.is_none() {
+        return Err(crate::Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()));
+    }
     let scene = crate::scene::load_scene(&a.manifest)?;
     let (camera, view) = a.camera.camera(&scene)?;
+    crate::budget::check_frame("size", camera.width, camera.height, a.depth + 1)?;
     let world = World::prepare(scene, &PrepareOptions::default())?;
     let pvs = match (&a.pvs, a.mode) {
         (Some(p), _) => Some(PvsRuntime::load(&world.scene, p)?),

@@ -3,6 +3,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use crate::error::{Error, Result};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::scene::{export::export_obj, load_scene, summary::summarize};
 
 #[derive(Args, Debug)]
@@ -57,6 +58,10 @@ fn lint(scene: &crate::scene::Scene, json: bool) -> Result<()> {
 }
 
 pub fn run(a: SceneArgs) -> Result<()> {
+    if let Some(p) = &a.export_obj {
+        let outputs = [Output::file("export_obj", p), Output::file("export_obj", p.with_extension("mtl"))];
+        check_outputs(&scene_inputs(&a.manifest), &outputs)?;
+    }
     let scene = load_scene(&a.manifest)?;
     if a.lint {
         return lint(&scene, a.json);

@@ -3,6 +3,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use crate::error::{Error, Result};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::write_json;
 use crate::verify::snapshot::{run_snapshots, SnapshotOptions, SnapshotSpec, UPDATE_ENV};
 use crate::world::{PrepareOptions, World};
@@ -24,11 +25,15 @@ pub struct SnapshotArgs {
 }
 
 pub fn run(a: SnapshotArgs) -> Result<()> {
-    let world = World::load(&a.manifest, &PrepareOptions::default())?;
     let spec_path = a
         .spec
         .clone()
         .unwrap_or_else(|| a.manifest.parent().unwrap_or(std::path::Path::new(".")).join("snapshots.toml"));
+    let mut inputs = scene_inputs(&a.manifest);
+    inputs.push(spec_path.clone());
+    let outputs: Vec<Output> = a.json.iter().map(|j| Output::file("json", j)).collect();
+    check_outputs(&inputs, &outputs)?;
+    let world = World::load(&a.manifest, &PrepareOptions::default())?;
     let spec = SnapshotSpec::read(&spec_path)?;
     let mut o = SnapshotOptions::beside(&spec_path, a.failures.clone());
     o.update |= a.update;

@@ -4,9 +4,10 @@ use clap::Args;
 
 use crate::bake::SourceChoice;
 use crate::cli::parse::named;
-use crate::cli::parse::parse_size;
+use crate::cli::parse::{check_count, parse_size};
 use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::write_json;
 use crate::util::write_atomic;
 use crate::verify::sweep::{default_densities, markdown, plot_svg, sweep, Density};
@@ -40,17 +41,31 @@ pub struct SweepArgs {
 }
 
 pub fn run(a: SweepArgs) -> Result<()> {
-    let world = World::load(&a.manifest, &PrepareOptions::default())?;
+    let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::file("json", j)).collect();
+    if let Some(d) = &a.plot {
+        outputs
+            .extend(["sweep.md", "time-vs-error.svg", "speedup-vs-error.svg"].map(|n| Output::file("plot", d.join(n))));
+    }
+    check_outputs(&scene_inputs(&a.manifest), &outputs)?;
+    let size = parse_size(&a.size)?;
+    check_count("--set-samples", a.set_samples, 1 << 20)?;
+    crate::budget::check_frame("size", size.0, size.1, 2)?;
+    let scene = crate::scene::load_scene(&a.manifest)?;
     let densities: Vec<Density> = if a.densities.is_empty() {
-        default_densities(&world.scene)
+        default_densities(&scene)
     } else {
-        a.densities.iter().map(|d| Density::parse(d, &world.scene)).collect::<Result<_>>()?
+        a.densities.iter().map(|d| Density::parse(d, &scene)).collect::<Result<_>>()?
     };
+    // Every density's parameters and budget before the first bake, not after hours of them.
+    for d in &densities {
+        density_params(d, &scene)?.validate_budget(scene.mirrors.len()).map_err(|e| in_density(d, e))?;
+    }
+    let world = World::prepare(scene, &PrepareOptions::default())?;
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, None);
     let o = VerifyOptions {
         random_views: a.views,
         seed: a.seed,
-        size: parse_size(&a.size)?,
+        size,
         set_samples: a.set_samples,
         rays_per_beam: 2048,
         repeats: 3,
@@ -93,4 +108,25 @@ pub fn run(a: SweepArgs) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// A density's bake parameters, refusing a face resolution that overflows u32.
+fn density_params(d: &Density, scene: &crate::scene::Scene) -> Result<crate::pvs::BakeParams> {
+    if d.face_grid.checked_mul(d.px_per_patch).is_none() {
+        return Err(crate::Error::Param {
+            field: "densities",
+            message: format!("'{}': face={} × px={} overflows", d.name, d.face_grid, d.px_per_patch),
+        });
+    }
+    Ok(d.params(scene))
+}
+
+/// A bake parameter's error, said as the density (`--densities`) that set it.
+fn in_density(d: &Density, e: crate::Error) -> crate::Error {
+    match e {
+        crate::Error::Param { field, message } => {
+            crate::Error::Param { field: "densities", message: format!("'{}': {field} {message}", d.name) }
+        }
+        other => other,
+    }
 }

@@ -2,7 +2,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::cli::parse::parse_size;
+use crate::cli::parse::{check_count, parse_size};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
+
+/// Timed frames per view and mode at most: the median of a thousand is as good as of more.
+pub(super) const MAX_REPEATS: u32 = 1000;
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::write_json;
@@ -30,11 +34,22 @@ pub struct Table1Args {
 }
 
 pub fn run(a: Table1Args) -> Result<()> {
+    let mut inputs = scene_inputs(&a.manifest);
+    inputs.push(a.pvs.clone());
+    let outputs: Vec<Output> = a
+        .out
+        .iter()
+        .flat_map(|d| [Output::file("out", d.join("table1.json")), Output::file("out", d.join("table1.md"))])
+        .collect();
+    check_outputs(&inputs, &outputs)?;
+    let size = parse_size(&a.size)?;
+    check_count("--repeats", a.repeats, MAX_REPEATS)?;
+    crate::gpu::frame::check_depth(a.depth)?;
+    crate::budget::check_frame("size", size.0, size.1, a.depth + 1)?;
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
     if world.scene.views.is_empty() {
         return Err(Error::Usage(format!("scene '{}' has no named views", world.scene.name)));
     }
-    let size = parse_size(&a.size)?;
     let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
     let views: Vec<_> = world.scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();

@@ -7,6 +7,7 @@ use super::CameraArgs;
 use crate::bvh::BvhKind;
 use crate::cli::parse::named;
 use crate::error::Result;
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::{write_frame, write_json, FrameHeader};
 use crate::tracer::{trace_frame, TraceStats};
 use crate::world::{PrepareOptions, PrepareReport, World};
@@ -17,7 +18,7 @@ pub struct TraceArgs {
     #[command(flatten)]
     pub camera: CameraArgs,
     /// Maximum number of mirror bounces.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, allow_hyphen_values = true)]
     pub depth: u32,
     /// BVH kind.
     #[arg(long, default_value_t = BvhKind::Bvh2, value_parser = named::<BvhKind>())]
@@ -46,8 +47,13 @@ struct LayerSummary {
 }
 
 pub fn run(a: TraceArgs) -> Result<()> {
+    check_outputs(
+        &scene_inputs(&a.manifest),
+        &Output::files_in("out", &a.out, &["color.exr", "color.png", "ids.exr", "stats.json"]),
+    )?;
     let scene = crate::scene::load_scene(&a.manifest)?;
     let (camera, view) = a.camera.camera(&scene)?;
+    crate::tracer::frame::check_trace(&camera, a.depth)?;
     let world = World::prepare(scene, &PrepareOptions { bvh: a.bvh, ..Default::default() })?;
     let (frame, stats) = trace_frame(&world, &camera, a.depth);
     write_frame(&a.out, &frame)?;

@@ -3,9 +3,10 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::cli::parse::parse_size;
+use crate::cli::parse::{check_count, check_threshold, parse_size};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::write_json;
 use crate::util::write_atomic;
 use crate::verify::{verify, write_worst_view_images, VerifyOptions, VerifyReport};
@@ -119,6 +120,31 @@ fn markdown(r: &VerifyReport) -> String {
 }
 
 pub fn run(a: VerifyArgs) -> Result<()> {
+    let mut inputs = scene_inputs(&a.manifest);
+    inputs.push(a.pvs.clone());
+    let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::file("json", j)).collect();
+    if let Some(d) = &a.report {
+        outputs.extend([Output::file("report", d.join("report.md")), Output::folder("report", d.join("views"))]);
+    }
+    check_outputs(&inputs, &outputs)?;
+    let size = parse_size(&a.size)?;
+    check_count("--set-samples", a.set_samples, 1 << 20)?;
+    check_count("--rays-per-beam", a.rays_per_beam, 1 << 24)?;
+    check_count("--repeats", a.repeats, super::table1_cmd::MAX_REPEATS)?;
+    if a.views > 100_000 {
+        return Err(Error::Usage(format!("--views {}: at most 100000 random views", a.views)));
+    }
+    for (flag, v) in [
+        ("--max-pvs-pixel-error", a.max_pvs_pixel_error),
+        ("--max-set-miss-rate", a.max_set_miss_rate),
+        ("--max-mirror-set-miss-rate", a.max_mirror_set_miss_rate),
+        ("--max-unexplained-mismatch-rate", a.max_unexplained_mismatch_rate),
+        ("--max-flip-mean", a.max_flip_mean),
+        ("--min-speedup-vs-brute", a.min_speedup_vs_brute),
+    ] {
+        check_threshold(flag, v)?;
+    }
+    crate::budget::check_frame("size", size.0, size.1, 2)?;
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
     let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
     let bake_seconds = crate::bake::BakeReport::read_sidecar(&a.pvs).map_or(0.0, |r| r.seconds());
@@ -126,7 +152,7 @@ pub fn run(a: VerifyArgs) -> Result<()> {
     let o = VerifyOptions {
         random_views: a.views,
         seed: a.seed,
-        size: parse_size(&a.size)?,
+        size,
         set_samples: a.set_samples,
         rays_per_beam: a.rays_per_beam,
         repeats: a.repeats,

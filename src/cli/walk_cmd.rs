@@ -6,9 +6,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::cli::parse::named;
-use crate::cli::parse::parse_size;
+use crate::cli::parse::{check_count, parse_size};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
+use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
 use crate::util::write_atomic;
 use crate::walk::path::path_views;
@@ -53,6 +54,18 @@ struct WalkReport<'a> {
 }
 
 pub fn run(a: WalkArgs) -> Result<()> {
+    let mut inputs = scene_inputs(&a.manifest);
+    inputs.extend(a.pvs.clone());
+    let mut outputs = Output::files_in("out", &a.out, &["stats.csv", "stats.json", "contact.png"]);
+    outputs.push(Output::folder("out", a.out.join("frames")));
+    check_outputs(&inputs, &outputs)?;
+    let (w, h) = parse_size(&a.size)?;
+    crate::gpu::frame::check_depth(a.depth)?;
+    check_count("--sheet-frames", a.sheet_frames, 1024)?;
+    if a.mode == FrameMode::Overlay && a.pvs.is_none() {
+        return Err(Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()));
+    }
+    crate::budget::check_frame("size", w, h, a.depth + 1)?;
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
     let scene = &world.scene;
     let path = scene.paths.get(&a.path).ok_or_else(|| {
@@ -64,7 +77,6 @@ pub fn run(a: WalkArgs) -> Result<()> {
             if known.is_empty() { "none".into() } else { known.join(", ") }
         ))
     })?;
-    let (w, h) = parse_size(&a.size)?;
     let pvs = match (&a.pvs, a.mode) {
         (Some(p), _) => Some(PvsRuntime::load(scene, p)?),
         (None, FrameMode::Overlay) => {

@@ -1,6 +1,7 @@
 //! Frame files, written atomically: `color.exr` (linear RGB), `color.png` (sRGB), `ids.exr`
 //! (one u32 channel per ID layer: `layer0`, `layer1`, …) and `stats.json`; and reading them back.
 
+pub mod guard;
 pub mod sheet;
 
 use std::path::Path;
