@@ -73,6 +73,7 @@ const NO_ADAPTER_HELP: &str = "no GPU adapter found. Without a GPU, install Mesa
 impl GpuContext {
     /// The adapter the environment asks for (`WGPU_BACKEND`), else the default one.
     pub fn new() -> Result<GpuContext> {
+        ensure_runtime_dir();
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle().with_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
@@ -86,6 +87,7 @@ impl GpuContext {
 
     /// One context per adapter present on each of the given backends (tests run on all).
     pub fn all(backends: wgpu::Backends) -> Vec<Result<GpuContext>> {
+        ensure_runtime_dir();
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
             backends,
             ..wgpu::InstanceDescriptor::new_without_display_handle()
@@ -136,5 +138,34 @@ impl GpuContext {
     /// Waits for all submitted work.
     pub fn wait(&self) {
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+    }
+}
+
+/// Mesa's loaders print "XDG_RUNTIME_DIR is invalid or not set" on every run where it is unset
+/// (containers, CI), even a successful one, which reads as a failure. Where it is unset or not
+/// a folder, it is pointed at a private folder of our own before the first instance exists.
+fn ensure_runtime_dir() {
+    let valid = std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    if valid {
+        return;
+    }
+    // One folder per user (not per process: nothing accumulates in the temp dir).
+    #[cfg(unix)]
+    let user = {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata("/proc/self").map_or(0, |m| m.uid())
+    };
+    #[cfg(not(unix))]
+    let user = 0;
+    let dir = std::env::temp_dir().join(format!("mirrorvis-runtime-{user}"));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        // Edition 2021: `set_var` is safe; nothing in this process reads the variable
+        // concurrently (the GPU instance, its only reader, is created after this).
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
     }
 }
