@@ -89,3 +89,138 @@ pub fn beam_patch_math(data: &[u8]) {
     sorted.dedup();
     assert_eq!(sorted.len(), out.len(), "a patch reported twice");
 }
+
+/// Bytes of fuzz input read as small numbers; zeros once it runs out (any input is a case).
+struct Draw<'a>(&'a [u8], usize);
+
+impl Draw<'_> {
+    fn byte(&mut self) -> u32 {
+        let b = self.0.get(self.1).copied().unwrap_or(0);
+        self.1 += 1;
+        b as u32
+    }
+    fn below(&mut self, n: u32) -> u32 {
+        let v = self.byte() | self.byte() << 8 | self.byte() << 16;
+        v % n.max(1)
+    }
+    /// One in `n`.
+    fn chance(&mut self, n: u32) -> bool {
+        self.below(n) == 0
+    }
+}
+
+/// A PVS database built from the input — valid checksums, random contents: grids, counts,
+/// ids and beam codes mostly in range for the fuzz scene, sometimes at or past their ends —
+/// encoded, decoded and validated against the scene. Checksums cannot reject it, so this
+/// reaches what byte-level mutation rarely does: the meaning checks. Rules: never panic; a
+/// decoded file equals what was encoded; a file built entirely in range is accepted (no false
+/// refusal); one that is accepted serves lookups without a panic.
+pub fn database_structured(data: &[u8]) {
+    use crate::pvs::database::DatabaseHeader;
+    use crate::pvs::{BakeParams, CellPvs, MirrorPvs, PvsDatabase, SourceName};
+    use roaring::RoaringBitmap;
+    let mut d = Draw(data, 0);
+    let scene = mirror_scene();
+    let face_grid = 1 + d.below(3);
+    let max_samples = 1 + d.below(8);
+    let params = BakeParams {
+        cells: [1 + d.below(3), 1 + d.below(2), 1 + d.below(2)],
+        face_grid,
+        face_res: face_grid * (1 + d.below(4)),
+        min_samples: 1,
+        max_samples,
+        stop_after: 1,
+        stop_growth: 0.0,
+        box_scale: 3.0,
+        mirror_grid: 1 + d.below(4),
+        patch_grid: 1 + d.below(3),
+        seed: 1,
+    };
+    let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
+    let id_end = layout.base_id + layout.mirrors * layout.cells_per_mirror();
+    let beam_end = layout.mirrors * layout.cells_per_mirror() * layout.patches_per_half_box();
+    let mut clean = true;
+    // Half the inputs build an in-range database (checking no false refusal), half a hostile one.
+    let hostile = d.chance(2);
+    // An id in 1..end, or (rarely) one at an edge: 0, end, u32::MAX.
+    let value = |d: &mut Draw, lo: u32, end: u32, clean: &mut bool| -> u32 {
+        if hostile && d.chance(40) {
+            *clean = false;
+            [0, end, u32::MAX][d.below(3) as usize]
+        } else {
+            lo + d.below(end - lo)
+        }
+    };
+    let sets = |d: &mut Draw, n: usize, lo: u32, end: u32, clean: &mut bool| -> Vec<RoaringBitmap> {
+        (0..n).map(|_| (0..d.below(4)).map(|_| value(d, lo, end, clean)).collect()).collect()
+    };
+    let mut region = scene.view_region;
+    if hostile && d.chance(30) {
+        clean = false;
+        region.max.x += 1.0;
+    }
+    let header = DatabaseHeader {
+        scene: scene.name.clone(),
+        scene_hash: scene.content_hash().to_string(),
+        params,
+        region,
+        source: SourceName::Ray,
+        renders: d.below(1000) as u64,
+    };
+    let n_cells = params.cells.iter().product::<u32>() as usize;
+    let n_patches = params.patches_per_cell();
+    let cells: Vec<CellPvs> = (0..n_cells)
+        .map(|_| {
+            let samples = d.below(max_samples + 1);
+            let mut renders = if samples == 0 { 0 } else { d.below(6 * samples + 1) };
+            if hostile && d.chance(40) {
+                clean = false;
+                renders = 6 * samples + 1;
+            }
+            let (patches, beams) = if samples == 0 {
+                (vec![RoaringBitmap::new(); n_patches], vec![RoaringBitmap::new(); n_patches])
+            } else {
+                let p = sets(&mut d, n_patches, 1, id_end, &mut clean);
+                let b = if d.chance(4) { Vec::new() } else { sets(&mut d, n_patches, 0, beam_end, &mut clean) };
+                (p, b)
+            };
+            CellPvs { samples, renders, patches, beams }
+        })
+        .collect();
+    let per = layout.patches_per_half_box() as usize;
+    let mirrors: Vec<MirrorPvs> = (0..scene.mirrors.len())
+        .map(|_| {
+            if d.chance(3) {
+                return MirrorPvs::unbaked();
+            }
+            let samples = (0..per).map(|_| d.below(max_samples + 1)).collect();
+            let sets = sets(&mut d, per * layout.cells_per_mirror() as usize, 1, id_end, &mut clean);
+            MirrorPvs { baked: true, samples, sets }
+        })
+        .collect();
+    let db = PvsDatabase { header, cells, mirrors };
+    let path = Path::new("fuzz.pvs");
+    let back = PvsDatabase::decode(&db.encode(), path).expect("a database built to the format decodes");
+    assert_eq!(back, db, "decode(encode(db)) differs from db");
+    let verdict = back.validate_for(scene, path);
+    assert!(!clean || verdict.is_ok(), "an in-range database was refused: {verdict:?}");
+    if verdict.is_ok() {
+        let runtime = crate::walk::PvsRuntime::new(scene, back).expect("a validated database loads");
+        for k in 0..4 {
+            let r = scene.view_region;
+            let mut f = || d.below(1001) as f32 / 1000.0;
+            let eye = r.min + (r.max - r.min) * Vec3::new(f(), f(), f());
+            let dir = [Vec3::NEG_Z, Vec3::X, Vec3::new(1.0, 0.3, 1.0), Vec3::NEG_X][k];
+            let camera = crate::geometry::Camera {
+                eye,
+                target: eye + dir,
+                up: Vec3::Y,
+                vfov_deg: 60.0,
+                width: 8,
+                height: 8,
+                near: scene.near,
+            };
+            let _ = runtime.lookup(scene, &camera);
+        }
+    }
+}

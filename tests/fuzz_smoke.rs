@@ -74,6 +74,16 @@ fn database_decode_never_panics() {
 }
 
 #[test]
+fn database_structured_never_panics() {
+    // Random inputs are the point here: every one builds a well-formed database.
+    let mut rng = Rng::for_stream(11, 5);
+    let seeds: Vec<Vec<u8>> = (0..16).map(|_| (0..4096).map(|_| rng.next_u32() as u8).collect()).collect();
+    run(mirrorvis::fuzzing::database_structured, &seeds, 400, 5);
+    // The all-zero input (an exhausted fuzzer input) is a case too.
+    mirrorvis::fuzzing::database_structured(&[]);
+}
+
+#[test]
 fn beam_patch_math_never_panics() {
     let mut rng = Rng::for_stream(7, 4);
     let seeds: Vec<Vec<u8>> = (0..8).map(|_| (0..160).map(|_| rng.next_u32() as u8).collect()).collect();
