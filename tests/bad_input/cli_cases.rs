@@ -48,7 +48,11 @@ pub fn cases() -> Vec<Case> {
         ),
         m45("trace-eye-two-numbers", "trace --eye 1,2 --target 0,0,0 --size 8x8 --out {d}/o", &["--eye"]),
         m45("trace-target-garbage", "trace --eye 0,0,4 --target x,y,z --size 8x8 --out {d}/o", &["--target"]),
-        m45("trace-target-equals-eye", "trace --eye 0,0,4 --target 0,0,4 --size 8x8 --out {d}/o", &["target equals eye"]),
+        m45(
+            "trace-target-equals-eye",
+            "trace --eye 0,0,4 --target 0,0,4 --size 8x8 --out {d}/o",
+            &["target equals eye"],
+        ),
         m45("trace-up-zero", "trace --eye 0,0,4 --target 0,0,0 --up 0,0,0 --size 8x8 --out {d}/o", &["up"]),
         m45("trace-up-parallel", "trace --eye 0,0,4 --target 0,0,0 --up 0,0,1 --size 8x8 --out {d}/o", &["up"]),
         m45("trace-up-nan", "trace --eye 0,0,4 --target 0,0,0 --up nan,1,0 --size 8x8 --out {d}/o", &["--up"]),
@@ -69,7 +73,11 @@ pub fn cases() -> Vec<Case> {
         m45("bake-cells-two-axes", &format!("{B} --cells 2x2"), &["--cells"]),
         m45("bake-cells-garbage", &format!("{B} --cells axbxc"), &["--cells"]),
         m45("bake-cells-negative", &format!("{B} --cells=-1x1x1"), &["--cells"]),
-        m45("bake-mirror-grid-max-patch-grid-max", &format!("{B} --mirror-grid 256 --patch-grid 64"), &["--mirror-grid", "limit"]),
+        m45(
+            "bake-mirror-grid-max-patch-grid-max",
+            &format!("{B} --mirror-grid 256 --patch-grid 64"),
+            &["--mirror-grid", "limit"],
+        ),
         m45("bake-mirror-grid-zero", &format!("{B} --mirror-grid 0"), &["--mirror-grid"]),
         m45("bake-mirror-grid-257", &format!("{B} --mirror-grid 257"), &["--mirror-grid"]),
         m45("bake-patch-grid-65", &format!("{B} --patch-grid 65"), &["--patch-grid"]),
@@ -79,7 +87,7 @@ pub fn cases() -> Vec<Case> {
         m45("bake-face-res-not-multiple", &format!("{B} --face-grid 10 --face-res 7"), &["--face-res"]),
         m45("bake-face-res-zero", &format!("{B} --face-res 0"), &["--face-res"]),
         m45("bake-face-res-u32-max", &format!("{B} --face-res 4294967295"), &["--face-res"]),
-        m45("bake-face-res-over-memory", &format!("{B} --face-grid 256 --face-res 4096 --cells 1x1x1"), &["limit"]),
+        m45("bake-face-res-above-4096", &format!("{B} --face-grid 1 --face-res 8192"), &["--face-res", "4096"]),
         m45("bake-min-samples-zero", &format!("{B} --min-samples 0"), &["--min-samples"]),
         m45("bake-min-above-max", &format!("{B} --min-samples 10 --max-samples 5"), &["--min-samples"]),
         m45("bake-max-samples-u32-max", &format!("{B} --max-samples 4294967295"), &["--max-samples"]),
@@ -95,7 +103,11 @@ pub fn cases() -> Vec<Case> {
         // walk / table1 / verify / sweep / demo: counts checked before the GPU.
         two("walk-size-zero", "walk --path down --mode brute --size 0x0 --out {d}/w", &["--size"]),
         two("walk-depth-5", "walk --path down --mode brute --depth 5 --size 8x8 --out {d}/w", &["--depth"]),
-        two("walk-sheet-frames-zero", "walk --path down --mode brute --sheet-frames 0 --size 8x8 --out {d}/w", &["--sheet-frames"]),
+        two(
+            "walk-sheet-frames-zero",
+            "walk --path down --mode brute --sheet-frames 0 --size 8x8 --out {d}/w",
+            &["--sheet-frames"],
+        ),
         two("walk-unknown-path", "walk --path nowhere --mode brute --out {d}/w", &["paths: down"]),
         two("walk-overlay-without-pvs", "walk --path down --size 8x8 --out {d}/w", &["--pvs"]),
         two("table1-repeats-zero", "table1 --pvs {d}/x.pvs --repeats 0 --size 8x8", &["--repeats"]),
@@ -104,12 +116,24 @@ pub fn cases() -> Vec<Case> {
         two("table1-size-zero", "table1 --pvs {d}/x.pvs --size 0x8", &["--size"]),
         two("verify-set-samples-zero", "verify --pvs {d}/x.pvs --set-samples 0 --size 8x8", &["--set-samples"]),
         two("verify-rays-per-beam-zero", "verify --pvs {d}/x.pvs --rays-per-beam 0 --size 8x8", &["--rays-per-beam"]),
-        two("verify-rays-per-beam-huge", "verify --pvs {d}/x.pvs --rays-per-beam 4294967295 --size 8x8", &["--rays-per-beam"]),
+        two(
+            "verify-rays-per-beam-huge",
+            "verify --pvs {d}/x.pvs --rays-per-beam 4294967295 --size 8x8",
+            &["--rays-per-beam"],
+        ),
         two("verify-repeats-zero", "verify --pvs {d}/x.pvs --repeats 0 --size 8x8", &["--repeats"]),
         two("verify-views-huge", "verify --pvs {d}/x.pvs --views 4294967295 --size 8x8", &["--views"]),
-        two("verify-threshold-nan", "verify --pvs {d}/x.pvs --max-set-miss-rate NaN --size 8x8", &["--max-set-miss-rate"]),
+        two(
+            "verify-threshold-nan",
+            "verify --pvs {d}/x.pvs --max-set-miss-rate NaN --size 8x8",
+            &["--max-set-miss-rate"],
+        ),
         two("verify-threshold-inf", "verify --pvs {d}/x.pvs --max-flip-mean inf --size 8x8", &["--max-flip-mean"]),
-        two("verify-speedup-nan", "verify --pvs {d}/x.pvs --min-speedup-vs-brute NaN --size 8x8", &["--min-speedup-vs-brute"]),
+        two(
+            "verify-speedup-nan",
+            "verify --pvs {d}/x.pvs --min-speedup-vs-brute NaN --size 8x8",
+            &["--min-speedup-vs-brute"],
+        ),
         two("verify-size-garbage", "verify --pvs {d}/x.pvs --size big", &["--size"]),
         two("sweep-densities-garbage", "sweep --densities x:samples", &["--densities"]),
         two("sweep-densities-budget", "sweep --densities x:mirror=256,patch=64", &["limit"]),
@@ -118,8 +142,12 @@ pub fn cases() -> Vec<Case> {
         two("sweep-set-samples-zero", "sweep --set-samples 0", &["--set-samples"]),
         Case::new("demo-size-zero", "demo --size 0x0 --manifest {d}/scene.toml --out {d}/o", &["--size"])
             .file("scene.toml", scene_text("mirror-45")),
-        Case::new("demo-table-size-zero", "demo --table-size 0x0 --manifest {d}/scene.toml --out {d}/o", &["--table-size"])
-            .file("scene.toml", scene_text("mirror-45")),
+        Case::new(
+            "demo-table-size-zero",
+            "demo --table-size 0x0 --manifest {d}/scene.toml --out {d}/o",
+            &["--table-size"],
+        )
+        .file("scene.toml", scene_text("mirror-45")),
         Case::new("no-subcommand", "", &["Usage"]),
         Case::new("unknown-subcommand", "explode", &["explode"]),
         Case::new("manifest-missing", "scene {d}/nope.toml", &["nope.toml"]),
@@ -128,7 +156,11 @@ pub fn cases() -> Vec<Case> {
         Case::new("snapshot-spec-missing", "snapshot {d}/scene.toml --spec {d}/nope.toml", &["nope.toml"])
             .file("scene.toml", scene_text("mirror-45")),
     ];
-    // Arguments that are not UTF-8 text are named, not a panic in clap's conversions.
-    v.push(Case::new("trace-size-empty", "trace --view front --out {d}/o {d}/scene.toml", &["--size"]).arg("--size=").file("scene.toml", scene_text("mirror-45")));
+    // An empty value (`--size=`) is named like any other bad size.
+    v.push(
+        Case::new("trace-size-empty", "trace --view front --out {d}/o {d}/scene.toml", &["--size"])
+            .arg("--size=")
+            .file("scene.toml", scene_text("mirror-45")),
+    );
     v
 }

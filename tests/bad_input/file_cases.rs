@@ -142,39 +142,140 @@ pub fn database_cases() -> Vec<Case> {
         db("future-version", assemble(2, &sections(&good)), &["version"]),
         db("truncated-half", good[..n / 2].to_vec(), &["truncated"]),
         db("truncated-last-byte", good[..n - 1].to_vec(), &["truncated"]),
-        db("flipped-byte", { let mut b = good.clone(); b[n / 2] ^= 0x40; b }, &[]),
+        db(
+            "flipped-byte",
+            {
+                let mut b = good.clone();
+                b[n / 2] ^= 0x40;
+                b
+            },
+            &[],
+        ),
         db("trailing-bytes", [good.as_slice(), b"xx"].concat(), &["trailing"]),
         db("section-missing", assemble(1, &sections(&good)[..3]), &["GMAP"]),
-        db("sections-swapped", { let mut s = sections(&good); s.swap(1, 2); assemble(1, &s) }, &["FMAP"]),
+        db(
+            "sections-swapped",
+            {
+                let mut s = sections(&good);
+                s.swap(1, 2);
+                assemble(1, &s)
+            },
+            &["FMAP"],
+        ),
         db("header-not-json", with_section(b"HEAD", |p| *p = b"{not json".to_vec()), &["HEAD"]),
         db("header-params-invalid", with_header(|h| h["params"]["face_grid"] = 0.into()), &["HEAD", "face_grid"]),
-        db("header-cells-u32-max", with_header(|h| h["params"]["cells"] = serde_json::json!([4294967295u32, 1, 1])), &["HEAD", "cells"]),
+        db(
+            "header-cells-u32-max",
+            with_header(|h| h["params"]["cells"] = serde_json::json!([4294967295u32, 1, 1])),
+            &["HEAD", "cells"],
+        ),
         db("header-region-nan", with_header(|h| h["region"]["min"][0] = serde_json::Value::Null), &["HEAD"]),
         db("header-region-other", with_header(|h| h["region"]["min"][0] = (-5.0).into()), &["view region"]),
         db("header-stale-hash", with_header(|h| h["scene_hash"] = "0123".into()), &["stale"]),
         db("header-renders-not-a-number", with_header(|h| h["renders"] = "many".into()), &["HEAD"]),
         db("fmap-cell-count", with_section(b"FMAP", |p| p[0..4].copy_from_slice(&7u32.to_le_bytes())), &["FMAP"]),
-        db("gmap-mirror-count-u32-max", with_section(b"GMAP", |p| p[0..4].copy_from_slice(&u32::MAX.to_le_bytes())), &["GMAP"]),
-        db("roaring-garbage", with_section(b"FMAP", |p| { let k = 4 + 8 + 4 + 4; for b in &mut p[k..k + 8] { *b = 0xff; } }), &["FMAP"]),
+        db(
+            "gmap-mirror-count-u32-max",
+            with_section(b"GMAP", |p| p[0..4].copy_from_slice(&u32::MAX.to_le_bytes())),
+            &["GMAP"],
+        ),
+        db(
+            "roaring-garbage",
+            with_section(b"FMAP", |p| {
+                let k = 4 + 8 + 4 + 4;
+                for b in &mut p[k..k + 8] {
+                    *b = 0xff;
+                }
+            }),
+            &["FMAP"],
+        ),
         db("f-id-out-of-range", out_of_range_f(), &["FMAP", "outside"]),
         db("f-id-zero", edited(|d| d.cells[1].patches[2] = set(&[0, 3])), &["FMAP", "outside"]),
         db("beam-code-out-of-range", edited(|d| d.cells[0].beams[0] = set(&[huge])), &["BEAM", "outside"]),
         db("beam-lists-for-too-few-patches", edited(|d| d.cells[0].beams.truncate(2)), &["BEAM"]),
-        db("g-id-out-of-range", edited(|d| { let m = d.mirrors.iter_mut().find(|m| m.baked).unwrap(); m.sets[0] = set(&[huge]); }), &["GMAP", "outside"]),
-        db("g-too-few-sets", edited(|d| { let m = d.mirrors.iter_mut().find(|m| m.baked).unwrap(); m.sets.pop(); }), &["GMAP"]),
-        db("g-mirror-missing", edited(|d| { d.mirrors.pop(); }), &["GMAP", "mirrors"]),
-        db("g-unbaked-with-sets", edited(|d| { let m = d.mirrors.iter_mut().find(|m| m.baked).unwrap(); m.baked = false; }), &["GMAP"]),
-        db("cell-unsampled-with-sets", edited(|d| { d.cells[0].samples = 0; d.cells[0].patches[0] = set(&[3]); }), &["FMAP"]),
-        db("cell-renders-without-samples", edited(|d| { d.cells[0].samples = 0; d.cells[0].patches.iter_mut().for_each(|p| p.clear()); d.cells[0].renders = 5; }), &["FMAP"]),
+        db(
+            "g-id-out-of-range",
+            edited(|d| {
+                let m = d.mirrors.iter_mut().find(|m| m.baked).unwrap();
+                m.sets[0] = set(&[huge]);
+            }),
+            &["GMAP", "outside"],
+        ),
+        db(
+            "g-too-few-sets",
+            edited(|d| {
+                let m = d.mirrors.iter_mut().find(|m| m.baked).unwrap();
+                m.sets.pop();
+            }),
+            &["GMAP"],
+        ),
+        db(
+            "g-mirror-missing",
+            edited(|d| {
+                d.mirrors.pop();
+            }),
+            &["GMAP", "mirrors"],
+        ),
+        db(
+            "g-unbaked-with-sets",
+            edited(|d| {
+                let m = d.mirrors.iter_mut().find(|m| m.baked).unwrap();
+                m.baked = false;
+            }),
+            &["GMAP"],
+        ),
+        db(
+            "cell-unsampled-with-sets",
+            edited(|d| {
+                d.cells[0].samples = 0;
+                d.cells[0].patches[0] = set(&[3]);
+            }),
+            &["FMAP"],
+        ),
+        db(
+            "cell-renders-without-samples",
+            edited(|d| {
+                d.cells[0].samples = 0;
+                d.cells[0].patches.iter_mut().for_each(|p| p.clear());
+                d.cells[0].renders = 5;
+            }),
+            &["FMAP"],
+        ),
         db("samples-above-max", edited(|d| d.cells[0].samples = u32::MAX), &["FMAP", "samples"]),
-        db("another-scene", { let mut b = Vec::new(); b.extend_from_slice(&good); b }, &["stale"])
-            .file("scene.toml", scene_text("box-door")),
-        db("is-a-folder", Vec::new(), &["db.pvs"]).setup(|d| { std::fs::remove_file(d.join("db.pvs")).unwrap(); std::fs::create_dir(d.join("db.pvs")).unwrap() }),
-        db_with("render --view oblique --size 16x12 --mode overlay --out {d}/o", "render-overlay-out-of-range", out_of_range_f(), &["FMAP", "outside"]),
-        db_with("render --view oblique --size 16x12 --mode overlay --out {d}/o", "render-overlay-beam-out-of-range", edited(|d| d.cells[1].beams[3] = set(&[huge])), &["BEAM"]),
+        db(
+            "another-scene",
+            {
+                let mut b = Vec::new();
+                b.extend_from_slice(&good);
+                b
+            },
+            &["stale"],
+        )
+        .file("scene.toml", scene_text("box-door")),
+        db("is-a-folder", Vec::new(), &["db.pvs"]).setup(|d| {
+            std::fs::remove_file(d.join("db.pvs")).unwrap();
+            std::fs::create_dir(d.join("db.pvs")).unwrap()
+        }),
+        db_with(
+            "render --view oblique --size 16x12 --mode overlay --out {d}/o",
+            "render-overlay-out-of-range",
+            out_of_range_f(),
+            &["FMAP", "outside"],
+        ),
+        db_with(
+            "render --view oblique --size 16x12 --mode overlay --out {d}/o",
+            "render-overlay-beam-out-of-range",
+            edited(|d| d.cells[1].beams[3] = set(&[huge])),
+            &["BEAM"],
+        ),
         db_with("walk --path down --size 8x8 --out {d}/w", "walk-out-of-range", out_of_range_f(), &["FMAP"]),
         db_with("table1 --size 8x8 --repeats 1", "table1-out-of-range", out_of_range_f(), &["FMAP"]),
-        db_with("verify --size 8x8 --views 0 --set-samples 1 --rays-per-beam 8 --repeats 1", "verify-out-of-range", out_of_range_f(), &["FMAP"]),
+        db_with(
+            "verify --size 8x8 --views 0 --set-samples 1 --rays-per-beam 8 --repeats 1",
+            "verify-out-of-range",
+            out_of_range_f(),
+            &["FMAP"],
+        ),
     ]
 }
 
@@ -218,13 +319,31 @@ pub fn frame_cases() -> Vec<Case> {
     vec![
         compare("reference-missing", "", Vec::new(), t(), &["{d}/r"]),
         compare("test-missing", "", r(), Vec::new(), &["{d}/t"]),
-        compare("color-exr-missing", "", r(), t().into_iter().filter(|(n, _)| !n.ends_with("color.exr")).collect(), &["color.exr"]),
-        compare("ids-exr-missing", "", r(), t().into_iter().filter(|(n, _)| !n.ends_with("ids.exr")).collect(), &["ids.exr"]),
+        compare(
+            "color-exr-missing",
+            "",
+            r(),
+            t().into_iter().filter(|(n, _)| !n.ends_with("color.exr")).collect(),
+            &["color.exr"],
+        ),
+        compare(
+            "ids-exr-missing",
+            "",
+            r(),
+            t().into_iter().filter(|(n, _)| !n.ends_with("ids.exr")).collect(),
+            &["ids.exr"],
+        ),
         compare("color-exr-garbage", "", replaced(r(), "color.exr", b"not an exr"), t(), &["color.exr"]),
         compare("ids-exr-garbage", "", r(), replaced(t(), "ids.exr", b"\x76\x2f\x31\x01garbage"), &["ids.exr"]),
         compare("ids-exr-empty", "", r(), replaced(t(), "ids.exr", b""), &["ids.exr"]),
         compare("ids-exr-holds-colour", "", r(), replaced(t(), "ids.exr", &colour_as_ids), &["ids.exr"]),
-        compare("ids-and-colour-sizes-differ", "", r(), replaced(t(), "ids.exr", &other_size[1].1), &["ids.exr", "size"]),
+        compare(
+            "ids-and-colour-sizes-differ",
+            "",
+            r(),
+            replaced(t(), "ids.exr", &other_size[1].1),
+            &["ids.exr", "size"],
+        ),
         compare("frames-of-different-sizes", "", r(), other_size.clone(), &["size"]),
         compare("json-onto-reference-colour", "--json {d}/r/color.exr", r(), t(), &["--json"]),
         compare("json-onto-test-ids", "--json {d}/t/ids.exr", r(), t(), &["--json"]),
@@ -248,28 +367,138 @@ pub fn output_cases() -> Vec<Case> {
     let pvs = baked().encode();
     let two = || scene_text("two-mirrors");
     vec![
-        Case::new("bake-out-onto-manifest", &format!("{bake} --out {{d}}/scene.toml {{d}}/scene.toml"), &["--out", "scene.toml"]).file("scene.toml", m45()),
-        Case::new("bake-out-onto-manifest-by-dotdot", &format!("{bake} --out {{d}}/sub/../scene.toml {{d}}/scene.toml"), &["--out"]).file("scene.toml", m45()).file("sub/keep", ""),
-        Case::new("bake-out-onto-manifest-by-symlink", &format!("{bake} --out {{d}}/alias.pvs {{d}}/scene.toml"), &["--out"]).file("scene.toml", m45()).setup(|d| link(d, "alias.pvs", "scene.toml", false)),
-        Case::new("bake-out-onto-manifest-by-hard-link", &format!("{bake} --out {{d}}/alias.pvs {{d}}/scene.toml"), &["--out"]).file("scene.toml", m45()).setup(|d| link(d, "alias.pvs", "scene.toml", true)),
-        Case::new("bake-sidecar-onto-manifest", &format!("{bake} --out {{d}}/db {{d}}/db.json"), &["--out", "db.json"]).file("db.json", m45()),
-        objs(Case::new("bake-out-onto-obj", &format!("{bake} --out {{d}}/m.obj {{d}}/scene.toml"), &["--out", "m.obj"])),
-        objs(Case::new("bake-out-onto-mtl", &format!("{bake} --out {{d}}/m.mtl {{d}}/scene.toml"), &["--out", "m.mtl"])),
-        Case::new("bake-out-is-a-folder", &format!("{bake} --out {{d}}/sub {{d}}/scene.toml"), &["sub"]).file("scene.toml", m45()).file("sub/keep", "x"),
-        objs(Case::new("export-obj-onto-own-obj", "scene {d}/scene.toml --export-obj {d}/m.obj", &["--export-obj", "m.obj"])),
-        objs(Case::new("export-obj-mtl-onto-own-mtl", "scene {d}/scene.toml --export-obj {d}/sub/../m.obj", &["--export-obj"])).file("sub/keep", ""),
-        objs(Case::new("export-obj-mtl-onto-manifest", "scene {d}/scene.mtl --export-obj {d}/scene.obj", &["--export-obj", "scene.mtl"])).file("scene.mtl", OBJ_SCENE),
-        objs(Case::new("export-obj-onto-manifest", "scene {d}/scene.toml --export-obj {d}/scene.toml", &["--export-obj", "scene.toml"])),
-        Case::new("trace-stats-onto-manifest", "trace --view front --size 8x8 --out {d} {d}/stats.json", &["--out", "stats.json"]).file("stats.json", m45()),
-        Case::new("trace-out-onto-manifest-file", "trace --view front --size 8x8 --out {d}/scene.toml {d}/scene.toml", &["scene.toml"]).file("scene.toml", m45()),
-        Case::new("render-stats-onto-pvs", "render --view oblique --size 8x8 --mode overlay --pvs {d}/stats.json --out {d} {d}/scene.toml", &["--out", "stats.json"]).file("scene.toml", two()).file("stats.json", pvs.clone()),
-        Case::new("walk-csv-onto-pvs", "walk --path down --size 8x8 --pvs {d}/stats.csv --out {d} {d}/scene.toml", &["--out", "stats.csv"]).file("scene.toml", two()).file("stats.csv", pvs.clone()),
-        Case::new("table1-json-onto-pvs", "table1 --size 8x8 --repeats 1 --pvs {d}/table1.json --out {d} {d}/scene.toml", &["--out", "table1.json"]).file("scene.toml", two()).file("table1.json", pvs.clone()),
-        Case::new("verify-json-onto-pvs", "verify --size 8x8 --views 0 --pvs {d}/db.pvs --json {d}/db.pvs {d}/scene.toml", &["--json", "db.pvs"]).file("scene.toml", two()).file("db.pvs", pvs.clone()),
-        Case::new("verify-json-onto-manifest", "verify --size 8x8 --views 0 --pvs {d}/db.pvs --json {d}/scene.toml {d}/scene.toml", &["--json", "scene.toml"]).file("scene.toml", two()).file("db.pvs", pvs.clone()),
-        Case::new("verify-report-onto-manifest", "verify --size 8x8 --views 0 --pvs {d}/db.pvs --report {d} {d}/report.md", &["--report", "report.md"]).file("report.md", two()).file("db.pvs", pvs.clone()),
-        Case::new("sweep-json-onto-manifest", "sweep --json {d}/scene.toml {d}/scene.toml", &["--json", "scene.toml"]).file("scene.toml", two()),
-        Case::new("snapshot-json-onto-spec", "snapshot {d}/scene.toml --json {d}/snapshots.toml", &["--json", "snapshots.toml"]).file("scene.toml", m45()).file("snapshots.toml", ""),
-        Case::new("demo-out-onto-manifest", "demo --preset fast --manifest {d}/report.md --out {d}", &["--out", "report.md"]).file("report.md", m45()),
+        Case::new(
+            "bake-out-onto-manifest",
+            &format!("{bake} --out {{d}}/scene.toml {{d}}/scene.toml"),
+            &["--out", "scene.toml"],
+        )
+        .file("scene.toml", m45()),
+        Case::new(
+            "bake-out-onto-manifest-by-dotdot",
+            &format!("{bake} --out {{d}}/sub/../scene.toml {{d}}/scene.toml"),
+            &["--out"],
+        )
+        .file("scene.toml", m45())
+        .file("sub/keep", ""),
+        Case::new(
+            "bake-out-onto-manifest-by-symlink",
+            &format!("{bake} --out {{d}}/alias.pvs {{d}}/scene.toml"),
+            &["--out"],
+        )
+        .file("scene.toml", m45())
+        .setup(|d| link(d, "alias.pvs", "scene.toml", false)),
+        Case::new(
+            "bake-out-onto-manifest-by-hard-link",
+            &format!("{bake} --out {{d}}/alias.pvs {{d}}/scene.toml"),
+            &["--out"],
+        )
+        .file("scene.toml", m45())
+        .setup(|d| link(d, "alias.pvs", "scene.toml", true)),
+        Case::new("bake-sidecar-onto-manifest", &format!("{bake} --out {{d}}/db {{d}}/db.json"), &["--out", "db.json"])
+            .file("db.json", m45()),
+        objs(Case::new(
+            "bake-out-onto-obj",
+            &format!("{bake} --out {{d}}/m.obj {{d}}/scene.toml"),
+            &["--out", "m.obj"],
+        )),
+        objs(Case::new(
+            "bake-out-onto-mtl",
+            &format!("{bake} --out {{d}}/m.mtl {{d}}/scene.toml"),
+            &["--out", "m.mtl"],
+        )),
+        Case::new("bake-out-is-a-folder", &format!("{bake} --out {{d}}/sub {{d}}/scene.toml"), &["sub"])
+            .file("scene.toml", m45())
+            .file("sub/keep", "x"),
+        objs(Case::new(
+            "export-obj-onto-own-obj",
+            "scene {d}/scene.toml --export-obj {d}/m.obj",
+            &["--export-obj", "m.obj"],
+        )),
+        objs(Case::new(
+            "export-obj-mtl-onto-own-mtl",
+            "scene {d}/scene.toml --export-obj {d}/sub/../m.obj",
+            &["--export-obj"],
+        ))
+        .file("sub/keep", ""),
+        objs(Case::new(
+            "export-obj-mtl-onto-manifest",
+            "scene {d}/scene.mtl --export-obj {d}/scene.obj",
+            &["--export-obj", "scene.mtl"],
+        ))
+        .file("scene.mtl", OBJ_SCENE),
+        objs(Case::new(
+            "export-obj-onto-manifest",
+            "scene {d}/scene.toml --export-obj {d}/scene.toml",
+            &["--export-obj", "scene.toml"],
+        )),
+        Case::new(
+            "trace-stats-onto-manifest",
+            "trace --view front --size 8x8 --out {d} {d}/stats.json",
+            &["--out", "stats.json"],
+        )
+        .file("stats.json", m45()),
+        Case::new(
+            "trace-out-onto-manifest-file",
+            "trace --view front --size 8x8 --out {d}/scene.toml {d}/scene.toml",
+            &["scene.toml"],
+        )
+        .file("scene.toml", m45()),
+        Case::new(
+            "render-stats-onto-pvs",
+            "render --view oblique --size 8x8 --mode overlay --pvs {d}/stats.json --out {d} {d}/scene.toml",
+            &["--out", "stats.json"],
+        )
+        .file("scene.toml", two())
+        .file("stats.json", pvs.clone()),
+        Case::new(
+            "walk-csv-onto-pvs",
+            "walk --path down --size 8x8 --pvs {d}/stats.csv --out {d} {d}/scene.toml",
+            &["--out", "stats.csv"],
+        )
+        .file("scene.toml", two())
+        .file("stats.csv", pvs.clone()),
+        Case::new(
+            "table1-json-onto-pvs",
+            "table1 --size 8x8 --repeats 1 --pvs {d}/table1.json --out {d} {d}/scene.toml",
+            &["--out", "table1.json"],
+        )
+        .file("scene.toml", two())
+        .file("table1.json", pvs.clone()),
+        Case::new(
+            "verify-json-onto-pvs",
+            "verify --size 8x8 --views 0 --pvs {d}/db.pvs --json {d}/db.pvs {d}/scene.toml",
+            &["--json", "db.pvs"],
+        )
+        .file("scene.toml", two())
+        .file("db.pvs", pvs.clone()),
+        Case::new(
+            "verify-json-onto-manifest",
+            "verify --size 8x8 --views 0 --pvs {d}/db.pvs --json {d}/scene.toml {d}/scene.toml",
+            &["--json", "scene.toml"],
+        )
+        .file("scene.toml", two())
+        .file("db.pvs", pvs.clone()),
+        Case::new(
+            "verify-report-onto-manifest",
+            "verify --size 8x8 --views 0 --pvs {d}/db.pvs --report {d} {d}/report.md",
+            &["--report", "report.md"],
+        )
+        .file("report.md", two())
+        .file("db.pvs", pvs.clone()),
+        Case::new("sweep-json-onto-manifest", "sweep --json {d}/scene.toml {d}/scene.toml", &["--json", "scene.toml"])
+            .file("scene.toml", two()),
+        Case::new(
+            "snapshot-json-onto-spec",
+            "snapshot {d}/scene.toml --json {d}/snapshots.toml",
+            &["--json", "snapshots.toml"],
+        )
+        .file("scene.toml", m45())
+        .file("snapshots.toml", ""),
+        Case::new(
+            "demo-out-onto-manifest",
+            "demo --preset fast --manifest {d}/report.md --out {d}",
+            &["--out", "report.md"],
+        )
+        .file("report.md", m45()),
     ]
 }

@@ -144,9 +144,17 @@ pub fn run_table(family: &str, cases: Vec<Case>, at_least: usize) {
     for c in &cases {
         assert!(names.insert(c.name.clone()), "{family}: case name '{}' used twice", c.name);
     }
+    // The count by family, for the record (`--nocapture` shows it).
+    println!("{family}: {} classes", cases.len());
     let failures: Vec<String> =
         cases.iter().filter_map(|c| run_case(c).err().map(|e| format!("  {family}/{}: {e}", c.name))).collect();
-    assert!(failures.is_empty(), "{} of {} {family} classes failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} {family} classes failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
 }
 
 pub fn scene_text(name: &str) -> String {

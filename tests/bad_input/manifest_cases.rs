@@ -83,7 +83,7 @@ pub fn cases() -> Vec<Case> {
         edit("name-with-parent-dir", "name = \"t\"", "name = \"../../evil\"", &["name"]),
         edit("name-with-slash", "name = \"t\"", "name = \"a/b\"", &["name"]),
         edit("name-empty", "name = \"t\"", "name = \"\"", &["name"]),
-        add("mirror-name-duplicate", &format!("[[mirrors]]\nname = \"mirror\"\npolygons = [2]\nreflectance = 0.5"), &["mirror", "duplicate"]),
+        add("mirror-name-duplicate", "[[mirrors]]\nname = \"mirror\"\npolygons = [2]\nreflectance = 0.5", &["mirror", "duplicate"]),
         edit("mirror-polygon-listed-twice", MIRROR, "polygons = [1, 1]\nreflectance = 0.9", &["polygons", "twice"]),
         add("mirror-each-polygon-name-clash", "[[mirrors]]\nname = \"w\"\npolygons = [2, 3]\neach_polygon = true\nreflectance = 0.5\n[[mirrors]]\nname = \"w-1\"\npolygons = [4]\nreflectance = 0.5", &["w-1", "duplicate"]),
         add("mirror-polygon-in-two-mirrors", "[[mirrors]]\nname = \"again\"\npolygons = [1]\nreflectance = 0.5", &["already belongs"]),
@@ -190,7 +190,8 @@ pub fn cases() -> Vec<Case> {
 fn fix_top_level(mut c: Case) -> Case {
     for (_, content) in &mut c.files {
         let text = String::from_utf8_lossy(content).into_owned();
-        for key in ["colour = 1", "planarity_tolerance = nan", "near = 0.0", "near = -1.0", "near = nan", "near = inf"] {
+        for key in ["colour = 1", "planarity_tolerance = nan", "near = 0.0", "near = -1.0", "near = nan", "near = inf"]
+        {
             let tail = format!("\n{key}\n");
             if text.ends_with(&tail) {
                 *content = format!("{key}\n{}", &text[..text.len() - tail.len()]).into_bytes();
