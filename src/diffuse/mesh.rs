@@ -9,7 +9,7 @@ use crate::ids::PolygonId;
 use crate::scene::{vector_area, Scene};
 
 /// Most subdivisions along one polygon edge (a guard against absurd subdivision lengths).
-const MAX_SPLITS: u32 = 512;
+pub(crate) const MAX_SPLITS: u32 = 512;
 
 #[derive(Clone, Debug, Default)]
 pub struct ShadingMesh {

@@ -352,8 +352,8 @@ pub const MAX_PATH_FRAMES: u32 = 1_000_000;
 const BYTES_PER_SHADING_TRIANGLE: f64 = 3.0 * 2.0 * 44.0;
 
 /// The shading mesh's triangle count by the subdivision rule (docs/CONVENTIONS.md): a polygon
-/// of n vertices and longest edge e gives about (n − 2)·⌈e / L⌉² triangles. In f64, so that a
-/// tiny L gives a large number rather than an overflow.
+/// of n vertices and longest edge e gives about (n − 2)·k² triangles, k = ⌈e / L⌉ capped as the
+/// mesh caps it. In f64, so that a tiny L gives a large number rather than an overflow.
 fn shading_triangles(scene: &Scene) -> f64 {
     let l = scene.shading.subdivision as f64;
     scene
@@ -361,7 +361,7 @@ fn shading_triangles(scene: &Scene) -> f64 {
         .map(|id| {
             let pts: Vec<Vec3> = scene.polygon_points(id).collect();
             let longest = (0..pts.len()).map(|i| (pts[(i + 1) % pts.len()] - pts[i]).length()).fold(0.0f32, f32::max);
-            let k = (longest as f64 / l).ceil().max(1.0);
+            let k = (longest as f64 / l).ceil().clamp(1.0, crate::diffuse::mesh::MAX_SPLITS as f64);
             (pts.len().saturating_sub(2)) as f64 * k * k
         })
         .sum()

@@ -144,7 +144,13 @@ pub fn cases() -> Vec<Case> {
         edit("subdivision-zero", "subdivision = 0.5", "subdivision = 0.0", &["subdivision"]),
         edit("subdivision-negative", "subdivision = 0.5", "subdivision = -1.0", &["subdivision"]),
         edit("subdivision-nan", "subdivision = 0.5", "subdivision = nan", &["subdivision"]),
-        edit("subdivision-tiny", "subdivision = 0.5", "subdivision = 1e-7", &["subdivision", "limit"]),
+        // The mesh caps splits per edge at 512, so a tiny length costs 512² per polygon: with
+        // 40,000 polygons that is ~2e10 triangles.
+        with(
+            "subdivision-tiny",
+            &BASE.replacen("subdivision = 0.5", "subdivision = 1e-7", 1).replacen("tiles = 2", "tiles = 200", 1),
+            &["subdivision", "limit"],
+        ),
         add("material-unknown", "[materials.nope]\nalbedo = [1, 1, 1]", &["materials.nope"]),
         add("material-albedo-nan", "[materials.target]\nalbedo = [nan, 1, 1]", &["albedo"]),
         add("material-albedo-negative", "[materials.target]\nalbedo = [-1, 1, 1]", &["albedo"]),
