@@ -28,7 +28,9 @@ pub fn default_cache_dir() -> PathBuf {
 /// The cache key of a scene's diffuse component.
 pub fn diffuse_key(scene_hash: &str, vertex_count: usize) -> String {
     let mut h = ContentHasher::default();
-    h.str("diffuse-v1").str(scene_hash).u32s(&[vertex_count as u32]);
+    // v2: shading-mesh boundary vertices moved to their edge's own points (issue 13's cracks);
+    // the vertex count did not change, so without the version a v1 entry would be served.
+    h.str("diffuse-v2").str(scene_hash).u32s(&[vertex_count as u32]);
     h.finish_hex()
 }
 

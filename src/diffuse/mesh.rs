@@ -22,8 +22,17 @@ pub struct ShadingMesh {
     pub triangle_polygon: Vec<PolygonId>,
     /// Per polygon index: how its shading vertices are laid out (for [`ShadingMesh::interpolate`]).
     layouts: Vec<Layout>,
-    /// Fan-triangle blocks `(first vertex, splits)` of polygons that are not quads.
-    fan_blocks: Vec<(u32, u32)>,
+    /// Fan-triangle blocks of polygons that are not quads.
+    fan_blocks: Vec<FanBlock>,
+}
+
+/// One fan triangle's grid: its first vertex, k (splits per direction) and its edges' own
+/// counts (ab, bc, ca), each ≤ k.
+#[derive(Clone, Copy, Debug)]
+struct FanBlock {
+    first: u32,
+    k: u32,
+    n: [u32; 3],
 }
 
 /// How a polygon's shading vertices are laid out.
@@ -32,8 +41,9 @@ enum Layout {
     /// Hidden polygon: no vertices.
     #[default]
     None,
-    /// A quad's (nu + 1) × (nv + 1) bilinear grid starting at `base`.
-    Grid { base: u32, nu: u32, nv: u32 },
+    /// A quad's (nu + 1) × (nv + 1) bilinear grid starting at `base`; its sides' own counts
+    /// (p0p1, p1p2, p3p2, p0p3).
+    Grid { base: u32, nu: u32, nv: u32, n: [u32; 4] },
     /// Fan triangle k (of p0, p_{k+1}, p_{k+2}) is `fan_blocks[first + k]`.
     Fan { first: u32 },
 }
@@ -41,9 +51,9 @@ enum Layout {
 struct Piece {
     positions: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
-    /// (nu, nv) for a quad grid, or per fan triangle (first local vertex, splits).
-    grid: Option<(u32, u32)>,
-    fans: Vec<(u32, u32)>,
+    /// (nu, nv, side counts) for a quad grid, or the fan triangles' blocks (local vertices).
+    grid: Option<(u32, u32, [u32; 4])>,
+    fans: Vec<FanBlock>,
 }
 
 impl ShadingMesh {
@@ -62,10 +72,10 @@ impl ShadingMesh {
         for (id, n, piece) in pieces {
             let base = mesh.positions.len() as u32;
             mesh.layouts[id.index()] = match piece.grid {
-                Some((nu, nv)) => Layout::Grid { base, nu, nv },
+                Some((nu, nv, n)) => Layout::Grid { base, nu, nv, n },
                 None => {
                     let first = mesh.fan_blocks.len() as u32;
-                    mesh.fan_blocks.extend(piece.fans.iter().map(|&(v, k)| (base + v, k)));
+                    mesh.fan_blocks.extend(piece.fans.iter().map(|f| FanBlock { first: base + f.first, ..*f }));
                     Layout::Fan { first }
                 }
             };
@@ -83,20 +93,37 @@ impl ShadingMesh {
     /// Interpolates per-vertex `values` at a point of polygon `polygon` given by fan triangle
     /// `fan` (p0, p_{fan+1}, p_{fan+2}) and barycentrics (b1, b2) in it, exactly as the
     /// rasteriser interpolates the shading mesh: the sub-triangle containing the point is found
-    /// analytically, then its vertex values are blended linearly.
+    /// analytically, then its vertex values are blended linearly. Where boundary vertices were
+    /// moved to their edge's own points (a side split fewer ways than the grid), the point is
+    /// located among the triangles touching the boundary, the only ones that moved.
     pub fn interpolate(&self, scene: &Scene, polygon: PolygonId, fan: u32, b: glam::Vec2, values: &[Vec3]) -> Vec3 {
         let blend = |a: u32, b_: u32, c: u32, w1: f32, w2: f32| {
             values[a as usize] * (1.0 - w1 - w2) + values[b_ as usize] * w1 + values[c as usize] * w2
         };
         match self.layouts[polygon.index()] {
             Layout::None => Vec3::ZERO,
-            Layout::Grid { base, nu, nv } => {
+            Layout::Grid { base, nu, nv, n } => {
                 let (s, t) = quad_param(scene, polygon, fan, b);
                 let (x, y) = (s * nu as f32, t * nv as f32);
                 let i = (x.floor() as i64).clamp(0, nu as i64 - 1) as u32;
                 let j = (y.floor() as i64).clamp(0, nv as i64 - 1) as u32;
-                let (fs, ft) = ((x - i as f32).clamp(0.0, 1.0), (y - j as f32).clamp(0.0, 1.0));
                 let at = |i: u32, j: u32| base + j * (nu + 1) + i;
+                let moved = n[0] != nu || n[2] != nu || n[1] != nv || n[3] != nv;
+                if moved && (i == 0 || j == 0 || i + 1 == nu || j + 1 == nv) {
+                    // The cells touching a side: rows 0 and nv − 1, columns 0 and nu − 1.
+                    let ring = (0..nv)
+                        .flat_map(|j| {
+                            let cols: Vec<u32> =
+                                if j == 0 || j + 1 == nv { (0..nu).collect() } else { vec![0, nu - 1] };
+                            cols.into_iter().map(move |i| (i, j))
+                        })
+                        .flat_map(|(i, j)| {
+                            [[(i, j), (i + 1, j), (i + 1, j + 1)], [(i, j), (i + 1, j + 1), (i, j + 1)]]
+                        });
+                    let param = |(i, j): (u32, u32)| grid_param(nu, nv, n, i, j);
+                    return locate(ring, param, (s as f64, t as f64), |(i, j)| at(i, j), values);
+                }
+                let (fs, ft) = ((x - i as f32).clamp(0.0, 1.0), (y - j as f32).clamp(0.0, 1.0));
                 if fs >= ft {
                     blend(at(i, j), at(i + 1, j), at(i + 1, j + 1), fs - ft, ft)
                 } else {
@@ -104,39 +131,173 @@ impl ShadingMesh {
                 }
             }
             Layout::Fan { first } => {
-                let (vbase, k) = self.fan_blocks[(first + fan) as usize];
+                let FanBlock { first: vbase, k, n } = self.fan_blocks[(first + fan) as usize];
                 let (x, y) = (b.x * k as f32, b.y * k as f32);
                 let r = (y.floor() as i64).clamp(0, k as i64 - 1) as u32;
                 let i = (x.floor() as i64).clamp(0, (k - 1 - r) as i64) as u32;
                 let (fx, fy) = ((x - i as f32).max(0.0), (y - r as f32).max(0.0));
-                let at = |r: u32, i: u32| vbase + r * (k + 1) - r * r.saturating_sub(1) / 2 + i;
+                let at = |(r, i): (u32, u32)| vbase + r * (k + 1) - r * r.saturating_sub(1) / 2 + i;
+                // Any cell touching the boundary: row 0, column 0 or the last two diagonals.
+                if n != [k; 3] && (r == 0 || i == 0 || i + r + 2 >= k) {
+                    let ring = (0..k).flat_map(move |r| {
+                        let cols: Vec<u32> =
+                            if r == 0 { (0..k).collect() } else { vec![0, (k - r).saturating_sub(2), k - r - 1] };
+                        cols.into_iter().flat_map(move |i| {
+                            let up = [(r, i), (r, i + 1), (r + 1, i)];
+                            let down = (i + 1 < k - r).then_some([(r, i + 1), (r + 1, i + 1), (r + 1, i)]);
+                            std::iter::once(up).chain(down)
+                        })
+                    });
+                    let param = |(r, i): (u32, u32)| fan_param(k, n, r, i);
+                    return locate(ring, param, (b.x as f64, b.y as f64), at, values);
+                }
                 if fx + fy <= 1.0 || i + r + 1 >= k {
-                    blend(at(r, i), at(r, i + 1), at(r + 1, i), fx.min(1.0), fy.min(1.0 - fx.min(1.0)))
+                    blend(at((r, i)), at((r, i + 1)), at((r + 1, i)), fx.min(1.0), fy.min(1.0 - fx.min(1.0)))
                 } else {
-                    blend(at(r, i + 1), at(r + 1, i + 1), at(r + 1, i), fy - 1.0 + fx, 1.0 - fx)
+                    blend(at((r, i + 1)), at((r + 1, i + 1)), at((r + 1, i)), fy - 1.0 + fx, 1.0 - fx)
                 }
             }
         }
     }
 }
 
+/// Blends `values` over the triangle of `candidates` (grid vertices) that contains point `x`
+/// of the parameter plane, by its barycentrics there: the one whose smallest barycentric is
+/// largest, so a point just outside every triangle (the tracer's edge slack) takes the nearest.
+/// Triangles degenerate in the parameter plane cover nothing and are skipped.
+fn locate<V: Copy>(
+    candidates: impl Iterator<Item = [V; 3]>,
+    param: impl Fn(V) -> (f64, f64),
+    x: (f64, f64),
+    index: impl Fn(V) -> u32,
+    values: &[Vec3],
+) -> Vec3 {
+    let mut best: Option<(f64, [V; 3], f64, f64)> = None;
+    for tri in candidates {
+        let [p0, p1, p2] = tri.map(&param);
+        let (e1, e2, d) = ((p1.0 - p0.0, p1.1 - p0.1), (p2.0 - p0.0, p2.1 - p0.1), (x.0 - p0.0, x.1 - p0.1));
+        let det = e1.0 * e2.1 - e1.1 * e2.0;
+        if det == 0.0 {
+            continue;
+        }
+        let w1 = (d.0 * e2.1 - d.1 * e2.0) / det;
+        let w2 = (e1.0 * d.1 - e1.1 * d.0) / det;
+        let score = w1.min(w2).min(1.0 - w1 - w2);
+        if best.is_none_or(|b| score > b.0) {
+            best = Some((score, tri, w1, w2));
+        }
+    }
+    let Some((_, [a, b, c], w1, w2)) = best else { return Vec3::ZERO };
+    let (w1, w2) = (w1 as f32, w2 as f32);
+    values[index(a) as usize] * (1.0 - w1 - w2) + values[index(b) as usize] * w1 + values[index(c) as usize] * w2
+}
+
 fn splits(len: f32, max_edge: f32) -> u32 {
     ((len / max_edge).ceil() as u32).clamp(1, MAX_SPLITS)
 }
 
+/// The endpoints of edge (a, b) in a canonical order (by their bits, -0 read as +0), and
+/// whether that order is (b, a): every function of an edge below goes through it, so two
+/// polygons sharing the edge, in either direction, compute the same floats.
+fn canonical(a: Vec3, b: Vec3) -> (Vec3, Vec3, bool) {
+    let key = |v: Vec3| (v + Vec3::ZERO).to_array().map(f32::to_bits);
+    if key(a) <= key(b) {
+        (a, b, false)
+    } else {
+        (b, a, true)
+    }
+}
+
+/// How many pieces edge (a, b) is split into: a function of the edge alone, never of the
+/// polygon, so both polygons along a shared edge place the same vertices on it (no T-junction,
+/// which the rasteriser's vertex snapping opens into a crack).
+fn edge_splits(a: Vec3, b: Vec3, max_edge: f32) -> u32 {
+    let (p, q, _) = canonical(a, b);
+    splits((q - p).length(), max_edge)
+}
+
+/// Point j of the n + 1 points dividing edge (a, b), counted from a; the endpoints exactly.
+fn edge_point(a: Vec3, b: Vec3, j: u32, n: u32) -> Vec3 {
+    if j == 0 {
+        return a;
+    }
+    if j == n {
+        return b;
+    }
+    let (p, q, flipped) = canonical(a, b);
+    let j = if flipped { n - j } else { j };
+    p + (q - p) * (j as f32 / n as f32)
+}
+
+/// Which of an edge's n + 1 points grid point i of k along it moves to: the nearest, so the map
+/// is monotone and (as n ≤ k) reaches every point. Grid points sharing one become degenerate
+/// triangles, kept so that the mesh stays conforming (after snapping they fill what would be a
+/// crack).
+fn snap(i: u32, k: u32, n: u32) -> u32 {
+    (2 * i * n + k) / (2 * k)
+}
+
+/// Parameters of fan-grid vertex (row r, column i) of a triangle split k ways whose edges
+/// (ab, bc, ca) are split `n` ways: (s, t) with the point a + s(b − a) + t(c − a), boundary
+/// vertices moved to their edge's points.
+fn fan_param(k: u32, n: [u32; 3], r: u32, i: u32) -> (f64, f64) {
+    let snapped = |m: u32, e: usize| snap(m, k, n[e]) as f64 / n[e] as f64;
+    if r == 0 {
+        (snapped(i, 0), 0.0)
+    } else if i == 0 {
+        (0.0, 1.0 - snapped(k - r, 2))
+    } else if i + r == k {
+        let u = snapped(r, 1);
+        (1.0 - u, u)
+    } else {
+        (i as f64 / k as f64, r as f64 / k as f64)
+    }
+}
+
+/// Parameters of quad-grid vertex (i, j) of an nu × nv grid whose edges (p0p1, p1p2, p3p2,
+/// p0p3) are split `n` ways, boundary vertices moved to their edge's points.
+fn grid_param(nu: u32, nv: u32, n: [u32; 4], i: u32, j: u32) -> (f64, f64) {
+    let (s, t) = (i as f64 / nu as f64, j as f64 / nv as f64);
+    if j == 0 || j == nv {
+        let e = if j == 0 { 0 } else { 2 };
+        (snap(i, nu, n[e]) as f64 / n[e] as f64, t)
+    } else if i == 0 || i == nu {
+        let e = if i == 0 { 3 } else { 1 };
+        (s, snap(j, nv, n[e]) as f64 / n[e] as f64)
+    } else {
+        (s, t)
+    }
+}
+
 fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
     if pts.len() == 4 {
-        // A quad: a bilinear grid (exact for planar parallelograms and keeps tiles regular).
-        let nu = splits((pts[1] - pts[0]).length().max((pts[2] - pts[3]).length()), max_edge);
-        let nv = splits((pts[3] - pts[0]).length().max((pts[2] - pts[1]).length()), max_edge);
+        // A quad: a bilinear grid (exact for planar parallelograms and keeps tiles regular),
+        // each side's vertices those of the side alone ([`edge_splits`]); nu, nv ≥ both
+        // opposite sides' counts.
+        let n = [
+            edge_splits(pts[0], pts[1], max_edge),
+            edge_splits(pts[1], pts[2], max_edge),
+            edge_splits(pts[3], pts[2], max_edge),
+            edge_splits(pts[0], pts[3], max_edge),
+        ];
+        let (nu, nv) = (n[0].max(n[2]), n[1].max(n[3]));
         let mut positions = Vec::with_capacity(((nu + 1) * (nv + 1)) as usize);
         for j in 0..=nv {
             let t = j as f32 / nv as f32;
             let a = pts[0].lerp(pts[3], t);
             let b = pts[1].lerp(pts[2], t);
             for i in 0..=nu {
-                // Exact corners: lerp at 0 and 1 returns the endpoints bit for bit.
-                positions.push(a.lerp(b, i as f32 / nu as f32));
+                positions.push(if j == 0 {
+                    edge_point(pts[0], pts[1], snap(i, nu, n[0]), n[0])
+                } else if j == nv {
+                    edge_point(pts[3], pts[2], snap(i, nu, n[2]), n[2])
+                } else if i == 0 {
+                    edge_point(pts[0], pts[3], snap(j, nv, n[3]), n[3])
+                } else if i == nu {
+                    edge_point(pts[1], pts[2], snap(j, nv, n[1]), n[1])
+                } else {
+                    a.lerp(b, i as f32 / nu as f32)
+                });
             }
         }
         let mut triangles = Vec::with_capacity((2 * nu * nv) as usize);
@@ -147,31 +308,33 @@ fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
                 triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
             }
         }
-        return Piece { positions, triangles, grid: Some((nu, nv)), fans: Vec::new() };
+        return Piece { positions, triangles, grid: Some((nu, nv, n)), fans: Vec::new() };
     }
-    // Otherwise: fan triangulation, each triangle split uniformly into k² triangles.
+    // Otherwise: fan triangulation, each triangle split uniformly into k² triangles, k the
+    // largest of its edges' counts, its boundary vertices those of each edge alone (the fan's
+    // diagonals included, so neighbouring fan triangles conform too).
     let mut positions = Vec::new();
     let mut triangles = Vec::new();
     let mut fans = Vec::new();
     for f in 1..pts.len() - 1 {
         let (a, b, c) = (pts[0], pts[f], pts[f + 1]);
-        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
-        let k = splits(longest, max_edge);
+        let n = [edge_splits(a, b, max_edge), edge_splits(b, c, max_edge), edge_splits(c, a, max_edge)];
+        let k = n[0].max(n[1]).max(n[2]);
         let base = positions.len() as u32;
-        fans.push((base, k));
+        fans.push(FanBlock { first: base, k, n });
         // Row r has k - r + 1 points: a + (i/k)(b - a) + (r/k)(c - a).
         let mut row_start = Vec::with_capacity(k as usize + 1);
         for r in 0..=k {
             row_start.push(positions.len() as u32 - base);
             for i in 0..=(k - r) {
-                let (s, t) = (i as f32 / k as f32, r as f32 / k as f32);
-                let p = if s == 0.0 && t == 0.0 {
-                    a
-                } else if s == 1.0 {
-                    b
-                } else if t == 1.0 {
-                    c
+                let p = if r == 0 {
+                    edge_point(a, b, snap(i, k, n[0]), n[0])
+                } else if i == 0 {
+                    edge_point(c, a, snap(k - r, k, n[2]), n[2])
+                } else if i + r == k {
+                    edge_point(b, c, snap(r, k, n[1]), n[1])
                 } else {
+                    let (s, t) = (i as f32 / k as f32, r as f32 / k as f32);
                     a + s * (b - a) + t * (c - a)
                 };
                 positions.push(p);
@@ -226,113 +389,5 @@ fn quad_param(scene: &Scene, polygon: PolygonId, fan: u32, b: glam::Vec2) -> (f3
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scene::builder::PolygonSoup;
-    use crate::util::Rng;
-
-    /// Interpolating the vertex positions must give back the point itself: the lookup finds the
-    /// right sub-triangle and the right weights.
-    #[test]
-    fn interpolate_positions_reconstructs_points() {
-        let mut soup = PolygonSoup::new();
-        let (m, o) = (soup.material("m", Vec3::ONE), soup.object("o"));
-        soup.quad(Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0), m, o);
-        soup.push_polygon(
-            &[Vec3::new(0.0, 1.0, 0.0), Vec3::new(2.5, 1.0, 0.2), Vec3::new(2.7, 1.1, 1.9), Vec3::new(-0.2, 1.0, 1.5)],
-            m,
-            o,
-        );
-        soup.push_polygon(&[Vec3::new(5.0, 0.0, 0.0), Vec3::new(7.0, 0.0, 0.0), Vec3::new(6.0, 2.0, 0.0)], m, o);
-        let pent: Vec<Vec3> = (0..5)
-            .map(|k| {
-                let a = k as f32 * std::f32::consts::TAU / 5.0;
-                Vec3::new(10.0 + 2.0 * a.cos(), 2.0 * a.sin(), 0.0)
-            })
-            .collect();
-        soup.push_polygon(&pent, m, o);
-        let text = "name = \"t\"\n[geometry]\ngenerator = \"box-door\"\n";
-        let manifest = crate::scene::manifest::Manifest::from_str(text, std::path::Path::new("t.toml")).unwrap();
-        let mut scene = crate::scene::build_scene(&manifest, std::path::Path::new("."), None).unwrap();
-        scene.positions = soup.positions.clone();
-        scene.polygon_offsets = soup.offsets.clone();
-        scene.polygon_vertices = soup.vertices.clone();
-        scene.polygon_material = soup.material.clone();
-        scene.polygon_object = soup.object.clone();
-        scene.polygon_mirror = vec![crate::scene::NO_MIRROR; 4];
-        scene.polygon_hidden = vec![false; 4];
-        let mesh = ShadingMesh::build(&scene, 0.37);
-        let mut rng = Rng::new(3);
-        for id in scene.polygon_ids() {
-            let pts: Vec<Vec3> = scene.polygon_points(id).collect();
-            let planar = id.0 != 2;
-            for _ in 0..500 {
-                let fan = rng.below(pts.len() as u32 - 2);
-                let (mut b1, mut b2) = (rng.next_f32(), rng.next_f32());
-                if b1 + b2 > 1.0 {
-                    (b1, b2) = (1.0 - b1, 1.0 - b2);
-                }
-                let (a, b, c) = (pts[0], pts[fan as usize + 1], pts[fan as usize + 2]);
-                let p = a * (1.0 - b1 - b2) + b * b1 + c * b2;
-                let q = mesh.interpolate(&scene, id, fan, glam::Vec2::new(b1, b2), &mesh.positions);
-                // A skewed quad's grid is not the fan's plane: allow the surfaces' distance.
-                let tol = if planar { 1e-4 } else { 0.06 };
-                assert!((p - q).length() < tol, "polygon {}: {p} vs {q}", id.0);
-            }
-        }
-    }
-
-    fn area(p: &Piece) -> f32 {
-        p.triangles
-            .iter()
-            .map(|t| {
-                (p.positions[t[1] as usize] - p.positions[t[0] as usize])
-                    .cross(p.positions[t[2] as usize] - p.positions[t[0] as usize])
-                    .length()
-                    * 0.5
-            })
-            .sum()
-    }
-
-    fn longest_edge(p: &Piece) -> f32 {
-        p.triangles
-            .iter()
-            .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
-            .map(|(a, b)| (p.positions[a as usize] - p.positions[b as usize]).length())
-            .fold(0.0, f32::max)
-    }
-
-    #[test]
-    fn quad_subdivision_keeps_area_and_bounds_edges() {
-        let q = [Vec3::ZERO, Vec3::new(3.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 1.0)];
-        let p = subdivide_polygon(&q, 0.5);
-        assert!((area(&p) - 3.0).abs() < 1e-4);
-        // Cells are 0.5 × 0.5; their diagonals are the longest edges.
-        assert!(longest_edge(&p) <= 0.5 * 2f32.sqrt() + 1e-5);
-        assert_eq!(p.triangles.len(), 2 * 6 * 2);
-    }
-
-    #[test]
-    fn triangle_subdivision_keeps_area_and_bounds_edges() {
-        let t = [Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0)];
-        for max_edge in [10.0, 1.0, 0.3] {
-            let p = subdivide_polygon(&t, max_edge);
-            assert!((area(&p) - 2.0).abs() < 1e-4, "max_edge {max_edge}");
-            assert!(longest_edge(&p) <= max_edge.min(2.0 * 2f32.sqrt()) + 1e-5);
-        }
-        let p = subdivide_polygon(&t, 1.0);
-        assert_eq!(p.triangles.len(), 9);
-    }
-
-    #[test]
-    fn pentagon_is_fanned() {
-        let pts: Vec<Vec3> = (0..5)
-            .map(|k| {
-                let a = k as f32 * std::f32::consts::TAU / 5.0;
-                Vec3::new(a.cos(), a.sin(), 0.0)
-            })
-            .collect();
-        let p = subdivide_polygon(&pts, 100.0);
-        assert_eq!(p.triangles.len(), 3);
-    }
-}
+#[path = "mesh_tests.rs"]
+mod tests;
