@@ -11,6 +11,7 @@ use crate::bvh::{BvhKind, SceneBvh};
 use crate::diffuse::{cache, vertex_diffuse, ShadingMesh};
 use crate::error::Result;
 use crate::scene::Scene;
+use crate::tracer::Orientation;
 
 pub struct World {
     pub scene: Scene,
@@ -18,6 +19,9 @@ pub struct World {
     pub bvh: SceneBvh,
     /// Diffuse radiance per mesh vertex.
     pub vertex_diffuse: Vec<Vec3>,
+    /// Which side of each polygon is outside (the free-space test's input): the declared
+    /// winding, or for `shading.two_sided` scenes the repaired winding of closed surfaces.
+    pub orientation: Orientation,
     pub prepare: PrepareReport,
 }
 
@@ -44,6 +48,9 @@ pub struct PrepareReport {
     pub bvh_seconds: f64,
     pub diffuse_seconds: f64,
     pub diffuse_cached: bool,
+    /// Polygons in closed surfaces with a known inside, and the seconds it took to find them.
+    pub closed_polygons: usize,
+    pub orientation_seconds: f64,
 }
 
 impl World {
@@ -75,6 +82,11 @@ impl World {
                 v
             }
         };
+        let diffuse_seconds = t1.elapsed().as_secs_f64();
+        let t2 = Instant::now();
+        let orientation =
+            if scene.shading.two_sided { Orientation::repaired(&scene) } else { Orientation::declared(&scene) };
+        let orientation_seconds = t2.elapsed().as_secs_f64();
         let prepare = PrepareReport {
             mesh_triangles: mesh.triangles.len(),
             mesh_vertices: mesh.positions.len(),
@@ -82,10 +94,12 @@ impl World {
             bvh_kind: options.bvh,
             bvh_triangles: bvh.triangle_count(),
             bvh_seconds: bvh.build_time.as_secs_f64(),
-            diffuse_seconds: t1.elapsed().as_secs_f64(),
+            diffuse_seconds,
             diffuse_cached,
+            closed_polygons: orientation.closed_polygons,
+            orientation_seconds,
         };
-        Ok(World { scene, mesh, bvh, vertex_diffuse, prepare })
+        Ok(World { scene, mesh, bvh, vertex_diffuse, orientation, prepare })
     }
 
     /// Loads the manifest at `path` and prepares it.

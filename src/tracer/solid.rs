@@ -1,13 +1,16 @@
 //! Free space: is a point inside solid geometry? The bake does not sample eye points there
 //! (they would see the inside faces of a wall) and skips view cells with no free space at all.
 //!
-//! The test needs consistent winding (front faces outwards), so it answers only for scenes that
-//! are not `shading.two_sided`. A point is inside when at least half of 26 fixed directions
-//! (the cube's faces, edges and corners) first hit a polygon from its back: a closed solid gives
-//! 26 of 26, a slab whose ends are open still gives most, a point in a room gives none.
+//! A point is inside when at least half of 26 fixed directions (the cube's faces, edges and
+//! corners) first hit a polygon from its inside: a closed solid gives 26 of 26, a slab whose ends
+//! are open still gives most, a point in a room gives none. Which side is inside comes from the
+//! world's [`super::orientation::Orientation`]: the declared winding where it can be trusted,
+//! else the repaired winding of every closed surface (a hit on an open surface never counts as
+//! inside), so two-sided scenes with inconsistent winding are tested too.
 
 use glam::Vec3;
 
+use super::orientation::Side;
 use crate::scene::NO_MIRROR;
 use crate::world::World;
 
@@ -20,9 +23,9 @@ fn directions() -> impl Iterator<Item = Vec3> {
         .map(|k| Vec3::new((k % 3) as f32 - 1.0, ((k / 3) % 3) as f32 - 1.0, (k / 9) as f32 - 1.0).normalize())
 }
 
-/// Can the free-space test answer for this scene (consistent winding)?
+/// Can the free-space test answer for this scene (some polygon with a known inside)?
 pub fn free_space_testable(world: &World) -> bool {
-    !world.scene.shading.two_sided
+    world.orientation.closed_polygons > 0
 }
 
 /// Is `p` inside solid geometry? Always `false` where the test cannot answer.
@@ -33,10 +36,14 @@ pub fn inside_solid(world: &World, p: Vec3) -> bool {
     let needed = (INSIDE_SHARE * 26.0).ceil() as u32;
     let (mut back, mut other) = (0u32, 0u32);
     for d in directions() {
-        let is_back = world
-            .bvh
-            .closest_hit(p, d, 0.0, f32::INFINITY, NO_MIRROR)
-            .is_some_and(|hit| world.scene.polygon_vector_area(hit.polygon).dot(d) > 0.0);
+        let is_back = world.bvh.closest_hit(p, d, 0.0, f32::INFINITY, NO_MIRROR).is_some_and(|hit| {
+            let along = world.scene.polygon_vector_area(hit.polygon).dot(d);
+            match world.orientation.side(hit.polygon) {
+                Side::Outward => along > 0.0,
+                Side::Inward => along < 0.0,
+                Side::Unknown => false,
+            }
+        });
         if is_back {
             back += 1;
         } else {
