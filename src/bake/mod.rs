@@ -5,6 +5,7 @@
 //! Dependencies run one way: `cache` → `run` → (`direct`, `reflected`) → `source`.
 
 pub mod cache;
+pub mod cluster;
 pub mod convergence;
 pub mod direct;
 pub mod reflected;

@@ -62,6 +62,9 @@ pub struct BakeReport {
     pub renders: u64,
     pub direct_seconds: f64,
     pub mirror_seconds: f64,
+    /// Widening the sets to whole clusters (`cluster_polygons`), after F and G.
+    #[serde(default)]
+    pub cluster_seconds: f64,
     pub mirror_renders: u64,
     pub renders_per_second: f64,
     pub seconds_per_cell: f64,
@@ -77,9 +80,9 @@ pub struct BakeReport {
 }
 
 impl BakeReport {
-    /// F and G together, in seconds.
+    /// F, G and the cluster widening together, in seconds.
     pub fn seconds(&self) -> f64 {
-        self.direct_seconds + self.mirror_seconds
+        self.direct_seconds + self.mirror_seconds + self.cluster_seconds
     }
 
     /// The report beside database `db` (`DB.json`), if it is there and readable.
@@ -210,6 +213,18 @@ pub fn bake(
     }
     gbar.finish_and_clear();
     let mirror_seconds = g_start.elapsed().as_secs_f64();
+    let c_start = Instant::now();
+    if params.cluster_polygons > 0 {
+        let clusters = super::cluster::Clusters::of(scene, params.cluster_polygons);
+        let sets = cells
+            .iter_mut()
+            .flat_map(|c| c.patches.iter_mut())
+            .chain(mirrors.iter_mut().flat_map(|m| m.sets.iter_mut()));
+        for set in sets {
+            *set = clusters.widen(set, layout.base_id);
+        }
+    }
+    let cluster_seconds = c_start.elapsed().as_secs_f64();
     let db = PvsDatabase {
         header: DatabaseHeader {
             scene: scene.name.clone(),
@@ -231,6 +246,7 @@ pub fn bake(
         renders,
         direct_seconds,
         mirror_seconds,
+        cluster_seconds,
         mirror_renders,
         renders_per_second: (renders + mirror_renders) as f64 / (direct_seconds + mirror_seconds).max(1e-9),
         seconds_per_cell: direct_seconds / grid.cell_count() as f64,

@@ -43,6 +43,10 @@ pub struct BakeArgs {
     /// of its entries; 0 = added nothing (default: the preset's).
     #[arg(long)]
     pub stop_growth: Option<f32>,
+    /// PVS granularity: polygons per cluster (consecutive ids of one object); a set holding any
+    /// of a cluster holds all of it. 0: single polygons (default: the preset's).
+    #[arg(long)]
+    pub cluster: Option<u32>,
     #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
@@ -89,6 +93,9 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     if let Some(m) = a.max_samples {
         params.max_samples = m;
+    }
+    if let Some(c) = a.cluster {
+        params.cluster_polygons = c;
     }
     params.seed = a.seed;
     // Every parameter and the memory its sets take are checked before the scene is prepared.

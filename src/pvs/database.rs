@@ -370,6 +370,7 @@ mod tests {
             mirror_grid: 10,
             patch_grid: 5,
             seed: 9,
+            cluster_polygons: 0,
         };
         let header = DatabaseHeader {
             scene: "t".into(),

@@ -41,6 +41,16 @@ pub struct BakeParams {
     pub mirror_grid: u32,
     pub patch_grid: u32,
     pub seed: u64,
+    /// PVS granularity: at most this many consecutive polygons of one object, spatially compact,
+    /// form a cluster, and a set that holds any polygon of a cluster holds all of it (0: single
+    /// polygons, the paper's granularity). Trades a measured overestimation for the misses of
+    /// meshes whose triangles are smaller than a texel (docs/METHOD.md §8).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub cluster_polygons: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -72,9 +82,10 @@ impl BakeParams {
             mirror_grid,
             patch_grid,
             seed,
+            cluster_polygons,
         } = *self;
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
-        h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32]);
+        h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
     }
 
     pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
@@ -96,6 +107,7 @@ impl BakeParams {
             mirror_grid,
             patch_grid,
             seed: 1,
+            cluster_polygons: 0,
         }
     }
 
@@ -145,6 +157,9 @@ impl BakeParams {
         }
         if !(self.stop_growth >= 0.0 && self.stop_growth < 1.0) {
             return bad("stop_growth", format!("{} must be in [0, 1)", self.stop_growth));
+        }
+        if self.cluster_polygons > 4096 {
+            return bad("cluster_polygons", format!("{} must be at most 4096 (0: off)", self.cluster_polygons));
         }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
             return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));

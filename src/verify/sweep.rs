@@ -29,11 +29,14 @@ pub struct Density {
     pub face_grid: u32,
     pub mirror_grid: u32,
     pub patch_grid: u32,
+    /// Polygons per PVS cluster (0: single polygons).
+    #[serde(default)]
+    pub cluster: u32,
 }
 
 impl Density {
-    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N`; omitted keys take the scene's values
-    /// (samples 64, px 8 otherwise).
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C`; omitted keys take the scene's
+    /// values (samples 64, px 8, cluster 0 otherwise).
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
@@ -44,6 +47,7 @@ impl Density {
             face_grid: b.face_grid,
             mirror_grid: b.mirror_grid,
             patch_grid: b.patch_grid,
+            cluster: 0,
         };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').ok_or_else(|| Error::Param {
@@ -60,10 +64,11 @@ impl Density {
                 "face" => d.face_grid = v,
                 "mirror" => d.mirror_grid = v,
                 "patch" => d.patch_grid = v,
+                "cluster" => d.cluster = v,
                 other => {
                     return Err(Error::Param {
                         field: "densities",
-                        message: format!("'{text}': unknown key '{other}' (samples, px, face, mirror, patch)"),
+                        message: format!("'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster)"),
                     })
                 }
             }
@@ -77,6 +82,7 @@ impl Density {
         p.face_res = self.face_grid * self.px_per_patch;
         p.max_samples = self.samples;
         p.min_samples = p.min_samples.min(self.samples);
+        p.cluster_polygons = self.cluster;
         p
     }
 }
