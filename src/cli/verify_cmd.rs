@@ -42,6 +42,9 @@ pub struct VerifyArgs {
     /// Fail (exit 1) above these.
     #[arg(long)]
     pub max_pvs_pixel_error: Option<f64>,
+    /// The same bound on the worst single view.
+    #[arg(long)]
+    pub max_pvs_pixel_error_worst: Option<f64>,
     #[arg(long)]
     pub max_set_miss_rate: Option<f64>,
     #[arg(long)]
@@ -68,10 +71,15 @@ pub struct VerifyArgs {
 fn markdown(r: &VerifyReport) -> String {
     let s = &r.summary;
     let mut md = format!(
-        "# verify — {}\n\n| measure | value |\n|---|---|\n| PVS pixel error (overlay vs brute) | {:.2e} |\n| F set miss rate (by rays) | {:.2e} |\n| G set miss rate (by rays) | {:.2e} |\n| F overestimation | {:.3} |\n| unexplained ID mismatch vs tracer (3x3 rule) | {:.2e} |\n| real mismatch vs tracer (overlay / brute) | {:.2e} / {:.2e} |\n| pvs-class mismatch vs tracer | {:.2e} |\n| FLIP mean vs tracer | {:.4} |\n| speed-up vs brute / frustum | {:.2} / {:.2} |\n| views | {} |\n| bake seconds | {:.1} |\n\n",
+        "# verify — {}\n\n| measure | value |\n|---|---|\n| PVS pixel error (overlay vs brute) | {:.2e} |\n| F set miss rate (by rays) | {:.2e} |\n| G set miss rate (by rays) | {:.2e} |\n| F overestimation | {:.3} |\n| unexplained ID mismatch vs tracer (3x3 rule) | {:.2e} |\n| real mismatch vs tracer (overlay / brute) | {:.2e} / {:.2e} |\n| pvs-class mismatch vs tracer | {:.2e} |\n| FLIP mean vs tracer | {:.4} |\n| speed-up vs brute / frustum | {:.2} / {:.2} |\n| views | {} |\n| bake seconds | {:.1} |\n",
         r.scene, s.pvs_pixel_error, s.set_miss_rate, s.mirror_set_miss_rate, s.overestimation, s.unexplained_mismatch_rate, s.real_mismatch_rate, s.raster_real_rate, s.pvs_class_rate, s.flip_mean, s.speedup_vs_brute, s.speedup_vs_frustum, s.views, s.bake_seconds
     );
-    md += "| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | total tie / edge / pvs / real | raster tie / edge / real | FLIP | overlay / frustum / brute ms | polygons overlay / brute |\n|---|---|---|---|---|---|---|---|---|\n";
+    let _ = writeln!(
+        md,
+        "| PVS pixel error, worst view | {:.2e} ({}) |\n| hole pixels: background / farther (mean), worst view | {:.2e} / {:.2e}, {:.2e} |",
+        s.pvs_pixel_error_worst, s.pvs_pixel_error_worst_view, s.holes.hole_background, s.holes.hole_farther, s.hole_worst
+    );
+    md += "\n| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | total tie / edge / pvs / real | raster tie / edge / real | FLIP | overlay / frustum / brute ms | polygons overlay / brute |\n|---|---|---|---|---|---|---|---|---|\n";
     let classes = |c: &crate::compare::FrameComparison, pvs: bool| {
         c.classes.as_ref().map_or("-".to_string(), |cl| {
             let t = cl.totals();
@@ -136,6 +144,7 @@ pub fn run(a: VerifyArgs) -> Result<()> {
     }
     for (flag, v) in [
         ("--max-pvs-pixel-error", a.max_pvs_pixel_error),
+        ("--max-pvs-pixel-error-worst", a.max_pvs_pixel_error_worst),
         ("--max-set-miss-rate", a.max_set_miss_rate),
         ("--max-mirror-set-miss-rate", a.max_mirror_set_miss_rate),
         ("--max-unexplained-mismatch-rate", a.max_unexplained_mismatch_rate),
@@ -175,6 +184,7 @@ pub fn run(a: VerifyArgs) -> Result<()> {
     let mut failures = Vec::new();
     for (name, value, max) in [
         ("pvs_pixel_error", s.pvs_pixel_error, a.max_pvs_pixel_error),
+        ("pvs_pixel_error_worst", s.pvs_pixel_error_worst, a.max_pvs_pixel_error_worst),
         ("set_miss_rate", s.set_miss_rate, a.max_set_miss_rate),
         ("mirror_set_miss_rate", s.mirror_set_miss_rate, a.max_mirror_set_miss_rate),
         ("unexplained_mismatch_rate", s.unexplained_mismatch_rate, a.max_unexplained_mismatch_rate),
@@ -184,7 +194,8 @@ pub fn run(a: VerifyArgs) -> Result<()> {
         ("flip_mean", s.flip_mean, a.max_flip_mean),
     ] {
         if let Some(max) = max {
-            if value > max {
+            // (A NaN bound was refused above; a NaN measure fails any bound.)
+            if value.is_nan() || value > max {
                 failures.push(format!("{name} {value:.3e} > {max:.3e}"));
             }
         }

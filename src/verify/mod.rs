@@ -57,6 +57,41 @@ pub struct ErrorDecomposition {
     pub pvs: FrameComparison,
     /// Share of pixels whose ID differs between overlay and brute force in some layer.
     pub pvs_pixel_error: f64,
+    /// Of those, the shares that are holes: the overlay shows nothing where brute force shows a
+    /// polygon, or a farther polygon (overlay draws a subset of brute force with the same depth
+    /// test, so a differing pixel can only show something farther, or nothing).
+    #[serde(flatten)]
+    pub holes: Holes,
+}
+
+/// Pixels where the overlay shows less than brute force, judged at the first layer they differ.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct Holes {
+    /// Share of pixels where the overlay shows the background and brute force a polygon.
+    pub hole_background: f64,
+    /// Share of pixels where the overlay shows another (farther) polygon.
+    pub hole_farther: f64,
+}
+
+impl Holes {
+    /// The holes of `overlay` against `brute` (same size, same camera).
+    pub fn of(brute: &crate::tracer::Frame, overlay: &crate::tracer::Frame) -> Holes {
+        let n = brute.ids.first().map_or(0, |l| l.len());
+        let layers = brute.ids.len().max(overlay.ids.len());
+        let at = |f: &crate::tracer::Frame, k: usize, i: usize| f.ids.get(k).map_or(0, |l| l[i]);
+        let (mut background, mut farther) = (0usize, 0usize);
+        for i in 0..n {
+            if let Some(k) = (0..layers).find(|&k| at(brute, k, i) != at(overlay, k, i)) {
+                if at(overlay, k, i) == crate::ids::BACKGROUND {
+                    background += 1;
+                } else {
+                    farther += 1;
+                }
+            }
+        }
+        let n = n.max(1) as f64;
+        Holes { hole_background: background as f64 / n, hole_farther: farther as f64 / n }
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -92,7 +127,17 @@ pub struct SetSample {
 
 #[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
 pub struct Summary {
+    /// Mean over the views; a mean hides one holed frame, so the worst view stands beside it.
     pub pvs_pixel_error: f64,
+    #[serde(default)]
+    pub pvs_pixel_error_worst: f64,
+    #[serde(default)]
+    pub pvs_pixel_error_worst_view: String,
+    /// Mean hole shares over the views (background / farther), and the worst view's total.
+    #[serde(default, flatten)]
+    pub holes: Holes,
+    #[serde(default)]
+    pub hole_worst: f64,
     pub set_miss_rate: f64,
     pub mirror_set_miss_rate: f64,
     pub overestimation: f64,
@@ -179,6 +224,7 @@ pub fn decompose_view(
         raster: compare_and_classify(world, camera, 1, &truth, &brute, None, &tol)?,
         pvs: compare_and_classify(world, camera, 1, &brute, &overlay, sets.as_ref(), &tol)?,
         pvs_pixel_error: crate::compare::id_differing_share(&brute, &overlay),
+        holes: Holes::of(&brute, &overlay),
     };
     Ok((errors, ViewFrames { truth, brute, overlay }, stats))
 }
@@ -364,8 +410,19 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
             s.iter().map(|x| x.miss_rate * x.rays_hitting as f64).sum::<f64>() / total
         }
     };
+    let worst = results.iter().max_by(|a, b| a.errors.pvs_pixel_error.total_cmp(&b.errors.pvs_pixel_error));
     let summary = Summary {
         pvs_pixel_error: mean(&mut results.iter().map(|r| r.errors.pvs_pixel_error)),
+        pvs_pixel_error_worst: worst.map_or(0.0, |r| r.errors.pvs_pixel_error),
+        pvs_pixel_error_worst_view: worst.map_or(String::new(), |r| r.view.clone()),
+        holes: Holes {
+            hole_background: mean(&mut results.iter().map(|r| r.errors.holes.hole_background)),
+            hole_farther: mean(&mut results.iter().map(|r| r.errors.holes.hole_farther)),
+        },
+        hole_worst: results
+            .iter()
+            .map(|r| r.errors.holes.hole_background + r.errors.holes.hole_farther)
+            .fold(0.0, f64::max),
         set_miss_rate: weighted(&direct_sets),
         mirror_set_miss_rate: weighted(&mirror_sets),
         overestimation: mean(&mut direct_sets.iter().map(|s| s.overestimation)),
