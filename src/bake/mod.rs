@@ -5,7 +5,6 @@
 //! Dependencies run one way: `cache` → `run` → (`direct`, `reflected`) → `source`.
 
 pub mod cache;
-pub mod cluster;
 pub mod convergence;
 pub mod direct;
 pub mod reflected;

@@ -25,7 +25,7 @@ pub enum Skipped {
     SolidCells { cells: usize },
     /// Eye points inside solid geometry, replaced by the next of the sequence.
     SolidEyePoints { eye_points: u64 },
-    /// The free-space test cannot answer for this scene (two-sided, inconsistent winding).
+    /// The free-space test cannot answer for this scene (no closed surface with a known inside).
     NoFreeSpaceTest,
     /// A scene without mirrors: no incident beams, no map G.
     NoMirrors,
@@ -44,7 +44,7 @@ impl std::fmt::Display for Skipped {
                 write!(f, "{eye_points} eye points inside solid geometry: not sampled")
             }
             Skipped::NoFreeSpaceTest => f.write_str(
-                "free-space test not available (two-sided scene, winding not consistent): every eye point sampled",
+                "free-space test not available (no closed surface with a known inside): every eye point sampled",
             ),
             Skipped::NoMirrors => f.write_str("no mirrors: no incident beams and no map G"),
             Skipped::UnseenMirror { mirror } => write!(f, "mirror '{mirror}' is seen from no cell: no map G for it"),
@@ -62,9 +62,6 @@ pub struct BakeReport {
     pub renders: u64,
     pub direct_seconds: f64,
     pub mirror_seconds: f64,
-    /// Widening the sets to whole clusters (`cluster_polygons`), after F and G.
-    #[serde(default)]
-    pub cluster_seconds: f64,
     pub mirror_renders: u64,
     pub renders_per_second: f64,
     pub seconds_per_cell: f64,
@@ -80,9 +77,9 @@ pub struct BakeReport {
 }
 
 impl BakeReport {
-    /// F, G and the cluster widening together, in seconds.
+    /// F and G together, in seconds.
     pub fn seconds(&self) -> f64 {
-        self.direct_seconds + self.mirror_seconds + self.cluster_seconds
+        self.direct_seconds + self.mirror_seconds
     }
 
     /// The report beside database `db` (`DB.json`), if it is there and readable.
@@ -213,18 +210,6 @@ pub fn bake(
     }
     gbar.finish_and_clear();
     let mirror_seconds = g_start.elapsed().as_secs_f64();
-    let c_start = Instant::now();
-    if params.cluster_polygons > 0 {
-        let clusters = super::cluster::Clusters::of(scene, params.cluster_polygons);
-        let sets = cells
-            .iter_mut()
-            .flat_map(|c| c.patches.iter_mut())
-            .chain(mirrors.iter_mut().flat_map(|m| m.sets.iter_mut()));
-        for set in sets {
-            *set = clusters.widen(set, layout.base_id);
-        }
-    }
-    let cluster_seconds = c_start.elapsed().as_secs_f64();
     let db = PvsDatabase {
         header: DatabaseHeader {
             scene: scene.name.clone(),
@@ -246,7 +231,6 @@ pub fn bake(
         renders,
         direct_seconds,
         mirror_seconds,
-        cluster_seconds,
         mirror_renders,
         renders_per_second: (renders + mirror_renders) as f64 / (direct_seconds + mirror_seconds).max(1e-9),
         seconds_per_cell: direct_seconds / grid.cell_count() as f64,

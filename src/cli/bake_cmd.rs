@@ -13,7 +13,7 @@ use crate::world::{PrepareOptions, World};
 pub struct BakeArgs {
     /// The scene manifest.
     pub manifest: PathBuf,
-    #[arg(long, default_value_t = Preset::Paper, value_parser = named::<Preset>())]
+    #[arg(long, default_value_t = Preset::default_for_cli(), value_parser = named::<Preset>())]
     pub preset: Preset,
     /// View cells NxMxK (default: the manifest's).
     #[arg(long)]

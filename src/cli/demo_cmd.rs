@@ -31,7 +31,7 @@ pub struct DemoArgs {
     /// Another scene instead of the built-in paper-hall.
     #[arg(long)]
     pub manifest: Option<PathBuf>,
-    #[arg(long, default_value_t = Preset::Paper, value_parser = named::<Preset>())]
+    #[arg(long, default_value_t = Preset::default_for_cli(), value_parser = named::<Preset>())]
     pub preset: Preset,
     /// Who renders the bake's ID buffers (auto: rays on a CPU adapter, where they are faster).
     #[arg(long, default_value_t = SourceChoice::Auto, value_parser = named::<SourceChoice>())]

@@ -49,6 +49,10 @@ pub struct BakeParams {
     pub cluster_polygons: u32,
 }
 
+/// Polygons per cluster of the accurate preset: 16 and 64 measured alike on paper-hall (PVS
+/// pixel error 2.6e-5 both), 16 draws fewer polygons.
+pub const ACCURATE_CLUSTER: u32 = 16;
+
 fn is_zero(v: &u32) -> bool {
     *v == 0
 }
@@ -56,6 +60,10 @@ fn is_zero(v: &u32) -> bool {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
+    /// The default: the paper's densities with the PVS widened to clusters of 16 polygons
+    /// (benches/README.md, "Accurate PVS": 25× less PVS pixel error on paper-hall for 43 % more
+    /// polygons drawn and the same bake time).
+    Accurate,
     /// The paper's densities: the manifest's cells (10 × 10), 10 × 10 patches, 8 px per patch.
     Paper,
     /// Quick look: 4 px per patch, few samples.
@@ -64,7 +72,14 @@ pub enum Preset {
     Dense,
 }
 
-crate::util::named_enum!(Preset { Paper => "paper", Fast => "fast", Dense => "dense" });
+crate::util::named_enum!(Preset { Accurate => "accurate", Paper => "paper", Fast => "fast", Dense => "dense" });
+
+impl Preset {
+    /// What `bake` and `demo` use when no `--preset` is given: the accurate one.
+    pub const fn default_for_cli() -> Preset {
+        Preset::Accurate
+    }
+}
 
 impl BakeParams {
     /// Feeds every parameter to `h` field by field (bit patterns, fixed order): a cache key
@@ -90,7 +105,7 @@ impl BakeParams {
 
     pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
         let (px, min, max, k, growth) = match preset {
-            Preset::Paper => (8, 8, 64, 4, 0.002),
+            Preset::Accurate | Preset::Paper => (8, 8, 64, 4, 0.002),
             Preset::Fast => (4, 4, 16, 2, 0.01),
             Preset::Dense => (16, 16, 256, 8, 0.0005),
         };
@@ -107,7 +122,7 @@ impl BakeParams {
             mirror_grid,
             patch_grid,
             seed: 1,
-            cluster_polygons: 0,
+            cluster_polygons: if preset == Preset::Accurate { ACCURATE_CLUSTER } else { 0 },
         }
     }
 

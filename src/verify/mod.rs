@@ -342,7 +342,7 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         direct_sets.push(set_sample(
             format!("cell {cell} patch {patch}"),
             &vis.hits,
-            runtime.patch_set(cell, patch as usize),
+            &runtime.widened(runtime.patch_set(cell, patch as usize)),
             &layout,
             scene,
         ));
@@ -373,7 +373,7 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         mirror_sets.push(set_sample(
             format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name),
             &vis.hits,
-            runtime.mirror_set(m, p, i, j),
+            &runtime.widened(runtime.mirror_set(m, p, i, j)),
             &layout,
             scene,
         ));

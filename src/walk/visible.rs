@@ -15,6 +15,7 @@ use crate::ids::{MirrorId, PolygonId};
 use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::quadtree::visible_patches;
+use crate::pvs::Clusters;
 use crate::pvs::PvsDatabase;
 use crate::scene::Scene;
 
@@ -80,6 +81,8 @@ pub struct PvsRuntime {
     layout: MirrorLayout,
     /// Per mirror, its polygon ids (drawn whole when any of its cells is in a set).
     mirror_polygons: Vec<Vec<u32>>,
+    /// The clusters looked-up sets are widened to (`cluster_polygons` > 0).
+    clusters: Option<Clusters>,
     /// Test-only fault injection (see [`Fault`]).
     pub fault: Option<Fault>,
 }
@@ -108,9 +111,19 @@ impl PvsRuntime {
             grid: db.grid(),
             layout,
             mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(),
+            clusters: (p.cluster_polygons > 0).then(|| Clusters::of(scene, p.cluster_polygons)),
             db,
             fault: None,
         })
+    }
+
+    /// `set` as the walkthrough draws it: widened to the clusters near its polygons where the
+    /// database asks for clusters (`cluster_polygons`), else as stored.
+    pub fn widened<'s>(&self, set: &'s RoaringBitmap) -> std::borrow::Cow<'s, RoaringBitmap> {
+        match &self.clusters {
+            Some(c) => std::borrow::Cow::Owned(c.widen(set, self.layout.base_id)),
+            None => std::borrow::Cow::Borrowed(set),
+        }
     }
 
     /// Reads the database at `path`, checking it against `scene` (magic, version, checksums,
@@ -190,6 +203,7 @@ impl PvsRuntime {
         let (direct_ids, beams) = (direct_sets.union(), beam_sets.union());
         let mut direct = RoaringBitmap::new();
         self.add_ids(&direct_ids, &mut direct);
+        let mut direct = self.widened(&direct).into_owned();
         if let Some(Fault::DropEntries(share)) = self.fault {
             let keep = |id: &u32| (id.wrapping_mul(0x9e37_79b9) >> 16) as f32 / 65536.0 >= share;
             direct = direct.iter().filter(keep).collect();
@@ -219,6 +233,7 @@ impl PvsRuntime {
             if let Some(ids) = ids {
                 let mut set = RoaringBitmap::new();
                 self.add_ids(ids, &mut set);
+                let set = self.widened(&set);
                 stats.polygons_reflected += set.len();
                 stats.mirrors_reflected.push(scene.mirrors[m].name.clone());
                 reflected.push((MirrorId::from_index(m), set.iter().map(PolygonId).collect()));

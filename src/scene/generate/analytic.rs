@@ -125,3 +125,45 @@ pub fn mirror_45_tile(n: u32, y: f32, z: f32) -> Option<u32> {
     let j = ((y + 2.0) / 4.0 * n as f32).floor() as u32;
     Some(2 + j * n + i)
 }
+
+/// A room x ∈ [0, 6], y ∈ [0, 3], z ∈ [0, 6] (faces pointing inwards) with a mirror on the
+/// z = 0 wall and a UV sphere of `rings × segments` quads (triangles at the poles) on a plinth:
+/// at the bake's texel size (≈ 1.1° per texel) its polygons are several times smaller than a
+/// texel, at a 320×240 frame's about one pixel — the sub-texel case a sampled PVS misses.
+/// Ids: 1 = mirror, then the room's six faces, the plinth, then the sphere ring by ring.
+pub fn dense_sphere(rings: u32, segments: u32) -> PolygonSoup {
+    let mut s = PolygonSoup::new();
+    let mirror = s.material("mirror", Vec3::splat(0.9));
+    let wall = s.material("wall", Vec3::splat(0.7));
+    let ball = s.material("ball", Vec3::new(0.8, 0.3, 0.2));
+    let (m, room, plinth, sphere) = (s.object("mirror"), s.object("room"), s.object("plinth"), s.object("sphere"));
+    let (w, h) = (6.0, 3.0);
+    s.quad(Vec3::new(1.5, 0.3, 0.001), Vec3::X * 3.0, Vec3::Y * 2.4, mirror, m);
+    s.quad(Vec3::ZERO, Vec3::Z * w, Vec3::X * w, wall, room);
+    s.quad(Vec3::new(0.0, h, 0.0), Vec3::X * w, Vec3::Z * w, wall, room);
+    s.quad(Vec3::ZERO, Vec3::X * w, Vec3::Y * h, wall, room);
+    s.quad(Vec3::new(w, 0.0, w), -Vec3::X * w, Vec3::Y * h, wall, room);
+    s.quad(Vec3::ZERO, Vec3::Y * h, Vec3::Z * w, wall, room);
+    s.quad(Vec3::new(w, 0.0, 0.0), Vec3::Z * w, Vec3::Y * h, wall, room);
+    s.aabb_box(Vec3::new(2.7, 0.0, 1.7), Vec3::new(3.3, 0.85, 2.3), wall, plinth, true);
+    let (centre, r) = (Vec3::new(3.0, 1.2, 2.0), 0.35);
+    let point = |i: u32, j: u32| {
+        let (theta, phi) =
+            (std::f32::consts::PI * i as f32 / rings as f32, std::f32::consts::TAU * j as f32 / segments as f32);
+        centre + r * Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
+    };
+    for i in 0..rings {
+        for j in 0..segments {
+            let (a, b, c, d) = (point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1));
+            // Outward: from the north pole (i = 0) down, then along φ.
+            if i == 0 {
+                s.push_polygon(&[a, c, b], ball, sphere);
+            } else if i + 1 == rings {
+                s.push_polygon(&[a, d, b], ball, sphere);
+            } else {
+                s.push_polygon(&[a, d, c, b], ball, sphere);
+            }
+        }
+    }
+    s
+}

@@ -85,6 +85,17 @@ pub fn generate(name: &str, params: &toml::Table) -> Result<PolygonSoup, String>
             polygon_budget("tiles", tiles as u64, (tiles as f64).powi(2) + 1.0)?;
             Ok(analytic::mirror_45(tiles))
         }
-        other => Err(format!("unknown generator '{other}' (known: paper-hall, two-mirrors, box-door, mirror-45)")),
+        "dense-sphere" => {
+            known_params(name, params, &["rings", "segments"])?;
+            let (rings, segments) = (param_u32(params, "rings", 96)?, param_u32(params, "segments", 192)?);
+            if rings < 2 || segments < 3 {
+                return Err(format!("params.rings {rings}, params.segments {segments}: need rings ≥ 2, segments ≥ 3"));
+            }
+            polygon_budget("rings", rings as u64, rings as f64 * segments as f64 + 12.0)?;
+            Ok(analytic::dense_sphere(rings, segments))
+        }
+        other => Err(format!(
+            "unknown generator '{other}' (known: paper-hall, two-mirrors, box-door, mirror-45, dense-sphere)"
+        )),
     }
 }
