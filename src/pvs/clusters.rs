@@ -27,8 +27,9 @@ pub const CLUSTER_EXTENT_DIVISOR: f32 = 16.0;
 pub const NEIGHBOURHOOD_DIVISOR: f32 = 64.0;
 
 /// Clusters as lists of polygon ids (CSR), each polygon's cluster, and each cluster's
-/// neighbourhood: the clusters of the same object whose centres lie in its own or one of the 26
-/// adjacent cells of a grid of cell size (view-region diagonal / [`NEIGHBOURHOOD_DIVISOR`]).
+/// neighbourhood: the clusters of the same object, facing the same way, whose centres lie in its
+/// own or one of the 26 adjacent cells of a grid of cell size (view-region diagonal /
+/// [`NEIGHBOURHOOD_DIVISOR`]).
 pub struct Clusters {
     cluster_of: Vec<u32>,
     offsets: Vec<u32>,
@@ -54,11 +55,13 @@ impl Clusters {
             near: Vec::new(),
         };
         let mut keys: Vec<(u32, [i64; 3])> = Vec::new();
+        let mut boxes: Vec<Aabb> = Vec::new();
         let mut bounds = Aabb::EMPTY;
-        let close = |c: &mut Clusters, keys: &mut Vec<(u32, [i64; 3])>, bounds: &Aabb, object: u32| {
+        let mut close = |c: &mut Clusters, keys: &mut Vec<(u32, [i64; 3])>, bounds: &Aabb, object: u32| {
             c.offsets.push(c.members.len() as u32);
             let cell = ((bounds.center() - scene.bounds.min) / cell_size).floor().as_i64vec3().to_array();
             keys.push((object, cell));
+            boxes.push(*bounds);
         };
         for id in scene.polygon_ids() {
             let object = scene.polygon_object[id.index()];
@@ -88,10 +91,28 @@ impl Clusters {
         for (k, key) in keys.iter().enumerate() {
             in_cell.entry(*key).or_default().push(k as u32);
         }
-        for &(object, [x, y, z]) in &keys {
+        // Each cluster's summed vector area: a neighbour facing away (the far side of a thin
+        // board, the inside of a cupboard) is no neighbour, even when it is close. Winding within
+        // one object is what matters here, and meshes keep it even where scenes do not.
+        let facing: Vec<glam::Vec3> = (0..clusters.count() as u32)
+            .map(|k| clusters.members(k).iter().map(|&id| scene.polygon_vector_area(PolygonId(id))).sum())
+            .collect();
+        // A neighbour touches: its box meets this cluster's box grown by half its own size, so a
+        // neighbourhood scales with the mesh's own density (a dense mesh's tiny clusters have
+        // tiny neighbourhoods) instead of taking everything in a fixed radius.
+        for (k, &(object, [x, y, z])) in keys.iter().enumerate() {
+            let reach = boxes[k].size().max_element().max(0.0) * 0.5;
+            let grown = Aabb::new(boxes[k].min - reach, boxes[k].max + reach);
             for d in 0..27i64 {
                 let cell = [x + d % 3 - 1, y + (d / 3) % 3 - 1, z + d / 9 - 1];
-                clusters.near.extend(in_cell.get(&(object, cell)).into_iter().flatten());
+                let near = |&&j: &&u32| {
+                    let b = &boxes[j as usize];
+                    j as usize == k
+                        || (facing[j as usize].dot(facing[k]) > 0.0
+                            && b.min.cmple(grown.max).all()
+                            && b.max.cmpge(grown.min).all())
+                };
+                clusters.near.extend(in_cell.get(&(object, cell)).into_iter().flatten().filter(near));
             }
             clusters.near_offsets.push(clusters.near.len() as u32);
         }
