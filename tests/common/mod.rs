@@ -9,13 +9,20 @@ pub fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
 }
 
-/// Every bundled scene manifest.
+/// Scenes too large for every test over every scene: the 1M-triangle kitchen runs in its own
+/// bounded smoke test (tests/kitchen_smoke.rs) and in examples/scale_report, not in every raster
+/// test, so CI stays well under its time limit.
+pub const SCALE_SCENES: &[&str] = &["kitchen"];
+
+/// Every bundled scene manifest but the scale scenes.
 pub fn all_manifests() -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(scenes_dir())
         .unwrap()
         .filter_map(|e| {
-            let p = e.unwrap().path().join("scene.toml");
-            p.is_file().then_some(p)
+            let dir = e.unwrap().path();
+            let p = dir.join("scene.toml");
+            let scale = dir.file_name().is_some_and(|n| SCALE_SCENES.iter().any(|s| n == *s));
+            (p.is_file() && !scale).then_some(p)
         })
         .collect();
     v.sort();

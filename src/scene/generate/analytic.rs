@@ -146,7 +146,8 @@ pub fn dense_sphere(rings: u32, segments: u32) -> PolygonSoup {
     s.quad(Vec3::ZERO, Vec3::Y * h, Vec3::Z * w, wall, room);
     s.quad(Vec3::new(w, 0.0, 0.0), Vec3::Z * w, Vec3::Y * h, wall, room);
     s.aabb_box(Vec3::new(2.7, 0.0, 1.7), Vec3::new(3.3, 0.85, 2.3), wall, plinth, true);
-    let (centre, r) = (Vec3::new(3.0, 1.2, 2.0), 0.35);
+    // 2 cm above the plinth: a sphere touching it would tie in depth at the contact.
+    let (centre, r) = (Vec3::new(3.0, 1.22, 2.0), 0.35);
     let point = |i: u32, j: u32| {
         let (theta, phi) =
             (std::f32::consts::PI * i as f32 / rings as f32, std::f32::consts::TAU * j as f32 / segments as f32);

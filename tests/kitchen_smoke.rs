@@ -1,0 +1,41 @@
+//! The scale case, bounded (issue 12): the 1,050,941-triangle kitchen loads, prepares (BVH,
+//! diffuse, orientation repair), bakes with the fast preset from rays, and draws an overlay frame
+//! that agrees with brute force except where the PVS lacks a polygon. The full figures (paper and
+//! accurate presets, stage costs) come from `mirrorvis verify` and examples/scale_report.
+
+mod common;
+
+use mirrorvis::bake::{bake_with, SourceChoice};
+use mirrorvis::compare::id_differing_share;
+use mirrorvis::gpu::{GpuContext, Renderer};
+use mirrorvis::pvs::{BakeParams, Preset};
+use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
+
+#[test]
+fn kitchen_bakes_and_draws_overlay_frames_at_a_million_triangles() {
+    let world = common::world("kitchen");
+    assert_eq!(world.scene.polygon_count(), 1_050_941);
+    assert!(world.prepare.closed_polygons > 0, "the two-sided kitchen gets a free-space test");
+    let mut params = BakeParams::for_scene(Preset::Fast, &world.scene);
+    params.cells = [2, 1, 2];
+    params.cluster_polygons = 16;
+    let (db, report) = bake_with(&world, &params, SourceChoice::Ray, false).unwrap();
+    assert_eq!(report.cells, 4);
+    assert!(report.samples > 0 && report.mirrors_seen == vec!["floor".to_string()], "{report:?}");
+    let runtime = PvsRuntime::new(&world.scene, db).unwrap();
+    let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new().unwrap(), &world).unwrap(), Some(runtime));
+    let camera = world.scene.views["default"].camera(160, 90, world.scene.near);
+    let (brute, brute_stats) = walk.render(&camera, 1, FrameMode::Brute).unwrap();
+    let (overlay, stats) = walk.render(&camera, 1, FrameMode::Overlay).unwrap();
+    assert!(stats.fallback.is_none());
+    assert!(
+        stats.polygons_drawn < brute_stats.polygons_drawn,
+        "{} of {}",
+        stats.polygons_drawn,
+        brute_stats.polygons_drawn
+    );
+    // Measured 0 differing pixels at 160×90 with this bake; a few PVS misses are allowed, a
+    // frame that lost the furniture is not.
+    let e = id_differing_share(&brute, &overlay);
+    assert!(e <= 1e-2, "PVS pixel error {e:.2e}");
+}
