@@ -49,8 +49,8 @@ pub struct BakeParams {
     pub cluster_polygons: u32,
 }
 
-/// Polygons per cluster of the accurate preset: 16 and 64 measured alike on paper-hall (PVS
-/// pixel error 2.6e-5 both), 16 draws fewer polygons.
+/// Polygons per cluster of the accurate preset: with clusters alone (no neighbourhoods) 16 and
+/// 64 gave paper-hall the same PVS pixel error (2.6e-5), and 16 draws fewer polygons.
 pub const ACCURATE_CLUSTER: u32 = 16;
 
 fn is_zero(v: &u32) -> bool {
@@ -60,9 +60,9 @@ fn is_zero(v: &u32) -> bool {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// The default: the paper's densities with the PVS widened to clusters of 16 polygons
-    /// (benches/README.md, "Accurate PVS": 25× less PVS pixel error on paper-hall for 43 % more
-    /// polygons drawn and the same bake time).
+    /// The default: the paper's densities, each looked-up set widened to the clusters (of 16
+    /// polygons) touching its own (benches/README.md, "Accurate PVS": paper-hall's PVS pixel
+    /// error 6.5e-4 → 1.9e-6 for 65 % more polygons drawn and the same bake).
     Accurate,
     /// The paper's densities: the manifest's cells (10 × 10), 10 × 10 patches, 8 px per patch.
     Paper,
