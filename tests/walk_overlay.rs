@@ -171,3 +171,31 @@ fn overlay_without_a_database_is_a_clear_error() {
     // The command line names the flag.
     assert!(mirrorvis::cli::cli_message(&e).starts_with("--pvs "), "{e}");
 }
+
+/// Overlay frames deeper than one bounce: levels 2 and deeper are frustum-culled whole-scene
+/// draws (the beam tree is not built), so wherever the PVS-drawn layers 0 and 1 agree with brute
+/// force, every deeper layer must agree too — and the deeper layers must show something.
+#[test]
+fn overlay_deeper_than_one_bounce_agrees_with_brute_where_the_first_bounce_does() {
+    let world = common::world("two-mirrors");
+    let mut walk = walk_renderer(&world, Preset::Paper);
+    for (name, view) in &world.scene.views {
+        let camera = view.camera(160, 120, world.scene.near);
+        let (brute, _) = walk.render(&camera, 3, FrameMode::Brute).unwrap();
+        let (overlay, stats) = walk.render(&camera, 3, FrameMode::Overlay).unwrap();
+        assert!(stats.fallback.is_none(), "{name}");
+        assert_eq!((brute.ids.len(), overlay.ids.len()), (4, 4));
+        let deep_pixels = overlay.ids[2].iter().filter(|&&id| id != 0).count();
+        assert!(deep_pixels > 100, "{name}: the view should see a second bounce ({deep_pixels} px)");
+        let mut agreeing_first = 0;
+        for px in 0..brute.ids[0].len() {
+            if (0..2).all(|k| brute.ids[k][px] == overlay.ids[k][px]) {
+                agreeing_first += 1;
+                for k in 2..4 {
+                    assert_eq!(brute.ids[k][px], overlay.ids[k][px], "{name}: layer {k} at pixel {px}");
+                }
+            }
+        }
+        assert!(agreeing_first * 10 > brute.ids[0].len() * 9, "{name}: layers 0-1 mostly agree");
+    }
+}
