@@ -328,3 +328,75 @@ fn bake_then_overlay_render_walk_and_table1() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("two.pvs"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// `demo`, `sweep` and `snapshot` through the binary on the small two-mirrors scene: each exits
+/// 0 and writes what its documentation promises; a snapshot without a reference fails until
+/// `--update` writes it, and then passes.
+#[test]
+fn demo_sweep_and_snapshot_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = common::manifest("two-mirrors");
+    let ok = |out: std::process::Output| {
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        out
+    };
+    let demo = dir.path().join("demo");
+    ok(mirrorvis()
+        .args(["demo", "--preset", "fast", "--source", "ray", "--size", "64x48", "--table-size", "64x48", "--manifest"])
+        .arg(&m)
+        .arg("--out")
+        .arg(&demo)
+        .output()
+        .unwrap());
+    for file in ["report.md", "report.json", "table1.md", "table1.json"] {
+        assert!(demo.join(file).is_file(), "demo wrote no {file}");
+    }
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(demo.join("report.json")).unwrap()).unwrap();
+    assert!(report.to_string().contains("down-the-corridor"), "every named view is in the report");
+
+    let plots = dir.path().join("plots");
+    let sweep_json = dir.path().join("sweep.json");
+    ok(mirrorvis()
+        .args(["sweep", "--source", "ray", "--views", "1", "--size", "64x48"])
+        .args(["--densities", "a:samples=4,px=4;b:samples=4,px=4,cluster=16", "--json"])
+        .arg(&sweep_json)
+        .arg("--plot")
+        .arg(&plots)
+        .arg(&m)
+        .output()
+        .unwrap());
+    let rows: serde_json::Value = serde_json::from_slice(&std::fs::read(&sweep_json).unwrap()).unwrap();
+    let rows = rows.as_array().or_else(|| rows["rows"].as_array()).expect("sweep rows");
+    assert_eq!(rows.len(), 2);
+    for f in ["sweep.md", "time-vs-error.svg", "speedup-vs-error.svg"] {
+        assert!(plots.join(f).is_file(), "sweep --plot wrote no {f}");
+    }
+
+    // A snapshot spec of our own beside a copy of the scene: one traced case, no reference yet.
+    let scene_dir = dir.path().join("scene");
+    std::fs::create_dir(&scene_dir).unwrap();
+    std::fs::copy(&m, scene_dir.join("scene.toml")).unwrap();
+    std::fs::write(
+        scene_dir.join("snapshots.toml"),
+        "bake_preset = \"fast\"\n[[cases]]\nview = \"oblique\"\nmode = \"trace\"\nsize = [32, 24]\ndepth = 2\nmax_unexplained_id_mismatch = 0.0\nmax_flip_mean = 0.0\n",
+    )
+    .unwrap();
+    let snapshot = |update: bool| {
+        let mut c = mirrorvis();
+        c.arg("snapshot").arg(scene_dir.join("scene.toml")).arg("--failures").arg(dir.path().join("failures"));
+        if update {
+            c.arg("--update");
+        }
+        c.env_remove("MIRRORVIS_UPDATE_SNAPSHOTS").output().unwrap()
+    };
+    let missing = snapshot(false);
+    assert_eq!(
+        missing.status.code(),
+        Some(1),
+        "a missing reference fails: {}",
+        String::from_utf8_lossy(&missing.stderr)
+    );
+    ok(snapshot(true));
+    assert!(scene_dir.join("snapshots").is_dir(), "--update wrote the references");
+    ok(snapshot(false));
+}
