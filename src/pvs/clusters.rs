@@ -144,7 +144,10 @@ impl Clusters {
         }
         let mut out = set.clone();
         for k in &grown {
-            out.extend(self.members(k).iter().copied());
+            // A cluster is a run of consecutive ids (`of` builds runs): one range insert.
+            let m = self.members(k);
+            debug_assert!(m.windows(2).all(|w| w[1] == w[0] + 1), "cluster {k} is not a run");
+            out.insert_range(m[0]..m[m.len() - 1] + 1);
         }
         out
     }
