@@ -10,7 +10,7 @@ use crate::gpu::{GpuContext, Renderer};
 use crate::output::guard::{check_outputs, scene_inputs, Output};
 use crate::output::write_json;
 use crate::util::write_atomic;
-use crate::verify::sweep::{default_densities, markdown, plot_svg, sweep, Density};
+use crate::verify::sweep::{default_densities, markdown, plot_svg, sweep, Density, SweepRow};
 use crate::verify::VerifyOptions;
 use crate::walk::WalkRenderer;
 use crate::world::{PrepareOptions, World};
@@ -78,34 +78,22 @@ pub fn run(a: SweepArgs) -> Result<()> {
     }
     if let Some(dir) = &a.plot {
         write_atomic(&dir.join("sweep.md"), md.as_bytes())?;
-        let t: Vec<_> = rows
-            .iter()
-            .map(|r| (r.bake_seconds, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_bake_time))
-            .collect();
-        write_atomic(
-            &dir.join("time-vs-error.svg"),
-            plot_svg(
-                &format!("{}: bake time against PVS pixel error", world.scene.name),
-                "bake seconds",
-                "PVS pixel error",
-                &t,
-            )
-            .as_bytes(),
-        )?;
-        let s: Vec<_> = rows
-            .iter()
-            .map(|r| (r.summary.speedup_vs_brute, r.summary.pvs_pixel_error, r.density.name.clone(), r.pareto_speedup))
-            .collect();
-        write_atomic(
-            &dir.join("speedup-vs-error.svg"),
-            plot_svg(
-                &format!("{}: frame speed-up against PVS pixel error", world.scene.name),
-                "speed-up of overlay over brute force",
-                "PVS pixel error",
-                &s,
-            )
-            .as_bytes(),
-        )?;
+        // Both plots put the PVS pixel error on y; x and the Pareto flag differ.
+        let plot = |file: &str, what: &str, x_label: &str, x: fn(&SweepRow) -> (f64, bool)| {
+            let points: Vec<_> = rows
+                .iter()
+                .map(|r| {
+                    let (x, front) = x(r);
+                    (x, r.summary.pvs_pixel_error, r.density.name.clone(), front)
+                })
+                .collect();
+            let title = format!("{}: {what} against PVS pixel error", world.scene.name);
+            write_atomic(&dir.join(file), plot_svg(&title, x_label, "PVS pixel error", &points).as_bytes())
+        };
+        plot("time-vs-error.svg", "bake time", "bake seconds", |r| (r.bake_seconds, r.pareto_bake_time))?;
+        plot("speedup-vs-error.svg", "frame speed-up", "speed-up of overlay over brute force", |r| {
+            (r.summary.speedup_vs_brute, r.pareto_speedup)
+        })?;
     }
     Ok(())
 }

@@ -26,14 +26,13 @@ pub const CLUSTER_EXTENT_DIVISOR: f32 = 16.0;
 /// paper-hall 40 cm, dense-sphere 7 cm), a few bake texels' footprint at a few metres.
 pub const NEIGHBOURHOOD_DIVISOR: f32 = 64.0;
 
-/// Clusters as lists of polygon ids (CSR), each polygon's cluster, and each cluster's
-/// neighbourhood: the clusters of the same object, facing the same way, whose centres lie in its
-/// own or one of the 26 adjacent cells of a grid of cell size (view-region diagonal /
-/// [`NEIGHBOURHOOD_DIVISOR`]).
+/// Clusters as runs of polygon ids, each polygon's cluster, and each cluster's neighbourhood:
+/// the clusters of the same object, facing the same way, whose boxes touch its own (candidates
+/// from the 27 cells around it of a grid of view-region diagonal / [`NEIGHBOURHOOD_DIVISOR`]).
 pub struct Clusters {
     cluster_of: Vec<u32>,
+    /// Cluster k holds the polygons of indices `offsets[k]..offsets[k + 1]` (ids one more).
     offsets: Vec<u32>,
-    members: Vec<u32>,
     near_offsets: Vec<u32>,
     near: Vec<u32>,
 }
@@ -47,46 +46,40 @@ impl Clusters {
         let diagonal = scene.view_region.size().length();
         let max_extent = (diagonal / CLUSTER_EXTENT_DIVISOR).max(1e-6);
         let cell_size = (diagonal / NEIGHBOURHOOD_DIVISOR).max(1e-6);
-        let mut clusters = Clusters {
-            cluster_of: vec![0; scene.polygon_count()],
-            offsets: vec![0],
-            members: Vec::with_capacity(scene.polygon_count()),
-            near_offsets: vec![0],
-            near: Vec::new(),
+        let n = scene.polygon_count();
+        let object = |i: usize| scene.polygon_object[i];
+        let bounds_of = |i: usize| {
+            let mut b = Aabb::EMPTY;
+            scene.polygon_points(PolygonId::from_index(i)).for_each(|p| b.grow(p));
+            b
         };
-        let mut keys: Vec<(u32, [i64; 3])> = Vec::new();
-        let mut boxes: Vec<Aabb> = Vec::new();
-        let mut bounds = Aabb::EMPTY;
-        let mut close = |c: &mut Clusters, keys: &mut Vec<(u32, [i64; 3])>, bounds: &Aabb, object: u32| {
-            c.offsets.push(c.members.len() as u32);
+        let (mut cluster_of, mut offsets) = (vec![0u32; n], vec![0u32]);
+        // Per cluster: (object, grid cell of its box's centre) and its box.
+        let (mut keys, mut boxes): (Vec<(u32, [i64; 3])>, Vec<Aabb>) = (Vec::new(), Vec::new());
+        let mut close = |first: usize, bounds: Aabb| {
             let cell = ((bounds.center() - scene.bounds.min) / cell_size).floor().as_i64vec3().to_array();
-            keys.push((object, cell));
-            boxes.push(*bounds);
+            keys.push((object(first), cell));
+            boxes.push(bounds);
         };
-        for id in scene.polygon_ids() {
-            let object = scene.polygon_object[id.index()];
-            let first = *clusters.offsets.last().expect("starts with 0") as usize;
+        let mut bounds = Aabb::EMPTY;
+        for (i, cluster) in cluster_of.iter_mut().enumerate() {
+            let first = *offsets.last().expect("starts with 0") as usize;
             let mut grown = bounds;
-            scene.polygon_points(id).for_each(|p| grown.grow(p));
-            if clusters.members.len() > first {
-                let same_object = scene.polygon_object[clusters.members[first] as usize - 1] == object;
-                let fits = clusters.members.len() - first < max_polygons.max(1) as usize
-                    && grown.size().max_element() <= max_extent;
-                if !(same_object && fits) {
-                    let previous = scene.polygon_object[clusters.members[first] as usize - 1];
-                    close(&mut clusters, &mut keys, &bounds, previous);
-                    grown = Aabb::EMPTY;
-                    scene.polygon_points(id).for_each(|p| grown.grow(p));
-                }
+            scene.polygon_points(PolygonId::from_index(i)).for_each(|p| grown.grow(p));
+            let fits = i - first < max_polygons.max(1) as usize && grown.size().max_element() <= max_extent;
+            if i > first && !(object(i) == object(first) && fits) {
+                close(first, bounds);
+                offsets.push(i as u32);
+                grown = bounds_of(i);
             }
-            clusters.cluster_of[id.index()] = clusters.offsets.len() as u32 - 1;
-            clusters.members.push(id.0);
+            *cluster = offsets.len() as u32 - 1;
             bounds = grown;
         }
-        if clusters.members.len() > *clusters.offsets.last().expect("starts with 0") as usize {
-            let object = scene.polygon_object[clusters.members[clusters.members.len() - 1] as usize - 1];
-            close(&mut clusters, &mut keys, &bounds, object);
+        if n > 0 {
+            close(*offsets.last().expect("starts with 0") as usize, bounds);
         }
+        offsets.push(n as u32);
+        let mut clusters = Clusters { cluster_of, offsets, near_offsets: vec![0], near: Vec::new() };
         let mut in_cell: HashMap<(u32, [i64; 3]), Vec<u32>> = HashMap::new();
         for (k, key) in keys.iter().enumerate() {
             in_cell.entry(*key).or_default().push(k as u32);
@@ -95,7 +88,7 @@ impl Clusters {
         // board, the inside of a cupboard) is no neighbour, even when it is close. Winding within
         // one object is what matters here, and meshes keep it even where scenes do not.
         let facing: Vec<glam::Vec3> = (0..clusters.count() as u32)
-            .map(|k| clusters.members(k).iter().map(|&id| scene.polygon_vector_area(PolygonId(id))).sum())
+            .map(|k| clusters.members(k).map(|id| scene.polygon_vector_area(PolygonId(id))).sum())
             .collect();
         // A neighbour touches: its box meets this cluster's box grown by half its own size, so a
         // neighbourhood scales with the mesh's own density (a dense mesh's tiny clusters have
@@ -123,8 +116,9 @@ impl Clusters {
         self.offsets.len() - 1
     }
 
-    fn members(&self, k: u32) -> &[u32] {
-        &self.members[self.offsets[k as usize] as usize..self.offsets[k as usize + 1] as usize]
+    /// The ids of cluster `k`.
+    fn members(&self, k: u32) -> std::ops::Range<u32> {
+        self.offsets[k as usize] + 1..self.offsets[k as usize + 1] + 1
     }
 
     fn neighbourhood(&self, k: u32) -> &[u32] {
@@ -144,10 +138,8 @@ impl Clusters {
         }
         let mut out = set.clone();
         for k in &grown {
-            // A cluster is a run of consecutive ids (`of` builds runs): one range insert.
-            let m = self.members(k);
-            debug_assert!(m.windows(2).all(|w| w[1] == w[0] + 1), "cluster {k} is not a run");
-            out.insert_range(m[0]..m[m.len() - 1] + 1);
+            // A cluster is a run of ids: one range insert.
+            out.insert_range(self.members(k));
         }
         out
     }
@@ -171,9 +163,9 @@ mod tests {
         for k in 0..c.count() as u32 {
             let m = c.members(k);
             assert!(!m.is_empty() && m.len() <= 16);
-            let object = scene.polygon_object[m[0] as usize - 1];
+            let object = scene.polygon_object[m.start as usize - 1];
             let mut bounds = Aabb::EMPTY;
-            for &id in m {
+            for id in m.clone() {
                 assert_eq!(id, next, "clusters are consecutive runs tiling the ids");
                 next += 1;
                 assert_eq!(scene.polygon_object[id as usize - 1], object, "one object per cluster");
@@ -194,7 +186,6 @@ mod tests {
         let c = Clusters {
             cluster_of: vec![0, 0, 0, 1, 2, 2, 2, 2],
             offsets: vec![0, 3, 4, 8],
-            members: vec![1, 2, 3, 4, 5, 6, 7, 8],
             near_offsets: vec![0, 2, 4, 5],
             near: vec![0, 1, 1, 0, 2],
         };

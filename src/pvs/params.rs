@@ -49,8 +49,9 @@ pub struct BakeParams {
     pub cluster_polygons: u32,
 }
 
-/// Polygons per cluster of the accurate preset: with clusters alone (no neighbourhoods) 16 and
-/// 64 gave paper-hall the same PVS pixel error (2.6e-5), and 16 draws fewer polygons.
+/// Polygons per cluster of the accurate preset: with clusters alone (no neighbourhoods, commit
+/// 15e2ce8: `bake --preset paper --cluster 16|64`, `verify --views 8 --seed 7`) 16 and 64 gave
+/// paper-hall the same PVS pixel error (2.6e-5), and 16 drew fewer polygons.
 pub const ACCURATE_CLUSTER: u32 = 16;
 
 fn is_zero(v: &u32) -> bool {

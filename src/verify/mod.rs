@@ -74,8 +74,9 @@ pub struct Holes {
 }
 
 impl Holes {
-    /// The holes of `overlay` against `brute` (same size, same camera).
-    pub fn of(brute: &crate::tracer::Frame, overlay: &crate::tracer::Frame) -> Holes {
+    /// The holes of `overlay` against `brute` (same size, same camera), and the share of pixels
+    /// that differ in some layer — the PVS pixel error, since every differing pixel is a hole.
+    pub fn of(brute: &crate::tracer::Frame, overlay: &crate::tracer::Frame) -> (Holes, f64) {
         let n = brute.ids.first().map_or(0, |l| l.len());
         let layers = brute.ids.len().max(overlay.ids.len());
         let at = |f: &crate::tracer::Frame, k: usize, i: usize| f.ids.get(k).map_or(0, |l| l[i]);
@@ -90,7 +91,8 @@ impl Holes {
             }
         }
         let n = n.max(1) as f64;
-        Holes { hole_background: background as f64 / n, hole_farther: farther as f64 / n }
+        let holes = Holes { hole_background: background as f64 / n, hole_farther: farther as f64 / n };
+        (holes, (background + farther) as f64 / n)
     }
 }
 
@@ -219,12 +221,13 @@ pub fn decompose_view(
         _ => None,
     };
     let tol = classify_tolerance(world);
+    let (holes, pvs_pixel_error) = Holes::of(&brute, &overlay);
     let errors = ErrorDecomposition {
         total: compare_and_classify(world, camera, 1, &truth, &overlay, sets.as_ref(), &tol)?,
         raster: compare_and_classify(world, camera, 1, &truth, &brute, None, &tol)?,
         pvs: compare_and_classify(world, camera, 1, &brute, &overlay, sets.as_ref(), &tol)?,
-        pvs_pixel_error: crate::compare::id_differing_share(&brute, &overlay),
-        holes: Holes::of(&brute, &overlay),
+        pvs_pixel_error,
+        holes,
     };
     Ok((errors, ViewFrames { truth, brute, overlay }, stats))
 }
