@@ -118,6 +118,7 @@ fn read_channels(path: &Path) -> Result<Channels> {
     if !path.is_file() {
         return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "file not found")));
     }
+    check_exr_header(path)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -129,6 +130,26 @@ fn read_channels(path: &Path) -> Result<Channels> {
     let size = image.layer_data.size;
     let chans = image.layer_data.channel_data.list.into_iter().map(|c| (c.name.to_string(), c.sample_data)).collect();
     Ok((size.0, size.1, chans))
+}
+
+/// Refuses an EXR whose header asks for more memory than the budget before any pixel is read:
+/// a few bytes of header can claim a 2^31 × 2^31 data window, which the decoder would try to
+/// allocate (an abort, not an error).
+fn check_exr_header(path: &Path) -> Result<()> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_err(path, e))?;
+    for header in &meta.headers {
+        let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
+        let sample_bytes: u64 = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample() as u64).sum();
+        let bytes = crate::budget::times(crate::budget::times(w, h), sample_bytes);
+        let what = format!("its {w}x{h} data window with {} channels", header.channels.list.len());
+        crate::budget::check_against("data window", what, bytes, crate::budget::limit_bytes()).map_err(
+            |e| match e {
+                Error::Param { field, message } => exr_err(path, format!("{field}: {message}")),
+                other => other,
+            },
+        )?;
+    }
+    Ok(())
 }
 
 /// Reads a frame written by [`write_frame`] (colour from `color.exr`, layers from `ids.exr`).

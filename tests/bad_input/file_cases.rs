@@ -299,6 +299,19 @@ fn frame_files(dir: &str, f: &mirrorvis::tracer::Frame) -> Vec<(String, Vec<u8>)
         .collect()
 }
 
+/// `exr` with its data window's maximum corner moved to (2^17, 2^17): a header that claims a
+/// 1.7e10-pixel image (about 130 GB of samples) in a few hundred bytes, within the format's
+/// own coordinate limits.
+fn huge_data_window(mut exr: Vec<u8>) -> Vec<u8> {
+    let key = b"dataWindow\0box2i\0";
+    let at = exr.windows(key.len()).position(|w| w == key).expect("an EXR names its data window") + key.len();
+    // The attribute's size (i32 16), then xMin, yMin, xMax, yMax.
+    for k in [2, 3] {
+        exr[at + 4 + 4 * k..at + 8 + 4 * k].copy_from_slice(&(1i32 << 17).to_le_bytes());
+    }
+    exr
+}
+
 fn compare(name: &str, args: &str, r: Vec<(String, Vec<u8>)>, t: Vec<(String, Vec<u8>)>, expect: &[&str]) -> Case {
     let mut c = Case::new(name, &format!("compare {{d}}/r {{d}}/t {args}"), expect);
     c.files.extend(r);
@@ -336,6 +349,20 @@ pub fn frame_cases() -> Vec<Case> {
         compare("color-exr-garbage", "", replaced(r(), "color.exr", b"not an exr"), t(), &["color.exr"]),
         compare("ids-exr-garbage", "", r(), replaced(t(), "ids.exr", b"\x76\x2f\x31\x01garbage"), &["ids.exr"]),
         compare("ids-exr-empty", "", r(), replaced(t(), "ids.exr", b""), &["ids.exr"]),
+        compare(
+            "ids-exr-claims-a-huge-image",
+            "",
+            r(),
+            replaced(t(), "ids.exr", &huge_data_window(t()[1].1.clone())),
+            &["ids.exr", "data window", "too large"],
+        ),
+        compare(
+            "color-exr-claims-a-huge-image",
+            "",
+            replaced(r(), "color.exr", &huge_data_window(r()[0].1.clone())),
+            t(),
+            &["color.exr", "data window", "too large"],
+        ),
         compare("ids-exr-holds-colour", "", r(), replaced(t(), "ids.exr", &colour_as_ids), &["ids.exr"]),
         compare(
             "ids-and-colour-sizes-differ",
