@@ -58,9 +58,58 @@ impl Rng {
     }
 }
 
+/// Reads an input file whole, after [`check_input`].
+pub fn read_input(path: &Path) -> Result<Vec<u8>> {
+    check_input(path)?;
+    std::fs::read(path).map_err(|e| crate::error::Error::io(path, e))
+}
+
+/// Refuses an input, naming the file, that is not a regular file (a FIFO blocks forever,
+/// `/dev/zero` never ends, a directory is a mistake) or is larger than the memory budget
+/// ([`crate::budget`]), before a byte is read.
+pub fn check_input(path: &Path) -> Result<()> {
+    let refuse = |message: String| crate::error::Error::io(path, std::io::Error::other(message));
+    let meta = std::fs::metadata(path).map_err(|e| crate::error::Error::io(path, e))?;
+    if !meta.is_file() {
+        use std::os::unix::fs::FileTypeExt;
+        let t = meta.file_type();
+        let kind = if t.is_dir() {
+            "a directory"
+        } else if t.is_fifo() {
+            "a FIFO"
+        } else if t.is_char_device() || t.is_block_device() {
+            "a device"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "not a file"
+        };
+        return Err(refuse(format!("not a regular file ({kind})")));
+    }
+    let limit = crate::budget::limit_bytes();
+    if meta.len() > limit {
+        return Err(refuse(format!(
+            "too large: {} bytes, over the memory limit of {}",
+            meta.len(),
+            crate::budget::human(limit)
+        )));
+    }
+    Ok(())
+}
+
+/// [`read_input`] as UTF-8 text.
+pub fn read_input_text(path: &Path) -> Result<String> {
+    String::from_utf8(read_input(path)?).map_err(|e| {
+        crate::error::Error::io(
+            path,
+            std::io::Error::new(std::io::ErrorKind::InvalidData, format!("not UTF-8 text: {e}")),
+        )
+    })
+}
+
 /// Reads a TOML data file beside a scene (tolerances, snapshot specs); errors name the file.
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| crate::error::Error::io(path, e))?;
+    let text = read_input_text(path)?;
     toml::from_str(&text)
         .map_err(|e| crate::error::Error::Manifest { path: path.to_path_buf(), message: e.to_string() })
 }

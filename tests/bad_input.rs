@@ -40,3 +40,8 @@ fn frame_folders() {
 fn output_paths() {
     harness::run_table("outputs", file_cases::output_cases(), 20);
 }
+
+#[test]
+fn special_files() {
+    harness::run_table("special files", file_cases::special_file_cases(), 10);
+}

@@ -37,7 +37,7 @@ pub struct CompareArgs {
 /// render).
 fn recorded_camera(dir: &Path) -> Result<Camera> {
     let p = dir.join("stats.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
+    let text = crate::util::read_input_text(&p)?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| Error::Usage(format!("{}: {e}", p.display())))?;
     serde_json::from_value(v["header"]["camera"].clone())

@@ -268,7 +268,7 @@ impl PvsDatabase {
 
     /// Reads `path` and checks that it was baked from the scene with `scene_hash`.
     pub fn read(path: &Path, scene_hash: &str) -> Result<PvsDatabase> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::util::read_input(path)?;
         let db = PvsDatabase::decode(&bytes, path)?;
         if db.header.scene_hash != scene_hash {
             return Err(Error::Cache {
@@ -371,6 +371,7 @@ mod tests {
             patch_grid: 5,
             seed: 9,
             cluster_polygons: 0,
+            refine_rays: 0,
         };
         let header = DatabaseHeader {
             scene: "t".into(),

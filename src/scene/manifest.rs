@@ -170,7 +170,7 @@ impl Manifest {
     }
 
     pub fn read(path: &Path) -> Result<Manifest> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::util::read_input_text(path)?;
         Manifest::from_str(&text, path)
     }
 }

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 /// overwrite, and the names a failed MTL load reports.
 pub fn mtl_paths(obj: &Path) -> Vec<std::path::PathBuf> {
     let dir = obj.parent().unwrap_or(Path::new("."));
-    let Ok(bytes) = std::fs::read(obj) else { return Vec::new() };
+    let Ok(bytes) = crate::util::read_input(obj) else { return Vec::new() };
     String::from_utf8_lossy(&bytes)
         .lines()
         .filter_map(|l| l.trim_start().strip_prefix("mtllib"))
@@ -23,8 +23,13 @@ pub fn mtl_paths(obj: &Path) -> Vec<std::path::PathBuf> {
 /// file order; faces are not triangulated), one object per `o`/`g` name, materials from the MTL.
 pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
     let err = |message: String| Error::Obj { path: path.to_path_buf(), message };
-    if !path.is_file() {
+    if !path.exists() {
         return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "OBJ file not found")));
+    }
+    // tobj opens the OBJ and its MTLs itself: each must be a regular file of a sane size first.
+    crate::util::check_input(path)?;
+    for mtl in mtl_paths(path).iter().filter(|m| m.exists()) {
+        crate::util::check_input(mtl)?;
     }
     let options = tobj::LoadOptions { triangulate: false, single_index: false, ..Default::default() };
     let (models, materials) = tobj::load_obj(path, &options).map_err(|e| err(format!("malformed OBJ: {e}")))?;

@@ -529,3 +529,36 @@ pub fn output_cases() -> Vec<Case> {
         .file("report.md", m45()),
     ]
 }
+
+fn fifo(d: &Path, name: &str) {
+    let status = std::process::Command::new("mkfifo").arg(d.join(name)).status().expect("mkfifo runs");
+    assert!(status.success(), "mkfifo {name}");
+}
+
+/// Inputs that are not regular files: a FIFO blocks a reader forever, a device never ends, a
+/// directory is a mistake. Each is refused, naming the file and what it is.
+pub fn special_file_cases() -> Vec<Case> {
+    let objs = |c: Case| c.file("scene.toml", OBJ_SCENE);
+    vec![
+        Case::new("manifest-is-a-fifo", "scene {d}/scene.toml", &["scene.toml", "FIFO"])
+            .setup(|d| fifo(d, "scene.toml")),
+        Case::new("manifest-is-a-folder", "scene {d}/sub", &["sub", "directory"]).file("sub/keep", "x"),
+        Case::new("manifest-is-dev-zero", "scene /dev/zero", &["/dev/zero", "device"]),
+        Case::new("database-is-a-fifo", "inspect {d}/db", &["db", "FIFO"]).setup(|d| fifo(d, "db")),
+        Case::new("database-is-dev-urandom", "inspect /dev/urandom", &["/dev/urandom", "device"]),
+        Case::new(
+            "overlay-database-is-dev-zero",
+            "render {d}/scene.toml --mode overlay --pvs /dev/zero --view down-the-corridor --out {d}/o",
+            &["/dev/zero", "device"],
+        )
+        .file("scene.toml", scene_text("two-mirrors")),
+        objs(Case::new("obj-is-a-fifo", "scene {d}/scene.toml", &["m.obj", "FIFO"])).setup(|d| fifo(d, "m.obj")),
+        objs(Case::new("mtl-is-a-fifo", "scene {d}/scene.toml", &["m.mtl", "FIFO"]))
+            .file("m.obj", QUAD)
+            .setup(|d| fifo(d, "m.mtl")),
+        objs(Case::new("obj-is-a-folder", "scene {d}/scene.toml", &["m.obj", "directory"])).file("m.obj/keep", "x"),
+        Case::new("snapshot-spec-is-a-fifo", "snapshot {d}/scene.toml --spec {d}/spec.toml", &["spec.toml", "FIFO"])
+            .file("scene.toml", scene_text("two-mirrors"))
+            .setup(|d| fifo(d, "spec.toml")),
+    ]
+}
