@@ -365,3 +365,57 @@ impl RayF64 {
         best
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layer(layer: usize, pixels: usize, counts: ClassCounts) -> LayerClasses {
+        LayerClasses {
+            layer,
+            pixels,
+            counts,
+            real_rate: counts.real as f64 / pixels as f64,
+            pvs_rate: counts.pvs as f64 / pixels as f64,
+        }
+    }
+
+    #[test]
+    fn counts_totals_and_the_largest_rates_over_layers() {
+        let mut a = ClassCounts::default();
+        for c in [MismatchClass::Tie, MismatchClass::Edge, MismatchClass::Edge, MismatchClass::Pvs, MismatchClass::Real]
+        {
+            a.add(c);
+        }
+        assert_eq!(a, ClassCounts { tie: 1, edge: 2, pvs: 1, real: 1 });
+        assert_eq!(a.total(), 5);
+        let b = ClassCounts { tie: 0, edge: 1, pvs: 6, real: 3 };
+        let c = Classified {
+            tolerance: ClassifyTolerance::default(),
+            layers: vec![layer(0, 100, a), layer(1, 100, b)],
+            worst_real: Vec::new(),
+            pixels: Vec::new(),
+        };
+        assert_eq!(c.totals(), ClassCounts { tie: 1, edge: 3, pvs: 7, real: 4 });
+        // The largest share, whichever layer holds it (layer 1 for both here, layer 0 below).
+        assert_eq!(c.max_real_rate(), 0.03);
+        assert_eq!(c.max_pvs_rate(), 0.06);
+        let c = Classified { layers: vec![layer(0, 10, b), layer(1, 10, a)], ..c };
+        assert_eq!((c.max_real_rate(), c.max_pvs_rate()), (0.3, 0.6));
+    }
+
+    #[test]
+    fn an_edge_needs_both_id_paths_up_to_the_layer_among_the_nearby_rays() {
+        let paths = vec![vec![1, 5, 0], vec![2, 6, 0], vec![1, 7, 0]];
+        // Layer 0: 1 and 2 are both seen nearby.
+        assert!(edge(&paths, &[1, 5, 0], &[2, 6, 0], 0));
+        // Layer 1: (1, 5) and (1, 7) are both seen; (1, 6) is not.
+        assert!(edge(&paths, &[1, 5, 0], &[1, 7, 0], 1));
+        assert!(!edge(&paths, &[1, 5, 0], &[1, 6, 0], 1));
+        // Only one side seen: not an edge, whichever side it is.
+        assert!(!edge(&paths, &[3, 0, 0], &[1, 5, 0], 0));
+        assert!(!edge(&paths, &[1, 5, 0], &[3, 0, 0], 0));
+        // A missing layer of a short path reads as background.
+        assert!(edge(&[vec![4], vec![1, 5]], &[4, 0], &[1, 5], 1));
+    }
+}

@@ -124,3 +124,75 @@ impl Tolerances {
         Ok(Tolerances::read(&p)?.classify)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(measured: Measured) -> RasterVsTracer {
+        RasterVsTracer {
+            views: vec!["hall".into(), "stairs".into()],
+            size: [100, 100],
+            depths: vec![1],
+            max_real: 0,
+            max_tie_rate: 3e-4,
+            max_edge_rate: 3e-4,
+            max_flip_mean: 3e-3,
+            max_reflected_colour_difference: 3e-4,
+            measured,
+            reason: None,
+        }
+    }
+
+    #[test]
+    fn bounds_up_to_three_times_the_measured_value_or_floor_are_tight() {
+        // Rates' floor is one pixel of 100 × 100 = 1e-4: bounds of 3e-4 are tight at measured 0.
+        let zero = Measured { tie_rate: 0.0, edge_rate: 0.0, flip_mean: 0.0, reflected_colour_difference: 0.0 };
+        assert!(entry(zero).loose_bounds().is_empty());
+        // Measured above the floor: the bound may be three times that, not more.
+        let m = Measured { tie_rate: 2e-4, edge_rate: 1e-4, flip_mean: 1e-3, reflected_colour_difference: 5e-5 };
+        let mut t = entry(m);
+        t.max_tie_rate = 6e-4;
+        assert!(t.loose_bounds().is_empty());
+        t.max_tie_rate = 6.1e-4;
+        t.max_edge_rate = 3.1e-4;
+        t.max_flip_mean = 3.1e-3;
+        t.max_reflected_colour_difference = 3.1e-4;
+        assert_eq!(
+            t.loose_bounds(),
+            vec![
+                ("max_tie_rate", 6.1e-4, 2e-4),
+                ("max_edge_rate", 3.1e-4, 1e-4),
+                ("max_flip_mean", 3.1e-3, 1e-3),
+                ("max_reflected_colour_difference", 3.1e-4, 5e-5),
+            ]
+        );
+        // A frame twice as large halves the rate floor: 3e-4 is then loose at measured 0.
+        let mut t = entry(zero);
+        t.size = [200, 100];
+        assert_eq!(t.loose_bounds().iter().map(|l| l.0).collect::<Vec<_>>(), ["max_tie_rate", "max_edge_rate"]);
+    }
+
+    #[test]
+    fn views_apply_by_name_or_wildcard() {
+        let zero = Measured { tie_rate: 0.0, edge_rate: 0.0, flip_mean: 0.0, reflected_colour_difference: 0.0 };
+        let mut t = entry(zero);
+        assert!(t.applies_to("stairs") && t.applies_to("hall") && !t.applies_to("roof"));
+        t.views = vec!["*".into()];
+        assert!(t.applies_to("roof"));
+    }
+
+    #[test]
+    fn classify_tolerances_beside_a_manifest_or_the_defaults() {
+        let dir = tempfile::tempdir().unwrap();
+        let manifest = dir.path().join("scene.toml");
+        assert_eq!(Tolerances::classify_beside(&manifest).unwrap(), ClassifyTolerance::default());
+        std::fs::write(
+            dir.path().join("tolerances.toml"),
+            "[classify]\ntie_epsilon = 1e-5\nedge_delta_px = 0.01\n[[raster_vs_tracer]]\nviews = [\"*\"]\nsize = [8, 8]\ndepths = [1]\nmax_real = 0\nmax_tie_rate = 0.0\nmax_edge_rate = 0.0\nmax_flip_mean = 0.0\nmax_reflected_colour_difference = 0.0\nmeasured = { tie_rate = 0.0, edge_rate = 0.0, flip_mean = 0.0, reflected_colour_difference = 0.0 }\n",
+        )
+        .unwrap();
+        let t = Tolerances::classify_beside(&manifest).unwrap();
+        assert_eq!(t, ClassifyTolerance { tie_epsilon: 1e-5, edge_delta_px: 0.01 });
+    }
+}

@@ -147,3 +147,54 @@ impl Table1 {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn figures(direct: u64, reflected: u64, seconds: f64) -> ModeFigures {
+        ModeFigures {
+            polygons_direct: direct,
+            polygons_reflected: reflected,
+            polygons_drawn: direct + reflected,
+            triangles_submitted: 2 * (direct + reflected),
+            frame_seconds: seconds,
+            cpu_cull_seconds: 0.0,
+            fallback: None,
+        }
+    }
+
+    fn row(view: &str, overlay: ModeFigures, brute_seconds: f64, frustum_seconds: f64) -> Table1Row {
+        Table1Row {
+            view: view.into(),
+            speedup_vs_brute: brute_seconds / overlay.frame_seconds,
+            speedup_vs_frustum: frustum_seconds / overlay.frame_seconds,
+            frustum: figures(900, 300, frustum_seconds),
+            brute: figures(1000, 400, brute_seconds),
+            overlay,
+        }
+    }
+
+    #[test]
+    fn speedups_are_geometric_means_and_the_table_prints_every_figure() {
+        let t = Table1 {
+            scene: "hall".into(),
+            adapter: "llvmpipe".into(),
+            width: 320,
+            height: 240,
+            depth: 1,
+            repeats: 3,
+            scene_polygons: 1400,
+            rows: vec![row("a", figures(120, 34, 0.002), 0.004, 0.003), row("b", figures(56, 7, 0.001), 0.008, 0.003)],
+        };
+        let (b, f) = t.speedups();
+        // √(2 · 8) = 4 and √(1.5 · 3) ≈ 2.1213.
+        assert!((b - 4.0).abs() < 1e-12 && (f - 4.5f64.sqrt()).abs() < 1e-12, "{b} {f}");
+        let md = t.markdown();
+        assert!(md.starts_with("Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3)"), "{md}");
+        assert!(md.contains("| a | 120 | 34 | 154 | 2.0 | 1200 | 3.0 | 1400 | 4.0 | 2.00 | 1.50 |"), "{md}");
+        assert!(md.contains("| b | 56 | 7 | 63 | 1.0 | 1200 | 3.0 | 1400 | 8.0 | 8.00 | 3.00 |"), "{md}");
+        assert!(md.contains("Geometric-mean speed-up of overlay: 4.00× vs brute, 2.12× vs frustum."), "{md}");
+        assert!(md.contains("| 7701 | 3038 | 10739 | 0.15 |"), "{md}");
+    }
+}

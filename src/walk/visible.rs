@@ -243,3 +243,255 @@ impl PvsRuntime {
         Lookup::Sets(VisibleSet { direct: direct.iter().map(PolygonId).collect(), reflected }, stats)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The lookup against a hand-made database whose sets are known, so every statistic it
+    //! reports (stats.json's `pvs`, Table 1's overlay columns) is checked against a count made
+    //! here from the database's own fields, not through the lookup.
+
+    use std::collections::BTreeSet;
+
+    use super::*;
+    use crate::pvs::database::DatabaseHeader;
+    use crate::pvs::mirrors::MirrorCell;
+    use crate::pvs::sets::{CellPvs, MirrorPvs};
+    use crate::pvs::{BakeParams, Preset};
+
+    fn scene(name: &str) -> Scene {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}/scene.toml"));
+        crate::scene::load_scene(&p).unwrap()
+    }
+
+    /// The ordinary (non-mirror) polygons of the scene, ascending.
+    fn ordinary(scene: &Scene) -> Vec<u32> {
+        (1..=scene.polygon_count() as u32).filter(|&id| scene.mirror_of(PolygonId(id)).is_none()).collect()
+    }
+
+    /// Patch `p` of every cell sees ordinary polygon `p mod n`; every fifth patch also sees
+    /// mirror 0's cell (0, 0); every third patch has one incident beam, on mirror `p mod 2`,
+    /// cell (0, 0), front patch `p mod patches`. Reflected set k (back patch, mirror cell) of
+    /// either mirror holds ordinary polygon `k mod n`.
+    struct Known {
+        scene: Scene,
+        layout: MirrorLayout,
+        ordinary: Vec<u32>,
+    }
+
+    impl Known {
+        fn patch_polygon(&self, p: usize) -> u32 {
+            self.ordinary[p % self.ordinary.len()]
+        }
+
+        fn beam(&self, p: usize) -> Option<(MirrorCell, u32)> {
+            (p % 3 == 0).then(|| {
+                (MirrorCell { mirror: (p % 2) as u32, i: 0, j: 0 }, p as u32 % self.layout.patches_per_half_box())
+            })
+        }
+
+        fn database(&self, params: BakeParams) -> PvsDatabase {
+            let n = params.patches_per_cell();
+            let mirror_cell = self.layout.cell_id(MirrorCell { mirror: 0, i: 0, j: 0 });
+            let cell = |_: usize| CellPvs {
+                samples: 1,
+                renders: 6,
+                patches: (0..n)
+                    .map(|p| {
+                        let mut s: RoaringBitmap = [self.patch_polygon(p)].into_iter().collect();
+                        if p % 5 == 0 {
+                            s.insert(mirror_cell);
+                        }
+                        s
+                    })
+                    .collect(),
+                beams: (0..n)
+                    .map(|p| self.beam(p).map(|(c, f)| self.layout.beam_code(c, f)).into_iter().collect())
+                    .collect(),
+            };
+            let sets = (self.layout.patches_per_half_box() * self.layout.cells_per_mirror()) as usize;
+            let mirror = || MirrorPvs {
+                baked: true,
+                samples: vec![1; self.layout.patches_per_half_box() as usize],
+                sets: (0..sets).map(|k| [self.ordinary[k % self.ordinary.len()]].into_iter().collect()).collect(),
+            };
+            let grid = CellGrid::new(self.scene.view_region, params.cells);
+            PvsDatabase {
+                header: DatabaseHeader {
+                    scene: self.scene.name.clone(),
+                    scene_hash: self.scene.content_hash().to_string(),
+                    params,
+                    region: self.scene.view_region,
+                    source: crate::pvs::params::SourceName::Ray,
+                    renders: 0,
+                },
+                cells: (0..grid.cell_count()).map(cell).collect(),
+                mirrors: vec![mirror(), mirror()],
+            }
+        }
+    }
+
+    /// Two-mirrors (2 mirrors, 8 view cells) unless named otherwise.
+    fn known(preset: Preset) -> (Known, PvsRuntime) {
+        known_in("two-mirrors", preset)
+    }
+
+    fn known_in(name: &str, preset: Preset) -> (Known, PvsRuntime) {
+        let scene = scene(name);
+        let params = BakeParams::for_scene(preset, &scene);
+        let layout = MirrorLayout::new(&scene, params.mirror_grid, params.patch_grid);
+        let k = Known { ordinary: ordinary(&scene), layout, scene };
+        assert_eq!(k.scene.mirrors.len(), 2);
+        let runtime = PvsRuntime::new(&k.scene, k.database(params)).unwrap();
+        (k, runtime)
+    }
+
+    fn camera(scene: &Scene) -> Camera {
+        let view = if scene.views.contains_key("oblique") { "oblique" } else { "hall-floor" };
+        scene.views[view].camera(64, 48, scene.near)
+    }
+
+    fn sets(l: Lookup) -> (VisibleSet, PvsStats) {
+        match l {
+            Lookup::Sets(s, stats) => (s, stats),
+            Lookup::Fallback(f) => panic!("{f}"),
+        }
+    }
+
+    /// Counts the lookup must report, from the database's fields and the quadtree directly.
+    fn expected(k: &Known, rt: &PvsRuntime, cam: &Camera) -> (usize, Vec<usize>, BTreeSet<u32>, Vec<BTreeSet<u32>>) {
+        let params = rt.db.header.params;
+        let grid = CellGrid::new(k.scene.view_region, params.cells);
+        let cell = grid.locate(cam.eye).expect("the view's eye is in the region");
+        let g = params.face_grid;
+        let vbox = grid.view_box(cell, params.box_scale);
+        let planes = frustum_planes(&cam.view_projection_f64());
+        let mut kept = Vec::new();
+        for (f, face) in FACES.iter().enumerate() {
+            let mut out = Vec::new();
+            visible_patches(cam.eye, &face.rect(&vbox), g, &planes, &mut out);
+            kept.extend(out.iter().map(|&p| f * (g * g) as usize + p as usize));
+        }
+        let mut direct: BTreeSet<u32> = kept.iter().map(|&p| k.patch_polygon(p)).collect();
+        if kept.iter().any(|p| p % 5 == 0) {
+            direct.extend(k.scene.mirrors[0].polygon_ids.iter().map(|id| id.0));
+        }
+        let mut reflected = vec![BTreeSet::new(); 2];
+        for (c, front) in kept.iter().filter_map(|&p| k.beam(p)) {
+            let index = (front * k.layout.cells_per_mirror()) as usize; // cell (0, 0)
+            reflected[c.mirror as usize].insert(k.ordinary[index % k.ordinary.len()]);
+        }
+        (cell, kept, direct, reflected)
+    }
+
+    #[test]
+    fn lookup_statistics_match_counts_made_from_the_database() {
+        let (k, rt) = known(Preset::Paper);
+        let cam = camera(&k.scene);
+        let (cell, kept, direct, reflected) = expected(&k, &rt, &cam);
+        let (sets, stats) = sets(rt.lookup(&k.scene, &cam));
+        let g = rt.db.header.params.face_grid;
+        // Known, non-zero answers: some patches culled, some kept, beams on both mirrors.
+        assert!(!kept.is_empty() && kept.len() < rt.db.cells[cell].patches.len(), "{} kept", kept.len());
+        assert!(reflected.iter().all(|r| !r.is_empty()), "{reflected:?}");
+        assert_eq!(stats.cell, cell);
+        assert_eq!(stats.patches_total as usize, rt.db.cells[cell].patches.len());
+        assert_eq!(stats.patches_total, 6 * g * g);
+        assert_eq!(stats.patches_kept as usize, kept.len());
+        let beams: BTreeSet<u32> =
+            kept.iter().filter_map(|&p| k.beam(p)).map(|(c, f)| k.layout.beam_code(c, f)).collect();
+        assert!(beams.len() > 1);
+        assert_eq!(stats.incident_beams as usize, beams.len());
+        assert_eq!(sets.direct.iter().map(|id| id.0).collect::<BTreeSet<_>>(), direct);
+        assert_eq!(sets.direct.len(), direct.len(), "no duplicates");
+        assert_eq!(stats.polygons_direct as usize, direct.len());
+        assert!(direct.len() > 2 && direct.contains(&k.scene.mirrors[0].polygon_ids[0].0));
+        assert_eq!(sets.reflected.len(), 2);
+        for (m, s) in &sets.reflected {
+            assert_eq!(s.iter().map(|id| id.0).collect::<BTreeSet<_>>(), reflected[m.index()], "mirror {m:?}");
+        }
+        assert_eq!(stats.polygons_reflected as usize, reflected.iter().map(BTreeSet::len).sum::<usize>());
+        let names: Vec<String> = k.scene.mirrors.iter().map(|m| m.name.clone()).collect();
+        assert_eq!(stats.mirrors_reflected, names);
+        assert!(stats.cull_seconds >= 0.0);
+    }
+
+    #[test]
+    fn a_mirror_without_beams_or_unbaked_gets_no_reflected_set() {
+        let (k, mut rt) = known(Preset::Paper);
+        let cam = camera(&k.scene);
+        let (_, _, direct, reflected) = expected(&k, &rt, &cam);
+        rt.db.mirrors[1].baked = false;
+        let (sets, stats) = sets(rt.lookup(&k.scene, &cam));
+        assert_eq!(sets.reflected.len(), 1);
+        assert_eq!(sets.reflected[0].0.index(), 0);
+        assert_eq!(stats.polygons_reflected as usize, reflected[0].len());
+        assert_eq!(stats.mirrors_reflected, vec![k.scene.mirrors[0].name.clone()]);
+        // The beams are still counted: they are what the cell's patches hold.
+        assert!(stats.incident_beams > 1);
+        assert_eq!(stats.polygons_direct as usize, direct.len());
+    }
+
+    #[test]
+    fn widened_lookup_is_the_stored_set_grown_by_its_clusters() {
+        // Paper-hall: two-mirrors' wall strips are lone clusters with no neighbours.
+        let (k, mut rt) = known_in("paper-hall", Preset::Accurate);
+        let cam = camera(&k.scene);
+        let (_, _, _, reflected) = expected(&k, &rt, &cam);
+        let clusters = Clusters::of(&k.scene, rt.db.header.params.cluster_polygons);
+        let grow = |s: &BTreeSet<u32>| -> BTreeSet<u32> {
+            clusters.widen(&s.iter().copied().collect(), k.layout.base_id).iter().collect()
+        };
+        // Every patch sees one polygon only, one whose clusters have something to add.
+        let one = *k.ordinary.iter().find(|&&id| grow(&BTreeSet::from([id])).len() > 1).expect("a clustered polygon");
+        for cell in &mut rt.db.cells {
+            cell.patches.iter_mut().for_each(|s| *s = [one].into_iter().collect());
+        }
+        let direct = BTreeSet::from([one]);
+        let (sets, stats) = sets(rt.lookup(&k.scene, &cam));
+        let wide = grow(&direct);
+        assert!(wide.len() > direct.len(), "the clusters must add polygons here");
+        assert_eq!(sets.direct.iter().map(|id| id.0).collect::<BTreeSet<_>>(), wide);
+        assert_eq!(stats.polygons_direct as usize, wide.len());
+        let wide_reflected: usize = reflected.iter().map(|r| grow(r).len()).sum();
+        assert_eq!(stats.polygons_reflected as usize, wide_reflected);
+    }
+
+    #[test]
+    fn fallbacks_name_the_eye_and_the_cell() {
+        let (k, mut rt) = known(Preset::Paper);
+        let mut cam = camera(&k.scene);
+        let cell = rt.grid().locate(cam.eye).unwrap();
+        rt.db.cells[cell].samples = 0;
+        let Lookup::Fallback(f) = rt.lookup(&k.scene, &cam) else { panic!("an unbaked cell has no sets") };
+        assert_eq!(f, Fallback::UnbakedCell { eye: cam.eye, cell });
+        assert!(f.to_string().contains(&format!("view cell {cell}, which was not baked")), "{f}");
+        cam.eye = k.scene.view_region.max + glam::Vec3::splat(1.0);
+        let Lookup::Fallback(f) = rt.lookup(&k.scene, &cam) else { panic!("outside the region") };
+        assert_eq!(f, Fallback::OutsideRegion { eye: cam.eye });
+        assert!(f.to_string().ends_with("is outside the view region"), "{f}");
+    }
+
+    #[test]
+    fn faults_read_the_neighbouring_index_and_drop_a_share() {
+        let (k, mut rt) = known(Preset::Paper);
+        let n = rt.db.cells[0].patches.len();
+        rt.fault = Some(Fault::ShiftPatch);
+        assert_eq!(rt.patch_set(0, 4), &rt.db.cells[0].patches[5]);
+        assert_eq!(rt.patch_set(0, n - 1), &rt.db.cells[0].patches[0]);
+        rt.fault = Some(Fault::WrongMirrorPatch);
+        let last = k.layout.patches_per_half_box() - 1;
+        assert_eq!(rt.mirror_set(1, 2, 0, 0), rt.db.mirrors[1].set(&k.layout, 3, 0, 0));
+        assert_eq!(rt.mirror_set(1, last, 0, 0), rt.db.mirrors[1].set(&k.layout, 0, 0, 0));
+        assert_ne!(rt.mirror_set(1, 2, 0, 0), rt.db.mirrors[1].set(&k.layout, 2, 0, 0));
+        let cam = camera(&k.scene);
+        let direct = |rt: &mut PvsRuntime, f: Option<Fault>| {
+            rt.fault = f;
+            sets(rt.lookup(&k.scene, &cam)).0.direct
+        };
+        let all = direct(&mut rt, None);
+        assert_eq!(direct(&mut rt, Some(Fault::DropEntries(0.0))), all);
+        assert!(direct(&mut rt, Some(Fault::DropEntries(1.0))).is_empty());
+        let half = direct(&mut rt, Some(Fault::DropEntries(0.5)));
+        assert!(!half.is_empty() && half.len() < all.len() && half.iter().all(|id| all.contains(id)));
+    }
+}
