@@ -42,6 +42,15 @@ fn a_whole_pixel_shift_is_real_though_the_3x3_rule_explains_it() {
     assert!((cl.layers[0].real_rate - expected_rate).abs() < 1e-15);
     assert!(c.max_real_rate().unwrap() >= expected_rate);
     assert!(!cl.worst_real.is_empty() && cl.worst_real[0].pixels >= cl.worst_real.last().unwrap().pixels);
+    // The groups count real pixels: each group is non-empty, and together they hold every real
+    // pixel unless the list was cut at WORST_GROUPS.
+    let grouped: usize = cl.worst_real.iter().map(|g| g.pixels).sum();
+    assert!(cl.worst_real.iter().all(|g| g.pixels > 0), "{:?}", cl.worst_real);
+    let all_real = cl.totals().real;
+    assert!(
+        grouped <= all_real
+            && (cl.worst_real.len() == mirrorvis::compare::classify::WORST_GROUPS || grouped == all_real)
+    );
 }
 
 /// Rotating the camera by `px` pixels moves every ray by about that much: below δ every
@@ -96,6 +105,9 @@ fn coplanar_duplicates_tie_and_a_dropped_set_entry_is_pvs() {
     let c = classify_mismatches(&world, &cam, 0, &truth, &wrong, Some(&sets), &ClassifyTolerance::default()).unwrap();
     assert!(c.totals().pvs as f64 >= 0.95 * seen(a) as f64, "{:?}", c.totals());
     assert_eq!(c.totals().tie, 0);
+    // The pvs share is a rate of the frame, and the gate reads it.
+    assert_eq!(c.layers[0].pvs_rate, c.totals().pvs as f64 / (64.0 * 48.0));
+    assert_eq!(c.max_pvs_rate(), c.layers[0].pvs_rate);
     let c = classify_mismatches(&world, &cam, 0, &truth, &wrong, None, &ClassifyTolerance::default()).unwrap();
     assert!(c.totals().real as f64 >= 0.95 * seen(a) as f64, "{:?}", c.totals());
     assert!(c.max_real_rate() > 0.0 && c.max_pvs_rate() == 0.0);
