@@ -50,7 +50,7 @@ fn bake(c: &mut Criterion) {
         bch.iter(|| bake_cell(&mut ray, &world, &layout, &grid, cell, &fast).unwrap())
     });
     g.bench_function("paper-hall/mirror_G/ray/fast/wall", |bch| {
-        bch.iter(|| bake_mirror(&mut ray, &world.scene, &layout, 1, &fast).unwrap())
+        bch.iter(|| bake_mirror(&mut ray, &world, &layout, 1, &fast).unwrap())
     });
     g.finish();
 }

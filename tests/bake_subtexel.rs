@@ -46,3 +46,52 @@ fn paper_preset_misses_the_subtexel_sphere_and_the_default_does_not() {
     }
     assert!(sphere(&accurate) * 1000.0 < sphere(&paper), "{accurate:?} against {paper:?}");
 }
+
+/// Sub-texel refinement (`refine_rays`, src/bake/refine.rs) on one face-sized image of the
+/// sphere: 32 × 32 texels, each spanning several sphere polygons. Its k × k rays in every
+/// discontinuity texel are the pixel centres of a k-times finer image, so what it adds must be
+/// what that finer image sees (nothing invented), and on a mesh whose every texel is a
+/// discontinuity it must recover nearly all the polygons the coarse image misses (measured:
+/// all 498 of 498, none invented).
+#[test]
+fn refinement_adds_the_polygons_a_finer_image_sees_and_nothing_else() {
+    use mirrorvis::bake::refine::refine;
+    use mirrorvis::bake::source::{IdSource, RayIdSource};
+    use mirrorvis::geometry::{OffAxisFrustum, Rect3};
+    use mirrorvis::pvs::mirrors::MirrorLayout;
+    use std::collections::BTreeSet;
+
+    let world = common::world("dense-sphere");
+    let b = &world.scene.bake;
+    let layout = MirrorLayout::new(&world.scene, b.mirror_grid, b.patch_grid);
+    let mut source = RayIdSource::new(&world, layout);
+    let eye = glam::Vec3::new(3.0, 1.5, 5.0);
+    let rect = Rect3::new(glam::Vec3::new(2.4, 0.9, 4.0), glam::Vec3::X * 1.2, glam::Vec3::Y * 1.2);
+    let coarse = OffAxisFrustum { eye, rect, width: 32, height: 32, near: 0.05 };
+    let k = 4;
+    let fine = OffAxisFrustum { width: 32 * k, height: 32 * k, ..coarse };
+    let images = source.render_batch(&[coarse, fine]).unwrap();
+    let ids = |img: &[u32]| img.iter().copied().filter(|&id| id != 0).collect::<BTreeSet<u32>>();
+    let (plain, finer) = (ids(&images[0]), ids(&images[1]));
+    let subs = refine(&world, &layout, mirrorvis::scene::NO_MIRROR, &coarse, &images[0], k);
+    let added: BTreeSet<u32> = subs.iter().map(|s| s.id).filter(|id| !plain.contains(id)).collect();
+    let missed_by_plain: BTreeSet<u32> = finer.difference(&plain).copied().collect();
+    let invented = added.difference(&finer).count();
+    let recovered = added.intersection(&missed_by_plain).count();
+    println!(
+        "coarse {} ids, finer {}, coarse misses {}, refinement adds {} ({recovered} of the misses, {invented} not in the finer image)",
+        plain.len(),
+        finer.len(),
+        missed_by_plain.len(),
+        added.len()
+    );
+    assert!(missed_by_plain.len() > 100, "the coarse image should miss many sphere polygons");
+    // The same points, computed along two roundings of the same coordinates: an edge hit may
+    // differ, never more than a few.
+    assert!(invented * 100 <= added.len(), "{invented} of {} added ids are not in the finer image", added.len());
+    assert!(recovered * 100 >= missed_by_plain.len() * 99, "recovered {recovered} of {}", missed_by_plain.len());
+    // Every sub-sample lies in its texel and is seen along its own ray.
+    for s in &subs {
+        assert!(s.pixel < 32 * 32 && s.id != images[0][s.pixel as usize]);
+    }
+}

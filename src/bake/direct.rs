@@ -6,13 +6,15 @@ use glam::Vec3;
 use roaring::RoaringBitmap;
 
 use super::convergence::Convergence;
+use super::refine::refine;
 use super::source::IdSource;
 use crate::error::Result;
-use crate::geometry::OffAxisFrustum;
+use crate::geometry::{OffAxisFrustum, Ray};
 use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
 use crate::pvs::CellPvs;
+use crate::scene::NO_MIRROR;
 use crate::tracer::inside_solid;
 use crate::util::Rng;
 use crate::world::World;
@@ -137,23 +139,27 @@ pub fn bake_cell(
         for (k, chunk) in images.chunks(active.len()).enumerate() {
             for ((img, &f), frustum) in chunk.iter().zip(&active).zip(&frusta[k * active.len()..]) {
                 let mut added = 0u32;
-                for (p, &id) in img.iter().enumerate() {
-                    if id == 0 {
-                        continue;
-                    }
-                    let (x, y) = (p as u32 % params.face_res, p as u32 / params.face_res);
+                let mut record = |p: u32, id: u32, ray: &dyn Fn() -> Ray| {
+                    let (x, y) = (p % params.face_res, p / params.face_res);
                     let patch = f * (g * g) as usize + ((y / s) * g + x / s) as usize;
                     added += pvs.patches[patch].insert(id) as u32;
                     // A mirror cell: the incident beam (cell, front patch of the pixel's line).
                     if let Some(c) = layout.decode(id) {
                         let mirror = &scene.mirrors[c.mirror as usize];
-                        let ray = frustum.pixel_ray(x, y);
+                        let ray = ray();
                         if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
                             if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
                                 added += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
                             }
                         }
                     }
+                };
+                for (p, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
+                    let p = p as u32;
+                    record(p, id, &|| frustum.pixel_ray(p % params.face_res, p / params.face_res));
+                }
+                for sub in refine(world, layout, NO_MIRROR, frustum, img, params.refine_rays) {
+                    record(sub.pixel, sub.id, &|| sub.ray);
                 }
                 faces[f].record(added);
                 pvs.renders += 1;

@@ -12,8 +12,8 @@ use crate::geometry::OffAxisFrustum;
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
 use crate::pvs::MirrorPvs;
-use crate::scene::Scene;
 use crate::util::Rng;
+use crate::world::World;
 
 /// Stratified points on a back patch: Halton (2, 3) with a seeded shift, as for cells.
 fn halton2(k: u32, shift: Vec2) -> Vec2 {
@@ -23,11 +23,12 @@ fn halton2(k: u32, shift: Vec2) -> Vec2 {
 
 pub fn bake_mirror(
     source: &mut dyn IdSource,
-    scene: &Scene,
+    world: &World,
     layout: &MirrorLayout,
     m: u32,
     params: &BakeParams,
 ) -> Result<MirrorPvs> {
+    let scene = &world.scene;
     let mirror = &scene.mirrors[m as usize];
     let nq = layout.mirror_grid;
     let s = (params.face_res / params.face_grid).max(1);
@@ -59,16 +60,19 @@ pub fn bake_mirror(
                     f
                 })
                 .collect();
-            for img in source.render_batch(&frusta)? {
+            for (img, frustum) in source.render_batch(&frusta)?.iter().zip(&frusta) {
                 let mut added = 0u32;
-                for (px, &id) in img.iter().enumerate() {
-                    if id == 0 {
-                        continue;
-                    }
-                    let (x, y) = (px as u32 % res, px as u32 / res);
+                let mut record = |px: u32, id: u32| {
+                    let (x, y) = (px % res, px / res);
                     // Row 0 is the rectangle's far (t = 1) edge.
                     let (i, j) = (x / s, nq - 1 - y / s);
                     added += out.sets[(p * layout.cells_per_mirror() + j * nq + i) as usize].insert(id) as u32;
+                };
+                for (px, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
+                    record(px as u32, id);
+                }
+                for sub in super::refine::refine(world, layout, m, frustum, img, params.refine_rays) {
+                    record(sub.pixel, sub.id);
                 }
                 conv.record(added);
                 k += 1;

@@ -199,7 +199,7 @@ pub fn bake(
             mirrors.push(crate::pvs::MirrorPvs::unbaked());
             continue;
         }
-        let g = super::reflected::bake_mirror(source, scene, &layout, m as u32, params)?;
+        let g = super::reflected::bake_mirror(source, world, &layout, m as u32, params)?;
         mirror_renders += g.samples.iter().map(|&n| n as u64).sum::<u64>();
         mirrors.push(g);
         gbar.set_message(format!(

@@ -71,22 +71,26 @@ impl IdSource for RayIdSource<'_> {
                     .into_par_iter()
                     .map(|i| {
                         let r = f.pixel_ray(i % f.width, i / f.width);
-                        let tmin = f.near_t(&r);
-                        let Some(h) = self.world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, self.skip)
-                        else {
-                            return 0;
-                        };
-                        let scene = &self.world.scene;
-                        match scene.mirror_of(h.polygon) {
-                            Some(m) if r.dir.dot(scene.mirrors[m].plane.normal) < 0.0 => self
-                                .mirrors
-                                .cell_id(self.mirrors.cell_at(&scene.mirrors[m], m as u32, r.origin + r.dir * h.t)),
-                            _ => h.polygon.0,
-                        }
+                        ray_id(self.world, &self.mirrors, self.skip, &r, f.near_t(&r))
                     })
                     .collect()
             })
             .collect())
+    }
+}
+
+/// What an ID image shows along `r` (first hit at or beyond `tmin`, mirror `skip` left out):
+/// the polygon id, a mirror seen from its front side as its mirror-cell id, 0 for nothing.
+pub(crate) fn ray_id(world: &World, layout: &MirrorLayout, skip: u32, r: &crate::geometry::Ray, tmin: f32) -> u32 {
+    let Some(h) = world.bvh.closest_hit(r.origin, r.dir, tmin, f32::INFINITY, skip) else {
+        return 0;
+    };
+    let scene = &world.scene;
+    match scene.mirror_of(h.polygon) {
+        Some(m) if r.dir.dot(scene.mirrors[m].plane.normal) < 0.0 => {
+            layout.cell_id(layout.cell_at(&scene.mirrors[m], m as u32, r.origin + r.dir * h.t))
+        }
+        _ => h.polygon.0,
     }
 }
 

@@ -47,6 +47,10 @@ pub struct BakeArgs {
     /// of a cluster holds all of it. 0: single polygons (default: the preset's).
     #[arg(long)]
     pub cluster: Option<u32>,
+    /// Sub-texel refinement: K × K extra rays in every ID texel whose id differs from a
+    /// neighbour's (0: off, one sample per texel; default: the preset's).
+    #[arg(long)]
+    pub refine: Option<u32>,
     #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
@@ -97,6 +101,9 @@ pub fn run(a: BakeArgs) -> Result<()> {
     if let Some(c) = a.cluster {
         params.cluster_polygons = c;
     }
+    if let Some(k) = a.refine {
+        params.refine_rays = k;
+    }
     params.seed = a.seed;
     // Every parameter and the memory its sets take are checked before the scene is prepared.
     params.validate_budget(s.mirrors.len())?;
@@ -133,7 +140,7 @@ pub struct InspectArgs {
 }
 
 pub fn inspect(a: InspectArgs) -> Result<()> {
-    let bytes = std::fs::read(&a.database).map_err(|e| Error::io(&a.database, e))?;
+    let bytes = crate::util::read_input(&a.database)?;
     let db = PvsDatabase::decode(&bytes, &a.database)?;
     if let Some(m) = &a.manifest {
         let scene = crate::scene::load_scene(m)?;

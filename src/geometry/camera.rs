@@ -18,7 +18,14 @@ pub struct Ray {
 /// NDC of the centre of pixel (x, y) in a w × h image (docs/CONVENTIONS.md).
 #[inline]
 pub fn pixel_center_ndc(x: u32, y: u32, w: u32, h: u32) -> Vec2 {
-    Vec2::new((x as f32 + 0.5) / w as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / h as f32 * 2.0)
+    pixel_point_ndc(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), w, h)
+}
+
+/// NDC of the image point `p` in pixel units from the top-left corner (pixel (x, y) spans
+/// [x, x + 1] × [y, y + 1]; its centre is (x + 0.5, y + 0.5)).
+#[inline]
+pub fn pixel_point_ndc(p: Vec2, w: u32, h: u32) -> Vec2 {
+    Vec2::new(p.x / w as f32 * 2.0 - 1.0, 1.0 - p.y / h as f32 * 2.0)
 }
 
 /// Continuous pixel coordinates of an NDC point (inverse of [`pixel_center_ndc`] minus 0.5).

@@ -62,7 +62,16 @@ impl OffAxisFrustum {
 
     /// The ray from the eye through the centre of pixel (x, y) (unit direction).
     pub fn pixel_ray(&self, x: u32, y: u32) -> Ray {
-        let ndc = pixel_center_ndc(x, y, self.width, self.height);
+        self.ray_through_ndc(pixel_center_ndc(x, y, self.width, self.height))
+    }
+
+    /// The ray from the eye through image point `p` (pixel units from the top-left corner,
+    /// [`super::camera::pixel_point_ndc`]).
+    pub fn ray_at(&self, p: glam::Vec2) -> Ray {
+        self.ray_through_ndc(super::camera::pixel_point_ndc(p, self.width, self.height))
+    }
+
+    fn ray_through_ndc(&self, ndc: glam::Vec2) -> Ray {
         let target = self.rect.point_at((ndc.x + 1.0) * 0.5, (ndc.y + 1.0) * 0.5);
         Ray { origin: self.eye, dir: (target - self.eye).normalize() }
     }

@@ -47,7 +47,15 @@ pub struct BakeParams {
     /// meshes whose triangles are smaller than a texel (docs/METHOD.md §8).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub cluster_polygons: u32,
+    /// Sub-texel refinement: every texel whose id differs from a neighbour's gets this many
+    /// extra rays per side, and what they see joins its patch's set (0 or 1: off, the paper's
+    /// one sample per texel; docs/METHOD.md §8).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub refine_rays: u32,
 }
+
+/// The most refinement rays per texel side: 8 × 8 = 64 rays per discontinuity texel.
+pub const MAX_REFINE_RAYS: u32 = 8;
 
 /// Polygons per cluster of the accurate preset: with clusters alone (no neighbourhoods, commit
 /// 15e2ce8: `bake --preset paper --cluster 16|64`, `verify --views 8 --seed 7`) 16 and 64 gave
@@ -99,9 +107,14 @@ impl BakeParams {
             patch_grid,
             seed,
             cluster_polygons,
+            refine_rays,
         } = *self;
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
         h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
+        // Only when on, so that every key of a bake without refinement stays what it was.
+        if refine_rays > 1 {
+            h.u32s(&[refine_rays]);
+        }
     }
 
     pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
@@ -124,6 +137,7 @@ impl BakeParams {
             patch_grid,
             seed: 1,
             cluster_polygons: if preset == Preset::Accurate { ACCURATE_CLUSTER } else { 0 },
+            refine_rays: 0,
         }
     }
 
@@ -176,6 +190,9 @@ impl BakeParams {
         }
         if self.cluster_polygons > 4096 {
             return bad("cluster_polygons", format!("{} must be at most 4096 (0: off)", self.cluster_polygons));
+        }
+        if self.refine_rays > MAX_REFINE_RAYS {
+            return bad("refine_rays", format!("{} must be at most {MAX_REFINE_RAYS} (0: off)", self.refine_rays));
         }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
             return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));

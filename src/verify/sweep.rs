@@ -32,11 +32,18 @@ pub struct Density {
     /// Polygons per PVS cluster (0: single polygons).
     #[serde(default)]
     pub cluster: u32,
+    /// Sub-texel refinement rays per texel side (0: off).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub refine: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 impl Density {
-    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C`; omitted keys take the scene's
-    /// values (samples 64, px 8, cluster 0 otherwise).
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K`; omitted keys take the
+    /// scene's values (samples 64, px 8, cluster 0 and refine 0 otherwise).
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
@@ -48,6 +55,7 @@ impl Density {
             mirror_grid: b.mirror_grid,
             patch_grid: b.patch_grid,
             cluster: 0,
+            refine: 0,
         };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').ok_or_else(|| Error::Param {
@@ -65,10 +73,13 @@ impl Density {
                 "mirror" => d.mirror_grid = v,
                 "patch" => d.patch_grid = v,
                 "cluster" => d.cluster = v,
+                "refine" => d.refine = v,
                 other => {
                     return Err(Error::Param {
                         field: "densities",
-                        message: format!("'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster)"),
+                        message: format!(
+                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine)"
+                        ),
                     })
                 }
             }
@@ -83,6 +94,7 @@ impl Density {
         p.max_samples = self.samples;
         p.min_samples = p.min_samples.min(self.samples);
         p.cluster_polygons = self.cluster;
+        p.refine_rays = self.refine;
         p
     }
 }
