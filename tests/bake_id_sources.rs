@@ -4,13 +4,16 @@
 
 mod common;
 
+use mirrorvis::bake::refine::refine;
 use mirrorvis::bake::{IdSource, RayIdSource};
 use mirrorvis::compare::compare_frames;
 use mirrorvis::geometry::OffAxisFrustum;
 use mirrorvis::gpu::GpuContext;
 use mirrorvis::gpu::IdPass;
 use mirrorvis::pvs::mirrors::MirrorLayout;
+use mirrorvis::pvs::params::ACCURATE_REFINE;
 use mirrorvis::pvs::{CellGrid, FACES};
+use mirrorvis::scene::NO_MIRROR;
 use mirrorvis::tracer::Frame;
 
 fn as_frame(ids: Vec<u32>, w: u32, h: u32) -> Frame {
@@ -40,6 +43,24 @@ fn gpu_and_ray_id_sources_agree_on_view_box_faces() {
         let mut ray = RayIdSource::new(&w, layout);
         let a = gpu.render_batch(&frusta).unwrap();
         let b = ray.render_batch(&frusta).unwrap();
+        // With the accurate preset's refinement the sets each source's images give (ids of the
+        // image and of its sub-texel rays, per face) agree too: the refinement rays are the
+        // tracer's for both, so only the images' edge pixels can differ.
+        let (mut refined_differ, mut refined_total) = (0usize, 0usize);
+        for ((ga, rb), f) in a.iter().zip(&b).zip(&frusta) {
+            let set = |img: &[u32]| {
+                let mut s: std::collections::BTreeSet<u32> = img.iter().copied().filter(|&id| id != 0).collect();
+                s.extend(refine(&w, &layout, NO_MIRROR, f, img, ACCURATE_REFINE).iter().map(|x| x.id));
+                s
+            };
+            let (sg, sr) = (set(ga), set(rb));
+            refined_differ += sg.symmetric_difference(&sr).count();
+            refined_total += sg.union(&sr).count();
+        }
+        let refined_rate = refined_differ as f64 / refined_total.max(1) as f64;
+        println!("{scene}: refined face sets differ in {refined_differ} of {refined_total} ids ({refined_rate:.2e})");
+        // Measured: 0 on box-door, paper-hall and mirror-45, 7.0e-3 (6 of 855) on veach-ajar.
+        assert!(refined_rate <= 2e-2, "{scene}: refined sets differ in {refined_rate}");
         let (mut mismatched, mut unexplained, mut pixels) = (0, 0, 0);
         for (ga, rb) in a.into_iter().zip(b) {
             let c = compare_frames(&as_frame(rb, res, res), &as_frame(ga, res, res)).unwrap();

@@ -62,6 +62,14 @@ pub const MAX_REFINE_RAYS: u32 = 8;
 /// paper-hall the same PVS pixel error (2.6e-5), and 16 drew fewer polygons.
 pub const ACCURATE_CLUSTER: u32 = 16;
 
+/// Refinement rays per texel side of the accurate preset. Measured with the ray source
+/// (`bake --source ray [--refine 2]`, `verify --views 8|4 --seed 7`, 320×240, 2026-12-17), clusters
+/// of 16 on in both: on the kitchen (1M triangles) the PVS pixel error 2.9e-3 → 7.4e-4 (worst view
+/// 1.1e-2 → 4.7e-3), F / G set miss 1.3e-3 / 3.7e-3 → 3.0e-4 / 7.0e-4, for 1.6× the bake and
+/// 35 % more polygons drawn; on paper-hall F / G miss 2.7e-3 / 1.3e-4 → 2.4e-3 / 1.0e-4 for
+/// 1.9× the bake. Dense real content is what the default is for.
+pub const ACCURATE_REFINE: u32 = 2;
+
 fn is_zero(v: &u32) -> bool {
     *v == 0
 }
@@ -70,8 +78,8 @@ fn is_zero(v: &u32) -> bool {
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// The default: the paper's densities, each looked-up set widened to the clusters (of 16
-    /// polygons) touching its own (benches/README.md, "Accurate PVS": paper-hall's PVS pixel
-    /// error 6.5e-4 → 1.9e-6 for 65 % more polygons drawn and the same bake).
+    /// polygons) touching its own, and 2 × 2 sub-texel rays wherever an ID image changes id
+    /// (benches/README.md, "Accurate PVS"; [`ACCURATE_CLUSTER`], [`ACCURATE_REFINE`]).
     Accurate,
     /// The paper's densities: the manifest's cells (10 × 10), 10 × 10 patches, 8 px per patch.
     Paper,
@@ -137,7 +145,7 @@ impl BakeParams {
             patch_grid,
             seed: 1,
             cluster_polygons: if preset == Preset::Accurate { ACCURATE_CLUSTER } else { 0 },
-            refine_rays: 0,
+            refine_rays: if preset == Preset::Accurate { ACCURATE_REFINE } else { 0 },
         }
     }
 
