@@ -115,9 +115,7 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 type Channels = (usize, usize, Vec<(String, FlatSamples)>);
 
 fn read_channels(path: &Path) -> Result<Channels> {
-    if !path.is_file() {
-        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "file not found")));
-    }
+    crate::util::check_input(path)?;
     check_exr_header(path)?;
     let image = read()
         .no_deep_data()
