@@ -64,6 +64,14 @@ pub fn check_against(field: &'static str, what: impl std::fmt::Display, bytes: u
     })
 }
 
+/// The same check for what reading a file would take: the error names the file.
+pub fn check_file(path: &std::path::Path, what: impl std::fmt::Display, bytes: u64) -> Result<()> {
+    check_against("file", what, bytes, limit_bytes()).map_err(|e| match e {
+        Error::Param { message, .. } => Error::io(path, std::io::Error::other(message)),
+        other => other,
+    })
+}
+
 /// The same check for a manifest field: the error names the manifest file and the field.
 pub fn check_manifest(path: &std::path::Path, field: &str, what: impl std::fmt::Display, bytes: u64) -> Result<()> {
     check_against("manifest", what, bytes, limit_bytes()).map_err(|e| match e {

@@ -68,7 +68,6 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>> {
 /// `/dev/zero` never ends, a directory is a mistake) or is larger than the memory budget
 /// ([`crate::budget`]), before a byte is read.
 pub fn check_input(path: &Path) -> Result<()> {
-    let refuse = |message: String| crate::error::Error::io(path, std::io::Error::other(message));
     let meta = std::fs::metadata(path).map_err(|e| crate::error::Error::io(path, e))?;
     if !meta.is_file() {
         use std::os::unix::fs::FileTypeExt;
@@ -84,17 +83,9 @@ pub fn check_input(path: &Path) -> Result<()> {
         } else {
             "not a file"
         };
-        return Err(refuse(format!("not a regular file ({kind})")));
+        return Err(crate::error::Error::io(path, std::io::Error::other(format!("not a regular file ({kind})"))));
     }
-    let limit = crate::budget::limit_bytes();
-    if meta.len() > limit {
-        return Err(refuse(format!(
-            "too large: {} bytes, over the memory limit of {}",
-            meta.len(),
-            crate::budget::human(limit)
-        )));
-    }
-    Ok(())
+    crate::budget::check_file(path, "reading it whole", meta.len())
 }
 
 /// [`read_input`] as UTF-8 text.

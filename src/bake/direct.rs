@@ -139,14 +139,16 @@ pub fn bake_cell(
         for (k, chunk) in images.chunks(active.len()).enumerate() {
             for ((img, &f), frustum) in chunk.iter().zip(&active).zip(&frusta[k * active.len()..]) {
                 let mut added = 0u32;
-                let mut record = |p: u32, id: u32, ray: &dyn Fn() -> Ray| {
+                // `ray`: the refinement ray that saw `id`; None for the texel's own, built only
+                // where a mirror cell needs its beam.
+                let mut record = |p: u32, id: u32, ray: Option<Ray>| {
                     let (x, y) = (p % params.face_res, p / params.face_res);
                     let patch = f * (g * g) as usize + ((y / s) * g + x / s) as usize;
                     added += pvs.patches[patch].insert(id) as u32;
                     // A mirror cell: the incident beam (cell, front patch of the pixel's line).
                     if let Some(c) = layout.decode(id) {
                         let mirror = &scene.mirrors[c.mirror as usize];
-                        let ray = ray();
+                        let ray = ray.unwrap_or_else(|| frustum.pixel_ray(x, y));
                         if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
                             if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
                                 added += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
@@ -155,11 +157,10 @@ pub fn bake_cell(
                     }
                 };
                 for (p, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
-                    let p = p as u32;
-                    record(p, id, &|| frustum.pixel_ray(p % params.face_res, p / params.face_res));
+                    record(p as u32, id, None);
                 }
                 for sub in refine(world, layout, NO_MIRROR, frustum, img, params.refine_rays) {
-                    record(sub.pixel, sub.id, &|| sub.ray);
+                    record(sub.pixel, sub.id, Some(sub.ray));
                 }
                 faces[f].record(added);
                 pvs.renders += 1;

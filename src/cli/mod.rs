@@ -95,8 +95,16 @@ pub fn main() -> i32 {
 /// An error as the command line says it: a library parameter is named by the flag that sets
 /// it (`face_res` → `--face-res`).
 pub fn cli_message(e: &crate::Error) -> String {
+    /// The flag that sets a library field: its name with dashes, but where the flag is shorter.
+    fn flag_of(field: &str) -> String {
+        match field {
+            "cluster_polygons" => "cluster".to_string(),
+            "refine_rays" => "refine".to_string(),
+            other => other.replace('_', "-"),
+        }
+    }
     match e {
-        crate::Error::Param { field, message } => format!("--{} {message}", field.replace('_', "-")),
+        crate::Error::Param { field, message } => format!("--{} {message}", flag_of(field)),
         other => other.to_string(),
     }
 }

@@ -140,12 +140,7 @@ fn check_exr_header(path: &Path) -> Result<()> {
         let sample_bytes: u64 = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample() as u64).sum();
         let bytes = crate::budget::times(crate::budget::times(w, h), sample_bytes);
         let what = format!("its {w}x{h} data window with {} channels", header.channels.list.len());
-        crate::budget::check_against("data window", what, bytes, crate::budget::limit_bytes()).map_err(
-            |e| match e {
-                Error::Param { field, message } => exr_err(path, format!("{field}: {message}")),
-                other => other,
-            },
-        )?;
+        crate::budget::check_file(path, what, bytes)?;
     }
     Ok(())
 }

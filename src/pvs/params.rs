@@ -48,8 +48,9 @@ pub struct BakeParams {
     #[serde(default, skip_serializing_if = "is_zero")]
     pub cluster_polygons: u32,
     /// Sub-texel refinement: every texel whose id differs from a neighbour's gets this many
-    /// extra rays per side, and what they see joins its patch's set (0 or 1: off, the paper's
-    /// one sample per texel; docs/METHOD.md §8).
+    /// extra rays per side, and what they see joins its patch's set (0: off, the paper's one
+    /// sample per texel; 1 is refused, its one ray would be the texel centre again;
+    /// docs/METHOD.md §8).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub refine_rays: u32,
 }
@@ -66,11 +67,11 @@ pub const ACCURATE_CLUSTER: u32 = 16;
 /// (`bake --source ray [--refine 2]`, `verify --views 8|4 --seed 7`, 320×240, 2026-12-17), clusters
 /// of 16 on in both: on the kitchen (1M triangles) the PVS pixel error 2.9e-3 → 7.4e-4 (worst view
 /// 1.1e-2 → 4.7e-3), F / G set miss 1.3e-3 / 3.7e-3 → 3.0e-4 / 7.0e-4, for 1.6× the bake and
-/// 35 % more polygons drawn; on paper-hall F / G miss 2.7e-3 / 1.3e-4 → 2.4e-3 / 1.0e-4 for
+/// 44 % more polygons drawn (benches/README.md, "Sub-texel refinement"); on paper-hall F / G miss 2.7e-3 / 1.3e-4 → 2.4e-3 / 1.0e-4 for
 /// 1.9× the bake. Dense real content is what the default is for.
 pub const ACCURATE_REFINE: u32 = 2;
 
-fn is_zero(v: &u32) -> bool {
+pub(crate) fn is_zero(v: &u32) -> bool {
     *v == 0
 }
 
@@ -120,7 +121,7 @@ impl BakeParams {
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
         h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
         // Only when on, so that every key of a bake without refinement stays what it was.
-        if refine_rays > 1 {
+        if refine_rays != 0 {
             h.u32s(&[refine_rays]);
         }
     }
@@ -199,8 +200,8 @@ impl BakeParams {
         if self.cluster_polygons > 4096 {
             return bad("cluster_polygons", format!("{} must be at most 4096 (0: off)", self.cluster_polygons));
         }
-        if self.refine_rays > MAX_REFINE_RAYS {
-            return bad("refine_rays", format!("{} must be at most {MAX_REFINE_RAYS} (0: off)", self.refine_rays));
+        if self.refine_rays == 1 || self.refine_rays > MAX_REFINE_RAYS {
+            return bad("refine_rays", format!("{} must be 0 (off) or in 2..={MAX_REFINE_RAYS}", self.refine_rays));
         }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
             return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));

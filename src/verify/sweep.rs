@@ -33,12 +33,8 @@ pub struct Density {
     #[serde(default)]
     pub cluster: u32,
     /// Sub-texel refinement rays per texel side (0: off).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
     pub refine: u32,
-}
-
-fn is_zero(v: &u32) -> bool {
-    *v == 0
 }
 
 impl Density {

@@ -300,7 +300,7 @@ fn frame_files(dir: &str, f: &mirrorvis::tracer::Frame) -> Vec<(String, Vec<u8>)
 }
 
 /// `exr` with its data window's maximum corner moved to (2^17, 2^17): a header that claims a
-/// 1.7e10-pixel image (about 130 GB of samples) in a few hundred bytes, within the format's
+/// 1.7e10-pixel image (over 100 GB of samples) in a few hundred bytes, within the format's
 /// own coordinate limits.
 fn huge_data_window(mut exr: Vec<u8>) -> Vec<u8> {
     let key = b"dataWindow\0box2i\0";
