@@ -29,6 +29,7 @@ fn bake(c: &mut Criterion) {
                 width: params.face_res,
                 height: params.face_res,
                 near: world.scene.near,
+                jitter: glam::Vec2::ZERO,
             })
         })
         .collect();

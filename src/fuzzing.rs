@@ -138,6 +138,9 @@ pub fn database_structured(data: &[u8]) {
         // Clustered databases too: their lookups widen every set.
         cluster_polygons: 16 * d.below(2),
         refine_rays: 0,
+        jitter: false,
+        adaptive_eyes: 0,
+        patch_convergence: false,
     };
     let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
     let id_end = layout.base_id + layout.mirrors * layout.cells_per_mirror();

@@ -284,6 +284,8 @@ mod properties {
         let mut p = params(&w);
         // Every face rendered from every eye point (a converged face is no longer rendered).
         (p.min_samples, p.max_samples) = (6, 6);
+        // With each eye point's texel jitter: the re-renders below sample the same points.
+        p.jitter = true;
         let grid = CellGrid::new(w.scene.view_region, p.cells);
         let layout = MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid);
         let mut src = ray(&w, &p);
@@ -293,7 +295,8 @@ mod properties {
             let vbox = grid.view_box(cell, p.box_scale);
             let eyes: Vec<Vec3> = EyePoints::new(&w, &grid, cell, &p).take(baked.samples as usize).collect();
             assert_eq!(eyes.len() as u32, baked.samples);
-            for eye in eyes {
+            for (k, eye) in eyes.into_iter().enumerate() {
+                let jitter = mirrorvis::bake::direct::texel_jitter(&p, cell as u64, k as u32);
                 let frusta: Vec<OffAxisFrustum> = FACES
                     .iter()
                     .map(|f| {
@@ -303,6 +306,7 @@ mod properties {
                             width: p.face_res,
                             height: p.face_res,
                             near: 0.0,
+                            jitter,
                         };
                         fr.near = w.scene.near.min(fr.plane_distance() * 0.5);
                         fr

@@ -67,13 +67,13 @@ fn refinement_adds_the_polygons_a_finer_image_sees_and_nothing_else() {
     let mut source = RayIdSource::new(&world, layout);
     let eye = glam::Vec3::new(3.0, 1.5, 5.0);
     let rect = Rect3::new(glam::Vec3::new(2.4, 0.9, 4.0), glam::Vec3::X * 1.2, glam::Vec3::Y * 1.2);
-    let coarse = OffAxisFrustum { eye, rect, width: 32, height: 32, near: 0.05 };
+    let coarse = OffAxisFrustum { eye, rect, width: 32, height: 32, near: 0.05, jitter: glam::Vec2::ZERO };
     let k = 4;
     let fine = OffAxisFrustum { width: 32 * k, height: 32 * k, ..coarse };
     let images = source.render_batch(&[coarse, fine]).unwrap();
     let ids = |img: &[u32]| img.iter().copied().filter(|&id| id != 0).collect::<BTreeSet<u32>>();
     let (plain, finer) = (ids(&images[0]), ids(&images[1]));
-    let subs = refine(&world, &layout, mirrorvis::scene::NO_MIRROR, &coarse, &images[0], k);
+    let subs = refine(&world, &layout, mirrorvis::scene::NO_MIRROR, &coarse, &images[0], None, k);
     let added: BTreeSet<u32> = subs.iter().map(|s| s.id).filter(|id| !plain.contains(id)).collect();
     let missed_by_plain: BTreeSet<u32> = finer.difference(&plain).copied().collect();
     let invented = added.difference(&finer).count();

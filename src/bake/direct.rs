@@ -2,14 +2,14 @@
 //! the polygons seen through the patch. One off-axis ID render per face per eye point; pixel
 //! block (i, j) of a face image is patch (i, j) whatever the eye.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use roaring::RoaringBitmap;
 
 use super::convergence::Convergence;
 use super::refine::refine;
 use super::source::IdSource;
 use crate::error::Result;
-use crate::geometry::{OffAxisFrustum, Ray};
+use crate::geometry::{OffAxisFrustum, Ray, Rect3};
 use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
@@ -38,6 +38,23 @@ pub fn eye_point(bounds: &crate::geometry::Aabb, k: u32, shift: Vec3) -> Vec3 {
     // Stay a hair inside the cell.
     let size = bounds.size();
     bounds.min + size * (u * 0.998 + 0.001)
+}
+
+/// Where eye point `k` samples each ID texel, as an offset from the texel's centre in texels:
+/// the R2 sequence (Roberts 2018; low-discrepancy in 2-D and unrelated to the eye points' Halton
+/// bases) with a seeded shift, so the eye points of a cell together cover every texel evenly.
+/// Zero when `params.jitter` is off.
+pub fn texel_jitter(params: &BakeParams, stream: u64, k: u32) -> Vec2 {
+    if !params.jitter {
+        return Vec2::ZERO;
+    }
+    const A: Vec2 = Vec2::new(0.754_877_7, 0.569_840_3);
+    let mut rng = Rng::for_stream(params.seed ^ 0x6a69_7474_6572, stream);
+    let shift = Vec2::new(rng.next_f32(), rng.next_f32());
+    // Wrapped with f64 steps so that k·A keeps its fraction for any k; kept below 0.5.
+    let u =
+        (Vec2::new(((k as f64 * A.x as f64).fract()) as f32, ((k as f64 * A.y as f64).fract()) as f32) + shift).fract();
+    (u - 0.5).clamp(Vec2::splat(-0.5), Vec2::splat(0.499_99))
 }
 
 /// Candidate eye points tried per eye point before the cell's free space counts as too small
@@ -90,8 +107,78 @@ pub struct CellBake {
     pub rejected_eyes: u32,
 }
 
+/// Where one render of a cell's face went: the face, the frustum and the texels that count.
+struct FaceRender {
+    face: usize,
+    frustum: OffAxisFrustum,
+    mask: Option<Vec<bool>>,
+    /// The one patch (index within the face) the frustum covers, its texels exactly (an
+    /// adaptive render); None: the whole face.
+    patch: Option<usize>,
+}
+
+/// Records what `img` (the render `r`) and its refinement rays show into the cell's sets, and
+/// counts the new entries per patch in `added`.
+fn record_render(
+    world: &World,
+    layout: &MirrorLayout,
+    params: &BakeParams,
+    pvs: &mut CellPvs,
+    added: &mut [u32],
+    r: &FaceRender,
+    img: &[u32],
+) {
+    let scene = &world.scene;
+    let (g, res) = (params.face_grid, params.face_res);
+    let s = res / g;
+    // `ray`: the refinement ray that saw `id`; None for the texel's own, built only where a
+    // mirror cell needs its beam.
+    let width = r.frustum.width;
+    let mut record = |p: u32, id: u32, ray: Option<Ray>| {
+        let (x, y) = (p % width, p / width);
+        let patch = r.face * (g * g) as usize + r.patch.unwrap_or(((y / s) * g + x / s) as usize);
+        added[patch] += pvs.patches[patch].insert(id) as u32;
+        // A mirror cell: the incident beam (cell, front patch of the pixel's line).
+        if let Some(c) = layout.decode(id) {
+            let mirror = &scene.mirrors[c.mirror as usize];
+            let ray = ray.unwrap_or_else(|| r.frustum.pixel_ray(x, y));
+            if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
+                if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
+                    added[patch] += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
+                }
+            }
+        }
+    };
+    for (p, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
+        record(p as u32, id, None);
+    }
+    for sub in refine(world, layout, NO_MIRROR, &r.frustum, img, r.mask.as_deref(), params.refine_rays) {
+        record(sub.pixel, sub.id, Some(sub.ray));
+    }
+    pvs.renders += 1;
+}
+
+/// The texels of a face whose patch `on` marks (`on`: the face's g × g patches, row-major);
+/// None where every patch is on.
+fn face_mask(params: &BakeParams, on: &[bool]) -> Option<Vec<bool>> {
+    let (g, res) = (params.face_grid, params.face_res);
+    let s = res / g;
+    (!on.iter().all(|&a| a)).then(|| (0..res * res).map(|p| on[((p / res / s) * g + (p % res) / s) as usize]).collect())
+}
+
+/// Adaptive eye points: each eye point that found something new for a patch after the first
+/// [`ADAPTIVE_AFTER`] eye points had got `params.adaptive_eyes` more close to it, rendering that
+/// patch only, at [`ADAPTIVE_RADIUS`] of the cell's size, halved per generation; those that find
+/// something new again are seeds in turn, up to [`ADAPTIVE_GENERATIONS`] (docs/METHOD.md §8).
+pub const ADAPTIVE_AFTER: u32 = 2;
+pub const ADAPTIVE_RADIUS: f32 = 0.25;
+pub const ADAPTIVE_GENERATIONS: u32 = 3;
+/// Adaptive renders per patch at most: bounds a patch whose every eye point finds something.
+pub const ADAPTIVE_PER_PATCH: u32 = 32;
+
 /// Bakes F for one cell with `source`; eye points are drawn in batches, those inside solid
-/// geometry replaced by the next point of the sequence.
+/// geometry replaced by the next point of the sequence, then (with `params.adaptive_eyes`) eye
+/// points placed where the first ones found visibility change.
 pub fn bake_cell(
     source: &mut dyn IdSource,
     world: &World,
@@ -103,8 +190,8 @@ pub fn bake_cell(
     let scene = &world.scene;
     let near = scene.near;
     let g = params.face_grid;
-    let s = params.face_res / g;
     let vbox = grid.view_box(cell, params.box_scale);
+    let bounds = grid.cell_bounds(cell);
     let mut eye_points = EyePoints::new(world, grid, cell, params);
     let beams_wanted = !scene.mirrors.is_empty();
     let mut pvs = CellPvs {
@@ -113,60 +200,144 @@ pub fn bake_cell(
         patches: vec![RoaringBitmap::new(); params.patches_per_cell()],
         beams: vec![RoaringBitmap::new(); if beams_wanted { params.patches_per_cell() } else { 0 }],
     };
+    let frustum = |eye: Vec3, f: usize, jitter: Vec2| {
+        let (width, height) = (params.face_res, params.face_res);
+        let mut fr = OffAxisFrustum { eye, rect: FACES[f].rect(&vbox), width, height, near: 0.0, jitter };
+        fr.near = near.min(fr.plane_distance() * 0.5);
+        fr
+    };
+    // Convergence is judged per face, or per patch with `params.patch_convergence`: then a
+    // converged patch's texels are no longer sampled (the ray source traces none of them), and
+    // a face is rendered while any of its patches is not.
     let mut faces: Vec<Convergence> = (0..6).map(|_| Convergence::new(params)).collect();
+    let mut patches: Vec<Convergence> = (0..params.patches_per_cell()).map(|_| Convergence::new(params)).collect();
+    let per_patch = (g * g) as usize;
     let per_batch = (super::source::RENDERS_PER_CALL / 6).max(1) as u32;
+    // (patch, eye point, generation) of the eye points that found something new late.
+    let mut seeds: Vec<(usize, Vec3, u32)> = Vec::new();
     while pvs.samples < params.max_samples {
+        let warm = pvs.samples < params.min_samples;
+        let patch_active: Vec<bool> = if params.patch_convergence {
+            patches.iter().map(|c| warm || !c.converged()).collect()
+        } else {
+            (0..params.patches_per_cell()).map(|p| warm || !faces[p / per_patch].converged()).collect()
+        };
         let active: Vec<usize> =
-            (0..6).filter(|&f| pvs.samples < params.min_samples || !faces[f].converged()).collect();
+            (0..6).filter(|&f| patch_active[f * per_patch..(f + 1) * per_patch].iter().any(|&a| a)).collect();
         if active.is_empty() {
             break;
         }
+        // Per active face, the texels of its active patches.
+        let masks: Vec<Option<Vec<bool>>> =
+            active.iter().map(|&f| face_mask(params, &patch_active[f * per_patch..(f + 1) * per_patch])).collect();
         let n = per_batch.min(params.max_samples - pvs.samples);
         let eyes: Vec<Vec3> = eye_points.by_ref().take(n as usize).collect();
         if eyes.is_empty() {
             break;
         }
-        let mut frusta = Vec::new();
-        for &eye in &eyes {
-            for &f in &active {
-                let rect = FACES[f].rect(&vbox);
-                let mut fr = OffAxisFrustum { eye, rect, width: params.face_res, height: params.face_res, near: 0.0 };
-                fr.near = near.min(fr.plane_distance() * 0.5);
-                frusta.push(fr);
+        let mut renders = Vec::new();
+        for (i, &eye) in eyes.iter().enumerate() {
+            let jitter = texel_jitter(params, cell as u64, pvs.samples + i as u32);
+            for (&f, mask) in active.iter().zip(&masks) {
+                renders.push(FaceRender { face: f, frustum: frustum(eye, f, jitter), mask: mask.clone(), patch: None });
             }
         }
-        let images = source.render_batch(&frusta)?;
-        for (k, chunk) in images.chunks(active.len()).enumerate() {
-            for ((img, &f), frustum) in chunk.iter().zip(&active).zip(&frusta[k * active.len()..]) {
-                let mut added = 0u32;
-                // `ray`: the refinement ray that saw `id`; None for the texel's own, built only
-                // where a mirror cell needs its beam.
-                let mut record = |p: u32, id: u32, ray: Option<Ray>| {
-                    let (x, y) = (p % params.face_res, p / params.face_res);
-                    let patch = f * (g * g) as usize + ((y / s) * g + x / s) as usize;
-                    added += pvs.patches[patch].insert(id) as u32;
-                    // A mirror cell: the incident beam (cell, front patch of the pixel's line).
-                    if let Some(c) = layout.decode(id) {
-                        let mirror = &scene.mirrors[c.mirror as usize];
-                        let ray = ray.unwrap_or_else(|| frustum.pixel_ray(x, y));
-                        if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
-                            if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
-                                added += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
-                            }
-                        }
-                    }
-                };
-                for (p, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
-                    record(p as u32, id, None);
+        let images = render(source, &renders)?;
+        for ((chunk, rs), &eye) in images.chunks(active.len()).zip(renders.chunks(active.len())).zip(&eyes) {
+            let mut added = vec![0u32; params.patches_per_cell()];
+            for (img, r) in chunk.iter().zip(rs) {
+                record_render(world, layout, params, &mut pvs, &mut added, r, img);
+            }
+            for (f, conv) in faces.iter_mut().enumerate() {
+                if patch_active[f * per_patch] {
+                    conv.record(added[f * per_patch..(f + 1) * per_patch].iter().sum());
                 }
-                for sub in refine(world, layout, NO_MIRROR, frustum, img, params.refine_rays) {
-                    record(sub.pixel, sub.id, Some(sub.ray));
+            }
+            for (patch, (conv, (&n, &on))) in patches.iter_mut().zip(added.iter().zip(&patch_active)).enumerate() {
+                if on {
+                    conv.record(n);
                 }
-                faces[f].record(added);
-                pvs.renders += 1;
+                if n > 0 && pvs.samples >= ADAPTIVE_AFTER && params.adaptive_eyes > 0 {
+                    seeds.push((patch, eye, 0));
+                }
             }
             pvs.samples += 1;
         }
     }
+    // Adaptive eye points, generation by generation, in seed order (deterministic).
+    let mut rng = Rng::for_stream(params.seed ^ 0x6164_6170_7469, cell as u64);
+    let mut spent = vec![0u32; params.patches_per_cell()];
+    let mut k = pvs.samples;
+    while !seeds.is_empty() {
+        let mut renders = Vec::new();
+        let mut children = Vec::new();
+        for &(patch, eye, generation) in &seeds {
+            let radius = bounds.size() * (ADAPTIVE_RADIUS / (1u32 << generation) as f32);
+            for _ in 0..params.adaptive_eyes {
+                if spent[patch] >= ADAPTIVE_PER_PATCH {
+                    break;
+                }
+                let offset = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0));
+                let e = (eye + offset * radius)
+                    .clamp(bounds.min + bounds.size() * 0.001, bounds.max - bounds.size() * 0.001);
+                if inside_solid(world, e) {
+                    continue;
+                }
+                spent[patch] += 1;
+                let (f, local) = (patch / per_patch, patch % per_patch);
+                // The patch's own sub-rectangle at its texel resolution: the same texels.
+                let mut fr = frustum(e, f, texel_jitter(params, cell as u64, k));
+                let (i, j) = ((local as u32 % g) as f32, (local as u32 / g) as f32);
+                let (u, v) = (fr.rect.u / g as f32, fr.rect.v / g as f32);
+                fr.rect = Rect3::new(fr.rect.origin + u * i + v * (g as f32 - j - 1.0), u, v);
+                (fr.width, fr.height) = (params.face_res / g, params.face_res / g);
+                renders.push(FaceRender { face: f, frustum: fr, mask: None, patch: Some(local) });
+                children.push((patch, e, generation + 1));
+                k += 1;
+            }
+        }
+        seeds.clear();
+        let call = super::source::RENDERS_PER_CALL * 4;
+        for (rs, cs) in renders.chunks(call).zip(children.chunks(call)) {
+            for ((img, r), &child) in render(source, rs)?.iter().zip(rs).zip(cs) {
+                let mut added = vec![0u32; params.patches_per_cell()];
+                record_render(world, layout, params, &mut pvs, &mut added, r, img);
+                if added[child.0] > 0 && child.2 < ADAPTIVE_GENERATIONS {
+                    seeds.push(child);
+                }
+            }
+        }
+    }
     Ok(CellBake { pvs, rejected_eyes: eye_points.rejected })
+}
+
+/// Renders `renders` with `source`, masks applied.
+fn render(source: &mut dyn IdSource, renders: &[FaceRender]) -> Result<Vec<Vec<u32>>> {
+    let frusta: Vec<OffAxisFrustum> = renders.iter().map(|r| r.frustum).collect();
+    let masks: Vec<Option<Vec<bool>>> = renders.iter().map(|r| r.mask.clone()).collect();
+    source.render_batch_masked(&frusta, &masks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texel_jitter_stays_in_the_texel_and_covers_it() {
+        let mut p = BakeParams::preset(crate::pvs::Preset::Accurate, [1, 1, 1], 1, 1, 1);
+        assert!(p.jitter, "the default preset jitters");
+        let points: Vec<Vec2> = (0..64).map(|k| texel_jitter(&p, 3, k)).collect();
+        assert!(points.iter().all(|j| j.x >= -0.5 && j.x < 0.5 && j.y >= -0.5 && j.y < 0.5));
+        // Every one of the texel's 4 × 4 sub-squares holds one of the 64 points.
+        let mut hit = [false; 16];
+        for j in &points {
+            hit[((j.y + 0.5) * 4.0) as usize * 4 + ((j.x + 0.5) * 4.0) as usize] = true;
+        }
+        assert!(hit.iter().all(|&h| h), "{hit:?}");
+        // Seeded: the same stream gives the same points, another stream other ones.
+        assert_eq!(points, (0..64).map(|k| texel_jitter(&p, 3, k)).collect::<Vec<_>>());
+        assert_ne!(points[0], texel_jitter(&p, 4, 0));
+        p.jitter = false;
+        assert_eq!(texel_jitter(&p, 3, 5), Vec2::ZERO);
+    }
 }

@@ -23,10 +23,11 @@ pub struct SubSample {
 }
 
 /// Texels of `img` (row-major, `width × height`) whose id differs from one of their
-/// 4-neighbours'.
-pub fn discontinuity_texels(img: &[u32], width: u32, height: u32) -> Vec<u32> {
+/// 4-neighbours', among those `mask` marks (`None`: all).
+pub fn discontinuity_texels(img: &[u32], width: u32, height: u32, mask: Option<&[bool]>) -> Vec<u32> {
     let (w, h) = (width as usize, height as usize);
     (0..w * h)
+        .filter(|&p| mask.is_none_or(|m| m[p]))
         .filter(|&p| {
             let (x, y, id) = (p % w, p / w, img[p]);
             (x > 0 && img[p - 1] != id)
@@ -40,19 +41,21 @@ pub fn discontinuity_texels(img: &[u32], width: u32, height: u32) -> Vec<u32> {
 
 /// The ids the `k × k` sub-texel rays of every discontinuity texel of `img` see that differ
 /// from the texel's own id, each texel's distinct ids once. `skip` is the mirror left out (map
-/// G), as for the image itself. `k` ≤ 1 refines nothing.
+/// G), as for the image itself; texels outside `mask` (`None`: none) are not refined. `k` ≤ 1
+/// refines nothing.
 pub fn refine(
     world: &World,
     layout: &MirrorLayout,
     skip: u32,
     frustum: &OffAxisFrustum,
     img: &[u32],
+    mask: Option<&[bool]>,
     k: u32,
 ) -> Vec<SubSample> {
     if k <= 1 {
         return Vec::new();
     }
-    discontinuity_texels(img, frustum.width, frustum.height)
+    discontinuity_texels(img, frustum.width, frustum.height, mask)
         .into_par_iter()
         .flat_map_iter(|p| {
             let (x, y) = (p % frustum.width, p / frustum.width);
@@ -86,8 +89,10 @@ mod tests {
             1, 1, 2, 2,
             1, 1, 1, 1,
         ];
-        assert_eq!(discontinuity_texels(&img, 4, 3), vec![1, 2, 5, 6, 7, 10, 11]);
-        assert!(discontinuity_texels(&[7; 12], 4, 3).is_empty());
-        assert!(discontinuity_texels(&[], 0, 0).is_empty());
+        assert_eq!(discontinuity_texels(&img, 4, 3, None), vec![1, 2, 5, 6, 7, 10, 11]);
+        let left_half: Vec<bool> = (0..12).map(|p| p % 4 < 2).collect();
+        assert_eq!(discontinuity_texels(&img, 4, 3, Some(&left_half)), vec![1, 5]);
+        assert!(discontinuity_texels(&[7; 12], 4, 3, None).is_empty());
+        assert!(discontinuity_texels(&[], 0, 0, None).is_empty());
     }
 }

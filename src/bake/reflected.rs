@@ -54,7 +54,8 @@ pub fn bake_mirror(
                 .map(|i| {
                     let st = halton2(k + i, shift) * 0.998 + 0.001;
                     let eye: Vec3 = rect.point_at(st.x, st.y);
-                    let mut f = OffAxisFrustum { eye, rect: mirror.rect, width: res, height: res, near: 0.0 };
+                    let jitter = super::direct::texel_jitter(params, 1 << 40 | (m as u64) << 32 | p as u64, k + i);
+                    let mut f = OffAxisFrustum { eye, rect: mirror.rect, width: res, height: res, near: 0.0, jitter };
                     // Only what lies beyond the mirror plane counts.
                     f.near = f.plane_distance() + eps;
                     f
@@ -71,7 +72,7 @@ pub fn bake_mirror(
                 for (px, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
                     record(px as u32, id);
                 }
-                for sub in super::refine::refine(world, layout, m, frustum, img, params.refine_rays) {
+                for sub in super::refine::refine(world, layout, m, frustum, img, None, params.refine_rays) {
                     record(sub.pixel, sub.id);
                 }
                 conv.record(added);

@@ -21,6 +21,18 @@ pub trait IdSource {
     fn name(&self) -> SourceName;
     /// The ID image (row-major from the top row, polygon ids, 0 = nothing) of each frustum.
     fn render_batch(&mut self, frusta: &[OffAxisFrustum]) -> Result<Vec<Vec<u32>>>;
+    /// [`IdSource::render_batch`] where only the texels `masks` marks `true` matter (`None`:
+    /// all of them); every other texel reads 0. The ray source traces only the marked ones, the
+    /// GPU renders whole images and clears the rest: the same images either way.
+    fn render_batch_masked(&mut self, frusta: &[OffAxisFrustum], masks: &[Option<Vec<bool>>]) -> Result<Vec<Vec<u32>>> {
+        let mut images = self.render_batch(frusta)?;
+        for (img, mask) in images.iter_mut().zip(masks) {
+            if let Some(mask) = mask {
+                img.iter_mut().zip(mask).filter(|(_, &on)| !on).for_each(|(id, _)| *id = 0);
+            }
+        }
+        Ok(images)
+    }
     /// Leave this mirror's polygons out of the following renders (map G renders through a
     /// mirror's own rectangle; docs/METHOD.md §3 excludes the mirror itself).
     fn set_skip_mirror(&mut self, mirror: Option<u32>);
@@ -64,12 +76,20 @@ impl IdSource for RayIdSource<'_> {
     }
 
     fn render_batch(&mut self, frusta: &[OffAxisFrustum]) -> Result<Vec<Vec<u32>>> {
+        self.render_batch_masked(frusta, &vec![None; frusta.len()])
+    }
+
+    fn render_batch_masked(&mut self, frusta: &[OffAxisFrustum], masks: &[Option<Vec<bool>>]) -> Result<Vec<Vec<u32>>> {
         Ok(frusta
             .iter()
-            .map(|f| {
+            .zip(masks)
+            .map(|(f, mask)| {
                 (0..f.width * f.height)
                     .into_par_iter()
                     .map(|i| {
+                        if mask.as_ref().is_some_and(|m| !m[i as usize]) {
+                            return 0;
+                        }
                         let r = f.pixel_ray(i % f.width, i / f.width);
                         ray_id(self.world, &self.mirrors, self.skip, &r, f.near_t(&r))
                     })

@@ -51,6 +51,18 @@ pub struct BakeArgs {
     /// neighbour's (0: off, one sample per texel; default: the preset's).
     #[arg(long)]
     pub refine: Option<u32>,
+    /// Texel jitter: each eye point samples every ID texel at its own point inside it, not at
+    /// the centre (default: the preset's).
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    pub jitter: Option<bool>,
+    /// Adaptive eye points: every eye point that found something new for a patch gets N more
+    /// near it, for that patch (0: off; default: the preset's).
+    #[arg(long)]
+    pub adaptive: Option<u32>,
+    /// Convergence per face patch (a converged patch is no longer sampled) instead of per face
+    /// (default: the preset's, per face).
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    pub patch_convergence: Option<bool>,
     #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
@@ -103,6 +115,15 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     if let Some(k) = a.refine {
         params.refine_rays = k;
+    }
+    if let Some(j) = a.jitter {
+        params.jitter = j;
+    }
+    if let Some(n) = a.adaptive {
+        params.adaptive_eyes = n;
+    }
+    if let Some(c) = a.patch_convergence {
+        params.patch_convergence = c;
     }
     params.seed = a.seed;
     // Every parameter and the memory its sets take are checked before the scene is prepared.
@@ -177,4 +198,13 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         println!("{m:>6}  {:>5}  {renders:>7}  {nonempty:>14}  {largest:>11}", g.baked);
     }
     Ok(())
+}
+
+/// `on` / `off` for a switch flag.
+fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
+    match s {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        _ => Err(format!("'{s}': expected on or off")),
+    }
 }

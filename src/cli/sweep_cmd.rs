@@ -35,7 +35,7 @@ pub struct SweepArgs {
     pub seed: u64,
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Write sweep.md, time-vs-error.svg and speedup-vs-error.svg here.
+    /// Write sweep.md, time-vs-error.svg, polygons-vs-error.svg and speedup-vs-error.svg here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
 }
@@ -43,8 +43,10 @@ pub struct SweepArgs {
 pub fn run(a: SweepArgs) -> Result<()> {
     let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::file("json", j)).collect();
     if let Some(d) = &a.plot {
-        outputs
-            .extend(["sweep.md", "time-vs-error.svg", "speedup-vs-error.svg"].map(|n| Output::file("plot", d.join(n))));
+        outputs.extend(
+            ["sweep.md", "time-vs-error.svg", "polygons-vs-error.svg", "speedup-vs-error.svg"]
+                .map(|n| Output::file("plot", d.join(n))),
+        );
     }
     check_outputs(&scene_inputs(&a.manifest), &outputs)?;
     let size = parse_size(&a.size)?;
@@ -91,6 +93,9 @@ pub fn run(a: SweepArgs) -> Result<()> {
             write_atomic(&dir.join(file), plot_svg(&title, x_label, "PVS pixel error", &points).as_bytes())
         };
         plot("time-vs-error.svg", "bake time", "bake seconds", |r| (r.bake_seconds, r.pareto_bake_time))?;
+        plot("polygons-vs-error.svg", "polygons drawn", "polygons the overlay draws (mean over views)", |r| {
+            (r.summary.polygons_drawn, r.pareto_polygons)
+        })?;
         plot("speedup-vs-error.svg", "frame speed-up", "speed-up of overlay over brute force", |r| {
             (r.summary.speedup_vs_brute, r.pareto_speedup)
         })?;

@@ -3,7 +3,7 @@
 //! Also the frustum planes of a clip matrix and the box-outside test that every culler uses
 //! (raster chunks, bake chunks, the patch quadtree, the PVS lookup).
 
-use glam::{Mat4, Vec3, Vec4};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 
 use super::aabb::Aabb;
 use super::camera::{pixel_center_ndc, Ray};
@@ -21,6 +21,12 @@ pub struct OffAxisFrustum {
     /// Near-plane distance from the eye, along the rectangle's normal (towards the rectangle).
     /// Equal to [`OffAxisFrustum::plane_distance`] it clips everything before the rectangle.
     pub near: f32,
+    /// Where each pixel is sampled, as an offset from its centre in pixels (each component in
+    /// [−0.5, 0.5)): zero samples the centres. The rays and the clip matrix both follow it, so
+    /// the GPU pass and the rays still see the same point, and it stays inside its pixel, so a
+    /// pixel block still maps to its sub-rectangle of `rect` (the bake moves it per eye point to
+    /// cover each texel, docs/METHOD.md §8).
+    pub jitter: Vec2,
 }
 
 impl OffAxisFrustum {
@@ -54,19 +60,26 @@ impl OffAxisFrustum {
         // s·w = [ (P − O)·u · w + (X − P)·u ] / |u|²
         let sw_row = (po.dot(self.rect.u) * w_row + (self.rect.u).extend(-self.rect.u.dot(p))) / u2;
         let tw_row = (po.dot(self.rect.v) * w_row + (self.rect.v).extend(-self.rect.v.dot(p))) / v2;
-        let x_row = 2.0 * sw_row - w_row;
-        let y_row = 2.0 * tw_row - w_row;
+        // Each pixel's sample point is moved onto the pixel's centre (where the rasteriser
+        // samples): ndc −= the jitter in ndc units (pixel_point_ndc's axes: x right, y up).
+        let shift = Vec2::new(2.0 * self.jitter.x / self.width as f32, -2.0 * self.jitter.y / self.height as f32);
+        let x_row = 2.0 * sw_row - w_row - shift.x * w_row;
+        let y_row = 2.0 * tw_row - w_row - shift.y * w_row;
         let z_row = Vec4::new(0.0, 0.0, 0.0, self.near / dist);
         Mat4::from_cols(x_row, y_row, z_row, w_row).transpose()
     }
 
-    /// The ray from the eye through the centre of pixel (x, y) (unit direction).
+    /// The ray from the eye through pixel (x, y)'s sample point: its centre moved by
+    /// [`OffAxisFrustum::jitter`] (unit direction).
     pub fn pixel_ray(&self, x: u32, y: u32) -> Ray {
-        self.ray_through_ndc(pixel_center_ndc(x, y, self.width, self.height))
+        if self.jitter == Vec2::ZERO {
+            return self.ray_through_ndc(pixel_center_ndc(x, y, self.width, self.height));
+        }
+        self.ray_at(Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + self.jitter)
     }
 
     /// The ray from the eye through image point `p` (pixel units from the top-left corner,
-    /// [`super::camera::pixel_point_ndc`]).
+    /// [`super::camera::pixel_point_ndc`]; not jittered).
     pub fn ray_at(&self, p: glam::Vec2) -> Ray {
         self.ray_through_ndc(super::camera::pixel_point_ndc(p, self.width, self.height))
     }
@@ -111,15 +124,20 @@ mod tests {
 
     proptest! {
         #[test]
-        fn pixel_rays_project_back_to_their_pixels(ex in -0.9f32..0.9, ey in -0.9f32..0.9, ez in 0.1f32..3.0, x in 0u32..16, y in 0u32..16, flip in any::<bool>()) {
+        fn pixel_rays_project_back_to_their_pixels(ex in -0.9f32..0.9, ey in -0.9f32..0.9, ez in 0.1f32..3.0, x in 0u32..16, y in 0u32..16, flip in any::<bool>(), jx in -0.5f32..0.5, jy in -0.5f32..0.5) {
             let rect = if flip {
                 Rect3::new(Vec3::new(1.0, -1.0, 0.0), Vec3::new(-2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0))
             } else {
                 Rect3::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0))
             };
-            let f = OffAxisFrustum { eye: Vec3::new(ex, ey, ez), rect, width: 16, height: 16, near: 0.01 };
+            let f = OffAxisFrustum { eye: Vec3::new(ex, ey, ez), rect, width: 16, height: 16, near: 0.01, jitter: Vec2::new(jx, jy) };
             let r = f.pixel_ray(x, y);
             let m = f.clip_from_world();
+            // Unjittered, the same ray goes through the jittered point of the pixel.
+            let plain = OffAxisFrustum { jitter: Vec2::ZERO, ..f }.clip_from_world();
+            let c = plain * (r.origin + 2.0 * r.dir).extend(1.0);
+            let p = ndc_to_pixel(c.truncate().truncate() / c.w, 16, 16);
+            prop_assert!((p.x - x as f32 - jx).abs() < 1e-2 && (p.y - y as f32 - jy).abs() < 1e-2, "{p}");
             for t in [0.5f32, 2.0, 9.0] {
                 let c = m * (r.origin + t * r.dir).extend(1.0);
                 prop_assert!(c.w > 0.0);
@@ -135,7 +153,8 @@ mod tests {
     #[test]
     fn near_at_plane_distance_clips_before_the_rect() {
         let rect = Rect3::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0);
-        let mut f = OffAxisFrustum { eye: Vec3::new(0.0, 0.0, 2.0), rect, width: 8, height: 8, near: 0.0 };
+        let mut f =
+            OffAxisFrustum { eye: Vec3::new(0.0, 0.0, 2.0), rect, width: 8, height: 8, near: 0.0, jitter: Vec2::ZERO };
         f.near = f.plane_distance();
         assert!((f.near - 2.0).abs() < 1e-6);
         let m = f.clip_from_world();

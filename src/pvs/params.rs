@@ -53,7 +53,26 @@ pub struct BakeParams {
     /// docs/METHOD.md §8).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub refine_rays: u32,
+    /// Texel jitter: each eye point samples its ID texels at its own point inside each texel (a
+    /// seeded low-discrepancy sequence) instead of always at the centre, so that over a cell's
+    /// eye points every texel is covered like a supersampled one, for no extra rays (false: the
+    /// paper's centres; docs/METHOD.md §8).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub jitter: bool,
+    /// Adaptive eye points: every eye point that found something new for a patch gets this many
+    /// more near it, for that patch only, and those that find something new again in turn (0:
+    /// off; docs/METHOD.md §8, `bake::direct::ADAPTIVE_*`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub adaptive_eyes: u32,
+    /// Convergence judged per face patch instead of per face: a converged patch is no longer
+    /// sampled (the ray source traces none of its texels). Faster, and measured to miss more
+    /// (benches/README.md, "Sampling where it pays"), so off in every preset.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub patch_convergence: bool,
 }
+
+/// The most adaptive eye points per productive one.
+pub const MAX_ADAPTIVE_EYES: u32 = 16;
 
 /// The most refinement rays per texel side: 8 × 8 = 64 rays per discontinuity texel.
 pub const MAX_REFINE_RAYS: u32 = 8;
@@ -75,12 +94,17 @@ pub(crate) fn is_zero(v: &u32) -> bool {
     *v == 0
 }
 
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// The default: the paper's densities, each looked-up set widened to the clusters (of 16
-    /// polygons) touching its own, and 2 × 2 sub-texel rays wherever an ID image changes id
-    /// (benches/README.md, "Accurate PVS"; [`ACCURATE_CLUSTER`], [`ACCURATE_REFINE`]).
+    /// polygons) touching its own, 2 × 2 sub-texel rays wherever an ID image changes id, and
+    /// texel jitter (benches/README.md, "Accurate PVS"; [`ACCURATE_CLUSTER`], [`ACCURATE_REFINE`],
+    /// [`BakeParams::jitter`]).
     Accurate,
     /// The paper's densities: the manifest's cells (10 × 10), 10 × 10 patches, 8 px per patch.
     Paper,
@@ -117,12 +141,24 @@ impl BakeParams {
             seed,
             cluster_polygons,
             refine_rays,
+            jitter,
+            adaptive_eyes,
+            patch_convergence,
         } = *self;
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
         h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
         // Only when on, so that every key of a bake without refinement stays what it was.
         if refine_rays != 0 {
             h.u32s(&[refine_rays]);
+        }
+        if jitter {
+            h.u32s(&[0x6a69_7474]);
+        }
+        if adaptive_eyes != 0 {
+            h.u32s(&[0x6164_6170, adaptive_eyes]);
+        }
+        if patch_convergence {
+            h.u32s(&[0x7061_7463]);
         }
     }
 
@@ -147,6 +183,9 @@ impl BakeParams {
             seed: 1,
             cluster_polygons: if preset == Preset::Accurate { ACCURATE_CLUSTER } else { 0 },
             refine_rays: if preset == Preset::Accurate { ACCURATE_REFINE } else { 0 },
+            jitter: preset == Preset::Accurate,
+            adaptive_eyes: 0,
+            patch_convergence: false,
         }
     }
 
@@ -202,6 +241,12 @@ impl BakeParams {
         }
         if self.refine_rays == 1 || self.refine_rays > MAX_REFINE_RAYS {
             return bad("refine_rays", format!("{} must be 0 (off) or in 2..={MAX_REFINE_RAYS}", self.refine_rays));
+        }
+        if self.adaptive_eyes > MAX_ADAPTIVE_EYES {
+            return bad(
+                "adaptive_eyes",
+                format!("{} must be at most {MAX_ADAPTIVE_EYES} (0: off)", self.adaptive_eyes),
+            );
         }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
             return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));

@@ -160,6 +160,10 @@ pub struct Summary {
     pub speedup_vs_frustum: f64,
     pub views: usize,
     pub bake_seconds: f64,
+    /// Mean over the views of the polygons the overlay draws (direct and reflected): what the
+    /// PVS costs at run time.
+    #[serde(default)]
+    pub polygons_drawn: f64,
 }
 
 #[derive(Serialize)]
@@ -440,6 +444,7 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         speedup_vs_frustum: geometric_mean(results.iter().map(|r| r.frustum_seconds / r.overlay_seconds)),
         views: results.len(),
         bake_seconds,
+        polygons_drawn: mean(&mut results.iter().map(|r| r.polygons_overlay as f64)),
     };
     Ok(VerifyReport { scene: scene.name.clone(), summary, views: results, direct_sets, mirror_sets, frames })
 }

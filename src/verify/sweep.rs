@@ -17,7 +17,7 @@ use crate::walk::{PvsRuntime, WalkRenderer};
 
 /// Bump when verify's measures or the renderer they time change, so cached sweep rows are
 /// recomputed (v4: the raster frame rework changed every speed-up).
-const ROW_FORMAT: &str = "verify-rows-v5";
+const ROW_FORMAT: &str = "verify-rows-v6";
 
 /// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
 /// grid, mirror grid and half-box grid.
@@ -35,11 +35,20 @@ pub struct Density {
     /// Sub-texel refinement rays per texel side (0: off).
     #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
     pub refine: u32,
+    /// Texel jitter (0: off, 1: on).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub jitter: u32,
+    /// Adaptive eye points per productive one (0: off).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub adaptive: u32,
+    /// Convergence per patch (0: per face, 1: per patch).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub converge_patch: u32,
 }
 
 impl Density {
-    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K`; omitted keys take the
-    /// scene's values (samples 64, px 8, cluster 0 and refine 0 otherwise).
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,adaptive=A,patchconv=C`; omitted keys take the
+    /// scene's values (samples 64, px 8, cluster, refine, jitter, adaptive and patchconv 0 otherwise).
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
@@ -52,6 +61,9 @@ impl Density {
             patch_grid: b.patch_grid,
             cluster: 0,
             refine: 0,
+            jitter: 0,
+            adaptive: 0,
+            converge_patch: 0,
         };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').ok_or_else(|| Error::Param {
@@ -70,17 +82,46 @@ impl Density {
                 "patch" => d.patch_grid = v,
                 "cluster" => d.cluster = v,
                 "refine" => d.refine = v,
+                "adaptive" => d.adaptive = v,
+                "jitter" if v <= 1 => d.jitter = v,
+                "patchconv" if v <= 1 => d.converge_patch = v,
+                "jitter" | "patchconv" => {
+                    return Err(Error::Param {
+                        field: "densities",
+                        message: format!("'{text}': {k}={v}: expected 0 (off) or 1 (on)"),
+                    })
+                }
                 other => {
                     return Err(Error::Param {
                         field: "densities",
                         message: format!(
-                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine)"
+                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, adaptive, patchconv)"
                         ),
                     })
                 }
             }
         }
         Ok(d)
+    }
+
+    /// The accuracy options that are on, as the sweep table shows them (`—`: none).
+    pub fn options(&self) -> String {
+        let on: Vec<String> = [
+            ("c", self.cluster),
+            ("r", self.refine),
+            ("j", self.jitter),
+            ("a", self.adaptive),
+            ("pc", self.converge_patch),
+        ]
+        .iter()
+        .filter(|(_, v)| *v != 0)
+        .map(|(k, v)| if *v == 1 && (*k == "j" || *k == "pc") { k.to_string() } else { format!("{k}{v}") })
+        .collect();
+        if on.is_empty() {
+            "—".into()
+        } else {
+            on.join(" ")
+        }
     }
 
     pub fn params(&self, scene: &crate::scene::Scene) -> BakeParams {
@@ -91,6 +132,9 @@ impl Density {
         p.min_samples = p.min_samples.min(self.samples);
         p.cluster_polygons = self.cluster;
         p.refine_rays = self.refine;
+        p.jitter = self.jitter == 1;
+        p.adaptive_eyes = self.adaptive;
+        p.patch_convergence = self.converge_patch == 1;
         p
     }
 }
@@ -104,8 +148,12 @@ pub fn default_densities(scene: &crate::scene::Scene) -> Vec<Density> {
         "s32-px8:samples=32,px=8",
         "paper:samples=64,px=8",
         "s64-face5:samples=64,px=8,face=5,mirror=5,patch=3",
-        "accurate:samples=64,px=8,cluster=16",
-        "accurate-s16:samples=16,px=8,cluster=16",
+        "clusters:samples=64,px=8,cluster=16",
+        "clusters-jitter:samples=64,px=8,cluster=16,jitter=1",
+        "patchconv:samples=64,px=8,cluster=16,jitter=1,patchconv=1",
+        // The default preset (`accurate`), and at a quarter of its eye points.
+        "accurate:samples=64,px=8,cluster=16,refine=2,jitter=1",
+        "accurate-s16:samples=16,px=8,cluster=16,refine=2,jitter=1",
     ]
     .iter()
     .map(|t| Density::parse(t, scene).expect("valid built-in density"))
@@ -119,28 +167,30 @@ pub struct SweepRow {
     pub bake_seconds: f64,
     pub database_bytes: u64,
     pub summary: Summary,
-    /// On the Pareto front of (bake time, PVS pixel error) / of (speed-up, error).
+    /// On the Pareto front of (bake time, PVS pixel error) / of (speed-up, error) / of
+    /// (polygons drawn, error).
     pub pareto_bake_time: bool,
     pub pareto_speedup: bool,
+    #[serde(default)]
+    pub pareto_polygons: bool,
+}
+
+/// Is (x, e) dominated by another of `points` (smaller or equal in both, smaller in one)?
+fn dominated(points: &[(f64, f64)], i: usize) -> bool {
+    let (x, e) = points[i];
+    points.iter().enumerate().any(|(j, &(xj, ej))| j != i && xj <= x && ej <= e && (xj < x || ej < e))
 }
 
 fn mark_pareto(rows: &mut [SweepRow]) {
-    let n = rows.len();
-    for i in 0..n {
-        let (a, e) = (rows[i].bake_seconds, rows[i].summary.pvs_pixel_error);
-        let s = rows[i].summary.speedup_vs_brute;
-        rows[i].pareto_bake_time = !(0..n).any(|j| {
-            j != i
-                && rows[j].bake_seconds <= a
-                && rows[j].summary.pvs_pixel_error <= e
-                && (rows[j].bake_seconds < a || rows[j].summary.pvs_pixel_error < e)
-        });
-        rows[i].pareto_speedup = !(0..n).any(|j| {
-            j != i
-                && rows[j].summary.speedup_vs_brute >= s
-                && rows[j].summary.pvs_pixel_error <= e
-                && (rows[j].summary.speedup_vs_brute > s || rows[j].summary.pvs_pixel_error < e)
-        });
+    let front = |x: fn(&SweepRow) -> f64| {
+        let points: Vec<(f64, f64)> = rows.iter().map(|r| (x(r), r.summary.pvs_pixel_error)).collect();
+        (0..rows.len()).map(|i| !dominated(&points, i)).collect::<Vec<bool>>()
+    };
+    // A larger speed-up is better: negated, it is minimised like the others.
+    let (t, s, p) =
+        (front(|r| r.bake_seconds), front(|r| -r.summary.speedup_vs_brute), front(|r| r.summary.polygons_drawn));
+    for (i, r) in rows.iter_mut().enumerate() {
+        (r.pareto_bake_time, r.pareto_speedup, r.pareto_polygons) = (t[i], s[i], p[i]);
     }
 }
 
@@ -187,6 +237,7 @@ pub fn sweep(
                     summary,
                     pareto_bake_time: false,
                     pareto_speedup: false,
+                    pareto_polygons: false,
                 };
                 write_atomic(&row_cache, &serde_json::to_vec_pretty(&row).unwrap_or_default())?;
                 row
@@ -201,28 +252,32 @@ pub fn sweep(
 }
 
 pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
-    let mut md = format!("# sweep — {scene}\n\n`*`: on the Pareto front (bake time vs PVS pixel error / speed-up vs error).\n\n| density | samples | px/patch | face | mirror | patch | bake s | DB MB | PVS px error | F miss | G miss | unexplained | FLIP | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, a = adaptive eye points, pc = per-patch convergence.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         let d = &r.density;
         let s = &r.summary;
         let _ = writeln!(
             md,
-            "| {}{}{} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.4} | {:.2} | {:.2} |",
+            "| {}{}{}{} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.4} | {:.0} | {:.2} | {:.2} |",
             d.name,
             if r.pareto_bake_time { " *t" } else { "" },
             if r.pareto_speedup { " *s" } else { "" },
+            if r.pareto_polygons { " *p" } else { "" },
             d.samples,
             d.px_per_patch,
             d.face_grid,
             d.mirror_grid,
             d.patch_grid,
+            d.options(),
             r.bake_seconds,
             r.database_bytes as f64 / 1e6,
             s.pvs_pixel_error,
+            s.pvs_pixel_error_worst,
             s.set_miss_rate,
             s.mirror_set_miss_rate,
             s.unexplained_mismatch_rate,
             s.flip_mean,
+            s.polygons_drawn,
             s.speedup_vs_brute,
             s.speedup_vs_frustum
         );
@@ -309,7 +364,8 @@ mod tests {
         assert!(p.validate().is_ok());
         assert!(Density::parse("q:speed=3", &s).unwrap_err().to_string().contains("unknown key"));
         assert!(Density::parse("q:samples=x", &s).is_err());
-        assert_eq!(default_densities(&s).len(), 8);
+        assert_eq!(default_densities(&s).len(), 11);
+        assert_eq!(Density::parse("x:cluster=16,refine=2,jitter=1", &s).unwrap().options(), "c16 r2 j");
     }
 
     #[test]
@@ -323,6 +379,7 @@ mod tests {
             summary: Summary { pvs_pixel_error: e, speedup_vs_brute: sp, ..Default::default() },
             pareto_bake_time: false,
             pareto_speedup: false,
+            pareto_polygons: false,
         };
         let mut rows =
             vec![row("a", 1.0, 0.1, 2.0), row("b", 2.0, 0.05, 2.5), row("c", 3.0, 0.2, 1.0), row("d", 2.0, 0.05, 2.5)];
@@ -331,6 +388,9 @@ mod tests {
         assert_eq!(t, [true, true, false, true], "c is dominated by a and b; b and d tie");
         let sp: Vec<bool> = rows.iter().map(|r| r.pareto_speedup).collect();
         assert_eq!(sp, [false, true, false, true]);
+        // Polygons drawn: all 0 here, so the least error wins (b and d tie).
+        let p: Vec<bool> = rows.iter().map(|r| r.pareto_polygons).collect();
+        assert_eq!(p, [false, true, false, true]);
         let svg = plot_svg(
             "t",
             "x",
