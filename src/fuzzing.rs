@@ -141,6 +141,7 @@ pub fn database_structured(data: &[u8]) {
         jitter: false,
         adaptive_eyes: 0,
         patch_convergence: false,
+        global_sampling: false,
     };
     let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
     let id_end = layout.base_id + layout.mirrors * layout.cells_per_mirror();

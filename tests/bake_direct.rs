@@ -326,3 +326,35 @@ mod properties {
         }
     }
 }
+
+/// Global sampling (`bake::global`) only adds what rays of other cells saw: every set holds
+/// what it held without it, some hold more, and nothing provably hidden comes in (box-door:
+/// room B's face of the divider); on a mirror scene the incident beams grow the same way.
+#[test]
+fn global_sampling_only_adds_and_adds_nothing_provably_hidden() {
+    for scene in ["box-door", "two-mirrors"] {
+        let w = common::world(scene);
+        let p = params(&w);
+        let mut pg = p;
+        pg.global_sampling = true;
+        let (plain, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+        let (global, _) = bake(&w, &pg, &mut ray(&w, &pg), false).unwrap();
+        let (mut held, mut added) = (0u64, 0u64);
+        for (a, b) in plain.cells.iter().zip(&global.cells) {
+            for (sa, sb) in a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)) {
+                assert!(sa.is_subset(sb), "{scene}: a set lost entries");
+                held += sa.len();
+                added += sb.len() - sa.len();
+            }
+        }
+        println!("{scene}: global sampling added {added} entries to {held}");
+        assert!(added > 0, "{scene}: other cells' rays added nothing");
+        if scene == "box-door" {
+            let s = &w.scene;
+            let object = |id: u32| s.objects[s.polygon_object[PolygonId(id).index()] as usize].clone();
+            for (cell, c) in global.cells.iter().enumerate() {
+                assert!(c.union().iter().all(|id| object(id) != "divider_b"), "cell {cell}");
+            }
+        }
+    }
+}

@@ -6,6 +6,7 @@ use glam::{Vec2, Vec3};
 use roaring::RoaringBitmap;
 
 use super::convergence::Convergence;
+use super::global::{GlobalSets, RaySample};
 use super::refine::refine;
 use super::source::IdSource;
 use crate::error::Result;
@@ -119,6 +120,7 @@ struct FaceRender {
 
 /// Records what `img` (the render `r`) and its refinement rays show into the cell's sets, and
 /// counts the new entries per patch in `added`.
+#[allow(clippy::too_many_arguments)]
 fn record_render(
     world: &World,
     layout: &MirrorLayout,
@@ -127,6 +129,7 @@ fn record_render(
     added: &mut [u32],
     r: &FaceRender,
     img: &[u32],
+    global: Option<&mut Global<'_>>,
 ) {
     let scene = &world.scene;
     let (g, res) = (params.face_grid, params.face_res);
@@ -152,10 +155,33 @@ fn record_render(
     for (p, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
         record(p as u32, id, None);
     }
-    for sub in refine(world, layout, NO_MIRROR, &r.frustum, img, r.mask.as_deref(), params.refine_rays) {
+    let subs = refine(world, layout, NO_MIRROR, &r.frustum, img, r.mask.as_deref(), params.refine_rays);
+    for sub in &subs {
         record(sub.pixel, sub.id, Some(sub.ray));
     }
     pvs.renders += 1;
+    if let Some(g) = global {
+        let sample = |ray: Ray, id: u32| RaySample { ray, tmin: r.frustum.near_t(&ray), id };
+        // One texel ray in GLOBAL_STRIDE, other ones per render (seeded by the render count).
+        let salt = (pvs.renders as u64) << 24;
+        let samples: Vec<RaySample> = img
+            .iter()
+            .enumerate()
+            .filter(|(p, &id)| id != 0 && super::global::sampled(*p as u64 ^ salt))
+            .map(|(p, &id)| sample(r.frustum.pixel_ray(p as u32 % width, p as u32 / width), id))
+            // Every refinement ray: they are what finds sub-texel polygons (striding them too
+            // cost the kitchen 2.7× its PVS pixel error for 20 % of the bake).
+            .chain(subs.iter().map(|s| sample(s.ray, s.id)))
+            .collect();
+        super::global::record(world, layout, g.grid, params, g.cell, &samples, g.sets);
+    }
+}
+
+/// Where a cell's rays are recorded for the other cells they cross (global sampling).
+pub struct Global<'a> {
+    pub grid: &'a CellGrid,
+    pub cell: usize,
+    pub sets: &'a mut GlobalSets,
 }
 
 /// The texels of a face whose patch `on` marks (`on`: the face's g × g patches, row-major);
@@ -186,6 +212,20 @@ pub fn bake_cell(
     grid: &CellGrid,
     cell: usize,
     params: &BakeParams,
+) -> Result<CellBake> {
+    bake_cell_global(source, world, layout, grid, cell, params, None)
+}
+
+/// [`bake_cell`], its rays also recorded into `global` for every other cell they cross
+/// (`params.global_sampling`; docs/METHOD.md §8).
+pub fn bake_cell_global(
+    source: &mut dyn IdSource,
+    world: &World,
+    layout: &MirrorLayout,
+    grid: &CellGrid,
+    cell: usize,
+    params: &BakeParams,
+    mut global: Option<&mut GlobalSets>,
 ) -> Result<CellBake> {
     let scene = &world.scene;
     let near = scene.near;
@@ -246,7 +286,8 @@ pub fn bake_cell(
         for ((chunk, rs), &eye) in images.chunks(active.len()).zip(renders.chunks(active.len())).zip(&eyes) {
             let mut added = vec![0u32; params.patches_per_cell()];
             for (img, r) in chunk.iter().zip(rs) {
-                record_render(world, layout, params, &mut pvs, &mut added, r, img);
+                let mut g = global.as_deref_mut().map(|sets| Global { grid, cell, sets });
+                record_render(world, layout, params, &mut pvs, &mut added, r, img, g.as_mut());
             }
             for (f, conv) in faces.iter_mut().enumerate() {
                 if patch_active[f * per_patch] {
@@ -301,7 +342,8 @@ pub fn bake_cell(
         for (rs, cs) in renders.chunks(call).zip(children.chunks(call)) {
             for ((img, r), &child) in render(source, rs)?.iter().zip(rs).zip(cs) {
                 let mut added = vec![0u32; params.patches_per_cell()];
-                record_render(world, layout, params, &mut pvs, &mut added, r, img);
+                let mut g = global.as_deref_mut().map(|sets| Global { grid, cell, sets });
+                record_render(world, layout, params, &mut pvs, &mut added, r, img, g.as_mut());
                 if added[child.0] > 0 && child.2 < ADAPTIVE_GENERATIONS {
                     seeds.push(child);
                 }

@@ -7,6 +7,7 @@
 pub mod cache;
 pub mod convergence;
 pub mod direct;
+pub mod global;
 pub mod refine;
 pub mod reflected;
 pub mod run;

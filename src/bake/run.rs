@@ -5,7 +5,8 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use super::direct::bake_cell;
+use super::direct::bake_cell_global;
+use super::global::GlobalSets;
 use super::source::IdSource;
 use crate::error::Result;
 use crate::pvs::cells::CellGrid;
@@ -131,6 +132,8 @@ pub fn bake(
     let mut cells = Vec::with_capacity(grid.cell_count());
     let (mut samples, mut renders) = (0u64, 0u64);
     let (mut unwalkable, mut solid, mut rejected_eyes) = (0, 0, 0u64);
+    let mut global =
+        params.global_sampling.then(|| GlobalSets::new(grid.cell_count(), params, !scene.mirrors.is_empty()));
     for cell in 0..grid.cell_count() {
         // A skipped cell keeps zero samples and empty sets: the walkthrough falls back there.
         let centre = grid.cell_bounds(cell).center();
@@ -141,7 +144,7 @@ pub fn bake(
             bar.inc(1);
             continue;
         }
-        let baked = bake_cell(source, world, &layout, &grid, cell, params)?;
+        let baked = bake_cell_global(source, world, &layout, &grid, cell, params, global.as_mut())?;
         if !baked.pvs.is_baked() {
             // No eye point outside solid geometry: the cell has no free space.
             solid += 1;
@@ -161,6 +164,17 @@ pub fn bake(
         bar.inc(1);
     }
     bar.finish_and_clear();
+    // What other cells' rays saw joins each sampled cell's sets (skipped cells fall back at
+    // run time and stay empty).
+    if let Some(g) = global {
+        for ((cell, patches), beams) in cells.iter_mut().zip(g.patches).zip(g.beams) {
+            if cell.is_baked() {
+                for (own, found) in cell.patches.iter_mut().zip(patches).chain(cell.beams.iter_mut().zip(beams)) {
+                    *own |= found;
+                }
+            }
+        }
+    }
     let direct_seconds = start.elapsed().as_secs_f64();
     let mut skipped: Vec<Skipped> = Vec::new();
     if unwalkable > 0 {

@@ -63,6 +63,10 @@ pub struct BakeArgs {
     /// (default: the preset's, per face).
     #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
     pub patch_convergence: Option<bool>,
+    /// Global sampling: every ray's hit also counts for the other view cells it crosses
+    /// (default: the preset's).
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    pub global: Option<bool>,
     #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
@@ -124,6 +128,9 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     if let Some(c) = a.patch_convergence {
         params.patch_convergence = c;
+    }
+    if let Some(g) = a.global {
+        params.global_sampling = g;
     }
     params.seed = a.seed;
     // Every parameter and the memory its sets take are checked before the scene is prepared.

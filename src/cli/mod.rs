@@ -101,6 +101,7 @@ pub fn cli_message(e: &crate::Error) -> String {
             "cluster_polygons" => "cluster".to_string(),
             "refine_rays" => "refine".to_string(),
             "adaptive_eyes" => "adaptive".to_string(),
+            "global_sampling" => "global".to_string(),
             other => other.replace('_', "-"),
         }
     }

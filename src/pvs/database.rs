@@ -380,6 +380,7 @@ mod tests {
             jitter: false,
             adaptive_eyes: 0,
             patch_convergence: false,
+            global_sampling: false,
         };
         let header = DatabaseHeader {
             scene: "t".into(),

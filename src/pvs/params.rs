@@ -69,6 +69,10 @@ pub struct BakeParams {
     /// (benches/README.md, "Sampling where it pays"), so off in every preset.
     #[serde(default, skip_serializing_if = "is_false")]
     pub patch_convergence: bool,
+    /// Global sampling: every bake ray's hit also joins the sets of every other view cell the
+    /// ray crosses before it (docs/METHOD.md §8, `bake::global`).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub global_sampling: bool,
 }
 
 /// The most adaptive eye points per productive one.
@@ -102,9 +106,9 @@ fn is_false(v: &bool) -> bool {
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// The default: the paper's densities, each looked-up set widened to the clusters (of 16
-    /// polygons) touching its own, 2 × 2 sub-texel rays wherever an ID image changes id, and
-    /// texel jitter (benches/README.md, "Accurate PVS"; [`ACCURATE_CLUSTER`], [`ACCURATE_REFINE`],
-    /// [`BakeParams::jitter`]).
+    /// polygons) touching its own, 2 × 2 sub-texel rays wherever an ID image changes id, texel
+    /// jitter and global sampling (benches/README.md, "Accurate PVS"; [`ACCURATE_CLUSTER`],
+    /// [`ACCURATE_REFINE`], [`BakeParams::jitter`], [`BakeParams::global_sampling`]).
     Accurate,
     /// The paper's densities: the manifest's cells (10 × 10), 10 × 10 patches, 8 px per patch.
     Paper,
@@ -144,6 +148,7 @@ impl BakeParams {
             jitter,
             adaptive_eyes,
             patch_convergence,
+            global_sampling,
         } = *self;
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
         h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
@@ -159,6 +164,9 @@ impl BakeParams {
         }
         if patch_convergence {
             h.u32s(&[0x7061_7463]);
+        }
+        if global_sampling {
+            h.u32s(&[0x676c_6f62]);
         }
     }
 
@@ -186,6 +194,7 @@ impl BakeParams {
             jitter: preset == Preset::Accurate,
             adaptive_eyes: 0,
             patch_convergence: false,
+            global_sampling: preset == Preset::Accurate,
         }
     }
 

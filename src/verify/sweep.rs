@@ -44,11 +44,14 @@ pub struct Density {
     /// Convergence per patch (0: per face, 1: per patch).
     #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
     pub converge_patch: u32,
+    /// Global sampling (0: off, 1: on).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub global: u32,
 }
 
 impl Density {
-    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,adaptive=A,patchconv=C`; omitted keys take the
-    /// scene's values (samples 64, px 8, cluster, refine, jitter, adaptive and patchconv 0 otherwise).
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,adaptive=A,patchconv=C,global=G`; omitted keys take the
+    /// scene's values (samples 64, px 8, cluster, refine, jitter, adaptive, patchconv and global 0 otherwise).
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
@@ -64,6 +67,7 @@ impl Density {
             jitter: 0,
             adaptive: 0,
             converge_patch: 0,
+            global: 0,
         };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').ok_or_else(|| Error::Param {
@@ -85,7 +89,8 @@ impl Density {
                 "adaptive" => d.adaptive = v,
                 "jitter" if v <= 1 => d.jitter = v,
                 "patchconv" if v <= 1 => d.converge_patch = v,
-                "jitter" | "patchconv" => {
+                "global" if v <= 1 => d.global = v,
+                "jitter" | "patchconv" | "global" => {
                     return Err(Error::Param {
                         field: "densities",
                         message: format!("'{text}': {k}={v}: expected 0 (off) or 1 (on)"),
@@ -95,7 +100,7 @@ impl Density {
                     return Err(Error::Param {
                         field: "densities",
                         message: format!(
-                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, adaptive, patchconv)"
+                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, adaptive, patchconv, global)"
                         ),
                     })
                 }
@@ -112,10 +117,11 @@ impl Density {
             ("j", self.jitter),
             ("a", self.adaptive),
             ("pc", self.converge_patch),
+            ("g", self.global),
         ]
         .iter()
         .filter(|(_, v)| *v != 0)
-        .map(|(k, v)| if *v == 1 && (*k == "j" || *k == "pc") { k.to_string() } else { format!("{k}{v}") })
+        .map(|(k, v)| if *v == 1 && (*k == "j" || *k == "pc" || *k == "g") { k.to_string() } else { format!("{k}{v}") })
         .collect();
         if on.is_empty() {
             "—".into()
@@ -135,6 +141,7 @@ impl Density {
         p.jitter = self.jitter == 1;
         p.adaptive_eyes = self.adaptive;
         p.patch_convergence = self.converge_patch == 1;
+        p.global_sampling = self.global == 1;
         p
     }
 }
@@ -252,7 +259,7 @@ pub fn sweep(
 }
 
 pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
-    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, a = adaptive eye points, pc = per-patch convergence.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, a = adaptive eye points, pc = per-patch convergence, g = global sampling.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         let d = &r.density;
         let s = &r.summary;
@@ -315,7 +322,10 @@ pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, 
     let _ = writeln!(s, "<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/><line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>", h - m, w - m, h - m, h - m);
     for k in 0..=4 {
         let tx = x0 + (x1 - x0) * k as f64 / 4.0;
-        let _ = writeln!(s, "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{tx:.3}</text>", px(tx), h - m + 18.0);
+        // Whole numbers where the axis spans hundreds (polygon counts, seconds), else 3 decimals.
+        let digits = if x1 - x0 >= 100.0 { 0 } else { 3 };
+        let _ =
+            writeln!(s, "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{tx:.digits$}</text>", px(tx), h - m + 18.0);
     }
     for decade in (y0 as i32)..=(y1 as i32) {
         let y = 10f64.powi(decade);
