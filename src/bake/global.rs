@@ -62,28 +62,25 @@ pub fn record(
     samples: &[RaySample],
     sets: &mut GlobalSets,
 ) {
-    // (cell, patch, id or beam code, is a beam), found in parallel, deduplicated per thread's
-    // run and once more here, then inserted.
-    let mut found: Vec<(u32, u32, u32, bool)> = samples
+    // (cell, patch, id or beam code, is a beam), found in parallel, bucketed by cell (no sort:
+    // a set insertion is idempotent), then each cell's bucket inserted into its own sets, cells
+    // in parallel.
+    let found: Vec<Vec<(u32, u32, u32, bool)>> = samples
         .par_chunks(512)
-        .flat_map_iter(|chunk| {
+        .map(|chunk| {
             let mut out = Vec::new();
             for s in chunk {
                 contributions(world, layout, grid, params, own, s, &mut out);
             }
-            out.sort_unstable();
-            out.dedup();
             out
         })
         .collect();
-    found.par_sort_unstable();
-    found.dedup();
-    // Sorted by cell: each cell's run is inserted into its own sets, cells in parallel.
-    sets.patches.par_iter_mut().zip(sets.beams.par_iter_mut()).enumerate().for_each(|(cell, (patches, beams))| {
-        let cell = cell as u32;
-        let from = found.partition_point(|e| e.0 < cell);
-        let to = found.partition_point(|e| e.0 <= cell);
-        for &(_, patch, code, beam) in &found[from..to] {
+    let mut buckets: Vec<Vec<(u32, u32, bool)>> = vec![Vec::new(); sets.patches.len()];
+    for &(cell, patch, code, beam) in found.iter().flatten() {
+        buckets[cell as usize].push((patch, code, beam));
+    }
+    sets.patches.par_iter_mut().zip(sets.beams.par_iter_mut()).zip(buckets).for_each(|((patches, beams), bucket)| {
+        for (patch, code, beam) in bucket {
             let set = if beam { &mut beams[patch as usize] } else { &mut patches[patch as usize] };
             set.insert(code);
         }
