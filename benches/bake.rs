@@ -48,7 +48,7 @@ fn bake(c: &mut Criterion) {
     let fast = BakeParams::preset(Preset::Fast, b.cells, b.face_grid, b.mirror_grid, b.patch_grid);
     g.throughput(Throughput::Elements(1));
     g.bench_function("paper-hall/cell_F/ray/fast", |bch| {
-        bch.iter(|| bake_cell(&mut ray, &world, &layout, &grid, cell, &fast).unwrap())
+        bch.iter(|| bake_cell(&mut ray, &world, &layout, &grid, cell, &fast, None).unwrap())
     });
     g.bench_function("paper-hall/mirror_G/ray/fast/wall", |bch| {
         bch.iter(|| bake_mirror(&mut ray, &world, &layout, 1, &fast).unwrap())

@@ -20,7 +20,7 @@ fn main() {
         let mut previous = [0u64; 6];
         for samples in [8u32, 16, 24, 32, 48, 64] {
             (params.min_samples, params.max_samples) = (samples, samples);
-            let pvs = bake_cell(&mut source, &world, &layout, &grid, cell, &params).expect("bake").pvs;
+            let pvs = bake_cell(&mut source, &world, &layout, &grid, cell, &params, None).expect("bake").pvs;
             let entries: Vec<u64> = (0..6)
                 .map(|f| {
                     (f * g2..(f + 1) * g2).map(|k| pvs.patches[k].len() + pvs.beams.get(k).map_or(0, |b| b.len())).sum()

@@ -139,7 +139,6 @@ pub fn database_structured(data: &[u8]) {
         cluster_polygons: 16 * d.below(2),
         refine_rays: 0,
         jitter: false,
-        adaptive_eyes: 0,
         patch_convergence: false,
         global_sampling: false,
     };

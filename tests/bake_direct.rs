@@ -262,7 +262,7 @@ mod properties {
             let at = |p: &mut BakeParams, k: u32, src: &mut RayIdSource| {
                 p.min_samples = k;
                 p.max_samples = k;
-                bake_cell(src, &w, &layout, &grid, cell, p).unwrap().pvs
+                bake_cell(src, &w, &layout, &grid, cell, p, None).unwrap().pvs
             };
             let few = at(&mut p, n, &mut src);
             let more = at(&mut p, n + extra, &mut src);
@@ -291,7 +291,7 @@ mod properties {
         let mut src = ray(&w, &p);
         let (g, s) = (p.face_grid, p.face_res / p.face_grid);
         for cell in 0..grid.cell_count() {
-            let baked = bake_cell(&mut src, &w, &layout, &grid, cell, &p).unwrap().pvs;
+            let baked = bake_cell(&mut src, &w, &layout, &grid, cell, &p, None).unwrap().pvs;
             let vbox = grid.view_box(cell, p.box_scale);
             let eyes: Vec<Vec3> = EyePoints::new(&w, &grid, cell, &p).take(baked.samples as usize).collect();
             assert_eq!(eyes.len() as u32, baked.samples);

@@ -10,7 +10,7 @@ use super::global::{GlobalSets, RaySample};
 use super::refine::refine;
 use super::source::IdSource;
 use crate::error::Result;
-use crate::geometry::{OffAxisFrustum, Ray, Rect3};
+use crate::geometry::{OffAxisFrustum, Ray};
 use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
@@ -113,9 +113,6 @@ struct FaceRender {
     face: usize,
     frustum: OffAxisFrustum,
     mask: Option<Vec<bool>>,
-    /// The one patch (index within the face) the frustum covers, its texels exactly (an
-    /// adaptive render); None: the whole face.
-    patch: Option<usize>,
 }
 
 /// Records what `img` (the render `r`) and its refinement rays show into the cell's sets, and
@@ -136,10 +133,9 @@ fn record_render(
     let s = res / g;
     // `ray`: the refinement ray that saw `id`; None for the texel's own, built only where a
     // mirror cell needs its beam.
-    let width = r.frustum.width;
     let mut record = |p: u32, id: u32, ray: Option<Ray>| {
-        let (x, y) = (p % width, p / width);
-        let patch = r.face * (g * g) as usize + r.patch.unwrap_or(((y / s) * g + x / s) as usize);
+        let (x, y) = (p % res, p / res);
+        let patch = r.face * (g * g) as usize + ((y / s) * g + x / s) as usize;
         added[patch] += pvs.patches[patch].insert(id) as u32;
         // A mirror cell: the incident beam (cell, front patch of the pixel's line).
         if let Some(c) = layout.decode(id) {
@@ -168,7 +164,7 @@ fn record_render(
             .iter()
             .enumerate()
             .filter(|(p, &id)| id != 0 && super::global::sampled(*p as u64 ^ salt))
-            .map(|(p, &id)| sample(r.frustum.pixel_ray(p as u32 % width, p as u32 / width), id))
+            .map(|(p, &id)| sample(r.frustum.pixel_ray(p as u32 % res, p as u32 / res), id))
             // Every refinement ray: they are what finds sub-texel polygons (striding them too
             // cost the kitchen 2.7× its PVS pixel error for 20 % of the bake).
             .chain(subs.iter().map(|s| sample(s.ray, s.id)))
@@ -192,33 +188,11 @@ fn face_mask(params: &BakeParams, on: &[bool]) -> Option<Vec<bool>> {
     (!on.iter().all(|&a| a)).then(|| (0..res * res).map(|p| on[((p / res / s) * g + (p % res) / s) as usize]).collect())
 }
 
-/// Adaptive eye points: each eye point that found something new for a patch after the first
-/// [`ADAPTIVE_AFTER`] eye points had got `params.adaptive_eyes` more close to it, rendering that
-/// patch only, at [`ADAPTIVE_RADIUS`] of the cell's size, halved per generation; those that find
-/// something new again are seeds in turn, up to [`ADAPTIVE_GENERATIONS`] (docs/METHOD.md §8).
-pub const ADAPTIVE_AFTER: u32 = 2;
-pub const ADAPTIVE_RADIUS: f32 = 0.25;
-pub const ADAPTIVE_GENERATIONS: u32 = 3;
-/// Adaptive renders per patch at most: bounds a patch whose every eye point finds something.
-pub const ADAPTIVE_PER_PATCH: u32 = 32;
-
 /// Bakes F for one cell with `source`; eye points are drawn in batches, those inside solid
-/// geometry replaced by the next point of the sequence, then (with `params.adaptive_eyes`) eye
-/// points placed where the first ones found visibility change.
+/// geometry replaced by the next point of the sequence. With `global` (the bake's
+/// `params.global_sampling`), the cell's rays are also recorded for every other cell they cross
+/// (docs/METHOD.md §8).
 pub fn bake_cell(
-    source: &mut dyn IdSource,
-    world: &World,
-    layout: &MirrorLayout,
-    grid: &CellGrid,
-    cell: usize,
-    params: &BakeParams,
-) -> Result<CellBake> {
-    bake_cell_global(source, world, layout, grid, cell, params, None)
-}
-
-/// [`bake_cell`], its rays also recorded into `global` for every other cell they cross
-/// (`params.global_sampling`; docs/METHOD.md §8).
-pub fn bake_cell_global(
     source: &mut dyn IdSource,
     world: &World,
     layout: &MirrorLayout,
@@ -231,7 +205,6 @@ pub fn bake_cell_global(
     let near = scene.near;
     let g = params.face_grid;
     let vbox = grid.view_box(cell, params.box_scale);
-    let bounds = grid.cell_bounds(cell);
     let mut eye_points = EyePoints::new(world, grid, cell, params);
     let beams_wanted = !scene.mirrors.is_empty();
     let mut pvs = CellPvs {
@@ -249,19 +222,16 @@ pub fn bake_cell_global(
     // Convergence is judged per face, or per patch with `params.patch_convergence`: then a
     // converged patch's texels are no longer sampled (the ray source traces none of them), and
     // a face is rendered while any of its patches is not.
-    let mut faces: Vec<Convergence> = (0..6).map(|_| Convergence::new(params)).collect();
-    let mut patches: Vec<Convergence> = (0..params.patches_per_cell()).map(|_| Convergence::new(params)).collect();
     let per_patch = (g * g) as usize;
+    // One convergence window per patch or per face: a patch follows window p / per_unit.
+    let per_unit = if params.patch_convergence { 1 } else { per_patch };
+    let mut windows: Vec<Convergence> =
+        (0..params.patches_per_cell() / per_unit).map(|_| Convergence::new(params)).collect();
     let per_batch = (super::source::RENDERS_PER_CALL / 6).max(1) as u32;
-    // (patch, eye point, generation) of the eye points that found something new late.
-    let mut seeds: Vec<(usize, Vec3, u32)> = Vec::new();
     while pvs.samples < params.max_samples {
         let warm = pvs.samples < params.min_samples;
-        let patch_active: Vec<bool> = if params.patch_convergence {
-            patches.iter().map(|c| warm || !c.converged()).collect()
-        } else {
-            (0..params.patches_per_cell()).map(|p| warm || !faces[p / per_patch].converged()).collect()
-        };
+        let patch_active: Vec<bool> =
+            (0..params.patches_per_cell()).map(|p| warm || !windows[p / per_unit].converged()).collect();
         let active: Vec<usize> =
             (0..6).filter(|&f| patch_active[f * per_patch..(f + 1) * per_patch].iter().any(|&a| a)).collect();
         if active.is_empty() {
@@ -279,75 +249,22 @@ pub fn bake_cell_global(
         for (i, &eye) in eyes.iter().enumerate() {
             let jitter = texel_jitter(params, cell as u64, pvs.samples + i as u32);
             for (&f, mask) in active.iter().zip(&masks) {
-                renders.push(FaceRender { face: f, frustum: frustum(eye, f, jitter), mask: mask.clone(), patch: None });
+                renders.push(FaceRender { face: f, frustum: frustum(eye, f, jitter), mask: mask.clone() });
             }
         }
         let images = render(source, &renders)?;
-        for ((chunk, rs), &eye) in images.chunks(active.len()).zip(renders.chunks(active.len())).zip(&eyes) {
+        for (chunk, rs) in images.chunks(active.len()).zip(renders.chunks(active.len())) {
             let mut added = vec![0u32; params.patches_per_cell()];
             for (img, r) in chunk.iter().zip(rs) {
                 let mut g = global.as_deref_mut().map(|sets| Global { grid, cell, sets });
                 record_render(world, layout, params, &mut pvs, &mut added, r, img, g.as_mut());
             }
-            for (f, conv) in faces.iter_mut().enumerate() {
-                if patch_active[f * per_patch] {
-                    conv.record(added[f * per_patch..(f + 1) * per_patch].iter().sum());
-                }
-            }
-            for (patch, (conv, (&n, &on))) in patches.iter_mut().zip(added.iter().zip(&patch_active)).enumerate() {
-                if on {
-                    conv.record(n);
-                }
-                if n > 0 && pvs.samples >= ADAPTIVE_AFTER && params.adaptive_eyes > 0 {
-                    seeds.push((patch, eye, 0));
+            for (w, conv) in windows.iter_mut().enumerate() {
+                if patch_active[w * per_unit] {
+                    conv.record(added[w * per_unit..(w + 1) * per_unit].iter().sum());
                 }
             }
             pvs.samples += 1;
-        }
-    }
-    // Adaptive eye points, generation by generation, in seed order (deterministic).
-    let mut rng = Rng::for_stream(params.seed ^ 0x6164_6170_7469, cell as u64);
-    let mut spent = vec![0u32; params.patches_per_cell()];
-    let mut k = pvs.samples;
-    while !seeds.is_empty() {
-        let mut renders = Vec::new();
-        let mut children = Vec::new();
-        for &(patch, eye, generation) in &seeds {
-            let radius = bounds.size() * (ADAPTIVE_RADIUS / (1u32 << generation) as f32);
-            for _ in 0..params.adaptive_eyes {
-                if spent[patch] >= ADAPTIVE_PER_PATCH {
-                    break;
-                }
-                let offset = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0), rng.range_f32(-1.0, 1.0));
-                let e = (eye + offset * radius)
-                    .clamp(bounds.min + bounds.size() * 0.001, bounds.max - bounds.size() * 0.001);
-                if inside_solid(world, e) {
-                    continue;
-                }
-                spent[patch] += 1;
-                let (f, local) = (patch / per_patch, patch % per_patch);
-                // The patch's own sub-rectangle at its texel resolution: the same texels.
-                let mut fr = frustum(e, f, texel_jitter(params, cell as u64, k));
-                let (i, j) = ((local as u32 % g) as f32, (local as u32 / g) as f32);
-                let (u, v) = (fr.rect.u / g as f32, fr.rect.v / g as f32);
-                fr.rect = Rect3::new(fr.rect.origin + u * i + v * (g as f32 - j - 1.0), u, v);
-                (fr.width, fr.height) = (params.face_res / g, params.face_res / g);
-                renders.push(FaceRender { face: f, frustum: fr, mask: None, patch: Some(local) });
-                children.push((patch, e, generation + 1));
-                k += 1;
-            }
-        }
-        seeds.clear();
-        let call = super::source::RENDERS_PER_CALL * 4;
-        for (rs, cs) in renders.chunks(call).zip(children.chunks(call)) {
-            for ((img, r), &child) in render(source, rs)?.iter().zip(rs).zip(cs) {
-                let mut added = vec![0u32; params.patches_per_cell()];
-                let mut g = global.as_deref_mut().map(|sets| Global { grid, cell, sets });
-                record_render(world, layout, params, &mut pvs, &mut added, r, img, g.as_mut());
-                if added[child.0] > 0 && child.2 < ADAPTIVE_GENERATIONS {
-                    seeds.push(child);
-                }
-            }
         }
     }
     Ok(CellBake { pvs, rejected_eyes: eye_points.rejected })

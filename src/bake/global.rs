@@ -99,19 +99,14 @@ fn contributions(
     let Some(t_hit) = hit_distance(world, layout, s) else { return };
     // Only the part of the ray before the hit (and beyond the eye's near plane) sees it.
     let end = t_hit * (1.0 - 1e-4);
-    let mut last = None;
-    for (cell, t) in cells_along(grid, s.ray.origin, s.ray.dir, s.tmin, end) {
+    cells_along(grid, s.ray.origin, s.ray.dir, s.tmin, end, |cell, t| {
         if cell == own {
-            continue;
+            return;
         }
         let p = s.ray.origin + s.ray.dir * t;
         let Some(patch) = exit_patch(params, &grid.view_box(cell, params.box_scale), p, s.ray.dir) else {
-            continue;
+            return;
         };
-        if last == Some((cell, patch)) {
-            continue;
-        }
-        last = Some((cell, patch));
         out.push((cell as u32, patch as u32, s.id, false));
         if let Some(c) = layout.decode(s.id) {
             let mirror = &world.scene.mirrors[c.mirror as usize];
@@ -119,7 +114,7 @@ fn contributions(
                 out.push((cell as u32, patch as u32, layout.beam_code(c, front), true));
             }
         }
-    }
+    });
 }
 
 /// Distance along the sample's ray to the surface its id names: the polygon's plane (Newell's
@@ -150,15 +145,15 @@ fn hit_distance(world: &World, layout: &MirrorLayout, s: &RaySample) -> Option<f
     (t.is_finite() && t > s.tmin).then_some(t)
 }
 
-/// The view cells the segment `o + t·d`, t in [t0, t1], passes through, in order, each with a
-/// parameter t at which the segment is inside it (a 3-D DDA over the grid, Amanatides & Woo).
-pub fn cells_along(grid: &CellGrid, o: Vec3, d: Vec3, t0: f32, t1: f32) -> Vec<(usize, f32)> {
-    let mut out = Vec::new();
-    let Some((enter, leave)) = slab(&grid.region, o, d) else { return out };
+/// Calls `visit(cell, t)` for the view cells the segment `o + t·d`, t in [t0, t1], passes
+/// through, in order, each once with a parameter t at which the segment is inside it (a 3-D DDA
+/// over the grid, Amanatides & Woo; no allocation: it runs per sampled ray).
+pub fn cells_along(grid: &CellGrid, o: Vec3, d: Vec3, t0: f32, t1: f32, mut visit: impl FnMut(usize, f32)) {
+    let Some((enter, leave)) = slab(&grid.region, o, d) else { return };
     let (start, end) = (enter.max(t0), leave.min(t1));
     // NaN-safe: a NaN bound (degenerate direction) walks nothing.
     if start.partial_cmp(&end).is_none_or(|o| o == std::cmp::Ordering::Greater) {
-        return out;
+        return;
     }
     let dims = grid.dims.map(|n| n as i64);
     let size = grid.region.size() / Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
@@ -177,7 +172,7 @@ pub fn cells_along(grid: &CellGrid, o: Vec3, d: Vec3, t0: f32, t1: f32) -> Vec<(
     loop {
         let a = (0..3).min_by(|&i, &j| next[i].total_cmp(&next[j])).unwrap_or(0);
         let leave_cell = next[a].min(end);
-        out.push(((cell[0] + dims[0] * (cell[1] + dims[1] * cell[2])) as usize, 0.5 * (t + leave_cell.max(t))));
+        visit((cell[0] + dims[0] * (cell[1] + dims[1] * cell[2])) as usize, 0.5 * (t + leave_cell.max(t)));
         if next[a] >= end {
             break;
         }
@@ -188,7 +183,6 @@ pub fn cells_along(grid: &CellGrid, o: Vec3, d: Vec3, t0: f32, t1: f32) -> Vec<(
         }
         next[a] += delta[a];
     }
-    out
 }
 
 /// The parameter interval in which the line `o + t·d` is inside `b` (None: it misses).
@@ -287,7 +281,8 @@ mod tests {
             let o = Vec3::new(rng.range_f32(-2.0, 12.0), rng.range_f32(0.5, 2.5), rng.range_f32(-2.0, 10.0));
             let d = Vec3::new(rng.range_f32(-1.0, 1.0), rng.range_f32(-0.2, 0.2), rng.range_f32(-1.0, 1.0)).normalize();
             let t1 = rng.range_f32(0.0, 20.0);
-            let cells = cells_along(&g, o, d, 0.0, t1);
+            let mut cells = Vec::new();
+            cells_along(&g, o, d, 0.0, t1, |c, t| cells.push((c, t)));
             // Dense probes along the segment find no cell the walk left out, and the walk
             // reports each cell once, at a parameter inside it.
             let mut dense: Vec<usize> = Vec::new();

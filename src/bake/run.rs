@@ -5,7 +5,7 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use super::direct::bake_cell_global;
+use super::direct::bake_cell;
 use super::global::GlobalSets;
 use super::source::IdSource;
 use crate::error::Result;
@@ -144,7 +144,7 @@ pub fn bake(
             bar.inc(1);
             continue;
         }
-        let baked = bake_cell_global(source, world, &layout, &grid, cell, params, global.as_mut())?;
+        let baked = bake_cell(source, world, &layout, &grid, cell, params, global.as_mut())?;
         if !baked.pvs.is_baked() {
             // No eye point outside solid geometry: the cell has no free space.
             solid += 1;

@@ -55,10 +55,6 @@ pub struct BakeArgs {
     /// the centre (default: the preset's).
     #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
     pub jitter: Option<bool>,
-    /// Adaptive eye points: every eye point that found something new for a patch gets N more
-    /// near it, for that patch (0: off; default: the preset's).
-    #[arg(long)]
-    pub adaptive: Option<u32>,
     /// Convergence per face patch (a converged patch is no longer sampled) instead of per face
     /// (default: the preset's, per face).
     #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
@@ -122,9 +118,6 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     if let Some(j) = a.jitter {
         params.jitter = j;
-    }
-    if let Some(n) = a.adaptive {
-        params.adaptive_eyes = n;
     }
     if let Some(c) = a.patch_convergence {
         params.patch_convergence = c;

@@ -100,7 +100,6 @@ pub fn cli_message(e: &crate::Error) -> String {
         match field {
             "cluster_polygons" => "cluster".to_string(),
             "refine_rays" => "refine".to_string(),
-            "adaptive_eyes" => "adaptive".to_string(),
             "global_sampling" => "global".to_string(),
             other => other.replace('_', "-"),
         }

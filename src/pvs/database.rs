@@ -241,15 +241,10 @@ impl PvsDatabase {
                 return err(format!("section FMAP: cell {c} has no samples but holds sets or renders"));
             }
             // Counts a bake cannot have produced: more eye points than the maximum, or more
-            // face renders than six per eye point and the adaptive ones' bound.
-            let adaptive = if p.adaptive_eyes > 0 {
-                p.patches_per_cell() as u64 * crate::bake::direct::ADAPTIVE_PER_PATCH as u64
-            } else {
-                0
-            };
-            if cell.samples > p.max_samples || cell.renders as u64 > 6 * cell.samples as u64 + adaptive {
+            // face renders than six per eye point.
+            if cell.samples > p.max_samples || cell.renders as u64 > 6 * cell.samples as u64 {
                 return err(format!(
-                    "section FMAP: cell {c} has {} samples and {} renders (max_samples {}, six renders per sample and the adaptive bound)",
+                    "section FMAP: cell {c} has {} samples and {} renders (max_samples {}, six renders per sample)",
                     cell.samples, cell.renders, p.max_samples
                 ));
             }
@@ -378,7 +373,6 @@ mod tests {
             cluster_polygons: 0,
             refine_rays: 0,
             jitter: false,
-            adaptive_eyes: 0,
             patch_convergence: false,
             global_sampling: false,
         };

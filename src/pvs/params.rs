@@ -59,11 +59,6 @@ pub struct BakeParams {
     /// paper's centres; docs/METHOD.md §8).
     #[serde(default, skip_serializing_if = "is_false")]
     pub jitter: bool,
-    /// Adaptive eye points: every eye point that found something new for a patch gets this many
-    /// more near it, for that patch only, and those that find something new again in turn (0:
-    /// off; docs/METHOD.md §8, `bake::direct::ADAPTIVE_*`).
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub adaptive_eyes: u32,
     /// Convergence judged per face patch instead of per face: a converged patch is no longer
     /// sampled (the ray source traces none of its texels). Faster, and measured to miss more
     /// (benches/README.md, "Sampling where it pays"), so off in every preset.
@@ -74,9 +69,6 @@ pub struct BakeParams {
     #[serde(default, skip_serializing_if = "is_false")]
     pub global_sampling: bool,
 }
-
-/// The most adaptive eye points per productive one.
-pub const MAX_ADAPTIVE_EYES: u32 = 16;
 
 /// The most refinement rays per texel side: 8 × 8 = 64 rays per discontinuity texel.
 pub const MAX_REFINE_RAYS: u32 = 8;
@@ -146,7 +138,6 @@ impl BakeParams {
             cluster_polygons,
             refine_rays,
             jitter,
-            adaptive_eyes,
             patch_convergence,
             global_sampling,
         } = *self;
@@ -158,9 +149,6 @@ impl BakeParams {
         }
         if jitter {
             h.u32s(&[0x6a69_7474]);
-        }
-        if adaptive_eyes != 0 {
-            h.u32s(&[0x6164_6170, adaptive_eyes]);
         }
         if patch_convergence {
             h.u32s(&[0x7061_7463]);
@@ -192,7 +180,6 @@ impl BakeParams {
             cluster_polygons: if preset == Preset::Accurate { ACCURATE_CLUSTER } else { 0 },
             refine_rays: if preset == Preset::Accurate { ACCURATE_REFINE } else { 0 },
             jitter: preset == Preset::Accurate,
-            adaptive_eyes: 0,
             patch_convergence: false,
             global_sampling: preset == Preset::Accurate,
         }
@@ -250,12 +237,6 @@ impl BakeParams {
         }
         if self.refine_rays == 1 || self.refine_rays > MAX_REFINE_RAYS {
             return bad("refine_rays", format!("{} must be 0 (off) or in 2..={MAX_REFINE_RAYS}", self.refine_rays));
-        }
-        if self.adaptive_eyes > MAX_ADAPTIVE_EYES {
-            return bad(
-                "adaptive_eyes",
-                format!("{} must be at most {MAX_ADAPTIVE_EYES} (0: off)", self.adaptive_eyes),
-            );
         }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
             return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));

@@ -38,9 +38,6 @@ pub struct Density {
     /// Texel jitter (0: off, 1: on).
     #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
     pub jitter: u32,
-    /// Adaptive eye points per productive one (0: off).
-    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
-    pub adaptive: u32,
     /// Convergence per patch (0: per face, 1: per patch).
     #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
     pub converge_patch: u32,
@@ -50,8 +47,8 @@ pub struct Density {
 }
 
 impl Density {
-    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,adaptive=A,patchconv=C,global=G`; omitted keys take the
-    /// scene's values (samples 64, px 8, cluster, refine, jitter, adaptive, patchconv and global 0 otherwise).
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,patchconv=C,global=G`; omitted keys take the
+    /// scene's values (samples 64, px 8, cluster, refine, jitter, patchconv and global 0 otherwise).
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
@@ -65,7 +62,6 @@ impl Density {
             cluster: 0,
             refine: 0,
             jitter: 0,
-            adaptive: 0,
             converge_patch: 0,
             global: 0,
         };
@@ -86,7 +82,6 @@ impl Density {
                 "patch" => d.patch_grid = v,
                 "cluster" => d.cluster = v,
                 "refine" => d.refine = v,
-                "adaptive" => d.adaptive = v,
                 "jitter" if v <= 1 => d.jitter = v,
                 "patchconv" if v <= 1 => d.converge_patch = v,
                 "global" if v <= 1 => d.global = v,
@@ -100,7 +95,7 @@ impl Density {
                     return Err(Error::Param {
                         field: "densities",
                         message: format!(
-                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, adaptive, patchconv, global)"
+                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, patchconv, global)"
                         ),
                     })
                 }
@@ -115,7 +110,6 @@ impl Density {
             ("c", self.cluster),
             ("r", self.refine),
             ("j", self.jitter),
-            ("a", self.adaptive),
             ("pc", self.converge_patch),
             ("g", self.global),
         ]
@@ -139,7 +133,6 @@ impl Density {
         p.cluster_polygons = self.cluster;
         p.refine_rays = self.refine;
         p.jitter = self.jitter == 1;
-        p.adaptive_eyes = self.adaptive;
         p.patch_convergence = self.converge_patch == 1;
         p.global_sampling = self.global == 1;
         p
@@ -259,7 +252,7 @@ pub fn sweep(
 }
 
 pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
-    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, a = adaptive eye points, pc = per-patch convergence, g = global sampling.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, pc = per-patch convergence, g = global sampling.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         let d = &r.density;
         let s = &r.summary;
