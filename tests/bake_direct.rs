@@ -358,3 +358,42 @@ fn global_sampling_only_adds_and_adds_nothing_provably_hidden() {
         }
     }
 }
+
+/// Line samples and patch-border dilation, like global sampling, only grow the sets of F and G
+/// (with convergence out of the way, the same eye points come before them), grow them on both
+/// scenes, and never bring in box-door's divider face, which no point of the view region sees.
+#[test]
+fn line_samples_and_dilation_only_add_and_add_nothing_provably_hidden() {
+    for scene in ["box-door", "two-mirrors"] {
+        let w = common::world(scene);
+        // Every face and back patch takes all its eye points: what they add cannot stop one early.
+        let p = BakeParams { min_samples: params(&w).max_samples, ..params(&w) };
+        let (plain, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
+        for (what, grown) in
+            [("line samples", BakeParams { line_rays: 16, ..p }), ("dilation", BakeParams { dilate: true, ..p })]
+        {
+            let (db, _) = bake(&w, &grown, &mut ray(&w, &grown), false).unwrap();
+            let (mut held, mut added) = (0u64, 0u64);
+            let f = plain
+                .cells
+                .iter()
+                .zip(&db.cells)
+                .flat_map(|(a, b)| a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)));
+            let g = plain.mirrors.iter().zip(&db.mirrors).flat_map(|(a, b)| a.sets.iter().zip(&b.sets));
+            for (sa, sb) in f.chain(g) {
+                assert!(sa.is_subset(sb), "{scene}, {what}: a set lost entries");
+                held += sa.len();
+                added += sb.len() - sa.len();
+            }
+            println!("{scene}: {what} added {added} entries to {held}");
+            assert!(added > 0, "{scene}: {what} added nothing");
+            if scene == "box-door" {
+                let s = &w.scene;
+                let object = |id: u32| s.objects[s.polygon_object[PolygonId(id).index()] as usize].clone();
+                for (cell, c) in db.cells.iter().enumerate() {
+                    assert!(c.union().iter().all(|id| object(id) != "divider_b"), "{what}: cell {cell}");
+                }
+            }
+        }
+    }
+}

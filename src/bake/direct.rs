@@ -15,7 +15,7 @@ use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
 use crate::pvs::CellPvs;
-use crate::scene::NO_MIRROR;
+use crate::scene::{Scene, NO_MIRROR};
 use crate::tracer::inside_solid;
 use crate::util::Rng;
 use crate::world::World;
@@ -106,6 +106,8 @@ pub struct CellBake {
     pub pvs: CellPvs,
     /// Eye points not sampled because they were inside solid geometry.
     pub rejected_eyes: u32,
+    /// Line-sample rays cast (`bake::lines`).
+    pub line_rays: u64,
 }
 
 /// Where one render of a cell's face went: the face, the frustum and the texels that count.
@@ -113,6 +115,30 @@ struct FaceRender {
     face: usize,
     frustum: OffAxisFrustum,
     mask: Option<Vec<bool>>,
+}
+
+/// Records `id`, seen along `ray` (built only where needed), into face patch `patch`'s set, and a
+/// mirror cell's incident beam (the cell, the front patch of the ray's line) beside it. Returns
+/// the new entries.
+pub(super) fn record_hit(
+    scene: &Scene,
+    layout: &MirrorLayout,
+    pvs: &mut CellPvs,
+    patch: usize,
+    id: u32,
+    ray: impl FnOnce() -> Ray,
+) -> u32 {
+    let mut added = pvs.patches[patch].insert(id) as u32;
+    if let Some(c) = layout.decode(id) {
+        let mirror = &scene.mirrors[c.mirror as usize];
+        let ray = ray();
+        if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
+            if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
+                added += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
+            }
+        }
+    }
+    added
 }
 
 /// Records what `img` (the render `r`) and its refinement rays show into the cell's sets, and
@@ -131,19 +157,28 @@ fn record_render(
     let scene = &world.scene;
     let (g, res) = (params.face_grid, params.face_res);
     let s = res / g;
+    let dilate = params.dilate;
     // `ray`: the refinement ray that saw `id`; None for the texel's own, built only where a
     // mirror cell needs its beam.
     let mut record = |p: u32, id: u32, ray: Option<Ray>| {
         let (x, y) = (p % res, p / res);
-        let patch = r.face * (g * g) as usize + ((y / s) * g + x / s) as usize;
-        added[patch] += pvs.patches[patch].insert(id) as u32;
-        // A mirror cell: the incident beam (cell, front patch of the pixel's line).
-        if let Some(c) = layout.decode(id) {
-            let mirror = &scene.mirrors[c.mirror as usize];
-            let ray = ray.unwrap_or_else(|| r.frustum.pixel_ray(x, y));
-            if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
-                if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
-                    added[patch] += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
+        let patch_of = |x: u32, y: u32| r.face * (g * g) as usize + ((y / s) * g + x / s) as usize;
+        let patch = patch_of(x, y);
+        let ray = ray.unwrap_or_else(|| r.frustum.pixel_ray(x, y));
+        added[patch] += record_hit(scene, layout, pvs, patch, id, || ray);
+        if dilate && (x % s == 0 || x % s == s - 1 || y % s == 0 || y % s == s - 1) {
+            let mut done = [patch; 9];
+            let mut n = 1;
+            for (dx, dy) in [(-1i32, -1i32), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                if nx < 0 || ny < 0 || nx >= res as i32 || ny >= res as i32 {
+                    continue;
+                }
+                let q = patch_of(nx as u32, ny as u32);
+                if !done[..n].contains(&q) {
+                    done[n] = q;
+                    n += 1;
+                    added[q] += record_hit(scene, layout, pvs, q, id, || ray);
                 }
             }
         }
@@ -267,7 +302,12 @@ pub fn bake_cell(
             pvs.samples += 1;
         }
     }
-    Ok(CellBake { pvs, rejected_eyes: eye_points.rejected })
+    // Line samples: origins all over the cell's free space, not only its eye points.
+    let (lines, line_rays) = super::lines::sample_cell(world, layout, grid, cell, params, &mut pvs);
+    if let Some(sets) = global {
+        super::global::record(world, layout, grid, params, cell, &lines, sets);
+    }
+    Ok(CellBake { pvs, rejected_eyes: eye_points.rejected, line_rays })
 }
 
 /// Renders `renders` with `source`, masks applied.

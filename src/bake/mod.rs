@@ -2,12 +2,13 @@
 //! view cell with the incident mirror beams, map G per mirror seen, from an ID source (the GPU
 //! ID pass or rays), written as a [`crate::pvs::PvsDatabase`]; bakes cached by content.
 //!
-//! Dependencies run one way: `cache` → `run` → (`direct`, `reflected`) → `source`.
+//! Dependencies run one way: `cache` → `run` → (`direct`, `reflected`) → (`lines`, `refine`, `global`) → `source`.
 
 pub mod cache;
 pub mod convergence;
 pub mod direct;
 pub mod global;
+pub mod lines;
 pub mod refine;
 pub mod reflected;
 pub mod run;

@@ -34,6 +34,8 @@ pub fn bake_mirror(
     let s = (params.face_res / params.face_grid).max(1);
     let res = nq * s;
     let eps = scene.mirror_clip_epsilon();
+    let dilate = params.dilate;
+    let max_samples = params.mirror_max_samples();
     let patches = layout.patches_per_half_box();
     let mut out = MirrorPvs {
         baked: true,
@@ -48,8 +50,8 @@ pub fn bake_mirror(
         let shift = Vec2::new(rng.next_f32(), rng.next_f32());
         let mut conv = super::convergence::Convergence::new(params);
         let mut k = 0;
-        while k < params.max_samples && (k < params.min_samples || !conv.converged()) {
-            let n = batch.min(params.max_samples - k);
+        while k < max_samples && (k < params.min_samples || !conv.converged()) {
+            let n = batch.min(max_samples - k);
             let frusta: Vec<OffAxisFrustum> = (0..n)
                 .map(|i| {
                     let st = halton2(k + i, shift) * 0.998 + 0.001;
@@ -66,8 +68,18 @@ pub fn bake_mirror(
                 let mut record = |px: u32, id: u32| {
                     let (x, y) = (px % res, px / res);
                     // Row 0 is the rectangle's far (t = 1) edge.
-                    let (i, j) = (x / s, nq - 1 - y / s);
-                    added += out.sets[(p * layout.cells_per_mirror() + j * nq + i) as usize].insert(id) as u32;
+                    let set_of =
+                        |x: u32, y: u32| (p * layout.cells_per_mirror() + (nq - 1 - y / s) * nq + x / s) as usize;
+                    let own = set_of(x, y);
+                    added += out.sets[own].insert(id) as u32;
+                    if dilate && (x % s == 0 || x % s == s - 1 || y % s == 0 || y % s == s - 1) {
+                        for (dx, dy) in [(-1i32, -1i32), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                            let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                            if nx >= 0 && ny >= 0 && nx < res as i32 && ny < res as i32 {
+                                added += out.sets[set_of(nx as u32, ny as u32)].insert(id) as u32;
+                            }
+                        }
+                    }
                 };
                 for (px, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
                     record(px as u32, id);
@@ -85,5 +97,7 @@ pub fn bake_mirror(
         }
     }
     source.set_skip_mirror(None);
+    // Line samples: origins all over each back patch, not only its eye points.
+    super::lines::sample_mirror(world, layout, m, params, &mut out);
     Ok(out)
 }

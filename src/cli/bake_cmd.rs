@@ -63,6 +63,17 @@ pub struct BakeArgs {
     /// (default: the preset's).
     #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
     pub global: Option<bool>,
+    /// Line sampling: rays per face patch (and per back patch and mirror cell) from random
+    /// points of the cell, with mutations around what they find (0: off; default: the preset's)
+    #[arg(long)]
+    pub line_rays: Option<u32>,
+    /// Patch-border dilation: an id seen next to a patch border joins the set across it too
+    /// (default: the preset's)
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    pub dilate: Option<bool>,
+    /// Eye points per back patch of map G at most (default: the preset's; 0: as --max-samples)
+    #[arg(long)]
+    pub mirror_samples: Option<u32>,
     #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
@@ -124,6 +135,15 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     if let Some(g) = a.global {
         params.global_sampling = g;
+    }
+    if let Some(n) = a.line_rays {
+        params.line_rays = n;
+    }
+    if let Some(d) = a.dilate {
+        params.dilate = d;
+    }
+    if let Some(n) = a.mirror_samples {
+        params.mirror_samples = n;
     }
     params.seed = a.seed;
     // Every parameter and the memory its sets take are checked before the scene is prepared.

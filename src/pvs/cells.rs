@@ -68,6 +68,14 @@ pub enum Face {
 
 pub const FACES: [Face; 6] = [Face::PosX, Face::NegX, Face::PosY, Face::NegY, Face::PosZ, Face::NegZ];
 
+/// The rectangle of face patch `patch` (face-major, then row-major from the top row, as the
+/// bake's images number them) of view box `vbox` split g × g per face.
+pub fn patch_rect(vbox: &Aabb, g: u32, patch: u32) -> Rect3 {
+    let (f, ij) = (patch / (g * g), patch % (g * g));
+    let (i, j) = (ij % g, ij / g);
+    FACES[f as usize].rect(vbox).sub_rect(i, g - 1 - j, g, g)
+}
+
 impl Face {
     /// The face of `b` as an image plane (u × v points out of the box): pixel x grows along
     /// `u`, pixel y = 0 is the `origin + v` edge ([`crate::geometry::OffAxisFrustum`]'s

@@ -253,10 +253,11 @@ impl PvsDatabase {
             if !g.baked && (!g.sets.is_empty() || !g.samples.is_empty()) {
                 return err(format!("section GMAP: mirror {m} is marked unbaked but holds sets"));
             }
-            if let Some(k) = g.samples.iter().position(|&s| s > p.max_samples) {
+            if let Some(k) = g.samples.iter().position(|&s| s > p.mirror_max_samples()) {
                 return err(format!(
-                    "section GMAP: mirror {m} back patch {k} has {} samples (max_samples {})",
-                    g.samples[k], p.max_samples
+                    "section GMAP: mirror {m} back patch {k} has {} samples (at most {})",
+                    g.samples[k],
+                    p.mirror_max_samples()
                 ));
             }
             if let Some(k) = g.sets.iter().position(|s| out_of(s, id_end)) {
@@ -375,6 +376,9 @@ mod tests {
             jitter: false,
             patch_convergence: false,
             global_sampling: false,
+            line_rays: 0,
+            dilate: false,
+            mirror_samples: 0,
         };
         let header = DatabaseHeader {
             scene: "t".into(),

@@ -68,6 +68,20 @@ pub struct BakeParams {
     /// ray crosses before it (docs/METHOD.md §8, `bake::global`).
     #[serde(default, skip_serializing_if = "is_false")]
     pub global_sampling: bool,
+    /// Line sampling: this many rays per face patch (F) and per back patch and mirror cell (G)
+    /// from random points of the cell (back patch), and mutations around what they find new
+    /// (0: off; docs/METHOD.md §8, `bake::lines`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub line_rays: u32,
+    /// Patch-border dilation: an id seen in a texel next to a patch (F) or mirror-cell (G)
+    /// border also joins the neighbouring set across it; lines that close are seen from
+    /// nearby origins through the other set (docs/METHOD.md §8).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub dilate: bool,
+    /// Eye points per back patch of map G at most, when it differs from `max_samples` (0: the
+    /// same): G's renders are cheap and its tiny-triangle misses need more of them.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub mirror_samples: u32,
 }
 
 /// The most refinement rays per texel side: 8 × 8 = 64 rays per discontinuity texel.
@@ -85,6 +99,15 @@ pub const ACCURATE_CLUSTER: u32 = 16;
 /// 44 % more polygons drawn (benches/README.md, "Sub-texel refinement"); on paper-hall F / G miss 2.7e-3 / 1.3e-4 → 2.4e-3 / 1.0e-4 for
 /// 1.9× the bake. Dense real content is what the default is for.
 pub const ACCURATE_REFINE: u32 = 2;
+
+/// Line-sample rays per face patch (and per back patch and mirror cell) of the accurate preset.
+pub const ACCURATE_LINE_RAYS: u32 = 256;
+
+/// Eye points per back patch of map G at most in the accurate preset (its map F takes 8).
+pub const ACCURATE_MIRROR_SAMPLES: u32 = 16;
+
+/// The most line-sample rays per set.
+pub const MAX_LINE_RAYS: u32 = 65_536;
 
 pub(crate) fn is_zero(v: &u32) -> bool {
     *v == 0
@@ -140,6 +163,9 @@ impl BakeParams {
             jitter,
             patch_convergence,
             global_sampling,
+            line_rays,
+            dilate,
+            mirror_samples,
         } = *self;
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
         h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
@@ -156,11 +182,22 @@ impl BakeParams {
         if global_sampling {
             h.u32s(&[0x676c_6f62]);
         }
+        if line_rays != 0 {
+            h.u32s(&[0x6c69_6e65, line_rays]);
+        }
+        if dilate {
+            h.u32s(&[0x6469_6c61]);
+        }
+        if mirror_samples != 0 {
+            h.u32s(&[0x6d73_6d70, mirror_samples]);
+        }
     }
 
     pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
         let (px, min, max, k, growth) = match preset {
-            Preset::Accurate | Preset::Paper => (8, 8, 64, 4, 0.002),
+            // Accurate: 8 eye points per cell; line samples spread the origins instead.
+            Preset::Accurate => (8, 8, 8, 4, 0.002),
+            Preset::Paper => (8, 8, 64, 4, 0.002),
             Preset::Fast => (4, 4, 16, 2, 0.01),
             Preset::Dense => (16, 16, 256, 8, 0.0005),
         };
@@ -182,6 +219,9 @@ impl BakeParams {
             jitter: preset == Preset::Accurate,
             patch_convergence: false,
             global_sampling: preset == Preset::Accurate,
+            line_rays: if preset == Preset::Accurate { ACCURATE_LINE_RAYS } else { 0 },
+            dilate: preset == Preset::Accurate,
+            mirror_samples: if preset == Preset::Accurate { ACCURATE_MIRROR_SAMPLES } else { 0 },
         }
     }
 
@@ -238,6 +278,18 @@ impl BakeParams {
         if self.refine_rays == 1 || self.refine_rays > MAX_REFINE_RAYS {
             return bad("refine_rays", format!("{} must be 0 (off) or in 2..={MAX_REFINE_RAYS}", self.refine_rays));
         }
+        if self.mirror_samples > MAX_SAMPLES || (self.mirror_samples != 0 && self.mirror_samples < self.min_samples) {
+            return bad(
+                "mirror_samples",
+                format!(
+                    "{} must be 0 (as max_samples) or in min_samples ({})..={MAX_SAMPLES}",
+                    self.mirror_samples, self.min_samples
+                ),
+            );
+        }
+        if self.line_rays > MAX_LINE_RAYS {
+            return bad("line_rays", format!("{} must be at most {MAX_LINE_RAYS} (0: off)", self.line_rays));
+        }
         if !(self.box_scale >= 1.0 && self.box_scale.is_finite()) {
             return bad("box_scale", format!("{} must be a finite number of at least 1", self.box_scale));
         }
@@ -269,6 +321,15 @@ impl BakeParams {
             ),
             crate::budget::times(crate::budget::times(per_mirror, mirrors as u64), BYTES_PER_SET),
         )
+    }
+
+    /// Eye points per back patch of map G at most.
+    pub fn mirror_max_samples(&self) -> u32 {
+        if self.mirror_samples == 0 {
+            self.max_samples
+        } else {
+            self.mirror_samples
+        }
     }
 
     pub fn patches_per_cell(&self) -> usize {

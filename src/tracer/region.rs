@@ -55,6 +55,19 @@ pub struct RegionVisibility {
     pub rays: u32,
 }
 
+/// Where a ray of a reflected beam starts to count: beyond `plane` (crossed from its back side)
+/// by the tracer's (and rasteriser's) clip epsilon, so what lies on the mirror's own plane is
+/// not seen in it; None where the ray does not cross the plane from behind. The sampled PVS
+/// (`bake::lines`) and its reference here use this one rule.
+pub fn beyond_plane_tmin(world: &World, plane: &Plane, o: Vec3, dir: Vec3) -> Option<f32> {
+    match plane.intersect_ray(o, dir) {
+        Some(t) if t >= 0.0 && dir.dot(plane.normal) > 0.0 => {
+            Some(t.max(super::frame::beyond_mirror_tmin(world, plane, o, dir)))
+        }
+        _ => None,
+    }
+}
+
 /// Shoots `rays` seeded random rays and returns the first-hit polygons with their ray counts.
 /// Deterministic for a given query, whatever the thread count.
 pub fn visible_from_region(world: &World, q: &RegionQuery) -> RegionVisibility {
@@ -87,13 +100,9 @@ pub fn visible_from_region(world: &World, q: &RegionQuery) -> RegionVisibility {
                 }
                 let dir = d / len;
                 let (tmin, skip) = match q.beyond {
-                    Some((plane, mirror)) => match plane.intersect_ray(o, dir) {
-                        // Beyond the plane by the tracer's (and rasteriser's) clip epsilon: what
-                        // lies on the mirror's own plane is not seen in it.
-                        Some(t) if t >= 0.0 && dir.dot(plane.normal) > 0.0 => {
-                            (t.max(super::frame::beyond_mirror_tmin(world, &plane, o, dir)), mirror)
-                        }
-                        _ => {
+                    Some((plane, mirror)) => match beyond_plane_tmin(world, &plane, o, dir) {
+                        Some(t) => (t, mirror),
+                        None => {
                             misses += 1;
                             continue;
                         }

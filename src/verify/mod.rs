@@ -20,7 +20,7 @@ use crate::compare::tolerance::{ClassifyTolerance, Tolerances};
 use crate::compare::{compare_and_classify, FrameComparison};
 use crate::error::Result;
 use crate::geometry::Camera;
-use crate::pvs::cells::FACES;
+use crate::pvs::cells::patch_rect;
 use crate::pvs::mirrors::MirrorLayout;
 use crate::scene::model::ViewSpec;
 use crate::tracer::{inside_solid, trace_frame, visible_from_region, Region, RegionQuery};
@@ -331,10 +331,7 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         }
         let cell = baked_cells[rng.below(baked_cells.len() as u32) as usize];
         let patch = rng.below(6 * g * g);
-        let (f, ij) = (patch / (g * g), patch % (g * g));
-        let (i, j) = (ij % g, ij / g);
-        let face = FACES[f as usize].rect(&grid.view_box(cell, params.box_scale));
-        let target = face.sub_rect(i, g - 1 - j, g, g);
+        let target = patch_rect(&grid.view_box(cell, params.box_scale), g, patch);
         let vis = visible_from_region(
             walk.world,
             &RegionQuery {

@@ -44,11 +44,21 @@ pub struct Density {
     /// Global sampling (0: off, 1: on).
     #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
     pub global: u32,
+    /// Line-sample rays per set (0: off).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub lines: u32,
+    /// Patch-border dilation (0: off, 1: on).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub dilate: u32,
+    /// Eye points per back patch of map G (0: as `samples`).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub mirror_samples: u32,
 }
 
 impl Density {
-    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,patchconv=C,global=G`; omitted keys take the
-    /// scene's values (samples 64, px 8, cluster, refine, jitter, patchconv and global 0 otherwise).
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,patchconv=C,global=G,lines=L,dilate=D,gsamples=M`;
+    /// omitted keys take the scene's values (samples 64, px 8; cluster, refine, jitter,
+    /// patchconv, global, lines, dilate and gsamples 0 otherwise).
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
@@ -64,6 +74,9 @@ impl Density {
             jitter: 0,
             converge_patch: 0,
             global: 0,
+            lines: 0,
+            dilate: 0,
+            mirror_samples: 0,
         };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').ok_or_else(|| Error::Param {
@@ -82,10 +95,13 @@ impl Density {
                 "patch" => d.patch_grid = v,
                 "cluster" => d.cluster = v,
                 "refine" => d.refine = v,
+                "lines" => d.lines = v,
+                "gsamples" => d.mirror_samples = v,
+                "dilate" if v <= 1 => d.dilate = v,
                 "jitter" if v <= 1 => d.jitter = v,
                 "patchconv" if v <= 1 => d.converge_patch = v,
                 "global" if v <= 1 => d.global = v,
-                "jitter" | "patchconv" | "global" => {
+                "jitter" | "patchconv" | "global" | "dilate" => {
                     return Err(Error::Param {
                         field: "densities",
                         message: format!("'{text}': {k}={v}: expected 0 (off) or 1 (on)"),
@@ -95,7 +111,7 @@ impl Density {
                     return Err(Error::Param {
                         field: "densities",
                         message: format!(
-                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, patchconv, global)"
+                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, patchconv, global, lines, dilate, gsamples)"
                         ),
                     })
                 }
@@ -112,10 +128,19 @@ impl Density {
             ("j", self.jitter),
             ("pc", self.converge_patch),
             ("g", self.global),
+            ("l", self.lines),
+            ("d", self.dilate),
+            ("gs", self.mirror_samples),
         ]
         .iter()
         .filter(|(_, v)| *v != 0)
-        .map(|(k, v)| if *v == 1 && (*k == "j" || *k == "pc" || *k == "g") { k.to_string() } else { format!("{k}{v}") })
+        .map(|(k, v)| {
+            if *v == 1 && (*k == "j" || *k == "pc" || *k == "g" || *k == "d") {
+                k.to_string()
+            } else {
+                format!("{k}{v}")
+            }
+        })
         .collect();
         if on.is_empty() {
             "—".into()
@@ -135,6 +160,9 @@ impl Density {
         p.jitter = self.jitter == 1;
         p.patch_convergence = self.converge_patch == 1;
         p.global_sampling = self.global == 1;
+        p.line_rays = self.lines;
+        p.dilate = self.dilate == 1;
+        p.mirror_samples = self.mirror_samples;
         p
     }
 }
@@ -151,9 +179,11 @@ pub fn default_densities(scene: &crate::scene::Scene) -> Vec<Density> {
         "clusters:samples=64,px=8,cluster=16",
         "clusters-jitter:samples=64,px=8,cluster=16,jitter=1",
         "patchconv:samples=64,px=8,cluster=16,jitter=1,patchconv=1",
-        // The default preset (`accurate`), and at a quarter of its eye points.
-        "accurate:samples=64,px=8,cluster=16,refine=2,jitter=1",
-        "accurate-s16:samples=16,px=8,cluster=16,refine=2,jitter=1",
+        // Last session's default (64 eye points, global sampling), line samples without the
+        // dilation, and the default preset (`accurate`).
+        "s64-global:samples=64,px=8,cluster=16,refine=2,jitter=1,global=1",
+        "lines:samples=8,px=8,cluster=16,refine=2,jitter=1,global=1,lines=256",
+        "accurate:samples=8,px=8,cluster=16,refine=2,jitter=1,global=1,lines=256,dilate=1,gsamples=16",
     ]
     .iter()
     .map(|t| Density::parse(t, scene).expect("valid built-in density"))
@@ -252,7 +282,7 @@ pub fn sweep(
 }
 
 pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
-    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, pc = per-patch convergence, g = global sampling.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, pc = per-patch convergence, g = global sampling, l = line-sample rays per set, d = patch-border dilation, gs = eye points per back patch of G.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         let d = &r.density;
         let s = &r.summary;
@@ -358,6 +388,16 @@ mod tests {
     }
 
     #[test]
+    fn the_accurate_density_is_the_default_preset() {
+        let s = scene();
+        let d = default_densities(&s).into_iter().find(|d| d.name == "accurate").expect("an accurate row");
+        let mut want = BakeParams::for_scene(Preset::Accurate, &s);
+        // The sweep's rows differ from the preset only in the convergence floor they share.
+        want.min_samples = d.params(&s).min_samples;
+        assert_eq!(d.params(&s), want);
+    }
+
+    #[test]
     fn densities_parse_with_the_scene_defaults_and_reject_unknown_keys() {
         let s = scene();
         let d = Density::parse("q:samples=12,px=4", &s).unwrap();
@@ -367,7 +407,7 @@ mod tests {
         assert!(p.validate().is_ok());
         assert!(Density::parse("q:speed=3", &s).unwrap_err().to_string().contains("unknown key"));
         assert!(Density::parse("q:samples=x", &s).is_err());
-        assert_eq!(default_densities(&s).len(), 11);
+        assert_eq!(default_densities(&s).len(), 12);
         assert_eq!(Density::parse("x:cluster=16,refine=2,jitter=1", &s).unwrap().options(), "c16 r2 j");
     }
 
