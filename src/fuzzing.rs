@@ -144,6 +144,7 @@ pub fn database_structured(data: &[u8]) {
         line_rays: 0,
         dilate: false,
         mirror_samples: 0,
+        eye_budget: 0,
     };
     let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
     let id_end = layout.base_id + layout.mirrors * layout.cells_per_mirror();

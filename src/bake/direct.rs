@@ -263,7 +263,8 @@ pub fn bake_cell(
     let mut windows: Vec<Convergence> =
         (0..params.patches_per_cell() / per_unit).map(|_| Convergence::new(params)).collect();
     let per_batch = (super::source::RENDERS_PER_CALL / 6).max(1) as u32;
-    while pvs.samples < params.max_samples {
+    let max_samples = params.cell_max_samples(grid.cell_count());
+    while pvs.samples < max_samples {
         let warm = pvs.samples < params.min_samples;
         let patch_active: Vec<bool> =
             (0..params.patches_per_cell()).map(|p| warm || !windows[p / per_unit].converged()).collect();
@@ -275,7 +276,7 @@ pub fn bake_cell(
         // Per active face, the texels of its active patches.
         let masks: Vec<Option<Vec<bool>>> =
             active.iter().map(|&f| face_mask(params, &patch_active[f * per_patch..(f + 1) * per_patch])).collect();
-        let n = per_batch.min(params.max_samples - pvs.samples);
+        let n = per_batch.min(max_samples - pvs.samples);
         let eyes: Vec<Vec3> = eye_points.by_ref().take(n as usize).collect();
         if eyes.is_empty() {
             break;

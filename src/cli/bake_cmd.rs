@@ -74,6 +74,10 @@ pub struct BakeArgs {
     /// Eye points per back patch of map G at most (default: the preset's; 0: as --max-samples)
     #[arg(long)]
     pub mirror_samples: Option<u32>,
+    /// Eye points of the whole F bake, shared by its cells within --min-samples..=--max-samples
+    /// (default: the preset's; 0: --max-samples per cell)
+    #[arg(long)]
+    pub eye_budget: Option<u32>,
     #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
@@ -144,6 +148,9 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     if let Some(n) = a.mirror_samples {
         params.mirror_samples = n;
+    }
+    if let Some(n) = a.eye_budget {
+        params.eye_budget = n;
     }
     params.seed = a.seed;
     // Every parameter and the memory its sets take are checked before the scene is prepared.

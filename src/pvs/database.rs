@@ -379,6 +379,7 @@ mod tests {
             line_rays: 0,
             dilate: false,
             mirror_samples: 0,
+            eye_budget: 0,
         };
         let header = DatabaseHeader {
             scene: "t".into(),

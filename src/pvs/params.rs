@@ -82,6 +82,12 @@ pub struct BakeParams {
     /// same): G's renders are cheap and its tiny-triangle misses need more of them.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub mirror_samples: u32,
+    /// Eye points of the whole F bake, shared by its cells: each cell takes at most
+    /// `eye_budget / cells`, within `min_samples..=max_samples` (0: `max_samples` each). Global
+    /// and line samples spread every cell's rays over the others, so a grid of many cells needs
+    /// fewer eye points per cell than one of a few.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub eye_budget: u32,
 }
 
 /// The most refinement rays per texel side: 8 × 8 = 64 rays per discontinuity texel.
@@ -103,7 +109,11 @@ pub const ACCURATE_REFINE: u32 = 2;
 /// Line-sample rays per face patch (and per back patch and mirror cell) of the accurate preset.
 pub const ACCURATE_LINE_RAYS: u32 = 256;
 
-/// Eye points per back patch of map G at most in the accurate preset (its map F takes 8).
+/// Eye points of the accurate preset's whole F bake: 8 per cell on a grid of 100 cells (line and
+/// global samples spread the origins instead), up to 64 on grids of at most 12.
+pub const ACCURATE_EYE_BUDGET: u32 = 800;
+
+/// Eye points per back patch of map G at most in the accurate preset.
 pub const ACCURATE_MIRROR_SAMPLES: u32 = 16;
 
 /// The most line-sample rays per set.
@@ -166,6 +176,7 @@ impl BakeParams {
             line_rays,
             dilate,
             mirror_samples,
+            eye_budget,
         } = *self;
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
         h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
@@ -191,13 +202,14 @@ impl BakeParams {
         if mirror_samples != 0 {
             h.u32s(&[0x6d73_6d70, mirror_samples]);
         }
+        if eye_budget != 0 {
+            h.u32s(&[0x6579_6562, eye_budget]);
+        }
     }
 
     pub fn preset(preset: Preset, cells: [u32; 3], face_grid: u32, mirror_grid: u32, patch_grid: u32) -> BakeParams {
         let (px, min, max, k, growth) = match preset {
-            // Accurate: 8 eye points per cell; line samples spread the origins instead.
-            Preset::Accurate => (8, 8, 8, 4, 0.002),
-            Preset::Paper => (8, 8, 64, 4, 0.002),
+            Preset::Accurate | Preset::Paper => (8, 8, 64, 4, 0.002),
             Preset::Fast => (4, 4, 16, 2, 0.01),
             Preset::Dense => (16, 16, 256, 8, 0.0005),
         };
@@ -222,6 +234,7 @@ impl BakeParams {
             line_rays: if preset == Preset::Accurate { ACCURATE_LINE_RAYS } else { 0 },
             dilate: preset == Preset::Accurate,
             mirror_samples: if preset == Preset::Accurate { ACCURATE_MIRROR_SAMPLES } else { 0 },
+            eye_budget: if preset == Preset::Accurate { ACCURATE_EYE_BUDGET } else { 0 },
         }
     }
 
@@ -323,6 +336,15 @@ impl BakeParams {
         )
     }
 
+    /// Eye points per view cell at most, for a grid of `cells` cells ([`BakeParams::eye_budget`]).
+    pub fn cell_max_samples(&self, cells: usize) -> u32 {
+        if self.eye_budget == 0 {
+            return self.max_samples;
+        }
+        let share = (self.eye_budget as usize / cells.max(1)).min(u32::MAX as usize) as u32;
+        share.clamp(self.min_samples.min(self.max_samples), self.max_samples)
+    }
+
     /// Eye points per back patch of map G at most.
     pub fn mirror_max_samples(&self) -> u32 {
         if self.mirror_samples == 0 {
@@ -346,3 +368,21 @@ pub enum SourceName {
 }
 
 crate::util::named_enum!(SourceName { Gpu => "gpu", Ray => "ray" });
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_eye_budget_is_shared_by_the_cells_within_the_sample_bounds() {
+        let p = BakeParams::preset(Preset::Accurate, [10, 1, 10], 10, 10, 5);
+        assert_eq!((p.min_samples, p.max_samples, p.eye_budget), (8, 64, ACCURATE_EYE_BUDGET));
+        assert_eq!(p.cell_max_samples(100), 8);
+        assert_eq!(p.cell_max_samples(4), 64, "a few cells each take the maximum");
+        assert_eq!(p.cell_max_samples(20), 40);
+        assert_eq!(p.cell_max_samples(10_000), 8, "never below the minimum");
+        assert_eq!(BakeParams { eye_budget: 0, ..p }.cell_max_samples(100), 64, "no budget: the maximum");
+        assert_eq!(p.mirror_max_samples(), ACCURATE_MIRROR_SAMPLES);
+        assert_eq!(BakeParams { mirror_samples: 0, ..p }.mirror_max_samples(), 64);
+    }
+}
