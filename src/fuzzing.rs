@@ -123,28 +123,21 @@ pub fn database_structured(data: &[u8]) {
     let scene = mirror_scene();
     let face_grid = 1 + d.below(3);
     let max_samples = 1 + d.below(8);
+    // Drawn in this order (the fuzz corpus's inputs decode to the same databases).
+    let cells = [1 + d.below(3), 1 + d.below(2), 1 + d.below(2)];
+    let face_res = face_grid * (1 + d.below(4));
+    let (mirror_grid, patch_grid) = (1 + d.below(4), 1 + d.below(3));
+    // Clustered databases too: their lookups widen every set.
+    let cluster_polygons = 16 * d.below(2);
     let params = BakeParams {
-        cells: [1 + d.below(3), 1 + d.below(2), 1 + d.below(2)],
-        face_grid,
-        face_res: face_grid * (1 + d.below(4)),
+        face_res,
         min_samples: 1,
         max_samples,
         stop_after: 1,
         stop_growth: 0.0,
-        box_scale: 3.0,
-        mirror_grid: 1 + d.below(4),
-        patch_grid: 1 + d.below(3),
         seed: 1,
-        // Clustered databases too: their lookups widen every set.
-        cluster_polygons: 16 * d.below(2),
-        refine_rays: 0,
-        jitter: false,
-        patch_convergence: false,
-        global_sampling: false,
-        line_rays: 0,
-        dilate: false,
-        mirror_samples: 0,
-        eye_budget: 0,
+        cluster_polygons,
+        ..BakeParams::preset(crate::pvs::Preset::Paper, cells, face_grid, mirror_grid, patch_grid)
     };
     let layout = MirrorLayout::new(scene, params.mirror_grid, params.patch_grid);
     let id_end = layout.base_id + layout.mirrors * layout.cells_per_mirror();

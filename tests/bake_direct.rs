@@ -327,51 +327,23 @@ mod properties {
     }
 }
 
-/// Global sampling (`bake::global`) only adds what rays of other cells saw: every set holds
-/// what it held without it, some hold more, and nothing provably hidden comes in (box-door:
-/// room B's face of the divider); on a mirror scene the incident beams grow the same way.
+/// Global sampling (`bake::global`), line samples (`bake::lines`) and patch-border dilation
+/// only grow the sets of F (patches and incident beams) and G: with convergence out of the way
+/// the same eye points come before them, so every set holds what it held without the option
+/// and some hold more, on both scenes; and none brings in box-door's divider face (room B's
+/// side), which no point of the view region sees.
 #[test]
-fn global_sampling_only_adds_and_adds_nothing_provably_hidden() {
-    for scene in ["box-door", "two-mirrors"] {
-        let w = common::world(scene);
-        let p = params(&w);
-        let mut pg = p;
-        pg.global_sampling = true;
-        let (plain, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
-        let (global, _) = bake(&w, &pg, &mut ray(&w, &pg), false).unwrap();
-        let (mut held, mut added) = (0u64, 0u64);
-        for (a, b) in plain.cells.iter().zip(&global.cells) {
-            for (sa, sb) in a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)) {
-                assert!(sa.is_subset(sb), "{scene}: a set lost entries");
-                held += sa.len();
-                added += sb.len() - sa.len();
-            }
-        }
-        println!("{scene}: global sampling added {added} entries to {held}");
-        assert!(added > 0, "{scene}: other cells' rays added nothing");
-        if scene == "box-door" {
-            let s = &w.scene;
-            let object = |id: u32| s.objects[s.polygon_object[PolygonId(id).index()] as usize].clone();
-            for (cell, c) in global.cells.iter().enumerate() {
-                assert!(c.union().iter().all(|id| object(id) != "divider_b"), "cell {cell}");
-            }
-        }
-    }
-}
-
-/// Line samples and patch-border dilation, like global sampling, only grow the sets of F and G
-/// (with convergence out of the way, the same eye points come before them), grow them on both
-/// scenes, and never bring in box-door's divider face, which no point of the view region sees.
-#[test]
-fn line_samples_and_dilation_only_add_and_add_nothing_provably_hidden() {
+fn sampling_options_only_add_and_add_nothing_provably_hidden() {
     for scene in ["box-door", "two-mirrors"] {
         let w = common::world(scene);
         // Every face and back patch takes all its eye points: what they add cannot stop one early.
         let p = BakeParams { min_samples: params(&w).max_samples, ..params(&w) };
         let (plain, _) = bake(&w, &p, &mut ray(&w, &p), false).unwrap();
-        for (what, grown) in
-            [("line samples", BakeParams { line_rays: 16, ..p }), ("dilation", BakeParams { dilate: true, ..p })]
-        {
+        for (what, grown) in [
+            ("global sampling", BakeParams { global_sampling: true, ..p }),
+            ("line samples", BakeParams { line_rays: 16, ..p }),
+            ("dilation", BakeParams { dilate: true, ..p }),
+        ] {
             let (db, _) = bake(&w, &grown, &mut ray(&w, &grown), false).unwrap();
             let (mut held, mut added) = (0u64, 0u64);
             let f = plain

@@ -11,11 +11,11 @@ use super::refine::refine;
 use super::source::IdSource;
 use crate::error::Result;
 use crate::geometry::{OffAxisFrustum, Ray};
-use crate::pvs::cells::{CellGrid, FACES};
+use crate::pvs::cells::{texel_patch, CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
 use crate::pvs::CellPvs;
-use crate::scene::{Scene, NO_MIRROR};
+use crate::scene::NO_MIRROR;
 use crate::tracer::inside_solid;
 use crate::util::Rng;
 use crate::world::World;
@@ -106,8 +106,6 @@ pub struct CellBake {
     pub pvs: CellPvs,
     /// Eye points not sampled because they were inside solid geometry.
     pub rejected_eyes: u32,
-    /// Line-sample rays cast (`bake::lines`).
-    pub line_rays: u64,
 }
 
 /// Where one render of a cell's face went: the face, the frustum and the texels that count.
@@ -117,28 +115,22 @@ struct FaceRender {
     mask: Option<Vec<bool>>,
 }
 
-/// Records `id`, seen along `ray` (built only where needed), into face patch `patch`'s set, and a
-/// mirror cell's incident beam (the cell, the front patch of the ray's line) beside it. Returns
-/// the new entries.
-pub(super) fn record_hit(
-    scene: &Scene,
-    layout: &MirrorLayout,
-    pvs: &mut CellPvs,
-    patch: usize,
-    id: u32,
-    ray: impl FnOnce() -> Ray,
-) -> u32 {
-    let mut added = pvs.patches[patch].insert(id) as u32;
-    if let Some(c) = layout.decode(id) {
-        let mirror = &scene.mirrors[c.mirror as usize];
-        let ray = ray();
-        if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
-            if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
-                added += pvs.beams[patch].insert(layout.beam_code(c, front)) as u32;
+/// Calls `visit` with one texel of each texel block (s × s texels each, of a res × res image)
+/// that texel (x, y) touches across a block border: where patch-border dilation
+/// ([`BakeParams::dilate`]) also records what the texel shows. Nothing for an inner texel.
+pub(super) fn across_block_borders(x: u32, y: u32, s: u32, res: u32, mut visit: impl FnMut(u32, u32)) {
+    let steps = |c: u32| {
+        let before = (c % s == 0 && c > 0).then(|| c - 1);
+        let after = (c % s == s - 1 && c + 1 < res).then_some(c + 1);
+        [Some(c), before, after]
+    };
+    for ny in steps(y).into_iter().flatten() {
+        for nx in steps(x).into_iter().flatten() {
+            if (nx, ny) != (x, y) {
+                visit(nx, ny);
             }
         }
     }
-    added
 }
 
 /// Records what `img` (the render `r`) and its refinement rays show into the cell's sets, and
@@ -155,32 +147,20 @@ fn record_render(
     global: Option<&mut Global<'_>>,
 ) {
     let scene = &world.scene;
-    let (g, res) = (params.face_grid, params.face_res);
-    let s = res / g;
-    let dilate = params.dilate;
+    let res = params.face_res;
+    let s = res / params.face_grid;
     // `ray`: the refinement ray that saw `id`; None for the texel's own, built only where a
     // mirror cell needs its beam.
     let mut record = |p: u32, id: u32, ray: Option<Ray>| {
         let (x, y) = (p % res, p / res);
-        let patch_of = |x: u32, y: u32| r.face * (g * g) as usize + ((y / s) * g + x / s) as usize;
-        let patch = patch_of(x, y);
-        let ray = ray.unwrap_or_else(|| r.frustum.pixel_ray(x, y));
-        added[patch] += record_hit(scene, layout, pvs, patch, id, || ray);
-        if dilate && (x % s == 0 || x % s == s - 1 || y % s == 0 || y % s == s - 1) {
-            let mut done = [patch; 9];
-            let mut n = 1;
-            for (dx, dy) in [(-1i32, -1i32), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
-                let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                if nx < 0 || ny < 0 || nx >= res as i32 || ny >= res as i32 {
-                    continue;
-                }
-                let q = patch_of(nx as u32, ny as u32);
-                if !done[..n].contains(&q) {
-                    done[n] = q;
-                    n += 1;
-                    added[q] += record_hit(scene, layout, pvs, q, id, || ray);
-                }
-            }
+        let ray = || ray.unwrap_or_else(|| r.frustum.pixel_ray(x, y));
+        let patch = texel_patch(params, r.face, x, y);
+        added[patch] += pvs.record(scene, layout, patch, id, ray);
+        if params.dilate {
+            across_block_borders(x, y, s, res, |nx, ny| {
+                let q = texel_patch(params, r.face, nx, ny);
+                added[q] += pvs.record(scene, layout, q, id, ray);
+            });
         }
     };
     for (p, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {
@@ -218,9 +198,8 @@ pub struct Global<'a> {
 /// The texels of a face whose patch `on` marks (`on`: the face's g × g patches, row-major);
 /// None where every patch is on.
 fn face_mask(params: &BakeParams, on: &[bool]) -> Option<Vec<bool>> {
-    let (g, res) = (params.face_grid, params.face_res);
-    let s = res / g;
-    (!on.iter().all(|&a| a)).then(|| (0..res * res).map(|p| on[((p / res / s) * g + (p % res) / s) as usize]).collect())
+    let res = params.face_res;
+    (!on.iter().all(|&a| a)).then(|| (0..res * res).map(|p| on[texel_patch(params, 0, p % res, p / res)]).collect())
 }
 
 /// Bakes F for one cell with `source`; eye points are drawn in batches, those inside solid
@@ -304,11 +283,11 @@ pub fn bake_cell(
         }
     }
     // Line samples: origins all over the cell's free space, not only its eye points.
-    let (lines, line_rays) = super::lines::sample_cell(world, layout, grid, cell, params, &mut pvs);
+    let lines = super::lines::sample_cell(world, layout, grid, cell, params, &mut pvs);
     if let Some(sets) = global {
         super::global::record(world, layout, grid, params, cell, &lines, sets);
     }
-    Ok(CellBake { pvs, rejected_eyes: eye_points.rejected, line_rays })
+    Ok(CellBake { pvs, rejected_eyes: eye_points.rejected })
 }
 
 /// Renders `renders` with `source`, masks applied.

@@ -12,7 +12,7 @@ use roaring::RoaringBitmap;
 
 use crate::geometry::{Aabb, Ray};
 use crate::ids::PolygonId;
-use crate::pvs::cells::{CellGrid, FACES};
+use crate::pvs::cells::{exit_patch, CellGrid};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
 use crate::world::World;
@@ -202,75 +202,12 @@ fn slab(b: &Aabb, o: Vec3, d: Vec3) -> Option<(f32, f32)> {
     (lo <= hi).then_some((lo, hi))
 }
 
-/// The face patch (index within the cell's sets) through which the line from `p` (inside view
-/// box `vb`) along `d` leaves the box: the patch whose texel block the face image from `p`
-/// shows that direction in.
-pub fn exit_patch(params: &BakeParams, vb: &Aabb, p: Vec3, d: Vec3) -> Option<usize> {
-    let mut best = (f32::INFINITY, usize::MAX);
-    for a in 0..3 {
-        let t = if d[a] > 0.0 {
-            (vb.max[a] - p[a]) / d[a]
-        } else if d[a] < 0.0 {
-            (vb.min[a] - p[a]) / d[a]
-        } else {
-            continue;
-        };
-        // FACES is [+X, −X, +Y, −Y, +Z, −Z].
-        if t < best.0 {
-            best = (t, 2 * a + (d[a] < 0.0) as usize);
-        }
-    }
-    let (t, f) = best;
-    if !(t.is_finite() && t >= 0.0) {
-        return None;
-    }
-    let rect = FACES[f].rect(vb);
-    let rel = p + d * t - rect.origin;
-    let (s, tt) = (rel.dot(rect.u) / rect.u.length_squared(), rel.dot(rect.v) / rect.v.length_squared());
-    let (g, res) = (params.face_grid, params.face_res);
-    let texel = |c: f32| ((c * res as f32).floor() as i64).clamp(0, res as i64 - 1) as u32;
-    // Pixel x grows along u; row 0 is the rect's origin + v edge.
-    let (x, y) = (texel(s), texel(1.0 - tt));
-    let px = res / g;
-    Some(f * (g * g) as usize + ((y / px) * g + x / px) as usize)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::OffAxisFrustum;
 
     fn grid() -> CellGrid {
         CellGrid::new(Aabb::new(Vec3::new(0.0, 1.0, 0.0), Vec3::new(10.0, 2.0, 8.0)), [5, 1, 4])
-    }
-
-    #[test]
-    fn exit_patch_is_the_patch_whose_texels_show_that_direction() {
-        let g = grid();
-        let params = BakeParams::preset(crate::pvs::Preset::Paper, g.dims, 10, 10, 5);
-        let mut rng = crate::util::Rng::new(5);
-        let cell = 7;
-        let vb = g.view_box(cell, params.box_scale);
-        let b = g.cell_bounds(cell);
-        let res = params.face_res;
-        let s = res / params.face_grid;
-        for _ in 0..400 {
-            let eye = b.min + b.size() * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
-            let f = rng.below(6) as usize;
-            let (x, y) = (rng.below(res), rng.below(res));
-            let fr = OffAxisFrustum {
-                eye,
-                rect: FACES[f].rect(&vb),
-                width: res,
-                height: res,
-                near: 0.0,
-                jitter: glam::Vec2::ZERO,
-            };
-            let r = fr.pixel_ray(x, y);
-            let want =
-                f * (params.face_grid * params.face_grid) as usize + ((y / s) * params.face_grid + x / s) as usize;
-            assert_eq!(exit_patch(&params, &vb, eye, r.dir), Some(want), "face {f} texel ({x}, {y})");
-        }
     }
 
     #[test]

@@ -11,12 +11,11 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::global::exit_patch;
 use super::global::RaySample;
 use super::source::ray_id;
 use crate::geometry::Ray;
 use crate::ids::PolygonId;
-use crate::pvs::cells::{patch_rect, CellGrid};
+use crate::pvs::cells::{exit_patch, patch_rect, CellGrid};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
 use crate::pvs::{CellPvs, MirrorPvs};
@@ -29,7 +28,8 @@ use crate::world::World;
 /// Free origins drawn per view cell for its line samples (each tested with the free-space
 /// test once, not per ray).
 const ORIGINS: usize = 256;
-/// Candidate origins tried per wanted origin before the cell's free space counts as too small.
+/// Batches of [`ORIGINS`] candidates tried at most before the cell's free space counts as too
+/// small.
 const ORIGIN_TRIES: usize = 4;
 /// Mutated rays per ray that found something new, and the rounds of mutations at most.
 const MUTATIONS: u32 = 8;
@@ -57,35 +57,25 @@ struct Found {
     tmin: f32,
 }
 
-/// Traces `lines`, records each hit with `insert` (true: new to its set) and mutates the lines
-/// that found something new (targets moved by up to `reach` along each axis), round after
-/// round. Returns every hit as a ray sample (for global sampling) and the rays cast.
-/// Deterministic: each round is traced in parallel and recorded in order, mutations seeded by
-/// `stream`.
+/// Traces `lines` and hands each hit to `insert` with a key unique within the call (round and
+/// index); `insert` returns true where the hit was new to its set. Then mutates the lines that
+/// found something new (targets moved by up to `reach` along each axis), round after round.
+/// Deterministic: each round is traced in parallel and handed over in order, mutations seeded
+/// by `stream`.
 fn sample(
     mut lines: Vec<Line>,
     reach: f32,
     stream: u64,
     trace: impl Fn(&Line) -> Option<Found> + Sync,
-    mut insert: impl FnMut(&Found) -> bool,
-) -> (Vec<RaySample>, u64) {
-    let mut samples = Vec::new();
-    let mut rays = 0u64;
+    mut insert: impl FnMut(&Found, u64) -> bool,
+) {
     let cap = lines.len().max(1);
     for round in 0..=ROUNDS {
-        rays += lines.len() as u64;
         let found: Vec<Option<Found>> = lines.par_iter().map(&trace).collect();
         let mut fresh = Vec::new();
         for (k, (line, f)) in lines.iter().zip(found).enumerate() {
-            let Some(f) = f else { continue };
-            let new = insert(&f);
-            if new {
+            if f.is_some_and(|f| insert(&f, (round as u64) << 40 ^ k as u64)) {
                 fresh.push(*line);
-            }
-            // For the other cells: every new find, and one in GLOBAL_STRIDE of the others (as
-            // for texel rays).
-            if new || super::global::sampled(stream ^ (round as u64) << 40 ^ k as u64) {
-                samples.push(RaySample { ray: f.ray, tmin: f.tmin, id: f.id });
             }
         }
         if round == ROUNDS || fresh.is_empty() {
@@ -107,7 +97,6 @@ fn sample(
             })
             .collect();
     }
-    (samples, rays)
 }
 
 /// A uniform random point of a random fan triangle of polygon `id`.
@@ -122,23 +111,33 @@ fn point_on_polygon(scene: &Scene, id: PolygonId, rng: &mut Rng) -> Vec3 {
     p(0) + (p(k) - p(0)) * a + (p(k + 1) - p(0)) * b
 }
 
-/// Up to [`ORIGINS`] points of cell `cell` in free space: a seeded uniform draw, each tested once.
+/// Up to [`ORIGINS`] points of cell `cell` in free space: a seeded uniform draw, tested in
+/// batches of [`ORIGINS`] until enough are free or [`ORIGIN_TRIES`] batches are spent.
 fn free_origins(world: &World, grid: &CellGrid, cell: usize, params: &BakeParams) -> Vec<Vec3> {
     let b = grid.cell_bounds(cell);
     let mut rng = Rng::for_stream(params.seed ^ 0x6c69_6e65, cell as u64);
-    let candidates: Vec<Vec3> = (0..ORIGINS * ORIGIN_TRIES)
-        .map(|_| {
-            let u = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
-            b.min + b.size() * (u * 0.998 + 0.001)
-        })
-        .collect();
-    let free: Vec<bool> = candidates.par_iter().map(|&p| !inside_solid(world, p)).collect();
-    candidates.into_iter().zip(free).filter(|(_, f)| *f).map(|(p, _)| p).take(ORIGINS).collect()
+    let mut free = Vec::with_capacity(ORIGINS);
+    for _ in 0..ORIGIN_TRIES {
+        let batch: Vec<Vec3> = (0..ORIGINS)
+            .map(|_| {
+                let u = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                b.min + b.size() * (u * 0.998 + 0.001)
+            })
+            .collect();
+        let ok: Vec<bool> = batch.par_iter().map(|&p| !inside_solid(world, p)).collect();
+        free.extend(batch.into_iter().zip(ok).filter(|(_, f)| *f).map(|(p, _)| p));
+        if free.len() >= ORIGINS {
+            break;
+        }
+    }
+    free.truncate(ORIGINS);
+    free
 }
 
 /// Line samples of view cell `cell` into its F sets (and incident beams): `params.line_rays`
-/// rays per face patch from the cell's free origins, then their mutations. Returns the hits
-/// (for global sampling) and the rays cast.
+/// rays per face patch from the cell's free origins, then their mutations. Returns what goes on
+/// to the other cells (global sampling): every new find and one in
+/// [`super::global::GLOBAL_STRIDE`] of the other hits.
 pub fn sample_cell(
     world: &World,
     layout: &MirrorLayout,
@@ -146,13 +145,13 @@ pub fn sample_cell(
     cell: usize,
     params: &BakeParams,
     pvs: &mut CellPvs,
-) -> (Vec<RaySample>, u64) {
+) -> Vec<RaySample> {
     if params.line_rays == 0 {
-        return (Vec::new(), 0);
+        return Vec::new();
     }
     let origins = free_origins(world, grid, cell, params);
     if origins.is_empty() {
-        return (Vec::new(), 0);
+        return Vec::new();
     }
     let scene = &world.scene;
     let g = params.face_grid;
@@ -197,17 +196,26 @@ pub fn sample_cell(
         let set = exit_patch(params, &vbox, l.origin, dir)?;
         (id != 0).then_some(Found { set, id, ray, tmin: 0.0 })
     };
-    let insert = |f: &Found| super::direct::record_hit(scene, layout, pvs, f.set, f.id, || f.ray) > 0;
+    let stream = params.seed ^ (cell as u64) << 20 ^ 0x006d_7574;
+    let mut spread = Vec::new();
+    let insert = |f: &Found, key: u64| {
+        let new = pvs.record(scene, layout, f.set, f.id, || f.ray) > 0;
+        if new || super::global::sampled(stream ^ key) {
+            spread.push(RaySample { ray: f.ray, tmin: f.tmin, id: f.id });
+        }
+        new
+    };
     let reach = REACH * vbox.size().max_element() / g as f32;
-    sample(lines, reach, params.seed ^ (cell as u64) << 20 ^ 0x006d_7574, trace, insert)
+    sample(lines, reach, stream, trace, insert);
+    spread
 }
 
 /// Line samples of mirror `m`'s map G: `params.line_rays` rays per (back patch, mirror cell)
 /// from random points of the back patch through random points of the mirror cell, counted
-/// beyond the mirror plane with the mirror left out, then their mutations. Returns the rays cast.
-pub fn sample_mirror(world: &World, layout: &MirrorLayout, m: u32, params: &BakeParams, out: &mut MirrorPvs) -> u64 {
+/// beyond the mirror plane with the mirror left out, then their mutations.
+pub fn sample_mirror(world: &World, layout: &MirrorLayout, m: u32, params: &BakeParams, out: &mut MirrorPvs) {
     if params.line_rays == 0 {
-        return 0;
+        return;
     }
     let mirror = &world.scene.mirrors[m as usize];
     let nq = layout.mirror_grid;
@@ -239,33 +247,7 @@ pub fn sample_mirror(world: &World, layout: &MirrorLayout, m: u32, params: &Bake
         let set = (l.group as u32 * cells + c.j * nq + c.i) as usize;
         (id != 0).then_some(Found { set, id, ray, tmin })
     };
-    let insert = |f: &Found| out.sets[f.set].insert(f.id);
+    let insert = |f: &Found, _key: u64| out.sets[f.set].insert(f.id);
     let reach = REACH * mirror.rect.u.length().max(mirror.rect.v.length()) / nq as f32;
-    sample(lines, reach, params.seed ^ (m as u64) << 20 ^ 0x6d75_746d, trace, insert).1
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::Aabb;
-
-    /// A line from anywhere in a cell to a point of patch `p`'s rectangle leaves the view box
-    /// through patch `p`: the set a uniform line sample lands in is the patch it was drawn for.
-    #[test]
-    fn a_line_to_a_patch_leaves_the_view_box_through_it() {
-        let params = BakeParams::preset(crate::pvs::Preset::Accurate, [3, 2, 4], 10, 4, 3);
-        let grid = CellGrid::new(Aabb::new(Vec3::new(-2.0, 0.0, 1.0), Vec3::new(7.0, 3.0, 9.0)), params.cells);
-        let mut rng = Rng::new(11);
-        for k in 0..2000 {
-            let cell = rng.below(grid.cell_count() as u32) as usize;
-            let (b, vbox) = (grid.cell_bounds(cell), grid.view_box(cell, params.box_scale));
-            let o = b.min + b.size() * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 0.998 + 0.001;
-            let patch = rng.below(params.patches_per_cell() as u32);
-            // Away from the patch's own border, where rounding may pick the neighbour.
-            let st = (Vec3::new(rng.next_f32(), rng.next_f32(), 0.0) * 0.98 + 0.01).truncate();
-            let target = patch_rect(&vbox, params.face_grid, patch).point_at(st.x, st.y);
-            let got = exit_patch(&params, &vbox, o, (target - o).normalize());
-            assert_eq!(got, Some(patch as usize), "line {k}: cell {cell}, from {o} to {target}");
-        }
-    }
+    sample(lines, reach, params.seed ^ (m as u64) << 20 ^ 0x6d75_746d, trace, insert);
 }

@@ -2,7 +2,9 @@
 //! view cell with the incident mirror beams, map G per mirror seen, from an ID source (the GPU
 //! ID pass or rays), written as a [`crate::pvs::PvsDatabase`]; bakes cached by content.
 //!
-//! Dependencies run one way: `cache` → `run` → (`direct`, `reflected`) → (`lines`, `refine`, `global`) → `source`.
+//! Dependencies run one way: `cache` → `run` → (`direct`, `reflected`) → (`lines`, `refine`) →
+//! `global` → `source`; `reflected` also uses `direct`'s sampling helpers (Halton, texel jitter,
+//! block borders).
 
 pub mod cache;
 pub mod convergence;

@@ -34,7 +34,6 @@ pub fn bake_mirror(
     let s = (params.face_res / params.face_grid).max(1);
     let res = nq * s;
     let eps = scene.mirror_clip_epsilon();
-    let dilate = params.dilate;
     let max_samples = params.mirror_max_samples();
     let patches = layout.patches_per_half_box();
     let mut out = MirrorPvs {
@@ -70,15 +69,11 @@ pub fn bake_mirror(
                     // Row 0 is the rectangle's far (t = 1) edge.
                     let set_of =
                         |x: u32, y: u32| (p * layout.cells_per_mirror() + (nq - 1 - y / s) * nq + x / s) as usize;
-                    let own = set_of(x, y);
-                    added += out.sets[own].insert(id) as u32;
-                    if dilate && (x % s == 0 || x % s == s - 1 || y % s == 0 || y % s == s - 1) {
-                        for (dx, dy) in [(-1i32, -1i32), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
-                            let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                            if nx >= 0 && ny >= 0 && nx < res as i32 && ny < res as i32 {
-                                added += out.sets[set_of(nx as u32, ny as u32)].insert(id) as u32;
-                            }
-                        }
+                    added += out.sets[set_of(x, y)].insert(id) as u32;
+                    if params.dilate {
+                        super::direct::across_block_borders(x, y, s, res, |nx, ny| {
+                            added += out.sets[set_of(nx, ny)].insert(id) as u32;
+                        });
                     }
                 };
                 for (px, &id) in img.iter().enumerate().filter(|(_, &id)| id != 0) {

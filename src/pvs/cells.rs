@@ -4,6 +4,7 @@
 use glam::Vec3;
 
 use crate::geometry::{Aabb, Rect3};
+use crate::pvs::params::BakeParams;
 
 /// The view region cut into `dims[0] × dims[1] × dims[2]` cells, x fastest.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,12 +69,52 @@ pub enum Face {
 
 pub const FACES: [Face; 6] = [Face::PosX, Face::NegX, Face::PosY, Face::NegY, Face::PosZ, Face::NegZ];
 
-/// The rectangle of face patch `patch` (face-major, then row-major from the top row, as the
-/// bake's images number them) of view box `vbox` split g × g per face.
+/// The face patch (index within a cell's sets: face-major, then row-major from the top row)
+/// that texel (x, y) of face `face`'s image belongs to, with `params.face_grid` patches of
+/// `face_res / face_grid` texels per side.
+#[inline]
+pub fn texel_patch(params: &BakeParams, face: usize, x: u32, y: u32) -> usize {
+    let g = params.face_grid;
+    let s = params.face_res / g;
+    face * (g * g) as usize + ((y / s) * g + x / s) as usize
+}
+
+/// The rectangle of face patch `patch` ([`texel_patch`]'s numbering) of view box `vbox` split
+/// g × g per face.
 pub fn patch_rect(vbox: &Aabb, g: u32, patch: u32) -> Rect3 {
     let (f, ij) = (patch / (g * g), patch % (g * g));
     let (i, j) = (ij % g, ij / g);
     FACES[f as usize].rect(vbox).sub_rect(i, g - 1 - j, g, g)
+}
+
+/// The face patch through which the line from `p` (inside view box `vb`) along `d` leaves the
+/// box: the patch whose texel block the face image from `p` shows that direction in.
+pub fn exit_patch(params: &BakeParams, vb: &Aabb, p: Vec3, d: Vec3) -> Option<usize> {
+    let mut best = (f32::INFINITY, usize::MAX);
+    for a in 0..3 {
+        let t = if d[a] > 0.0 {
+            (vb.max[a] - p[a]) / d[a]
+        } else if d[a] < 0.0 {
+            (vb.min[a] - p[a]) / d[a]
+        } else {
+            continue;
+        };
+        // FACES is [+X, −X, +Y, −Y, +Z, −Z].
+        if t < best.0 {
+            best = (t, 2 * a + (d[a] < 0.0) as usize);
+        }
+    }
+    let (t, f) = best;
+    if !(t.is_finite() && t >= 0.0) {
+        return None;
+    }
+    let rect = FACES[f].rect(vb);
+    let rel = p + d * t - rect.origin;
+    let (s, tt) = (rel.dot(rect.u) / rect.u.length_squared(), rel.dot(rect.v) / rect.v.length_squared());
+    let res = params.face_res;
+    let texel = |c: f32| ((c * res as f32).floor() as i64).clamp(0, res as i64 - 1) as u32;
+    // Pixel x grows along u; row 0 is the rect's origin + v edge.
+    Some(texel_patch(params, f, texel(s), texel(1.0 - tt)))
 }
 
 impl Face {
@@ -144,5 +185,55 @@ mod tests {
             area += r.area();
         }
         assert!((area - 2.0 * (2.0 * 4.0 + 4.0 * 6.0 + 2.0 * 6.0)).abs() < 1e-4);
+    }
+
+    #[test]
+    fn exit_patch_is_the_patch_whose_texels_show_that_direction() {
+        let g = grid();
+        let params = BakeParams::preset(crate::pvs::Preset::Paper, g.dims, 10, 10, 5);
+        let mut rng = crate::util::Rng::new(5);
+        let cell = 7;
+        let vb = g.view_box(cell, params.box_scale);
+        let b = g.cell_bounds(cell);
+        let res = params.face_res;
+        for _ in 0..400 {
+            let eye = b.min + b.size() * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            let f = rng.below(6) as usize;
+            let (x, y) = (rng.below(res), rng.below(res));
+            let fr = crate::geometry::OffAxisFrustum {
+                eye,
+                rect: FACES[f].rect(&vb),
+                width: res,
+                height: res,
+                near: 0.0,
+                jitter: glam::Vec2::ZERO,
+            };
+            let r = fr.pixel_ray(x, y);
+            assert_eq!(
+                exit_patch(&params, &vb, eye, r.dir),
+                Some(texel_patch(&params, f, x, y)),
+                "face {f} texel ({x}, {y})"
+            );
+        }
+    }
+
+    /// A line from anywhere in a cell to a point of patch `p`'s rectangle leaves the view box
+    /// through patch `p`: the set a uniform line sample lands in is the patch it was drawn for.
+    #[test]
+    fn a_line_to_a_patch_leaves_the_view_box_through_it() {
+        let params = BakeParams::preset(crate::pvs::Preset::Accurate, [3, 2, 4], 10, 4, 3);
+        let grid = CellGrid::new(Aabb::new(Vec3::new(-2.0, 0.0, 1.0), Vec3::new(7.0, 3.0, 9.0)), params.cells);
+        let mut rng = crate::util::Rng::new(11);
+        for k in 0..2000 {
+            let cell = rng.below(grid.cell_count() as u32) as usize;
+            let (b, vbox) = (grid.cell_bounds(cell), grid.view_box(cell, params.box_scale));
+            let o = b.min + b.size() * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 0.998 + 0.001;
+            let patch = rng.below(params.patches_per_cell() as u32);
+            // Away from the patch's own border, where rounding may pick the neighbour.
+            let (s, t) = (rng.next_f32() * 0.98 + 0.01, rng.next_f32() * 0.98 + 0.01);
+            let target = patch_rect(&vbox, params.face_grid, patch).point_at(s, t);
+            let got = exit_patch(&params, &vbox, o, (target - o).normalize());
+            assert_eq!(got, Some(patch as usize), "line {k}: cell {cell}, from {o} to {target}");
+        }
     }
 }

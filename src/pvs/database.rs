@@ -360,26 +360,13 @@ mod tests {
 
     fn db(sets: Vec<Vec<u32>>, cells: u32) -> PvsDatabase {
         let params = BakeParams {
-            cells: [cells, 1, 1],
-            face_grid: 1,
             face_res: 4,
             min_samples: 1,
             max_samples: 2,
             stop_after: 1,
             stop_growth: 0.0,
-            box_scale: 3.0,
-            mirror_grid: 10,
-            patch_grid: 5,
             seed: 9,
-            cluster_polygons: 0,
-            refine_rays: 0,
-            jitter: false,
-            patch_convergence: false,
-            global_sampling: false,
-            line_rays: 0,
-            dilate: false,
-            mirror_samples: 0,
-            eye_budget: 0,
+            ..BakeParams::preset(crate::pvs::Preset::Paper, [cells, 1, 1], 1, 10, 5)
         };
         let header = DatabaseHeader {
             scene: "t".into(),

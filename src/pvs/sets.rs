@@ -42,6 +42,30 @@ impl CellPvs {
     pub fn union(&self) -> RoaringBitmap {
         self.patches.iter().fold(RoaringBitmap::new(), |a, b| a | b)
     }
+
+    /// Records `id`, seen along `ray` (built only for a mirror cell), into face patch `patch`'s
+    /// set, and a mirror cell's incident beam (the cell, the front patch of the ray's line)
+    /// beside it: how every bake sample of F is recorded. Returns the new entries.
+    pub fn record(
+        &mut self,
+        scene: &crate::scene::Scene,
+        layout: &MirrorLayout,
+        patch: usize,
+        id: u32,
+        ray: impl FnOnce() -> crate::geometry::Ray,
+    ) -> u32 {
+        let mut added = self.patches[patch].insert(id) as u32;
+        if let Some(c) = layout.decode(id) {
+            let mirror = &scene.mirrors[c.mirror as usize];
+            let ray = ray();
+            if let Some(t) = mirror.plane.intersect_ray(ray.origin, ray.dir) {
+                if let Some(front) = layout.exit_patch(mirror, ray.origin + ray.dir * t, ray.origin) {
+                    added += self.beams[patch].insert(layout.beam_code(c, front)) as u32;
+                }
+            }
+        }
+        added
+    }
 }
 
 /// G of one mirror.

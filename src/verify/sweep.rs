@@ -127,26 +127,21 @@ impl Density {
 
     /// The accuracy options that are on, as the sweep table shows them (`—`: none).
     pub fn options(&self) -> String {
+        // (label, value, an on/off switch shown by its label alone)
         let on: Vec<String> = [
-            ("c", self.cluster),
-            ("r", self.refine),
-            ("j", self.jitter),
-            ("pc", self.converge_patch),
-            ("g", self.global),
-            ("l", self.lines),
-            ("d", self.dilate),
-            ("gs", self.mirror_samples),
-            ("b", self.eye_budget),
+            ("c", self.cluster, false),
+            ("r", self.refine, false),
+            ("j", self.jitter, true),
+            ("pc", self.converge_patch, true),
+            ("g", self.global, true),
+            ("l", self.lines, false),
+            ("d", self.dilate, true),
+            ("gs", self.mirror_samples, false),
+            ("b", self.eye_budget, false),
         ]
         .iter()
-        .filter(|(_, v)| *v != 0)
-        .map(|(k, v)| {
-            if *v == 1 && (*k == "j" || *k == "pc" || *k == "g" || *k == "d") {
-                k.to_string()
-            } else {
-                format!("{k}{v}")
-            }
-        })
+        .filter(|(_, v, _)| *v != 0)
+        .map(|&(k, v, switch)| if switch { k.to_string() } else { format!("{k}{v}") })
         .collect();
         if on.is_empty() {
             "—".into()
