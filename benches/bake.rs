@@ -51,7 +51,7 @@ fn bake(c: &mut Criterion) {
         bch.iter(|| bake_cell(&mut ray, &world, &layout, &grid, cell, &fast, None).unwrap())
     });
     g.bench_function("paper-hall/mirror_G/ray/fast/wall", |bch| {
-        bch.iter(|| bake_mirror(&mut ray, &world, &layout, 1, &fast).unwrap())
+        bch.iter(|| bake_mirror(&mut ray, &world, &layout, 1, &fast, fast.mirror_max_samples()).unwrap())
     });
     g.finish();
 }

@@ -21,12 +21,15 @@ fn halton2(k: u32, shift: Vec2) -> Vec2 {
     (Vec2::new(halton(k + 1, 2), halton(k + 1, 3)) + shift).fract()
 }
 
+/// Map G of mirror `m`, each back patch sampled by at most `max_samples` eye points (the
+/// caller shares [`BakeParams::mirror_budget`] out: [`BakeParams::back_patch_max_samples`]).
 pub fn bake_mirror(
     source: &mut dyn IdSource,
     world: &World,
     layout: &MirrorLayout,
     m: u32,
     params: &BakeParams,
+    max_samples: u32,
 ) -> Result<MirrorPvs> {
     let scene = &world.scene;
     let mirror = &scene.mirrors[m as usize];
@@ -34,7 +37,6 @@ pub fn bake_mirror(
     let s = (params.face_res / params.face_grid).max(1);
     let res = nq * s;
     let eps = scene.mirror_clip_epsilon();
-    let max_samples = params.mirror_max_samples();
     let patches = layout.patches_per_half_box();
     let mut out = MirrorPvs {
         baked: true,

@@ -207,13 +207,15 @@ pub fn bake(
     gbar.set_style(ProgressStyle::with_template("bake G {bar:30} {pos}/{len} mirrors  {msg}  eta {eta}").unwrap());
     let mut mirrors = Vec::with_capacity(scene.mirrors.len());
     let mut mirror_renders = 0u64;
+    let back_patches = seen.iter().filter(|s| **s).count() * layout.patches_per_half_box() as usize;
+    let back_patch_samples = params.back_patch_max_samples(back_patches);
     for (m, s) in seen.iter().enumerate() {
         if !s {
             skipped.push(Skipped::UnseenMirror { mirror: scene.mirrors[m].name.clone() });
             mirrors.push(crate::pvs::MirrorPvs::unbaked());
             continue;
         }
-        let g = super::reflected::bake_mirror(source, world, &layout, m as u32, params)?;
+        let g = super::reflected::bake_mirror(source, world, &layout, m as u32, params, back_patch_samples)?;
         mirror_renders += g.samples.iter().map(|&n| n as u64).sum::<u64>();
         mirrors.push(g);
         gbar.set_message(format!(

@@ -78,6 +78,10 @@ pub struct BakeArgs {
     /// (default: the preset's; 0: --max-samples per cell)
     #[arg(long)]
     pub eye_budget: Option<u32>,
+    /// Eye points of the whole G bake, shared by the seen mirrors' back patches within
+    /// --min-samples..=--mirror-samples (default: the preset's; 0: --mirror-samples per back patch)
+    #[arg(long)]
+    pub mirror_budget: Option<u32>,
     #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
@@ -151,6 +155,9 @@ pub fn run(a: BakeArgs) -> Result<()> {
     }
     if let Some(n) = a.eye_budget {
         params.eye_budget = n;
+    }
+    if let Some(n) = a.mirror_budget {
+        params.mirror_budget = n;
     }
     params.seed = a.seed;
     // Every parameter and the memory its sets take are checked before the scene is prepared.

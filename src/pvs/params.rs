@@ -88,6 +88,13 @@ pub struct BakeParams {
     /// fewer eye points per cell than one of a few.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub eye_budget: u32,
+    /// Eye points of the whole G bake, shared by the back patches of the mirrors some cell sees:
+    /// each back patch takes at most `mirror_budget / patches`, within
+    /// `min_samples..=mirror_samples` (0: `mirror_samples` each). As for F, line samples spread
+    /// the origins over each back patch, so two mirrors need fewer eye points per back patch
+    /// than one.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub mirror_budget: u32,
 }
 
 /// The most refinement rays per texel side: 8 × 8 = 64 rays per discontinuity texel.
@@ -115,6 +122,14 @@ pub const ACCURATE_EYE_BUDGET: u32 = 800;
 
 /// Eye points per back patch of map G at most in the accurate preset.
 pub const ACCURATE_MIRROR_SAMPLES: u32 = 16;
+
+/// Eye points of the accurate preset's whole G bake: 16 per back patch for one mirror at the
+/// default 5 × 5 patches per face (125 back patches), 8 for two. Measured with the ray source
+/// (`bake --mirror-samples 8|16`, `verify --seed 7`): mirror-45 (one mirror) needs 16 (G set
+/// miss 2.5e-3 at 8, 7.3e-4 at 16); on paper-hall the 8 eye points beyond the first 8 changed
+/// neither its G miss (5.7e-5) nor its pixel error and cost 15 s of its 33 s map G;
+/// two-mirrors and veach-ajar stay at 7.1e-5 and 8.5e-6 with 8 (benches/README.md).
+pub const ACCURATE_MIRROR_BUDGET: u32 = 2000;
 
 /// The most line-sample rays per set.
 pub const MAX_LINE_RAYS: u32 = 65_536;
@@ -177,6 +192,7 @@ impl BakeParams {
             dilate,
             mirror_samples,
             eye_budget,
+            mirror_budget,
         } = *self;
         h.u32s(&cells).u32s(&[face_grid, face_res, min_samples, max_samples, stop_after, mirror_grid, patch_grid]);
         h.f32s(&[stop_growth, box_scale]).u32s(&[seed as u32, (seed >> 32) as u32, cluster_polygons]);
@@ -204,6 +220,9 @@ impl BakeParams {
         }
         if eye_budget != 0 {
             h.u32s(&[0x6579_6562, eye_budget]);
+        }
+        if mirror_budget != 0 {
+            h.u32s(&[0x6d69_6264, mirror_budget]);
         }
     }
 
@@ -235,6 +254,7 @@ impl BakeParams {
             dilate: preset == Preset::Accurate,
             mirror_samples: if preset == Preset::Accurate { ACCURATE_MIRROR_SAMPLES } else { 0 },
             eye_budget: if preset == Preset::Accurate { ACCURATE_EYE_BUDGET } else { 0 },
+            mirror_budget: if preset == Preset::Accurate { ACCURATE_MIRROR_BUDGET } else { 0 },
         }
     }
 
@@ -345,7 +365,18 @@ impl BakeParams {
         share.clamp(self.min_samples.min(self.max_samples), self.max_samples)
     }
 
-    /// Eye points per back patch of map G at most.
+    /// Eye points per back patch of map G at most when `back_patches` back patches are baked
+    /// ([`BakeParams::mirror_budget`]); never more than [`BakeParams::mirror_max_samples`].
+    pub fn back_patch_max_samples(&self, back_patches: usize) -> u32 {
+        let max = self.mirror_max_samples();
+        if self.mirror_budget == 0 {
+            return max;
+        }
+        let share = (self.mirror_budget as usize / back_patches.max(1)).min(u32::MAX as usize) as u32;
+        share.clamp(self.min_samples.min(max), max)
+    }
+
+    /// Eye points per back patch of map G at most, whatever the budget.
     pub fn mirror_max_samples(&self) -> u32 {
         if self.mirror_samples == 0 {
             self.max_samples
@@ -384,5 +415,19 @@ mod tests {
         assert_eq!(BakeParams { eye_budget: 0, ..p }.cell_max_samples(100), 64, "no budget: the maximum");
         assert_eq!(p.mirror_max_samples(), ACCURATE_MIRROR_SAMPLES);
         assert_eq!(BakeParams { mirror_samples: 0, ..p }.mirror_max_samples(), 64);
+    }
+
+    #[test]
+    fn the_mirror_budget_is_shared_by_the_back_patches_within_the_sample_bounds() {
+        let p = BakeParams::preset(Preset::Accurate, [10, 1, 10], 10, 10, 5);
+        assert_eq!((p.mirror_samples, p.mirror_budget), (ACCURATE_MIRROR_SAMPLES, ACCURATE_MIRROR_BUDGET));
+        assert_eq!(p.back_patch_max_samples(125), 16, "one mirror's half box: the maximum");
+        assert_eq!(p.back_patch_max_samples(250), 8);
+        assert_eq!(p.back_patch_max_samples(160), 12);
+        assert_eq!(p.back_patch_max_samples(10_000), 8, "never below the minimum");
+        assert_eq!(p.back_patch_max_samples(1), 16, "never above mirror_samples");
+        assert_eq!(BakeParams { mirror_budget: 0, ..p }.back_patch_max_samples(250), 16, "no budget");
+        let paper = BakeParams::preset(Preset::Paper, [10, 1, 10], 10, 10, 5);
+        assert_eq!(paper.back_patch_max_samples(250), paper.max_samples, "the paper preset has none");
     }
 }

@@ -56,12 +56,15 @@ pub struct Density {
     /// Eye points of the whole F bake (0: `samples` per cell).
     #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
     pub eye_budget: u32,
+    /// Eye points of the whole G bake (0: `gsamples` per back patch).
+    #[serde(default, skip_serializing_if = "crate::pvs::params::is_zero")]
+    pub mirror_budget: u32,
 }
 
 impl Density {
-    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,patchconv=C,global=G,lines=L,dilate=D,gsamples=M,budget=B`;
+    /// `name:samples=S,px=P,face=G,mirror=Q,patch=N,cluster=C,refine=K,jitter=J,patchconv=C,global=G,lines=L,dilate=D,gsamples=M,budget=B,gbudget=H`;
     /// omitted keys take the scene's values (samples 64, px 8; cluster, refine, jitter,
-    /// patchconv, global, lines, dilate, gsamples and budget 0 otherwise).
+    /// patchconv, global, lines, dilate, gsamples, budget and gbudget 0 otherwise).
     pub fn parse(text: &str, scene: &crate::scene::Scene) -> Result<Density> {
         let b = &scene.bake;
         let (name, body) = text.split_once(':').unwrap_or((text, ""));
@@ -81,6 +84,7 @@ impl Density {
             dilate: 0,
             mirror_samples: 0,
             eye_budget: 0,
+            mirror_budget: 0,
         };
         for kv in body.split(',').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').ok_or_else(|| Error::Param {
@@ -102,6 +106,7 @@ impl Density {
                 "lines" => d.lines = v,
                 "gsamples" => d.mirror_samples = v,
                 "budget" => d.eye_budget = v,
+                "gbudget" => d.mirror_budget = v,
                 "dilate" if v <= 1 => d.dilate = v,
                 "jitter" if v <= 1 => d.jitter = v,
                 "patchconv" if v <= 1 => d.converge_patch = v,
@@ -116,7 +121,7 @@ impl Density {
                     return Err(Error::Param {
                         field: "densities",
                         message: format!(
-                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, patchconv, global, lines, dilate, gsamples, budget)"
+                            "'{text}': unknown key '{other}' (samples, px, face, mirror, patch, cluster, refine, jitter, patchconv, global, lines, dilate, gsamples, budget, gbudget)"
                         ),
                     })
                 }
@@ -138,6 +143,7 @@ impl Density {
             ("d", self.dilate, true),
             ("gs", self.mirror_samples, false),
             ("b", self.eye_budget, false),
+            ("gb", self.mirror_budget, false),
         ]
         .iter()
         .filter(|(_, v, _)| *v != 0)
@@ -165,6 +171,7 @@ impl Density {
         p.dilate = self.dilate == 1;
         p.mirror_samples = self.mirror_samples;
         p.eye_budget = self.eye_budget;
+        p.mirror_budget = self.mirror_budget;
         p
     }
 }
@@ -185,7 +192,7 @@ pub fn default_densities(scene: &crate::scene::Scene) -> Vec<Density> {
         // dilation, and the default preset (`accurate`).
         "s64-global:samples=64,px=8,cluster=16,refine=2,jitter=1,global=1",
         "lines:samples=8,px=8,cluster=16,refine=2,jitter=1,global=1,lines=256",
-        "accurate:samples=64,px=8,cluster=16,refine=2,jitter=1,global=1,lines=256,dilate=1,gsamples=16,budget=800",
+        "accurate:samples=64,px=8,cluster=16,refine=2,jitter=1,global=1,lines=256,dilate=1,gsamples=16,budget=800,gbudget=2000",
     ]
     .iter()
     .map(|t| Density::parse(t, scene).expect("valid built-in density"))
@@ -284,7 +291,7 @@ pub fn sweep(
 }
 
 pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
-    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, pc = per-patch convergence, g = global sampling, l = line-sample rays per set, d = patch-border dilation, gs = eye points per back patch of G, b = eye points of the whole F bake.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, pc = per-patch convergence, g = global sampling, l = line-sample rays per set, d = patch-border dilation, gs = eye points per back patch of G, b = eye points of the whole F bake, gb = of the whole G bake.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         let d = &r.density;
         let s = &r.summary;
