@@ -38,6 +38,42 @@ pub struct FrameStats {
     pub raster: RasterStats,
 }
 
+impl FrameStats {
+    /// A frame's figures from what the raster core submitted and, for overlay frames, the
+    /// lookup's statistics; `frame_seconds` is the whole frame's wall time.
+    fn of_raster(
+        mode: FrameMode,
+        raster: RasterStats,
+        pvs: Option<PvsStats>,
+        fallback: Option<Fallback>,
+        frame_seconds: f64,
+    ) -> FrameStats {
+        // What was submitted, in every mode (for overlay: the sets' polygons that have triangles).
+        let (polygons_direct, polygons_reflected) = (raster.polygons_direct, raster.polygons_reflected);
+        FrameStats {
+            mode,
+            polygons_direct,
+            polygons_reflected,
+            polygons_drawn: polygons_direct + polygons_reflected,
+            triangles_submitted: raster.triangles_direct + raster.triangles_reflected,
+            cpu_cull_seconds: pvs.as_ref().map_or(0.0, |p| p.cull_seconds),
+            gpu_wall_seconds: raster.wall_seconds,
+            gpu_seconds: raster.gpu_seconds,
+            frame_seconds,
+            fallback,
+            pvs,
+            raster,
+        }
+    }
+
+    /// The run of median frame time among `runs` (at least one): the upper median of an even
+    /// count.
+    fn median_by_frame_time(mut runs: Vec<FrameStats>) -> FrameStats {
+        runs.sort_by(|a, b| a.frame_seconds.total_cmp(&b.frame_seconds));
+        runs.swap_remove(runs.len() / 2)
+    }
+}
+
 /// The raster core plus, for overlay frames, a loaded PVS database.
 pub struct WalkRenderer<'w> {
     pub world: &'w World,
@@ -68,32 +104,15 @@ impl<'w> WalkRenderer<'w> {
                 }
             }
         };
-        let cpu_cull_seconds = pvs.as_ref().map_or(0.0, |p| p.cull_seconds);
-        // What was submitted, in every mode (for overlay: the sets' polygons that have triangles).
-        let (polygons_direct, polygons_reflected) = (raster.polygons_direct, raster.polygons_reflected);
-        Ok(FrameStats {
-            mode,
-            polygons_direct,
-            polygons_reflected,
-            polygons_drawn: polygons_direct + polygons_reflected,
-            triangles_submitted: raster.triangles_direct + raster.triangles_reflected,
-            cpu_cull_seconds,
-            gpu_wall_seconds: raster.wall_seconds,
-            gpu_seconds: raster.gpu_seconds,
-            frame_seconds: start.elapsed().as_secs_f64(),
-            fallback,
-            pvs,
-            raster,
-        })
+        Ok(FrameStats::of_raster(mode, raster, pvs, fallback, start.elapsed().as_secs_f64()))
     }
 
     /// Times one frame: a warm-up draw (pipeline compilation is not a frame's cost), then the
     /// median by frame time of `repeats` draws.
     pub fn timed_draw(&mut self, camera: &Camera, depth: u32, mode: FrameMode, repeats: u32) -> Result<FrameStats> {
         self.draw(camera, depth, mode)?;
-        let mut runs = (0..repeats.max(1)).map(|_| self.draw(camera, depth, mode)).collect::<Result<Vec<_>>>()?;
-        runs.sort_by(|a, b| a.frame_seconds.total_cmp(&b.frame_seconds));
-        Ok(runs.swap_remove(runs.len() / 2))
+        let runs = (0..repeats.max(1)).map(|_| self.draw(camera, depth, mode)).collect::<Result<Vec<_>>>()?;
+        Ok(FrameStats::median_by_frame_time(runs))
     }
 
     /// Draws one frame and reads it back.
@@ -103,5 +122,57 @@ impl<'w> WalkRenderer<'w> {
         let frame = self.renderer.read_back(depth)?;
         stats.raster.readback_seconds = rb.elapsed().as_secs_f64();
         Ok((frame, stats))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Table 1's and stats.json's per-frame figures from known raster counts (the GPU tests
+    //! check them against real frames; these need no adapter).
+
+    use super::*;
+
+    fn raster(direct: u64, reflected: u64, triangles: (u64, u64)) -> RasterStats {
+        RasterStats {
+            polygons_direct: direct,
+            polygons_reflected: reflected,
+            triangles_direct: triangles.0,
+            triangles_reflected: triangles.1,
+            wall_seconds: 0.25,
+            gpu_seconds: Some(0.125),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn frame_figures_add_the_direct_and_reflected_submissions() {
+        let pvs = PvsStats { cull_seconds: 0.5, polygons_direct: 9, ..Default::default() };
+        let s = FrameStats::of_raster(FrameMode::Overlay, raster(7, 5, (20, 9)), Some(pvs), None, 0.75);
+        assert_eq!((s.polygons_direct, s.polygons_reflected, s.polygons_drawn), (7, 5, 12));
+        assert_eq!(s.triangles_submitted, 29);
+        assert_eq!(
+            (s.cpu_cull_seconds, s.gpu_wall_seconds, s.gpu_seconds, s.frame_seconds),
+            (0.5, 0.25, Some(0.125), 0.75)
+        );
+        assert_eq!(s.pvs.map(|p| p.polygons_direct), Some(9));
+        let brute = FrameStats::of_raster(FrameMode::Brute, raster(3, 0, (4, 0)), None, None, 0.5);
+        assert_eq!((brute.polygons_drawn, brute.triangles_submitted, brute.cpu_cull_seconds), (3, 4, 0.0));
+    }
+
+    #[test]
+    fn the_timed_frame_is_the_median_by_frame_time() {
+        let runs = |times: &[f64]| {
+            times
+                .iter()
+                .enumerate()
+                .map(|(k, &t)| FrameStats { frame_seconds: t, polygons_drawn: k as u64, ..Default::default() })
+                .collect::<Vec<_>>()
+        };
+        // Sorted 0.1, 0.2, 0.3, 0.4: the upper median is 0.3, the third run.
+        let m = FrameStats::median_by_frame_time(runs(&[0.4, 0.1, 0.3, 0.2]));
+        assert_eq!((m.frame_seconds, m.polygons_drawn), (0.3, 2));
+        let m = FrameStats::median_by_frame_time(runs(&[0.9, 0.2, 0.5]));
+        assert_eq!((m.frame_seconds, m.polygons_drawn), (0.5, 2));
+        assert_eq!(FrameStats::median_by_frame_time(runs(&[0.7])).frame_seconds, 0.7);
     }
 }

@@ -56,4 +56,35 @@ mod tests {
             assert!((w[1].eye - w[0].eye).length() < 0.6 * longest, "{} → {}", w[0].eye, w[1].eye);
         }
     }
+
+    #[test]
+    fn frames_between_keyframes_follow_the_spline_and_the_field_of_view_blends_linearly() {
+        // Evenly spaced keyframes on a line: the inner segment moves linearly (Catmull-Rom
+        // reproduces uniform motion); the end segments repeat their end keyframe, which gives
+        // 0.4375 and 2.5625 at their midpoints (the spline worked out by hand).
+        let v = |x: f32, fov: f32, up: Vec3| ViewSpec {
+            eye: Vec3::new(x, 0.0, 0.0),
+            target: Vec3::new(x, 0.0, -1.0),
+            up,
+            vfov_deg: fov,
+        };
+        let path = CameraPath {
+            keyframes: vec![v(0.0, 40.0, Vec3::Y), v(1.0, 60.0, Vec3::Z), v(2.0, 50.0, Vec3::X), v(3.0, 50.0, Vec3::Y)],
+            frames: 13,
+        };
+        let views = path_views(&path);
+        for (frame, x) in [(2, 0.4375), (5, 1.25), (6, 1.5), (7, 1.75), (10, 2.5625), (12, 3.0)] {
+            let e = views[frame].eye;
+            assert!((e.x - x).abs() < 1e-5 && e.y.abs() < 1e-6, "frame {frame}: {e}, want x = {x}");
+            assert!((views[frame].target - (e - Vec3::Z)).length() < 1e-5, "frame {frame}: the target rides along");
+        }
+        // The field of view blends within a segment; up is the segment's first keyframe's.
+        for (frame, fov, up) in [(1, 45.0, Vec3::Y), (6, 55.0, Vec3::Z), (9, 50.0, Vec3::X)] {
+            assert!((views[frame].vfov_deg - fov).abs() < 1e-4, "frame {frame}: {}", views[frame].vfov_deg);
+            assert_eq!(views[frame].up, up, "frame {frame}");
+        }
+        let one = CameraPath { keyframes: path.keyframes[..2].to_vec(), frames: 1 };
+        assert_eq!(path_views(&one).len(), 1);
+        assert_eq!(path_views(&one)[0].eye, path.keyframes[0].eye);
+    }
 }

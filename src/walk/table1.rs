@@ -56,6 +56,26 @@ pub struct Table1Row {
     pub speedup_vs_frustum: f64,
 }
 
+impl Table1Row {
+    /// A view's row: the speed-ups are the other modes' frame times over the overlay's.
+    fn new(view: String, overlay: ModeFigures, frustum: ModeFigures, brute: ModeFigures) -> Table1Row {
+        Table1Row {
+            view,
+            speedup_vs_brute: brute.frame_seconds / overlay.frame_seconds.max(1e-12),
+            speedup_vs_frustum: frustum.frame_seconds / overlay.frame_seconds.max(1e-12),
+            overlay,
+            frustum,
+            brute,
+        }
+    }
+}
+
+/// The paper lists its views by increasing reflection: by the overlay's polygons drawn through
+/// mirrors, then directly.
+fn in_paper_order(rows: &mut [Table1Row]) {
+    rows.sort_by_key(|r| (r.overlay.polygons_reflected, r.overlay.polygons_direct));
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Table1 {
     pub scene: String,
@@ -85,17 +105,9 @@ pub fn measure(
             figures.push(ModeFigures::from_stats(walk.timed_draw(&camera, depth, mode, repeats)?));
         }
         let [overlay, frustum, brute]: [ModeFigures; 3] = figures.try_into().expect("three modes");
-        rows.push(Table1Row {
-            view: name.clone(),
-            speedup_vs_brute: brute.frame_seconds / overlay.frame_seconds.max(1e-12),
-            speedup_vs_frustum: frustum.frame_seconds / overlay.frame_seconds.max(1e-12),
-            overlay,
-            frustum,
-            brute,
-        });
+        rows.push(Table1Row::new(name.clone(), overlay, frustum, brute));
     }
-    // The paper lists its views by increasing reflection.
-    rows.sort_by_key(|r| (r.overlay.polygons_reflected, r.overlay.polygons_direct));
+    in_paper_order(&mut rows);
     Ok(Table1 {
         scene: walk.world.scene.name.clone(),
         adapter: walk.renderer.ctx.report.name.clone(),
@@ -165,14 +177,23 @@ mod tests {
     }
 
     fn row(view: &str, overlay: ModeFigures, brute_seconds: f64, frustum_seconds: f64) -> Table1Row {
-        Table1Row {
-            view: view.into(),
-            speedup_vs_brute: brute_seconds / overlay.frame_seconds,
-            speedup_vs_frustum: frustum_seconds / overlay.frame_seconds,
-            frustum: figures(900, 300, frustum_seconds),
-            brute: figures(1000, 400, brute_seconds),
-            overlay,
-        }
+        Table1Row::new(view.into(), overlay, figures(900, 300, frustum_seconds), figures(1000, 400, brute_seconds))
+    }
+
+    #[test]
+    fn a_row_times_the_other_modes_against_the_overlay_and_rows_follow_the_paper() {
+        let r = row("v", figures(10, 2, 0.002), 0.010, 0.005);
+        assert_eq!((r.speedup_vs_brute, r.speedup_vs_frustum), (5.0, 2.5));
+        assert_eq!((r.brute.polygons_direct, r.frustum.polygons_direct), (1000, 900), "each mode in its place");
+        let mut rows = vec![
+            row("most-reflected", figures(5, 30, 0.001), 0.002, 0.002),
+            row("none-more-direct", figures(40, 0, 0.001), 0.002, 0.002),
+            row("none", figures(20, 0, 0.001), 0.002, 0.002),
+            row("some", figures(90, 3, 0.001), 0.002, 0.002),
+        ];
+        in_paper_order(&mut rows);
+        let order: Vec<&str> = rows.iter().map(|r| r.view.as_str()).collect();
+        assert_eq!(order, ["none", "none-more-direct", "some", "most-reflected"]);
     }
 
     #[test]

@@ -454,6 +454,15 @@ mod tests {
         assert_eq!(stats.polygons_direct as usize, wide.len());
         let wide_reflected: usize = reflected.iter().map(|r| grow(r).len()).sum();
         assert_eq!(stats.polygons_reflected as usize, wide_reflected);
+        // Without clusters (the paper preset) the same sets are drawn as stored.
+        let (k, mut rt) = known_in("paper-hall", Preset::Paper);
+        assert_eq!(rt.db.header.params.cluster_polygons, 0);
+        for cell in &mut rt.db.cells {
+            cell.patches.iter_mut().for_each(|s| *s = [one].into_iter().collect());
+        }
+        let (stored, stored_stats) = super::tests::sets(rt.lookup(&k.scene, &camera(&k.scene)));
+        assert_eq!(stored.direct, vec![PolygonId(one)]);
+        assert_eq!(stored_stats.polygons_direct, 1);
     }
 
     #[test]
