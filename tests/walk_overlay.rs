@@ -36,6 +36,14 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
     );
     let all: std::collections::BTreeSet<PolygonId> = walk.world.scene.drawn_polygon_ids().collect();
     assert!(sets.direct.iter().chain(sets.reflected.iter().flat_map(|(_, v)| v)).all(|id| all.contains(id)));
+    // Table 1's columns against counts made here: brute force submits every drawn polygon
+    // directly, the overlay its direct set; drawn is direct + reflected, and both frames drew.
+    assert_eq!(brute_stats.polygons_direct, all.len() as u64);
+    assert_eq!(stats.polygons_direct, sets.direct.len() as u64);
+    for s in [&stats, &brute_stats] {
+        assert_eq!(s.polygons_drawn, s.polygons_direct + s.polygons_reflected);
+        assert!(s.triangles_submitted >= s.polygons_drawn && s.frame_seconds > 0.0, "{s:?}");
+    }
     let mut shares = [0.0; 2];
     for (layer, share) in shares.iter_mut().enumerate() {
         let (b, o) = (&brute.ids[layer], &overlay.ids[layer]);
