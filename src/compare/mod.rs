@@ -287,6 +287,18 @@ mod tests {
     }
 
     #[test]
+    fn frames_of_different_sizes_are_refused_with_both_sizes() {
+        let f = frame(vec![3; 16], 0.25);
+        let tall = Frame { width: 2, height: 8, color: vec![Vec3::ZERO; 16], ids: vec![vec![3; 16]] };
+        // Same pixel count, other shape: comparing pixel by pixel would pass in silence.
+        for (a, b) in [(&f, &tall), (&tall, &f)] {
+            let e = compare_frames(a, b).unwrap_err().to_string();
+            assert!(e.contains("frames differ in size") && e.contains("4x4") && e.contains("2x8"), "{e}");
+        }
+        assert!(check_sizes(&f, &f).is_ok());
+    }
+
+    #[test]
     fn identical_frames_have_zero_error() {
         let f = frame(vec![3; 16], 0.25);
         let c = compare_frames(&f, &f).unwrap();
