@@ -198,6 +198,25 @@ fn map_g_holds_what_rays_see_through_each_mirror_cell() {
 }
 
 #[test]
+fn the_mirror_budget_caps_every_back_patch_of_every_seen_mirror() {
+    // Two mirrors, both seen: a budget of 4 eye points per back patch of the two caps each
+    // patch at the fast preset's minimum of 4; without it they take up to mirror_samples.
+    let w = common::world("two-mirrors");
+    let layout = MirrorLayout::new(&w.scene, params(&w).mirror_grid, params(&w).patch_grid);
+    let back_patches = 2 * layout.patches_per_half_box();
+    let free = BakeParams { mirror_samples: 12, ..params(&w) };
+    let capped = BakeParams { mirror_budget: 4 * back_patches, ..free };
+    assert_eq!(capped.back_patch_max_samples(back_patches as usize), capped.min_samples);
+    let most = |p: &BakeParams| {
+        let (db, _) = bake(&w, p, &mut ray(&w, p), false).unwrap();
+        assert!(db.mirrors.iter().all(|g| g.baked));
+        db.mirrors.iter().flat_map(|g| g.samples.iter().copied()).max().unwrap()
+    };
+    assert_eq!(most(&capped), capped.min_samples);
+    assert!(most(&free) > capped.min_samples, "without the budget some back patch takes more");
+}
+
+#[test]
 fn unwalkable_cells_are_not_sampled_and_are_reported() {
     let text = std::fs::read_to_string(common::manifest("box-door")).unwrap();
     // Mark room A's far half (z > 2) unwalkable: two of the four cells.
