@@ -287,6 +287,32 @@ mod tests {
     }
 
     #[test]
+    fn difference_images_colour_each_pixel_by_what_differs() {
+        // Row 0: background, agreement, the reference's id one pixel over (explained), an id
+        // nowhere near (unexplained).
+        let mut a = vec![1u32; 16];
+        let mut b = vec![1u32; 16];
+        a[0] = 0;
+        b[0] = 0;
+        (a[2], b[3]) = (7, 7);
+        (a[3], b[2]) = (1, 1);
+        a[12] = 9;
+        let img = id_difference_image(&frame(a.clone(), 0.5), &frame(b.clone(), 0.5), 0);
+        assert_eq!(img.len(), 16 * 3);
+        let px = |i: usize| [img[3 * i], img[3 * i + 1], img[3 * i + 2]];
+        assert_eq!((px(0), px(1), px(2)), ([0; 3], [40; 3], [255, 200, 0]));
+        assert_eq!(px(12), [255, 0, 0]);
+        // A layer only one frame has counts as background in the other.
+        assert_eq!(id_difference_image(&frame(a, 0.5), &frame(b, 0.5), 1), vec![0; 48]);
+        // FLIP's heat map: one value per channel, darker where the colours agree.
+        let (dark, light) = (frame(vec![1; 16], 0.0), frame(vec![1; 16], 1.0));
+        let (same, apart) = (flip_heatmap(&dark, &dark), flip_heatmap(&dark, &light));
+        assert_eq!((same.len(), apart.len()), (48, 48));
+        let sum = |v: &[u8]| v.iter().map(|&c| c as u32).sum::<u32>();
+        assert!(sum(&apart) > sum(&same), "{} vs {}", sum(&apart), sum(&same));
+    }
+
+    #[test]
     fn frames_of_different_sizes_are_refused_with_both_sizes() {
         let f = frame(vec![3; 16], 0.25);
         let tall = Frame { width: 2, height: 8, color: vec![Vec3::ZERO; 16], ids: vec![vec![3; 16]] };

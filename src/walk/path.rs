@@ -17,7 +17,8 @@ pub fn path_views(path: &CameraPath) -> Vec<ViewSpec> {
     (0..path.frames)
         .map(|i| {
             let u = i as f32 / (path.frames - 1).max(1) as f32 * segments as f32;
-            let s = (u.floor() as usize).min(segments - 1);
+            // The last frame is the last keyframe itself (t = 0 of its own segment, up and all).
+            let s = (u.floor() as usize).min(segments);
             let t = u - s as f32;
             let at = |j: isize| &k[j.clamp(0, k.len() as isize - 1) as usize];
             let (a, b, c, d) = (at(s as isize - 1), at(s as isize), at(s as isize + 1), at(s as isize + 2));
@@ -83,6 +84,8 @@ mod tests {
             assert!((views[frame].vfov_deg - fov).abs() < 1e-4, "frame {frame}: {}", views[frame].vfov_deg);
             assert_eq!(views[frame].up, up, "frame {frame}");
         }
+        // The last frame is the last keyframe, its up vector included.
+        assert_eq!((views[12].up, views[12].vfov_deg), (Vec3::Y, 50.0));
         let one = CameraPath { keyframes: path.keyframes[..2].to_vec(), frames: 1 };
         assert_eq!(path_views(&one).len(), 1);
         assert_eq!(path_views(&one)[0].eye, path.keyframes[0].eye);
