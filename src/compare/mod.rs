@@ -313,6 +313,56 @@ mod tests {
     }
 
     #[test]
+    fn class_images_colour_each_class_and_the_files_are_written() {
+        use classify::{Classified, ClassifiedPixel};
+        let colours =
+            [MismatchClass::Tie, MismatchClass::Edge, MismatchClass::Pvs, MismatchClass::Real].map(class_colour);
+        assert_eq!(colours, [[0, 120, 255], [255, 200, 0], [255, 0, 255], [255, 0, 0]]);
+        let mut ids = vec![1u32; 16];
+        ids[0] = 0;
+        let reference = Frame { width: 4, height: 4, color: vec![Vec3::ZERO; 16], ids: vec![ids.clone(), ids] };
+        let at = |x: u32, y: u32, layer: usize, class: MismatchClass| ClassifiedPixel {
+            x,
+            y,
+            layer,
+            class,
+            reference: 1,
+            test: 2,
+        };
+        let classes = Classified {
+            tolerance: Default::default(),
+            layers: Vec::new(),
+            worst_real: Vec::new(),
+            pixels: vec![
+                at(1, 0, 0, MismatchClass::Tie),
+                at(2, 3, 0, MismatchClass::Real),
+                at(3, 1, 1, MismatchClass::Pvs),
+            ],
+        };
+        let img = class_difference_image(&reference, &classes, 0);
+        let px = |img: &[u8], x: usize, y: usize| {
+            let i = 3 * (y * 4 + x);
+            [img[i], img[i + 1], img[i + 2]]
+        };
+        assert_eq!(img.len(), 48);
+        assert_eq!(
+            (px(&img, 0, 0), px(&img, 1, 0), px(&img, 2, 3), px(&img, 3, 1)),
+            ([0; 3], colours[0], colours[3], [40; 3])
+        );
+        let img1 = class_difference_image(&reference, &classes, 1);
+        assert_eq!((px(&img1, 3, 1), px(&img1, 1, 0)), (colours[2], [40; 3]), "each layer its own pixels");
+        let dir = tempfile::tempdir().unwrap();
+        write_difference_images(&reference, &reference, Some(&classes), dir.path()).unwrap();
+        for name in ["difference.png", "ids-difference-layer0.png", "ids-difference-layer1.png"] {
+            let png = image::open(dir.path().join(name)).unwrap().to_rgb8();
+            assert_eq!(png.dimensions(), (4, 4), "{name}");
+            if name == "ids-difference-layer0.png" {
+                assert_eq!(png.get_pixel(2, 3).0, colours[3]);
+            }
+        }
+    }
+
+    #[test]
     fn frames_of_different_sizes_are_refused_with_both_sizes() {
         let f = frame(vec![3; 16], 0.25);
         let tall = Frame { width: 2, height: 8, color: vec![Vec3::ZERO; 16], ids: vec![vec![3; 16]] };
