@@ -418,6 +418,43 @@ mod tests {
     }
 
     #[test]
+    fn validate_refuses_each_bound_and_names_the_field() {
+        let p = BakeParams::preset(Preset::Accurate, [10, 1, 10], 10, 10, 5);
+        assert!(p.validate().is_ok());
+        let refused = |q: BakeParams, field: &str| {
+            let e = q.validate().expect_err(field).to_string();
+            assert!(e.contains(field), "{e}");
+        };
+        refused(BakeParams { min_samples: 0, ..p }, "min_samples");
+        refused(BakeParams { min_samples: p.max_samples + 1, ..p }, "min_samples");
+        refused(BakeParams { stop_after: 0, ..p }, "stop_after");
+        refused(BakeParams { cluster_polygons: 5000, ..p }, "cluster_polygons");
+        refused(BakeParams { refine_rays: 1, ..p }, "refine_rays");
+        refused(BakeParams { mirror_samples: p.min_samples - 1, ..p }, "mirror_samples");
+        refused(BakeParams { mirror_samples: MAX_SAMPLES + 1, ..p }, "mirror_samples");
+        assert!(BakeParams { mirror_samples: p.min_samples, ..p }.validate().is_ok(), "the minimum itself is allowed");
+        assert!(BakeParams { cluster_polygons: 4096, ..p }.validate().is_ok());
+    }
+
+    #[test]
+    fn every_parameter_survives_the_report_and_keys_the_cache() {
+        let p = BakeParams::preset(Preset::Accurate, [10, 1, 10], 10, 10, 5);
+        // The options written only when set still come back (a report or header read again).
+        let json = serde_json::to_string(&p).unwrap();
+        assert!(json.contains("\"line_rays\":256") && json.contains("\"mirror_budget\":2000"), "{json}");
+        let back: BakeParams = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, p);
+        let hash = |q: &BakeParams| {
+            let mut h = crate::util::ContentHasher::default();
+            q.hash_into(&mut h);
+            h.finish_hex()
+        };
+        assert_ne!(hash(&p), hash(&BakeParams { seed: p.seed | 1 << 40, ..p }), "the seed's high bits count");
+        assert_ne!(hash(&p), hash(&BakeParams { mirror_budget: 1000, ..p }));
+        assert_eq!(hash(&p), hash(&back));
+    }
+
+    #[test]
     fn the_mirror_budget_is_shared_by_the_back_patches_within_the_sample_bounds() {
         let p = BakeParams::preset(Preset::Accurate, [10, 1, 10], 10, 10, 5);
         assert_eq!((p.mirror_samples, p.mirror_budget), (ACCURATE_MIRROR_SAMPLES, ACCURATE_MIRROR_BUDGET));
