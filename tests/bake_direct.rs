@@ -17,6 +17,19 @@ fn params(world: &mirrorvis::World) -> BakeParams {
     BakeParams::preset(Preset::Fast, b.cells, b.face_grid, b.mirror_grid, b.patch_grid)
 }
 
+/// Every set of `a` beside the same set of `b`: F patches and beams, then G.
+fn set_pairs<'a>(
+    a: &'a PvsDatabase,
+    b: &'a PvsDatabase,
+) -> impl Iterator<Item = (&'a roaring::RoaringBitmap, &'a roaring::RoaringBitmap)> {
+    let f = a
+        .cells
+        .iter()
+        .zip(&b.cells)
+        .flat_map(|(x, y)| x.patches.iter().zip(&y.patches).chain(x.beams.iter().zip(&y.beams)));
+    f.chain(a.mirrors.iter().zip(&b.mirrors).flat_map(|(x, y)| x.sets.iter().zip(&y.sets)))
+}
+
 fn ray<'w>(w: &'w mirrorvis::World, p: &BakeParams) -> RayIdSource<'w> {
     RayIdSource::new(w, MirrorLayout::new(&w.scene, p.mirror_grid, p.patch_grid))
 }
@@ -93,14 +106,8 @@ fn gpu_and_ray_bakes_agree() {
         .unwrap();
         let (gpu, _) = bake(&w, &p, &mut gpu_source, false).unwrap();
         let (mut both, mut only_ray, mut only_gpu) = (0u64, 0u64, 0u64);
-        let f_pairs = ray
-            .cells
-            .iter()
-            .zip(&gpu.cells)
-            .flat_map(|(a, b)| a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)));
-        let g_pairs = ray.mirrors.iter().zip(&gpu.mirrors).flat_map(|(a, b)| a.sets.iter().zip(&b.sets));
         {
-            for (pa, pb) in f_pairs.chain(g_pairs) {
+            for (pa, pb) in set_pairs(&ray, &gpu) {
                 both += (pa & pb).len();
                 only_ray += (pa - pb).len();
                 only_gpu += (pb - pa).len();
@@ -365,13 +372,7 @@ fn sampling_options_only_add_and_add_nothing_provably_hidden() {
         ] {
             let (db, _) = bake(&w, &grown, &mut ray(&w, &grown), false).unwrap();
             let (mut held, mut added) = (0u64, 0u64);
-            let f = plain
-                .cells
-                .iter()
-                .zip(&db.cells)
-                .flat_map(|(a, b)| a.patches.iter().zip(&b.patches).chain(a.beams.iter().zip(&b.beams)));
-            let g = plain.mirrors.iter().zip(&db.mirrors).flat_map(|(a, b)| a.sets.iter().zip(&b.sets));
-            for (sa, sb) in f.chain(g) {
+            for (sa, sb) in set_pairs(&plain, &db) {
                 assert!(sa.is_subset(sb), "{scene}, {what}: a set lost entries");
                 held += sa.len();
                 added += sb.len() - sa.len();

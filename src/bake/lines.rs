@@ -244,7 +244,7 @@ pub fn sample_mirror(world: &World, layout: &MirrorLayout, m: u32, params: &Bake
         let c = layout.cell_at(mirror, m, crossing);
         let ray = Ray { origin: l.origin, dir };
         let id = ray_id(world, layout, m, &ray, tmin);
-        let set = (l.group as u32 * cells + c.j * nq + c.i) as usize;
+        let set = layout.g_set_index(l.group as u32, c.i, c.j);
         (id != 0).then_some(Found { set, id, ray, tmin })
     };
     let insert = |f: &Found, _key: u64| out.sets[f.set].insert(f.id);

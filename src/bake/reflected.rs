@@ -69,8 +69,7 @@ pub fn bake_mirror(
                 let mut record = |px: u32, id: u32| {
                     let (x, y) = (px % res, px / res);
                     // Row 0 is the rectangle's far (t = 1) edge.
-                    let set_of =
-                        |x: u32, y: u32| (p * layout.cells_per_mirror() + (nq - 1 - y / s) * nq + x / s) as usize;
+                    let set_of = |x: u32, y: u32| layout.g_set_index(p, x / s, nq - 1 - y / s);
                     added += out.sets[set_of(x, y)].insert(id) as u32;
                     if params.dilate {
                         super::direct::across_block_borders(x, y, s, res, |nx, ny| {

@@ -52,6 +52,12 @@ impl MirrorLayout {
         5 * self.patch_grid * self.patch_grid
     }
 
+    /// Index in a mirror's G sets (`MirrorPvs::sets`) of back patch `patch` (stored under its
+    /// front twin's index) and mirror cell (i, j): the one G numbering bake, lines and lookup use.
+    pub fn g_set_index(&self, patch: u32, i: u32, j: u32) -> usize {
+        (patch * self.cells_per_mirror() + j * self.mirror_grid + i) as usize
+    }
+
     pub fn cell_id(&self, c: MirrorCell) -> u32 {
         self.base_id + c.mirror * self.cells_per_mirror() + c.j * self.mirror_grid + c.i
     }

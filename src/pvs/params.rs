@@ -125,10 +125,11 @@ pub const ACCURATE_MIRROR_SAMPLES: u32 = 16;
 
 /// Eye points of the accurate preset's whole G bake: 16 per back patch for one mirror at the
 /// default 5 × 5 patches per face (125 back patches), 8 for two. Measured with the ray source
-/// (`bake --mirror-samples 8|16`, `verify --seed 7`): mirror-45 (one mirror) needs 16 (G set
-/// miss 2.5e-3 at 8, 7.3e-4 at 16); on paper-hall the 8 eye points beyond the first 8 changed
-/// neither its G miss (5.7e-5) nor its pixel error and cost 15 s of its 33 s map G;
-/// two-mirrors and veach-ajar stay at 7.1e-5 and 8.5e-6 with 8 (benches/README.md).
+/// (`bake --mirror-samples 8|16` or `--mirror-budget 0`, `verify --seed 7`): mirror-45 (one
+/// mirror) needs 16 (G set miss 2.5e-3 at 8, 7.3e-4 at 16); on paper-hall the 8 eye points
+/// beyond the first 8 changed neither its G miss (5.7e-5) nor its pixel error, and its map G
+/// takes 9.6–11.7 s instead of 17.5 s; two-mirrors and veach-ajar stay at 7.1e-5 and 8.5e-6
+/// with 8 (benches/README.md, "A G eye-point budget").
 pub const ACCURATE_MIRROR_BUDGET: u32 = 2000;
 
 /// The most line-sample rays per set.
@@ -358,21 +359,21 @@ impl BakeParams {
 
     /// Eye points per view cell at most, for a grid of `cells` cells ([`BakeParams::eye_budget`]).
     pub fn cell_max_samples(&self, cells: usize) -> u32 {
-        if self.eye_budget == 0 {
-            return self.max_samples;
-        }
-        let share = (self.eye_budget as usize / cells.max(1)).min(u32::MAX as usize) as u32;
-        share.clamp(self.min_samples.min(self.max_samples), self.max_samples)
+        self.budget_share(self.eye_budget, cells, self.max_samples)
     }
 
     /// Eye points per back patch of map G at most when `back_patches` back patches are baked
     /// ([`BakeParams::mirror_budget`]); never more than [`BakeParams::mirror_max_samples`].
     pub fn back_patch_max_samples(&self, back_patches: usize) -> u32 {
-        let max = self.mirror_max_samples();
-        if self.mirror_budget == 0 {
+        self.budget_share(self.mirror_budget, back_patches, self.mirror_max_samples())
+    }
+
+    /// `budget` shared by `parts`, within `min_samples..=max` (no budget: `max` each).
+    fn budget_share(&self, budget: u32, parts: usize, max: u32) -> u32 {
+        if budget == 0 {
             return max;
         }
-        let share = (self.mirror_budget as usize / back_patches.max(1)).min(u32::MAX as usize) as u32;
+        let share = (budget as usize / parts.max(1)).min(u32::MAX as usize) as u32;
         share.clamp(self.min_samples.min(max), max)
     }
 

@@ -85,6 +85,6 @@ impl MirrorPvs {
     }
 
     pub fn set(&self, layout: &MirrorLayout, patch: u32, i: u32, j: u32) -> &RoaringBitmap {
-        &self.sets[(patch * layout.cells_per_mirror() + j * layout.mirror_grid + i) as usize]
+        &self.sets[layout.g_set_index(patch, i, j)]
     }
 }
