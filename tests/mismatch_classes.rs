@@ -4,6 +4,7 @@
 
 mod common;
 
+use mirrorvis::compare::classify::MismatchClass;
 use mirrorvis::compare::tolerance::ClassifyTolerance;
 use mirrorvis::compare::{classify_mismatches, compare_and_classify, compare_frames};
 use mirrorvis::gpu::VisibleSet;
@@ -111,4 +112,104 @@ fn coplanar_duplicates_tie_and_a_dropped_set_entry_is_pvs() {
     let c = classify_mismatches(&world, &cam, 0, &truth, &wrong, None, &ClassifyTolerance::default()).unwrap();
     assert!(c.totals().real as f64 >= 0.95 * seen(a) as f64, "{:?}", c.totals());
     assert!(c.max_real_rate() > 0.0 && c.max_pvs_rate() == 0.0);
+}
+
+/// A scene of the OBJ text `obj`, seen by view `front` from (0, 0, 5) towards the origin.
+fn world_of(obj: &str) -> (tempfile::TempDir, mirrorvis::World) {
+    let manifest = "name = \"probe\"\n[geometry]\nobj = \"p.obj\"\n[shading]\ntwo_sided = true\n[[lights]]\nposition = [0, 0, 4]\nintensity = [1, 1, 1]\n[view_region]\nmin = [-0.5, -0.5, 4]\nmax = [0.5, 0.5, 4.5]\n[views.front]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nvfov = 40\n";
+    let (dir, p) = common::temp_scene(manifest, &[("p.obj", obj)]);
+    (dir, mirrorvis::World::load(&p, &common::no_cache()).unwrap())
+}
+
+/// Axis-aligned quads facing +z, `(x0, x1, y0, y1, z)` each, with ids in this order.
+fn quads_scene(quads: &[(f64, f64, f64, f64, f64)]) -> (tempfile::TempDir, mirrorvis::World) {
+    let mut obj = String::new();
+    for (i, &(x0, x1, y0, y1, z)) in quads.iter().enumerate() {
+        obj += &format!("v {x0} {y0} {z}\nv {x1} {y0} {z}\nv {x1} {y1} {z}\nv {x0} {y1} {z}\n");
+        let b = 4 * i + 1;
+        obj += &format!("f {} {} {} {}\n", b, b + 1, b + 2, b + 3);
+    }
+    world_of(&obj)
+}
+
+/// The pixel of the 160 × 120 frames the two tests below place edges next to.
+const PIXEL: (u32, u32) = (80, 60);
+
+/// Where pixel PIXEL's centre ray meets the plane z, and a pixel's width there (view `front`'s
+/// camera: the geometry is placed before the world exists).
+fn centre_at(z: f64) -> (f64, f64, f64) {
+    let cam = mirrorvis::geometry::Camera {
+        eye: glam::Vec3::new(0.0, 0.0, 5.0),
+        target: glam::Vec3::ZERO,
+        up: glam::Vec3::Y,
+        vfov_deg: 40.0,
+        width: 160,
+        height: 120,
+        near: 0.01,
+    };
+    let ndc = glam::DVec2::new((PIXEL.0 as f64 + 0.5) / 80.0 - 1.0, 1.0 - (PIXEL.1 as f64 + 0.5) / 60.0);
+    let (o, d) = cam.ray_through_ndc_f64(ndc);
+    let t = (z - o.z) / d.z;
+    let depth = 5.0 - z;
+    (o.x + t * d.x, o.y + t * d.y, 2.0 * depth * 20f64.to_radians().tan() / 120.0)
+}
+
+/// The class `classify_mismatches` gives pixel `at` of the traced frame when the tested frame
+/// shows polygon `shown` there instead.
+fn class_if_shown(world: &mirrorvis::World, at: (u32, u32), shown: u32, delta: f64) -> MismatchClass {
+    let cam = world.scene.views["front"].camera(160, 120, world.scene.near);
+    let (truth, _) = trace_frame(world, &cam, 0);
+    let mut test = truth.clone();
+    let i = (at.1 * 160 + at.0) as usize;
+    assert_ne!(truth.ids[0][i], shown, "the tracer already shows {shown} at {at:?}");
+    test.ids[0][i] = shown;
+    let tol = ClassifyTolerance { tie_epsilon: 1e-6, edge_delta_px: delta };
+    let c = classify_mismatches(world, &cam, 0, &truth, &test, None, &tol).unwrap();
+    assert_eq!(c.pixels.len(), 1);
+    c.pixels[0].class
+}
+
+/// A face that meets the front face at a shared silhouette edge and is hidden behind it
+/// everywhere else is in front only on that edge: no ring ray sees it, yet a rasteriser that
+/// snaps the edge across a pixel centre 0.3 δ away may show it (a tie at the edge). That pixel
+/// is an edge; the same face shown three pixels from the edge is real.
+#[test]
+fn a_face_hidden_but_for_its_shared_silhouette_edge_is_an_edge_there_and_real_elsewhere() {
+    let delta = 0.01;
+    let (cx, _, px) = centre_at(0.0);
+    // The front face F (z = 0) ends 0.3 δ left of the centre; the side face S runs from that
+    // edge back to z = -1, where the camera sees it behind F; a wall W at z = -3 behind both.
+    let edge = cx - 0.3 * delta * px;
+    let obj = format!(
+        "v -2 -1 0\nv {edge} -1 0\nv {edge} 1 0\nv -2 1 0\nv {edge} -1 0\nv {edge} -1 -1\nv {edge} 1 -1\nv {edge} 1 0\nv -9 -9 -3\nv 9 -9 -3\nv 9 9 -3\nv -9 9 -3\nf 1 2 3 4\nf 5 6 7 8\nf 9 10 11 12\n"
+    );
+    let (_dir, world) = world_of(&obj);
+    assert_eq!(class_if_shown(&world, PIXEL, 2, delta), MismatchClass::Edge);
+    assert_eq!(class_if_shown(&world, (PIXEL.0 + 3, PIXEL.1), 2, delta), MismatchClass::Real);
+    // The wall shown where F is, 3 px inside F: real.
+    assert_eq!(class_if_shown(&world, (PIXEL.0 - 3, PIXEL.1), 3, delta), MismatchClass::Real);
+}
+
+/// A polygon B whose outline passes 0.3 δ from the centre, behind a sliver S (z = 0.5) that
+/// covers B's side of the centre up to 0.2 δ: B is in front nowhere within δ (S hides it), but
+/// snapping may drop the sliver's edge and move B's across the centre. An edge. With S reaching
+/// 2 δ past the centre, S surely covers it, and B shown there is real.
+#[test]
+fn a_polygon_behind_a_sliver_that_snapping_may_drop_is_an_edge_and_behind_a_wide_one_real() {
+    let delta = 0.01;
+    let (bx, _, bpx) = centre_at(0.0);
+    let (sx, _, spx) = centre_at(0.5);
+    let b_edge = bx - 0.3 * delta * bpx;
+    let narrow = quads_scene(&[
+        (-2.0, b_edge, -1.0, 1.0, 0.0),
+        (sx - 2.0 * delta * spx, sx - 0.2 * delta * spx, -1.0, 1.0, 0.5),
+        (-9.0, 9.0, -9.0, 9.0, -3.0),
+    ]);
+    assert_eq!(class_if_shown(&narrow.1, PIXEL, 1, delta), MismatchClass::Edge);
+    let wide = quads_scene(&[
+        (-2.0, b_edge, -1.0, 1.0, 0.0),
+        (sx - 2.0 * delta * spx, sx + 2.0 * delta * spx, -1.0, 1.0, 0.5),
+        (-9.0, 9.0, -9.0, 9.0, -3.0),
+    ]);
+    assert_eq!(class_if_shown(&wide.1, PIXEL, 1, delta), MismatchClass::Real);
 }

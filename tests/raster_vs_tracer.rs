@@ -24,36 +24,67 @@ fn adapters() -> Vec<GpuContext> {
 /// the bounds in tolerances.toml were set from.
 #[test]
 fn brute_matches_tracer_on_every_scene_view_and_adapter() {
-    let mut report = Vec::new();
-    let mut failures = Vec::new();
+    let (mut report, mut failures) = (Vec::new(), Vec::new());
     for manifest in common::all_manifests() {
-        let world = mirrorvis::World::load(&manifest, &common::no_cache()).unwrap();
-        let tol_path = manifest.with_file_name("tolerances.toml");
-        let tolerances = Tolerances::read(&tol_path).unwrap_or_else(|e| panic!("{e}"));
-        assert!(!world.scene.views.is_empty(), "{}: no named views to test", world.scene.name);
-        for ctx in adapters() {
-            let adapter = format!("{} ({})", ctx.report.name, ctx.report.backend);
-            let mut renderer = Renderer::new(ctx, &world).unwrap();
-            for (name, v) in &world.scene.views {
-                let tol = tolerances
-                    .raster_vs_tracer
+        let (world, tolerances) = load(&manifest);
+        brute_matches_tracer(&world, &tolerances, &mut report, &mut failures);
+    }
+    println!("{}", report.join("\n"));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Both checks on the million-triangle kitchen (dense meshes, two-sided, coplanar duplicates),
+/// loaded once, in a test of its own so that it runs beside the others.
+#[test]
+fn brute_and_colour_match_tracer_on_the_kitchen() {
+    let (world, tolerances) = load(&common::manifest("kitchen"));
+    let (mut report, mut failures) = (Vec::new(), Vec::new());
+    brute_matches_tracer(&world, &tolerances, &mut report, &mut failures);
+    let compared = colour_matches_tracer(&world, &tolerances, &mut report);
+    println!("{}", report.join("\n"));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(compared > 1_000, "only {compared} reflected pixels compared: the views must see the floor mirror");
+}
+
+fn load(manifest: &std::path::Path) -> (mirrorvis::World, Tolerances) {
+    let world = mirrorvis::World::load(manifest, &common::no_cache()).unwrap();
+    let tolerances = Tolerances::read(&manifest.with_file_name("tolerances.toml")).unwrap_or_else(|e| panic!("{e}"));
+    (world, tolerances)
+}
+
+/// One scene of the brute-force check: a table row per (view, adapter, depth) into `report`,
+/// every bound exceeded into `failures` (with the frames and difference images written).
+fn brute_matches_tracer(
+    world: &mirrorvis::World,
+    tolerances: &Tolerances,
+    report: &mut Vec<String>,
+    failures: &mut Vec<String>,
+) {
+    let tol_path = format!("{}'s tolerances.toml", world.scene.name);
+    assert!(!world.scene.views.is_empty(), "{}: no named views to test", world.scene.name);
+    for ctx in adapters() {
+        let adapter = format!("{} ({})", ctx.report.name, ctx.report.backend);
+        let mut renderer = Renderer::new(ctx, world).unwrap();
+        for (name, v) in &world.scene.views {
+            let tol = tolerances
+                .raster_vs_tracer
+                .iter()
+                .find(|t| t.applies_to(name))
+                .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path));
+            let cam = v.camera(tol.size[0], tol.size[1], world.scene.near);
+            assert!(!tol.depths.is_empty(), "{}: no depths", tol_path);
+            for &depth in &tol.depths {
+                let (reference, _) = trace_frame(world, &cam, depth);
+                let (frame, stats) = renderer.render(&cam, depth, RasterMode::Brute).unwrap();
+                let c =
+                    compare_and_classify(world, &cam, depth, &reference, &frame, None, &tolerances.classify).unwrap();
+                let classes = c.classes.as_ref().unwrap();
+                let per_layer: Vec<String> = classes
+                    .layers
                     .iter()
-                    .find(|t| t.applies_to(name))
-                    .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
-                let cam = v.camera(tol.size[0], tol.size[1], world.scene.near);
-                assert!(!tol.depths.is_empty(), "{}: no depths", tol_path.display());
-                for &depth in &tol.depths {
-                    let (reference, _) = trace_frame(&world, &cam, depth);
-                    let (frame, stats) = renderer.render(&cam, depth, RasterMode::Brute).unwrap();
-                    let c = compare_and_classify(&world, &cam, depth, &reference, &frame, None, &tolerances.classify)
-                        .unwrap();
-                    let classes = c.classes.as_ref().unwrap();
-                    let per_layer: Vec<String> = classes
-                        .layers
-                        .iter()
-                        .map(|l| format!("{}/{}/{}", l.counts.tie, l.counts.edge, l.counts.real))
-                        .collect();
-                    report.push(format!(
+                    .map(|l| format!("{}/{}/{}", l.counts.tie, l.counts.edge, l.counts.real))
+                    .collect();
+                report.push(format!(
                         "{:<20} {:<14} d{depth} {:<34} tie/edge/real per layer {:<40} 3x3-unexplained {:.2e}  FLIP {:.4}  paths {}",
                         world.scene.name,
                         name,
@@ -63,73 +94,67 @@ fn brute_matches_tracer_on_every_scene_view_and_adapter() {
                         c.flip_mean,
                         stats.mirror_paths
                     ));
-                    let mut why = Vec::new();
-                    for l in &classes.layers {
-                        let px = l.pixels as f64;
-                        if l.counts.real > tol.max_real {
-                            why.push(format!("layer {}: {} real (max {})", l.layer, l.counts.real, tol.max_real));
-                        }
-                        if l.counts.tie as f64 / px > tol.max_tie_rate {
-                            why.push(format!(
-                                "layer {}: tie rate {:.2e} (max {:.2e})",
-                                l.layer,
-                                l.counts.tie as f64 / px,
-                                tol.max_tie_rate
-                            ));
-                        }
-                        if l.counts.edge as f64 / px > tol.max_edge_rate {
-                            why.push(format!(
-                                "layer {}: edge rate {:.2e} (max {:.2e})",
-                                l.layer,
-                                l.counts.edge as f64 / px,
-                                tol.max_edge_rate
-                            ));
-                        }
+                let mut why = Vec::new();
+                for l in &classes.layers {
+                    let px = l.pixels as f64;
+                    if l.counts.real > tol.max_real {
+                        why.push(format!("layer {}: {} real (max {})", l.layer, l.counts.real, tol.max_real));
                     }
-                    if c.flip_mean > tol.max_flip_mean {
-                        why.push(format!("FLIP {:.4} (max {})", c.flip_mean, tol.max_flip_mean));
-                    }
-                    if !why.is_empty() {
-                        let dir = std::env::temp_dir().join(format!(
-                            "mirrorvis-raster-fail-{}-{name}-d{depth}-{}",
-                            world.scene.name, renderer.ctx.report.backend
-                        ));
-                        std::fs::create_dir_all(&dir).unwrap();
-                        mirrorvis::output::write_frame(&dir.join("actual"), &frame).unwrap();
-                        mirrorvis::output::write_frame(&dir.join("expected"), &reference).unwrap();
-                        write_difference_images(&reference, &frame, Some(classes), &dir).unwrap();
-                        failures.push(format!(
-                            "{} / {name} / depth {depth} / {adapter}: {}; worst real {:?}; images in {}",
-                            world.scene.name,
-                            why.join(", "),
-                            classes.worst_real.iter().take(4).collect::<Vec<_>>(),
-                            dir.display()
+                    if l.counts.tie as f64 / px > tol.max_tie_rate {
+                        why.push(format!(
+                            "layer {}: tie rate {:.2e} (max {:.2e})",
+                            l.layer,
+                            l.counts.tie as f64 / px,
+                            tol.max_tie_rate
                         ));
                     }
-                    // Frustum culling must not change a single id.
-                    let (culled, cstats) = renderer.render(&cam, depth, RasterMode::Frustum).unwrap();
-                    assert_eq!(
-                        culled.ids, frame.ids,
-                        "{} / {name} / {adapter}: frustum changed the ids",
-                        world.scene.name
-                    );
-                    assert!(
-                        cstats.triangles_direct + cstats.triangles_reflected
-                            <= stats.triangles_direct + stats.triangles_reflected
-                    );
+                    if l.counts.edge as f64 / px > tol.max_edge_rate {
+                        why.push(format!(
+                            "layer {}: edge rate {:.2e} (max {:.2e})",
+                            l.layer,
+                            l.counts.edge as f64 / px,
+                            tol.max_edge_rate
+                        ));
+                    }
                 }
+                if c.flip_mean > tol.max_flip_mean {
+                    why.push(format!("FLIP {:.4} (max {})", c.flip_mean, tol.max_flip_mean));
+                }
+                if !why.is_empty() {
+                    let dir = std::env::temp_dir().join(format!(
+                        "mirrorvis-raster-fail-{}-{name}-d{depth}-{}",
+                        world.scene.name, renderer.ctx.report.backend
+                    ));
+                    std::fs::create_dir_all(&dir).unwrap();
+                    mirrorvis::output::write_frame(&dir.join("actual"), &frame).unwrap();
+                    mirrorvis::output::write_frame(&dir.join("expected"), &reference).unwrap();
+                    write_difference_images(&reference, &frame, Some(classes), &dir).unwrap();
+                    failures.push(format!(
+                        "{} / {name} / depth {depth} / {adapter}: {}; worst real {:?}; images in {}",
+                        world.scene.name,
+                        why.join(", "),
+                        classes.worst_real.iter().take(4).collect::<Vec<_>>(),
+                        dir.display()
+                    ));
+                }
+                // Frustum culling must not change a single id.
+                let (culled, cstats) = renderer.render(&cam, depth, RasterMode::Frustum).unwrap();
+                assert_eq!(culled.ids, frame.ids, "{} / {name} / {adapter}: frustum changed the ids", world.scene.name);
+                assert!(
+                    cstats.triangles_direct + cstats.triangles_reflected
+                        <= stats.triangles_direct + stats.triangles_reflected
+                );
             }
         }
     }
-    println!("{}", report.join("\n"));
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// Every bound beside a scene is at most `BOUND_FACTOR` × its measured value (or the floor for
 /// a measured 0), unless the entry says why; and no measured value exceeds its bound.
 #[test]
 fn tolerance_bounds_stay_near_their_measured_values() {
-    for manifest in common::all_manifests() {
+    let scale = common::SCALE_SCENES.iter().map(|s| common::manifest(s));
+    for manifest in common::all_manifests().into_iter().chain(scale) {
         let tol_path = manifest.with_file_name("tolerances.toml");
         let tolerances = Tolerances::read(&tol_path).unwrap_or_else(|e| panic!("{e}"));
         for t in &tolerances.raster_vs_tracer {
@@ -191,45 +216,51 @@ fn colour_matches_tracer_where_every_layer_agrees() {
     let mut report = Vec::new();
     let mut compared = 0;
     for manifest in common::all_manifests() {
-        let world = mirrorvis::World::load(&manifest, &common::no_cache()).unwrap();
-        let tol_path = manifest.with_file_name("tolerances.toml");
-        let tolerances = Tolerances::read(&tol_path).unwrap_or_else(|e| panic!("{e}"));
-        let mut renderer = Renderer::new(GpuContext::new().unwrap(), &world).unwrap();
-        for (name, v) in &world.scene.views {
-            let tol = tolerances
-                .raster_vs_tracer
-                .iter()
-                .find(|t| t.applies_to(name))
-                .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path.display()));
-            let cam = v.camera(160, 120, world.scene.near);
-            // Depth 1 composites in place, depth 3 in the composite pass.
-            for depth in [1, 3] {
-                let (reference, _) = trace_frame(&world, &cam, depth);
-                let (frame, _) = renderer.render(&cam, depth, RasterMode::Brute).unwrap();
-                let (mut worst, mut agreeing, mut reflected) = (0.0f32, 0, 0);
-                for i in 0..frame.color.len() {
-                    if !frame.ids.iter().zip(&reference.ids).all(|(a, b)| a[i] == b[i]) {
-                        continue;
-                    }
-                    agreeing += 1;
-                    if frame.ids[1][i] != 0 {
-                        reflected += 1;
-                        compared += 1;
-                        let d = (frame.color[i] - reference.color[i]).abs().max_element();
-                        worst = worst.max(d);
-                    }
-                }
-                report.push(format!("{:<20} {:<14} depth {depth}: {agreeing} agreeing pixels, {reflected} of them seeing a reflection, max colour difference there {worst:.2e}", world.scene.name, name));
-                assert!(agreeing * 2 > frame.color.len(), "{} / {name}: most pixels must agree", world.scene.name);
-                assert!(
-                    worst as f64 <= tol.max_reflected_colour_difference,
-                    "{} / {name} / depth {depth}: colour differs by {worst:.2e} (max {}) where every ID layer agrees",
-                    world.scene.name,
-                    tol.max_reflected_colour_difference
-                );
-            }
-        }
+        let (world, tolerances) = load(&manifest);
+        compared += colour_matches_tracer(&world, &tolerances, &mut report);
     }
     println!("{}", report.join("\n"));
     assert!(compared > 10_000, "only {compared} reflected pixels compared: the views must see mirrors");
+}
+
+/// One scene of the colour check: rows into `report`; returns the reflected pixels compared.
+fn colour_matches_tracer(world: &mirrorvis::World, tolerances: &Tolerances, report: &mut Vec<String>) -> usize {
+    let tol_path = format!("{}'s tolerances.toml", world.scene.name);
+    let mut compared = 0;
+    let mut renderer = Renderer::new(GpuContext::new().unwrap(), world).unwrap();
+    for (name, v) in &world.scene.views {
+        let tol = tolerances
+            .raster_vs_tracer
+            .iter()
+            .find(|t| t.applies_to(name))
+            .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path));
+        let cam = v.camera(160, 120, world.scene.near);
+        // Depth 1 composites in place, depth 3 in the composite pass.
+        for depth in [1, 3] {
+            let (reference, _) = trace_frame(world, &cam, depth);
+            let (frame, _) = renderer.render(&cam, depth, RasterMode::Brute).unwrap();
+            let (mut worst, mut agreeing, mut reflected) = (0.0f32, 0, 0);
+            for i in 0..frame.color.len() {
+                if !frame.ids.iter().zip(&reference.ids).all(|(a, b)| a[i] == b[i]) {
+                    continue;
+                }
+                agreeing += 1;
+                if frame.ids[1][i] != 0 {
+                    reflected += 1;
+                    compared += 1;
+                    let d = (frame.color[i] - reference.color[i]).abs().max_element();
+                    worst = worst.max(d);
+                }
+            }
+            report.push(format!("{:<20} {:<14} depth {depth}: {agreeing} agreeing pixels, {reflected} of them seeing a reflection, max colour difference there {worst:.2e}", world.scene.name, name));
+            assert!(agreeing * 2 > frame.color.len(), "{} / {name}: most pixels must agree", world.scene.name);
+            assert!(
+                worst as f64 <= tol.max_reflected_colour_difference,
+                "{} / {name} / depth {depth}: colour differs by {worst:.2e} (max {}) where every ID layer agrees",
+                world.scene.name,
+                tol.max_reflected_colour_difference
+            );
+        }
+    }
+    compared
 }

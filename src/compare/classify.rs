@@ -9,7 +9,10 @@
 //!   layer 1; deeper levels are whole-scene draws, so never).
 //! - `edge`: among the tracer's paths ([`crate::tracer::trace_ndc`], the frame's own function)
 //!   through points within δ pixels of the centre, one shows the tested ids up to layer k and
-//!   one the reference's: the pixel centre lies within δ of an edge between them.
+//!   one the reference's: the pixel centre lies within δ of an edge between them. Or outlines
+//!   moved by up to δ (what vertex snapping does) would make the tested polygon the surface at
+//!   the centre: it comes within δ, and everything in front of it there has its outline within
+//!   δ too (`Job::snapping_explains`).
 //! - `real`: everything else — a wrong surface, a leak, a wrong reflection.
 //!
 //! A layer that differs below the first differing layer of its pixel inherits that layer's class
@@ -213,6 +216,10 @@ struct Job<'a> {
 /// by the inner one.
 const RING: usize = 8;
 
+/// How many surfaces in front of a tested polygon [`Job::snapping_explains`] looks at before it
+/// gives up (calls the pixel real): a stack of slivers deeper than this is no snapping artefact.
+const MAX_SURFACES_IN_FRONT: usize = 16;
+
 impl Job<'_> {
     fn pixel(&self, x: u32, y: u32, r: &[u32], t: &[u32]) -> Vec<ClassifiedPixel> {
         let paths = self.nearby_paths(x, y);
@@ -221,7 +228,8 @@ impl Job<'_> {
         (first..r.len())
             .filter(|&k| r[k] != t[k])
             .map(|k| {
-                let class = if k == first || !edge(&paths, r, t, k) { first_class } else { MismatchClass::Edge };
+                let class =
+                    if k == first || !self.edge(x, y, &paths, r, t, k) { first_class } else { MismatchClass::Edge };
                 ClassifiedPixel { x, y, layer: k, class, reference: r[k], test: t[k] }
             })
             .collect()
@@ -238,10 +246,107 @@ impl Job<'_> {
         if self.missing_from_sets(k, r) {
             return MismatchClass::Pvs;
         }
-        if edge(paths, r, t, k) {
+        if self.edge(x, y, paths, r, t, k) {
             return MismatchClass::Edge;
         }
         MismatchClass::Real
+    }
+
+    /// Is pixel (x, y)'s layer `k` an edge: do the rays within δ show the reference's ids, and
+    /// the tested ids — among the rings, or by [`Job::snapping_explains`]?
+    fn edge(&self, x: u32, y: u32, paths: &[Vec<u32>], r: &[u32], t: &[u32], k: usize) -> bool {
+        shows(paths, r, k) && (shows(paths, t, k) || self.snapping_explains(x, y, k, t))
+    }
+
+    /// Would moving polygon outlines by up to δ let the tested polygon `t[k]` (seen along the
+    /// mirrors `t[..k]`) be the surface at the pixel centre? The rasteriser snaps each vertex to
+    /// its sub-pixel grid on its own, so every outline within δ of the centre may fall on either
+    /// side of it: the tested polygon must come within δ of the centre, and every surface the
+    /// centre's ray meets in front of it must have its outline within δ too. The rings miss both
+    /// cases this finds: a face that is in front only along a line (it meets its neighbour at a
+    /// shared silhouette or fold edge, and ties with it exactly there), and a polygon behind a
+    /// sliver narrower than δ that snapping removed.
+    fn snapping_explains(&self, x: u32, y: u32, k: usize, t: &[u32]) -> bool {
+        let scene = &self.world.scene;
+        let id = t[k];
+        if id == 0 || id as usize > scene.polygon_count() || scene.polygon_hidden[PolygonId(id).index()] {
+            return false;
+        }
+        let Some(outline) = self.outline_distance(x, y, &t[..k]) else { return false };
+        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
+        let ndc_of = |p: DVec2| DVec2::new(p.x / w * 2.0 - 1.0, 1.0 - p.y / h * 2.0);
+        let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+        let Some(ray) = self.ray_along(ndc_of(centre), &t[..k]) else { return false };
+        // The tested polygon's distance where it comes nearest the centre: on the centre's ray
+        // where that hits it, else on the ray through the nearest point of its outline.
+        let distance = match ray.hit(self.world, id) {
+            Some(d) => d,
+            None => {
+                let (gap, nearest) = outline(id);
+                if gap > self.tol.edge_delta_px {
+                    return false;
+                }
+                let Some(d) = self.ray_along(ndc_of(nearest), &t[..k]).and_then(|r| r.hit(self.world, id)) else {
+                    return false;
+                };
+                d
+            }
+        };
+        // Every surface in front along the centre's ray (the tracer's f32 BVH, from the nearest
+        // on), beyond a tie, must be uncertain at the centre too.
+        let (origin, dir) = (ray.origin.as_vec3(), ray.dir.as_vec3());
+        let skip = ray.skip.map_or(crate::scene::NO_MIRROR, |m| m as u32);
+        let limit = (distance * (1.0 - self.tol.tie_epsilon)) as f32;
+        let mut tmin = ray.tmin as f32;
+        for _ in 0..MAX_SURFACES_IN_FRONT {
+            let Some(hit) = self.world.bvh.closest_hit(origin, dir, tmin, limit, skip) else { return true };
+            if hit.polygon.0 != id && outline(hit.polygon.0).0 > self.tol.edge_delta_px {
+                return false;
+            }
+            // The next float after the hit (t ≥ 0; `f32::next_up` is newer than the MSRV).
+            tmin = f32::from_bits(hit.t.max(0.0).to_bits() + 1);
+        }
+        false
+    }
+
+    /// For the mirrors of the polygons in `chain`: a function giving, for a polygon, the
+    /// distance in pixels from pixel (x, y)'s centre to its outline as the camera sees it
+    /// through them (mirrored, projected; sides reaching behind the eye are left out), and the
+    /// outline's nearest point. None where `chain` holds a polygon that is no mirror.
+    fn outline_distance(&self, x: u32, y: u32, chain: &[u32]) -> Option<impl Fn(u32) -> (f64, DVec2) + '_> {
+        let scene = &self.world.scene;
+        let mut to_virtual = glam::DMat4::IDENTITY;
+        for &m in chain {
+            let mirror = (m != 0).then(|| scene.mirror_of(PolygonId(m))).flatten()?;
+            to_virtual *= scene.mirrors[mirror].plane.reflection_matrix_f64();
+        }
+        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
+        let clip_from_world = self.camera.view_projection_f64() * to_virtual;
+        let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+        Some(move |id: u32| {
+            let screen: Vec<Option<DVec2>> = scene
+                .polygon_points(PolygonId(id))
+                .map(|p| {
+                    let c = clip_from_world * p.as_dvec3().extend(1.0);
+                    (c.w > 0.0).then(|| DVec2::new((c.x / c.w + 1.0) / 2.0 * w, (1.0 - c.y / c.w) / 2.0 * h))
+                })
+                .collect();
+            let mut best = (f64::INFINITY, centre);
+            for i in 0..screen.len() {
+                let (Some(a), Some(b)) = (screen[i], screen[(i + 1) % screen.len()]) else { continue };
+                let d = b - a;
+                let s = if d.length_squared() > 0.0 {
+                    ((centre - a).dot(d) / d.length_squared()).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let nearest = a + d * s;
+                if nearest.distance(centre) < best.0 {
+                    best = (nearest.distance(centre), nearest);
+                }
+            }
+            best
+        })
     }
 
     /// Is the reference's polygon of layer `k` absent from the set the overlay drew there?
@@ -289,13 +394,19 @@ impl Job<'_> {
     /// The ray of layer `k` of pixel (x, y) in f64, bounced off the reference's mirrors (None
     /// where the reference's path does not reach layer k by a front-side mirror hit).
     fn reference_ray(&self, x: u32, y: u32, k: usize, r: &[u32]) -> Option<RayF64> {
-        let scene = &self.world.scene;
         let (w, h) = (self.camera.width as f64, self.camera.height as f64);
         let ndc = DVec2::new((x as f64 + 0.5) / w * 2.0 - 1.0, 1.0 - (y as f64 + 0.5) / h * 2.0);
+        self.ray_along(ndc, &r[..k])
+    }
+
+    /// The ray through `ndc` in f64, bounced off the mirrors of the polygons in `chain` (None
+    /// where one is not a mirror polygon or the ray meets its plane from behind).
+    fn ray_along(&self, ndc: DVec2, chain: &[u32]) -> Option<RayF64> {
+        let scene = &self.world.scene;
         let (mut origin, mut dir) = self.camera.ray_through_ndc_f64(ndc);
         let forward = (self.camera.target.as_dvec3() - origin).normalize();
         let mut ray = RayF64 { origin, dir, tmin: self.camera.near as f64 / dir.dot(forward), skip: None };
-        for &id in &r[..k] {
+        for &id in chain {
             let m = (id != 0).then(|| scene.mirror_of(PolygonId(id))).flatten()?;
             let plane = &scene.mirrors[m].plane;
             let n = plane.normal.as_dvec3();
@@ -314,10 +425,9 @@ impl Job<'_> {
     }
 }
 
-/// Do the paths within δ show the tested ids, and the reference's, up to layer `k`?
-fn edge(paths: &[Vec<u32>], r: &[u32], t: &[u32], k: usize) -> bool {
-    let shows = |want: &[u32]| paths.iter().any(|p| (0..=k).all(|j| p.get(j).copied().unwrap_or(0) == want[j]));
-    shows(t) && shows(r)
+/// Does one of the paths show the ids `want` up to layer `k`?
+fn shows(paths: &[Vec<u32>], want: &[u32], k: usize) -> bool {
+    paths.iter().any(|p| (0..=k).all(|j| p.get(j).copied().unwrap_or(0) == want[j]))
 }
 
 struct RayF64 {
@@ -402,6 +512,10 @@ mod tests {
         assert_eq!(c.max_pvs_rate(), 0.06);
         let c = Classified { layers: vec![layer(0, 10, b), layer(1, 10, a)], ..c };
         assert_eq!((c.max_real_rate(), c.max_pvs_rate()), (0.3, 0.6));
+    }
+
+    fn edge(paths: &[Vec<u32>], r: &[u32], t: &[u32], k: usize) -> bool {
+        shows(paths, r, k) && shows(paths, t, k)
     }
 
     #[test]

@@ -26,7 +26,8 @@ pub struct ClassifyTolerance {
     /// `tie`: |t_a − t_b| ≤ ε·max(t_a, t_b) along the same f64 ray. 1e-6: coplanar duplicates
     /// meet at ~1e-15; a surface 1 mm above another 10 m away is 1e-4 apart and is not a tie.
     pub tie_epsilon: f64,
-    /// `edge`: the other polygon is seen by the tracer within this many pixels of the centre.
+    /// `edge`: the tested polygon is seen by the tracer within this many pixels of the centre,
+    /// or would be with every outline this near moved across it (docs/CONVENTIONS.md).
     pub edge_delta_px: f64,
 }
 

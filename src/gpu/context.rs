@@ -15,6 +15,10 @@ pub struct AdapterReport {
     /// Reflected passes clip by clip distances (else by `discard`).
     pub clip_distances: bool,
     pub depth_format: String,
+    /// The scene passes write their fragments' depth themselves (`frag_depth`): on GL, wgpu's
+    /// shader translation rewrites clip z as 2z − w, which rounds reversed-Z's small depths to
+    /// the float spacing of −1 — a 24-bit fixed-point buffer in effect (docs/PLATFORM.md).
+    pub exact_depth: bool,
 }
 
 /// What kind of device an adapter is (wgpu's `DeviceType`, spelled once for reports).
@@ -131,6 +135,7 @@ impl GpuContext {
             timestamps,
             clip_distances,
             depth_format: format!("{depth_format:?}"),
+            exact_depth: info.backend == wgpu::Backend::Gl,
         };
         Ok(GpuContext { device, queue, adapter, report, depth_format })
     }

@@ -20,6 +20,9 @@ struct VsOut {
     @location(1) diffuse: vec3<f32>,
     @location(2) @interpolate(flat) ids: vec2<u32>,
     @location(3) @interpolate(flat) reflectance: f32,
+    // Clip z and w, interpolated perspective-correct: their ratio is the fragment's depth, for
+    // the entry points that write it themselves (the `_exact` ones, chosen on GL).
+    @location(4) clip_zw: vec2<f32>,
 };
 
 @vertex
@@ -30,6 +33,7 @@ fn vs_main(@location(0) position: vec3<f32>, @location(1) diffuse: vec3<f32>, @l
 fn scene_vertex(position: vec3<f32>, diffuse: vec3<f32>, ids: vec2<u32>) -> VsOut {
     var out: VsOut;
     out.position = draw.clip_from_world * vec4<f32>(position, 1.0);
+    out.clip_zw = out.position.zw;
     out.world = position;
     out.diffuse = diffuse;
     out.ids = ids;
@@ -77,6 +81,10 @@ fn fs_main(in: VsOut) -> FsOut {
 // is written composited, so that pixels seeing no mirror need no composite pass.
 @fragment
 fn fs_direct(in: VsOut) -> FsOut {
+    return direct(in);
+}
+
+fn direct(in: VsOut) -> FsOut {
     var out: FsOut;
     out.ids = in.ids;
     out.diffuse = bitcast<vec4<u32>>(vec4<f32>(composited_over(in.diffuse, in.reflectance, draw.background.xyz), in.reflectance));
@@ -105,6 +113,41 @@ fn in_place(in: VsOut) -> FsOut {
     let background = draw.background.xyz;
     out.diffuse = bitcast<vec4<u32>>(vec4<f32>(direct_share(c, k, background) + k * composited_over(in.diffuse, in.reflectance, background), k));
     return out;
+}
+
+// The same passes writing their own depth, z / w of the interpolated clip position: on GL, wgpu's
+// GLSL rewrites the vertex's clip z as 2z - w, and near -1 a float keeps only 24 bits of the small
+// reversed-Z depths, so the depth test would resolve only what a 24-bit fixed-point buffer does.
+// Where the adapter needs them (AdapterReport::exact_depth): the early depth test is lost.
+struct FsOutDepth {
+    @location(0) ids: vec2<u32>,
+    @location(1) diffuse: vec4<u32>,
+    @builtin(frag_depth) depth: f32,
+};
+
+fn with_depth(out: FsOut, in: VsOut) -> FsOutDepth {
+    return FsOutDepth(out.ids, out.diffuse, in.clip_zw.x / in.clip_zw.y);
+}
+
+@fragment
+fn fs_direct_exact(in: VsOut) -> FsOutDepth {
+    return with_depth(direct(in), in);
+}
+
+@fragment
+fn fs_main_exact(in: VsOut) -> FsOutDepth {
+    if (outside_mirror_view(in)) {
+        discard;
+    }
+    return with_depth(reflected(in), in);
+}
+
+@fragment
+fn fs_in_place_exact(in: VsOut) -> FsOutDepth {
+    if (outside_mirror_view(in)) {
+        discard;
+    }
+    return with_depth(in_place(in), in);
 }
 
 // Full-screen triangle for the mark and composite passes.

@@ -12,6 +12,7 @@ struct VsClipped {
     @location(1) diffuse: vec3<f32>,
     @location(2) @interpolate(flat) ids: vec2<u32>,
     @location(3) @interpolate(flat) reflectance: f32,
+    @location(4) clip_zw: vec2<f32>,
 };
 
 @vertex
@@ -23,6 +24,7 @@ fn vs_clipped(@location(0) position: vec3<f32>, @location(1) diffuse: vec3<f32>,
     out.diffuse = v.diffuse;
     out.ids = v.ids;
     out.reflectance = v.reflectance;
+    out.clip_zw = v.clip_zw;
     // `outside_mirror_view` as clip distances: the plane distance is affine in the world
     // position, so interpolating it per vertex gives the fragment test's value; the mirror's
     // own triangles (all three vertices carry its index) are clipped whole.
@@ -39,4 +41,14 @@ fn fs_clipped(in: VsOut) -> FsOut {
 @fragment
 fn fs_clipped_in_place(in: VsOut) -> FsOut {
     return in_place(in);
+}
+
+@fragment
+fn fs_clipped_exact(in: VsOut) -> FsOutDepth {
+    return with_depth(reflected(in), in);
+}
+
+@fragment
+fn fs_clipped_in_place_exact(in: VsOut) -> FsOutDepth {
+    return with_depth(in_place(in), in);
 }

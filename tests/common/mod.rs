@@ -9,9 +9,9 @@ pub fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
 }
 
-/// Scenes too large for every test over every scene: the 1M-triangle kitchen runs in its own
-/// bounded smoke test (tests/kitchen_smoke.rs) and in examples/scale_report, not in every raster
-/// test, so CI stays well under its time limit.
+/// Scenes too large for every test over every scene: the 1M-triangle kitchen runs in tests of
+/// its own (tests/kitchen_smoke.rs, raster_vs_tracer's kitchen test) and in
+/// examples/scale_report, so that each loads it once and CI stays well under its time limit.
 pub const SCALE_SCENES: &[&str] = &["kitchen"];
 
 /// Every bundled scene manifest but the scale scenes.

@@ -125,6 +125,9 @@ impl Pipelines {
                               stencil_compare,
                               stencil_pass,
                               (vertex_entry, fragment_entry): (&str, &str)| {
+            // Each fragment entry has an `_exact` twin that writes its own depth (scene.wgsl).
+            let fragment_entry =
+                if ctx.report.exact_depth { format!("{fragment_entry}_exact") } else { fragment_entry.to_string() };
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
@@ -140,7 +143,7 @@ impl Pipelines {
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &scene_shader,
-                    entry_point: Some(fragment_entry),
+                    entry_point: Some(&fragment_entry),
                     compilation_options: Default::default(),
                     targets: &scene_targets,
                 }),
