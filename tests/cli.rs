@@ -147,6 +147,42 @@ fn render_and_compare_end_to_end() {
     for f in ["difference.png", "ids-difference-layer0.png", "ids-difference-layer2.png"] {
         assert!(d.join(f).is_file(), "{f}");
     }
+    // With the scene, every mismatch is classified with the camera the trace recorded: none is
+    // real, and the gate passes.
+    let out = mirrorvis()
+        .arg("compare")
+        .arg(&t)
+        .arg(&r)
+        .arg("--scene")
+        .arg(&m)
+        .args(["--max-real-rate", "0", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let c: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let layers = c["classes"]["layers"].as_array().unwrap();
+    assert_eq!(layers.len(), 3);
+    assert!(layers.iter().all(|l| l["real"] == 0 && l["pixels"] == 96 * 64), "{layers:?}");
+    // Another view's frame against this trace: real pixels, and the gate fails.
+    let other = dir.path().join("other");
+    assert!(mirrorvis()
+        .args(["render", "--view", "down-the-corridor", "--size", "96x64", "--depth", "2", "--out"])
+        .arg(&other)
+        .arg(&m)
+        .status()
+        .unwrap()
+        .success());
+    let out = mirrorvis()
+        .arg("compare")
+        .arg(&t)
+        .arg(&other)
+        .arg("--scene")
+        .arg(&m)
+        .args(["--max-real-rate", "0.01"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stdout));
     // A missing frame folder is named.
     let out = mirrorvis().arg("compare").arg(dir.path().join("nope")).arg(&r).output().unwrap();
     assert_eq!(out.status.code(), Some(1));

@@ -33,15 +33,15 @@ pub struct CompareArgs {
     pub diff: Option<PathBuf>,
 }
 
-/// The camera recorded in a frame folder's stats.json (`header.camera`, written by trace and
-/// render).
+/// The camera recorded in a frame folder's stats.json (the `camera` of the
+/// [`crate::output::FrameHeader`] that trace and render write at the top level).
 fn recorded_camera(dir: &Path) -> Result<Camera> {
     let p = dir.join("stats.json");
     let text = crate::util::read_input_text(&p)?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| Error::Usage(format!("{}: {e}", p.display())))?;
-    serde_json::from_value(v["header"]["camera"].clone())
-        .map_err(|e| Error::Usage(format!("{}: no header.camera ({e})", p.display())))
+    serde_json::from_value(v["camera"].clone())
+        .map_err(|e| Error::Usage(format!("{}: no usable `camera` ({e})", p.display())))
 }
 
 pub fn run(a: CompareArgs) -> Result<()> {

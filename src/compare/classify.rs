@@ -277,8 +277,10 @@ impl Job<'_> {
         let ndc_of = |p: DVec2| DVec2::new(p.x / w * 2.0 - 1.0, 1.0 - p.y / h * 2.0);
         let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
         let Some(ray) = self.ray_along(ndc_of(centre), &t[..k]) else { return false };
-        // The tested polygon's distance where it comes nearest the centre: on the centre's ray
-        // where that hits it, else on the ray through the nearest point of its outline.
+        // The tested polygon's depth at the centre: where the centre's ray hits it, else where
+        // it meets its plane — what a rasteriser interpolates there once snapping has moved the
+        // outline across the centre (at grazing angles the depth at the outline's nearest point
+        // is far off). Only when the ray runs along the plane, the nearest point's.
         let distance = match ray.hit(self.world, id) {
             Some(d) => d,
             None => {
@@ -286,10 +288,13 @@ impl Job<'_> {
                 if gap > self.tol.edge_delta_px {
                     return false;
                 }
-                let Some(d) = self.ray_along(ndc_of(nearest), &t[..k]).and_then(|r| r.hit(self.world, id)) else {
-                    return false;
-                };
-                d
+                match ray.plane_distance(self.world, id) {
+                    Some(d) => d,
+                    None => match self.ray_along(ndc_of(nearest), &t[..k]).and_then(|r| r.hit(self.world, id)) {
+                        Some(d) => d,
+                        None => return false,
+                    },
+                }
             }
         };
         // Every surface in front along the centre's ray (the tracer's f32 BVH, from the nearest
@@ -438,6 +443,24 @@ struct RayF64 {
 }
 
 impl RayF64 {
+    /// Where the ray meets the plane of polygon `id` (Newell's normal), if at t ≥ tmin and not
+    /// within 1e-9 of running along it.
+    fn plane_distance(&self, world: &World, id: u32) -> Option<f64> {
+        let p: Vec<DVec3> = world.scene.polygon_points(PolygonId(id)).map(|v| v.as_dvec3()).collect();
+        let mut n = DVec3::ZERO;
+        for i in 0..p.len() {
+            let (a, b) = (p[i], p[(i + 1) % p.len()]);
+            n += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
+        }
+        let n = n.normalize_or_zero();
+        let towards = self.dir.dot(n);
+        if towards.abs() < 1e-9 {
+            return None;
+        }
+        let t = (p[0] - self.origin).dot(n) / towards;
+        (t >= self.tmin).then_some(t)
+    }
+
     /// Nearest t ≥ tmin at which the ray meets polygon `id` (its fan triangles, Möller–Trumbore
     /// in f64 with the tracer's barycentric slack); None for the background, hidden polygons
     /// and the mirror the ray left.

@@ -31,9 +31,14 @@ pub struct ClassifyTolerance {
     pub edge_delta_px: f64,
 }
 
+/// δ = one 8-bit sub-pixel step, 1/256 px: lavapipe and llvmpipe snap vertices to that grid
+/// (each moves by up to 2.8e-3 px), as Direct3D requires of GPUs. 1e-3 left neighbouring
+/// triangles 1.5e-3 px across a shared edge `real` in scenes that were not tuned for (the
+/// Stanford bunny). A rasteriser with fewer sub-pixel bits (Vulkan allows 4) needs a larger δ,
+/// set beside the scene.
 impl Default for ClassifyTolerance {
     fn default() -> Self {
-        ClassifyTolerance { tie_epsilon: 1e-6, edge_delta_px: 1e-3 }
+        ClassifyTolerance { tie_epsilon: 1e-6, edge_delta_px: 1.0 / 256.0 }
     }
 }
 
