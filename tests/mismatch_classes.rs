@@ -116,20 +116,26 @@ fn coplanar_duplicates_tie_and_a_dropped_set_entry_is_pvs() {
 
 /// A scene of the OBJ text `obj`, seen by view `front` from (0, 0, 5) towards the origin.
 fn world_of(obj: &str) -> (tempfile::TempDir, mirrorvis::World) {
-    let manifest = "name = \"probe\"\n[geometry]\nobj = \"p.obj\"\n[shading]\ntwo_sided = true\n[[lights]]\nposition = [0, 0, 4]\nintensity = [1, 1, 1]\n[view_region]\nmin = [-0.5, -0.5, 4]\nmax = [0.5, 0.5, 4.5]\n[views.front]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nvfov = 40\n";
-    let (dir, p) = common::temp_scene(manifest, &[("p.obj", obj)]);
+    world_hiding(obj, &[])
+}
+
+/// [`world_of`] with the polygons `hide` hidden (`hide_polygons`).
+fn world_hiding(obj: &str, hide: &[u32]) -> (tempfile::TempDir, mirrorvis::World) {
+    let manifest = format!("name = \"probe\"\n[geometry]\nobj = \"p.obj\"\nhide_polygons = {hide:?}\n[shading]\ntwo_sided = true\n[[lights]]\nposition = [0, 0, 4]\nintensity = [1, 1, 1]\n[view_region]\nmin = [-0.5, -0.5, 4]\nmax = [0.5, 0.5, 4.5]\n[views.front]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nvfov = 40\n");
+    let (dir, p) = common::temp_scene(&manifest, &[("p.obj", obj)]);
     (dir, mirrorvis::World::load(&p, &common::no_cache()).unwrap())
 }
 
-/// Axis-aligned quads facing +z, `(x0, x1, y0, y1, z)` each, with ids in this order.
-fn quads_scene(quads: &[(f64, f64, f64, f64, f64)]) -> (tempfile::TempDir, mirrorvis::World) {
+/// Axis-aligned quads facing +z, `(x0, x1, y0, y1, z)` each, with ids in this order; `hide`
+/// hidden.
+fn quads_scene(quads: &[(f64, f64, f64, f64, f64)], hide: &[u32]) -> (tempfile::TempDir, mirrorvis::World) {
     let mut obj = String::new();
     for (i, &(x0, x1, y0, y1, z)) in quads.iter().enumerate() {
         obj += &format!("v {x0} {y0} {z}\nv {x1} {y0} {z}\nv {x1} {y1} {z}\nv {x0} {y1} {z}\n");
         let b = 4 * i + 1;
         obj += &format!("f {} {} {} {}\n", b, b + 1, b + 2, b + 3);
     }
-    world_of(&obj)
+    world_hiding(&obj, hide)
 }
 
 /// The pixel of the 160 × 120 frames the two tests below place edges next to.
@@ -193,23 +199,19 @@ fn a_face_hidden_but_for_its_shared_silhouette_edge_is_an_edge_there_and_real_el
 /// A polygon B whose outline passes 0.3 δ from the centre, behind a sliver S (z = 0.5) that
 /// covers B's side of the centre up to 0.2 δ: B is in front nowhere within δ (S hides it), but
 /// snapping may drop the sliver's edge and move B's across the centre. An edge. With S reaching
-/// 2 δ past the centre, S surely covers it, and B shown there is real.
+/// 2 δ past the centre, S surely covers it, and B shown there is real. B is the scene's last
+/// polygon; a hidden copy of it, or an id past the last, shown there is real (never drawn).
 #[test]
 fn a_polygon_behind_a_sliver_that_snapping_may_drop_is_an_edge_and_behind_a_wide_one_real() {
     let delta = 0.01;
     let (bx, _, bpx) = centre_at(0.0);
     let (sx, _, spx) = centre_at(0.5);
-    let b_edge = bx - 0.3 * delta * bpx;
-    let narrow = quads_scene(&[
-        (-2.0, b_edge, -1.0, 1.0, 0.0),
-        (sx - 2.0 * delta * spx, sx - 0.2 * delta * spx, -1.0, 1.0, 0.5),
-        (-9.0, 9.0, -9.0, 9.0, -3.0),
-    ]);
-    assert_eq!(class_if_shown(&narrow.1, PIXEL, 1, delta), MismatchClass::Edge);
-    let wide = quads_scene(&[
-        (-2.0, b_edge, -1.0, 1.0, 0.0),
-        (sx - 2.0 * delta * spx, sx + 2.0 * delta * spx, -1.0, 1.0, 0.5),
-        (-9.0, 9.0, -9.0, 9.0, -3.0),
-    ]);
-    assert_eq!(class_if_shown(&wide.1, PIXEL, 1, delta), MismatchClass::Real);
+    let b = (-2.0, bx - 0.3 * delta * bpx, -1.0, 1.0, 0.0);
+    let wall = (-9.0, 9.0, -9.0, 9.0, -3.0);
+    let narrow = quads_scene(&[(sx - 2.0 * delta * spx, sx - 0.2 * delta * spx, -1.0, 1.0, 0.5), wall, b, b], &[3]);
+    assert_eq!(class_if_shown(&narrow.1, PIXEL, 4, delta), MismatchClass::Edge);
+    assert_eq!(class_if_shown(&narrow.1, PIXEL, 3, delta), MismatchClass::Real);
+    assert_eq!(class_if_shown(&narrow.1, PIXEL, 5, delta), MismatchClass::Real);
+    let wide = quads_scene(&[(sx - 2.0 * delta * spx, sx + 2.0 * delta * spx, -1.0, 1.0, 0.5), wall, b, b], &[3]);
+    assert_eq!(class_if_shown(&wide.1, PIXEL, 4, delta), MismatchClass::Real);
 }
