@@ -46,6 +46,19 @@ fn brute_and_colour_match_tracer_on_the_kitchen() {
     assert!(compared > 1_000, "only {compared} reflected pixels compared: the views must see the floor mirror");
 }
 
+/// The `[[raster_vs_tracer]]` entry of the scene's tolerances that applies to view `name`.
+fn tolerance_for<'a>(
+    world: &mirrorvis::World,
+    tolerances: &'a Tolerances,
+    name: &str,
+) -> &'a mirrorvis::compare::tolerance::RasterVsTracer {
+    tolerances
+        .raster_vs_tracer
+        .iter()
+        .find(|t| t.applies_to(name))
+        .unwrap_or_else(|| panic!("{}'s tolerances.toml: no tolerance for view {name}", world.scene.name))
+}
+
 fn load(manifest: &std::path::Path) -> (mirrorvis::World, Tolerances) {
     let world = mirrorvis::World::load(manifest, &common::no_cache()).unwrap();
     let tolerances = Tolerances::read(&manifest.with_file_name("tolerances.toml")).unwrap_or_else(|e| panic!("{e}"));
@@ -66,11 +79,7 @@ fn brute_matches_tracer(
         let adapter = format!("{} ({})", ctx.report.name, ctx.report.backend);
         let mut renderer = Renderer::new(ctx, world).unwrap();
         for (name, v) in &world.scene.views {
-            let tol = tolerances
-                .raster_vs_tracer
-                .iter()
-                .find(|t| t.applies_to(name))
-                .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path));
+            let tol = tolerance_for(world, tolerances, name);
             let cam = v.camera(tol.size[0], tol.size[1], world.scene.near);
             assert!(!tol.depths.is_empty(), "{}: no depths", tol_path);
             for &depth in &tol.depths {
@@ -225,15 +234,10 @@ fn colour_matches_tracer_where_every_layer_agrees() {
 
 /// One scene of the colour check: rows into `report`; returns the reflected pixels compared.
 fn colour_matches_tracer(world: &mirrorvis::World, tolerances: &Tolerances, report: &mut Vec<String>) -> usize {
-    let tol_path = format!("{}'s tolerances.toml", world.scene.name);
     let mut compared = 0;
     let mut renderer = Renderer::new(GpuContext::new().unwrap(), world).unwrap();
     for (name, v) in &world.scene.views {
-        let tol = tolerances
-            .raster_vs_tracer
-            .iter()
-            .find(|t| t.applies_to(name))
-            .unwrap_or_else(|| panic!("{}: no tolerance for view {name}", tol_path));
+        let tol = tolerance_for(world, tolerances, name);
         let cam = v.camera(160, 120, world.scene.near);
         // Depth 1 composites in place, depth 3 in the composite pass.
         for depth in [1, 3] {
