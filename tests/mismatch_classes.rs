@@ -212,6 +212,30 @@ fn a_polygon_behind_a_sliver_that_snapping_may_drop_is_an_edge_and_behind_a_wide
     assert_eq!(class_if_shown(&narrow.1, PIXEL, 4, delta), MismatchClass::Edge);
     assert_eq!(class_if_shown(&narrow.1, PIXEL, 3, delta), MismatchClass::Real);
     assert_eq!(class_if_shown(&narrow.1, PIXEL, 5, delta), MismatchClass::Real);
+    // A sliver that covers the centre, but only by 0.2 δ: the tracer sees it there, yet its
+    // outline is as uncertain as B's.
+    let over = quads_scene(&[(sx - 2.0 * delta * spx, sx + 0.2 * delta * spx, -1.0, 1.0, 0.5), wall, b, b], &[3]);
+    assert_eq!(class_if_shown(&over.1, PIXEL, 4, delta), MismatchClass::Edge);
     let wide = quads_scene(&[(sx - 2.0 * delta * spx, sx + 2.0 * delta * spx, -1.0, 1.0, 0.5), wall, b, b], &[3]);
     assert_eq!(class_if_shown(&wide.1, PIXEL, 4, delta), MismatchClass::Real);
+}
+
+/// A small square T lying in the plane of a large floor F that covers the pixel centre (z = 0
+/// both, F first), 0.3 δ from the centre and between the rings' points, so no ring ray meets it:
+/// F is at T's depth, a tie, not a surface in front of T, and T shown is an edge. The same square
+/// 0.1 in front of F is hidden by nothing either; behind F (0.1 back) F surely covers it: real.
+#[test]
+fn a_surface_tied_with_the_tested_polygon_is_not_in_front_of_it() {
+    let delta = 0.01;
+    let (cx, cy, px) = centre_at(0.0);
+    let square = |z: f64| {
+        let (x, y, p) = centre_at(z);
+        (x - 0.45 * delta * p, x - 0.3 * delta * p, y - 0.05 * delta * p, y + 0.05 * delta * p, z)
+    };
+    let floor = (cx - 50.0 * px, cx + 50.0 * px, cy - 50.0 * px, cy + 50.0 * px, 0.0);
+    let wall = (-9.0, 9.0, -9.0, 9.0, -3.0);
+    for (z, class) in [(0.0, MismatchClass::Edge), (0.1, MismatchClass::Edge), (-0.1, MismatchClass::Real)] {
+        let (_dir, world) = quads_scene(&[floor, wall, square(z)], &[]);
+        assert_eq!(class_if_shown(&world, PIXEL, 3, delta), class, "the square at z = {z}");
+    }
 }
