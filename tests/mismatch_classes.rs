@@ -116,12 +116,13 @@ fn coplanar_duplicates_tie_and_a_dropped_set_entry_is_pvs() {
 
 /// A scene of the OBJ text `obj`, seen by view `front` from (0, 0, 5) towards the origin.
 fn world_of(obj: &str) -> (tempfile::TempDir, mirrorvis::World) {
-    world_hiding(obj, &[])
+    world_hiding(obj, &[], "")
 }
 
-/// [`world_of`] with the polygons `hide` hidden (`hide_polygons`).
-fn world_hiding(obj: &str, hide: &[u32]) -> (tempfile::TempDir, mirrorvis::World) {
-    let manifest = format!("name = \"probe\"\n[geometry]\nobj = \"p.obj\"\nhide_polygons = {hide:?}\n[shading]\ntwo_sided = true\n[[lights]]\nposition = [0, 0, 4]\nintensity = [1, 1, 1]\n[view_region]\nmin = [-0.5, -0.5, 4]\nmax = [0.5, 0.5, 4.5]\n[views.front]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nvfov = 40\n");
+/// [`world_of`] with the polygons `hide` hidden (`hide_polygons`) and `extra` appended to the
+/// manifest.
+fn world_hiding(obj: &str, hide: &[u32], extra: &str) -> (tempfile::TempDir, mirrorvis::World) {
+    let manifest = format!("name = \"probe\"\n[geometry]\nobj = \"p.obj\"\nhide_polygons = {hide:?}\n[shading]\ntwo_sided = true\n[[lights]]\nposition = [0, 0, 4]\nintensity = [1, 1, 1]\n[view_region]\nmin = [-0.5, -0.5, 4]\nmax = [0.5, 0.5, 4.5]\n[views.front]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nvfov = 40\n{extra}");
     let (dir, p) = common::temp_scene(&manifest, &[("p.obj", obj)]);
     (dir, mirrorvis::World::load(&p, &common::no_cache()).unwrap())
 }
@@ -129,13 +130,22 @@ fn world_hiding(obj: &str, hide: &[u32]) -> (tempfile::TempDir, mirrorvis::World
 /// Axis-aligned quads facing +z, `(x0, x1, y0, y1, z)` each, with ids in this order; `hide`
 /// hidden.
 fn quads_scene(quads: &[(f64, f64, f64, f64, f64)], hide: &[u32]) -> (tempfile::TempDir, mirrorvis::World) {
+    quads_world(quads, hide, "")
+}
+
+/// [`quads_scene`] with `extra` appended to the manifest (a mirror).
+fn quads_world(
+    quads: &[(f64, f64, f64, f64, f64)],
+    hide: &[u32],
+    extra: &str,
+) -> (tempfile::TempDir, mirrorvis::World) {
     let mut obj = String::new();
     for (i, &(x0, x1, y0, y1, z)) in quads.iter().enumerate() {
         obj += &format!("v {x0} {y0} {z}\nv {x1} {y0} {z}\nv {x1} {y1} {z}\nv {x0} {y1} {z}\n");
         let b = 4 * i + 1;
         obj += &format!("f {} {} {} {}\n", b, b + 1, b + 2, b + 3);
     }
-    world_hiding(&obj, hide)
+    world_hiding(&obj, hide, extra)
 }
 
 /// The pixel of the 160 × 120 frames the two tests below place edges next to.
@@ -163,14 +173,19 @@ fn centre_at(z: f64) -> (f64, f64, f64) {
 /// The class `classify_mismatches` gives pixel `at` of the traced frame when the tested frame
 /// shows polygon `shown` there instead.
 fn class_if_shown(world: &mirrorvis::World, at: (u32, u32), shown: u32, delta: f64) -> MismatchClass {
+    class_if_shown_in(world, at, 0, shown, delta)
+}
+
+/// [`class_if_shown`] for ID layer `layer` of frames traced `layer` bounces deep.
+fn class_if_shown_in(world: &mirrorvis::World, at: (u32, u32), layer: usize, shown: u32, delta: f64) -> MismatchClass {
     let cam = world.scene.views["front"].camera(160, 120, world.scene.near);
-    let (truth, _) = trace_frame(world, &cam, 0);
+    let (truth, _) = trace_frame(world, &cam, layer as u32);
     let mut test = truth.clone();
     let i = (at.1 * 160 + at.0) as usize;
-    assert_ne!(truth.ids[0][i], shown, "the tracer already shows {shown} at {at:?}");
-    test.ids[0][i] = shown;
+    assert_ne!(truth.ids[layer][i], shown, "the tracer already shows {shown} at {at:?}");
+    test.ids[layer][i] = shown;
     let tol = ClassifyTolerance { tie_epsilon: 1e-6, edge_delta_px: delta };
-    let c = classify_mismatches(world, &cam, 0, &truth, &test, None, &tol).unwrap();
+    let c = classify_mismatches(world, &cam, layer as u32, &truth, &test, None, &tol).unwrap();
     assert_eq!(c.pixels.len(), 1);
     c.pixels[0].class
 }
@@ -237,5 +252,25 @@ fn a_surface_tied_with_the_tested_polygon_is_not_in_front_of_it() {
     for (z, class) in [(0.0, MismatchClass::Edge), (0.1, MismatchClass::Edge), (-0.1, MismatchClass::Real)] {
         let (_dir, world) = quads_scene(&[floor, wall, square(z)], &[]);
         assert_eq!(class_if_shown(&world, PIXEL, 3, delta), class, "the square at z = {z}");
+    }
+}
+
+/// The sliver case turned by 90° (outlines above the centre, not beside it) and seen in a
+/// mirror: the quads stand behind the camera (z = 8, 7.5 and 11), a mirror at z = 0 shows them,
+/// and the tested id is layer 1's. The outlines are mirrored before they are projected.
+#[test]
+fn the_sliver_case_holds_turned_and_in_a_mirror() {
+    let delta = 0.01;
+    let mirror =
+        "[[mirrors]]\nname = \"m\"\nquad = [[-9, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]]\nreflectance = 0.8\n";
+    // The mirror image of z is -z: the camera sees the quad at z through the mirror at -z.
+    let (_, by, bpx) = centre_at(-8.0);
+    let (_, sy, spx) = centre_at(-7.5);
+    let b = (-1.0, 1.0, by + 0.3 * delta * bpx, 2.0, 8.0);
+    let wall = (-9.0, 9.0, -9.0, 9.0, 11.0);
+    let sliver = |reach: f64| (-1.0, 1.0, sy + reach * delta * spx, sy + 2.0 * delta * spx, 7.5);
+    for (reach, class) in [(0.2, MismatchClass::Edge), (-0.2, MismatchClass::Edge), (-2.0, MismatchClass::Real)] {
+        let (_dir, world) = quads_world(&[sliver(reach), wall, b], &[], mirror);
+        assert_eq!(class_if_shown_in(&world, PIXEL, 1, 3, delta), class, "sliver from {reach} delta");
     }
 }

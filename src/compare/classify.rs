@@ -272,10 +272,10 @@ impl Job<'_> {
         if id == 0 || id as usize > scene.polygon_count() || scene.polygon_hidden[PolygonId(id).index()] {
             return false;
         }
-        let Some(outline) = self.outline_distance(x, y, &t[..k]) else { return false };
+        let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+        let Some(outline) = self.outline_distance(centre, &t[..k]) else { return false };
         let (w, h) = (self.camera.width as f64, self.camera.height as f64);
         let ndc_of = |p: DVec2| DVec2::new(p.x / w * 2.0 - 1.0, 1.0 - p.y / h * 2.0);
-        let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
         let Some(ray) = self.ray_along(ndc_of(centre), &t[..k]) else { return false };
         // The tested polygon's depth at the centre: where the centre's ray hits it, else where
         // it meets its plane — what a rasteriser interpolates there once snapping has moved the
@@ -315,10 +315,10 @@ impl Job<'_> {
     }
 
     /// For the mirrors of the polygons in `chain`: a function giving, for a polygon, the
-    /// distance in pixels from pixel (x, y)'s centre to its outline as the camera sees it
+    /// distance in pixels from `centre` (film pixels) to its outline as the camera sees it
     /// through them (mirrored, projected; sides reaching behind the eye are left out), and the
     /// outline's nearest point. None where `chain` holds a polygon that is no mirror.
-    fn outline_distance(&self, x: u32, y: u32, chain: &[u32]) -> Option<impl Fn(u32) -> (f64, DVec2) + '_> {
+    fn outline_distance(&self, centre: DVec2, chain: &[u32]) -> Option<impl Fn(u32) -> (f64, DVec2) + '_> {
         let scene = &self.world.scene;
         let mut to_virtual = glam::DMat4::IDENTITY;
         for &m in chain {
@@ -327,7 +327,6 @@ impl Job<'_> {
         }
         let (w, h) = (self.camera.width as f64, self.camera.height as f64);
         let clip_from_world = self.camera.view_projection_f64() * to_virtual;
-        let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
         Some(move |id: u32| {
             let screen: Vec<Option<DVec2>> = scene
                 .polygon_points(PolygonId(id))
