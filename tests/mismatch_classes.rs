@@ -154,6 +154,14 @@ const PIXEL: (u32, u32) = (80, 60);
 /// Where pixel PIXEL's centre ray meets the plane z, and a pixel's width there (view `front`'s
 /// camera: the geometry is placed before the world exists).
 fn centre_at(z: f64) -> (f64, f64, f64) {
+    let p = film_point_on_plane((0.0, 0.0), glam::DVec3::new(0.0, 0.0, z), glam::DVec3::Z);
+    let depth = 5.0 - z;
+    (p.x, p.y, 2.0 * depth * 20f64.to_radians().tan() / 120.0)
+}
+
+/// Where the ray of view `front`'s camera through PIXEL's centre moved by `offset` pixels meets
+/// the plane through `point` with normal `normal`.
+fn film_point_on_plane(offset: (f64, f64), point: glam::DVec3, normal: glam::DVec3) -> glam::DVec3 {
     let cam = mirrorvis::geometry::Camera {
         eye: glam::Vec3::new(0.0, 0.0, 5.0),
         target: glam::Vec3::ZERO,
@@ -163,11 +171,9 @@ fn centre_at(z: f64) -> (f64, f64, f64) {
         height: 120,
         near: 0.01,
     };
-    let ndc = glam::DVec2::new((PIXEL.0 as f64 + 0.5) / 80.0 - 1.0, 1.0 - (PIXEL.1 as f64 + 0.5) / 60.0);
-    let (o, d) = cam.ray_through_ndc_f64(ndc);
-    let t = (z - o.z) / d.z;
-    let depth = 5.0 - z;
-    (o.x + t * d.x, o.y + t * d.y, 2.0 * depth * 20f64.to_radians().tan() / 120.0)
+    let (fx, fy) = (PIXEL.0 as f64 + 0.5 + offset.0, PIXEL.1 as f64 + 0.5 + offset.1);
+    let (o, d) = cam.ray_through_ndc_f64(glam::DVec2::new(fx / 80.0 - 1.0, 1.0 - fy / 60.0));
+    o + d * ((point - o).dot(normal) / d.dot(normal))
 }
 
 /// The class `classify_mismatches` gives pixel `at` of the traced frame when the tested frame
@@ -272,5 +278,32 @@ fn the_sliver_case_holds_turned_and_in_a_mirror() {
     for (reach, class) in [(0.2, MismatchClass::Edge), (-0.2, MismatchClass::Edge), (-2.0, MismatchClass::Real)] {
         let (_dir, world) = quads_world(&[sliver(reach), wall, b], &[], mirror);
         assert_eq!(class_if_shown_in(&world, PIXEL, 1, 3, delta), class, "sliver from {reach} delta");
+    }
+}
+
+/// A small square T in the plane of a large floor F seen at a grazing 3°, 0.3 δ above the centre
+/// (where the floor is farther) and between the rings' points. Along the ray through T's
+/// nearest outline point the floor is 3.6e-4 farther than along the centre's, so only T's
+/// plane, met by the centre's ray, ties it with F: an edge. The same square lifted off the
+/// floor by 1 % of its distance, behind it as seen from the camera, is real.
+#[test]
+fn a_tested_polygon_coplanar_with_a_grazing_floor_ties_with_it() {
+    let delta = 0.01;
+    let normal = glam::DVec3::new(0.0, 1.0, 0.05).normalize();
+    let p0 = film_point_on_plane((0.0, 0.0), glam::DVec3::new(0.0, 0.0, -5.0), glam::DVec3::Z);
+    let (u, v) = (glam::DVec3::X, normal.cross(glam::DVec3::X));
+    for (lift, class) in [(0.0, MismatchClass::Edge), (-0.1, MismatchClass::Real)] {
+        let plane = p0 + normal * lift;
+        let corner = |dx: f64, dy: f64| film_point_on_plane((dx * delta, dy * delta), plane, normal);
+        let floor =
+            [p0 - 20.0 * u - 8.0 * v, p0 + 20.0 * u - 8.0 * v, p0 + 20.0 * u + 8.0 * v, p0 - 20.0 * u + 8.0 * v];
+        let square = [corner(-0.05, -0.3), corner(0.05, -0.3), corner(0.05, -0.45), corner(-0.05, -0.45)];
+        let mut obj = String::new();
+        for p in floor.iter().chain(&square) {
+            obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+        }
+        obj += "f 1 2 3 4\nf 5 6 7 8\n";
+        let (_dir, world) = world_of(&obj);
+        assert_eq!(class_if_shown(&world, PIXEL, 2, delta), class, "the square lifted by {lift}");
     }
 }

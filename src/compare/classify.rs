@@ -442,16 +442,12 @@ struct RayF64 {
 }
 
 impl RayF64 {
-    /// Where the ray meets the plane of polygon `id` (Newell's normal), if at t ≥ tmin and not
+    /// Where the ray meets the plane of polygon `id` (that of its first fan triangle: the
+    /// scenes' polygons are planar to within their planarity tolerance), if at t ≥ tmin and not
     /// within 1e-9 of running along it.
     fn plane_distance(&self, world: &World, id: u32) -> Option<f64> {
-        let p: Vec<DVec3> = world.scene.polygon_points(PolygonId(id)).map(|v| v.as_dvec3()).collect();
-        let mut n = DVec3::ZERO;
-        for i in 0..p.len() {
-            let (a, b) = (p[i], p[(i + 1) % p.len()]);
-            n += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
-        }
-        let n = n.normalize_or_zero();
+        let p: Vec<DVec3> = world.scene.polygon_points(PolygonId(id)).take(3).map(|v| v.as_dvec3()).collect();
+        let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
         let towards = self.dir.dot(n);
         if towards.abs() < 1e-9 {
             return None;
