@@ -307,3 +307,38 @@ fn a_tested_polygon_coplanar_with_a_grazing_floor_ties_with_it() {
         assert_eq!(class_if_shown(&world, PIXEL, 2, delta), class, "the square lifted by {lift}");
     }
 }
+
+/// The `pvs` class for a reflected layer: quads seen in a mirror, and an overlay frame whose
+/// reflected set for that mirror lacks one of them (it shows the wall behind instead). Every such
+/// pixel is pvs while the mirror's set lacks it, and real once the set holds it (the frame is then
+/// wrong for another reason).
+#[test]
+fn a_polygon_missing_from_a_mirror_s_reflected_set_is_pvs_in_layer_1() {
+    let mirror =
+        "[[mirrors]]\nname = \"m\"\nquad = [[-9, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]]\nreflectance = 0.8\n";
+    let (_dir, world) = quads_world(&[(-1.0, 1.0, -1.0, 1.0, 8.0), (-9.0, 9.0, -9.0, 9.0, 11.0)], &[], mirror);
+    let cam = world.scene.views["front"].camera(160, 120, world.scene.near);
+    let (truth, _) = trace_frame(&world, &cam, 1);
+    let mirror_id = 3;
+    assert!(truth.ids[0].iter().all(|&i| i == mirror_id), "the mirror fills the view");
+    let quad_pixels = truth.ids[1].iter().filter(|&&i| i == 1).count();
+    assert!(quad_pixels > 100, "the quad is seen in the mirror: {quad_pixels} pixels");
+    let mut test = truth.clone();
+    test.ids[1].iter_mut().filter(|i| **i == 1).for_each(|i| *i = 2);
+    let tol = ClassifyTolerance::default();
+    let all = vec![PolygonId(1), PolygonId(2), PolygonId(mirror_id)];
+    for (reflected, pvs) in [(vec![PolygonId(2)], true), (vec![PolygonId(1), PolygonId(2)], false)] {
+        let sets = VisibleSet { direct: all.clone(), reflected: vec![(mirrorvis::ids::MirrorId(0), reflected)] };
+        let c = classify_mismatches(&world, &cam, 1, &truth, &test, Some(&sets), &tol).unwrap();
+        let l1 = c.layers[1].counts;
+        assert_eq!(l1.total(), quad_pixels, "{l1:?}");
+        if pvs {
+            // pvs is decided before edge: the quad's border pixels are pvs too.
+            assert_eq!(l1.pvs, quad_pixels, "{l1:?}");
+        } else {
+            assert_eq!(l1.pvs, 0, "{l1:?}");
+            assert!(l1.real as f64 > 0.9 * quad_pixels as f64, "{l1:?}");
+        }
+        assert_eq!(c.layers[0].counts.total(), 0);
+    }
+}
