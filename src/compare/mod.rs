@@ -405,6 +405,22 @@ mod tests {
         assert_eq!(c.max_unexplained_rate(), 1.0 / 16.0);
         assert_eq!(c.max_real_rate(), None, "not classified without a world");
         assert_eq!(unexplained_pixels(&frame(r, 0.5), &frame(b, 0.5), 0), vec![(0, 0, 7, 1)]);
+        // Classified, the gate reads the classes' largest real share (layer 1's here).
+        let layer = |layer: usize, real: usize| classify::LayerClasses {
+            layer,
+            pixels: 16,
+            counts: classify::ClassCounts { real, ..Default::default() },
+            real_rate: real as f64 / 16.0,
+            pvs_rate: 0.0,
+        };
+        let classes = classify::Classified {
+            tolerance: Default::default(),
+            layers: vec![layer(0, 1), layer(1, 3)],
+            worst_real: Vec::new(),
+            pixels: Vec::new(),
+        };
+        let c = FrameComparison { classes: Some(classes), ..c };
+        assert_eq!(c.max_real_rate(), Some(3.0 / 16.0));
     }
 
     #[test]
