@@ -5,6 +5,7 @@
 //!
 //! `cargo run --release --example depth_gap -- scenes/staircase2/scene.toml default 320x240 54 72 28239 21075`
 use glam::{DVec2, DVec3};
+use mirrorvis::geometry::camera::{ndc_to_pixel_point_f64, pixel_point_ndc_f64};
 use mirrorvis::{PrepareOptions, World};
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -13,26 +14,22 @@ fn main() {
     let (w, h) = mirrorvis::cli::parse::parse_size(&a[3]).unwrap();
     let cam = world.scene.views.get(&a[2]).expect("view").camera(w, h, world.scene.near);
     let (x, y): (f64, f64) = (a[4].parse().unwrap(), a[5].parse().unwrap());
-    let ndc = DVec2::new((x + 0.5) / w as f64 * 2.0 - 1.0, 1.0 - (y + 0.5) / h as f64 * 2.0);
+    let ndc = pixel_point_ndc_f64(DVec2::new(x + 0.5, y + 0.5), w, h);
     let (o, d) = cam.ray_through_ndc_f64(ndc);
     let fwd = (cam.target.as_dvec3() - o).normalize();
     println!("near {}", cam.near);
+    let vp = cam.view_projection_f64();
     for id in a[6..].iter().map(|s| s.parse::<u32>().unwrap()) {
         let p: Vec<DVec3> = world.scene.polygon_points(mirrorvis::ids::PolygonId(id)).map(|v| v.as_dvec3()).collect();
         let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
         let t = (p[0] - o).dot(n) / d.dot(n);
         let z = t * d.dot(fwd);
-        let vp = cam.view_projection_f64();
         let px: Vec<String> = p
             .iter()
             .map(|v| {
                 let c = vp * v.extend(1.0);
-                format!(
-                    "({:.4}, {:.4}) w {:.4}",
-                    (c.x / c.w + 1.0) / 2.0 * w as f64,
-                    (1.0 - c.y / c.w) / 2.0 * h as f64,
-                    c.w
-                )
+                let s = ndc_to_pixel_point_f64(DVec2::new(c.x, c.y) / c.w, w, h);
+                format!("({:.4}, {:.4}) w {:.4}", s.x, s.y, c.w)
             })
             .collect();
         println!(

@@ -261,14 +261,16 @@ fn a_surface_tied_with_the_tested_polygon_is_not_in_front_of_it() {
     }
 }
 
+/// Manifest lines for a mirror quad filling view `front`: the plane z = 0, facing the camera.
+const MIRROR_AT_Z0: &str =
+    "[[mirrors]]\nname = \"m\"\nquad = [[-9, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]]\nreflectance = 0.8\n";
+
 /// The sliver case turned by 90° (outlines above the centre, not beside it) and seen in a
 /// mirror: the quads stand behind the camera (z = 8, 7.5 and 11), a mirror at z = 0 shows them,
 /// and the tested id is layer 1's. The outlines are mirrored before they are projected.
 #[test]
 fn the_sliver_case_holds_turned_and_in_a_mirror() {
     let delta = 0.01;
-    let mirror =
-        "[[mirrors]]\nname = \"m\"\nquad = [[-9, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]]\nreflectance = 0.8\n";
     // The mirror image of z is -z: the camera sees the quad at z through the mirror at -z.
     let (_, by, bpx) = centre_at(-8.0);
     let (_, sy, spx) = centre_at(-7.5);
@@ -276,7 +278,7 @@ fn the_sliver_case_holds_turned_and_in_a_mirror() {
     let wall = (-9.0, 9.0, -9.0, 9.0, 11.0);
     let sliver = |reach: f64| (-1.0, 1.0, sy + reach * delta * spx, sy + 2.0 * delta * spx, 7.5);
     for (reach, class) in [(0.2, MismatchClass::Edge), (-0.2, MismatchClass::Edge), (-2.0, MismatchClass::Real)] {
-        let (_dir, world) = quads_world(&[sliver(reach), wall, b], &[], mirror);
+        let (_dir, world) = quads_world(&[sliver(reach), wall, b], &[], MIRROR_AT_Z0);
         assert_eq!(class_if_shown_in(&world, PIXEL, 1, 3, delta), class, "sliver from {reach} delta");
     }
 }
@@ -314,9 +316,7 @@ fn a_tested_polygon_coplanar_with_a_grazing_floor_ties_with_it() {
 /// wrong for another reason).
 #[test]
 fn a_polygon_missing_from_a_mirror_s_reflected_set_is_pvs_in_layer_1() {
-    let mirror =
-        "[[mirrors]]\nname = \"m\"\nquad = [[-9, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]]\nreflectance = 0.8\n";
-    let (_dir, world) = quads_world(&[(-1.0, 1.0, -1.0, 1.0, 8.0), (-9.0, 9.0, -9.0, 9.0, 11.0)], &[], mirror);
+    let (_dir, world) = quads_world(&[(-1.0, 1.0, -1.0, 1.0, 8.0), (-9.0, 9.0, -9.0, 9.0, 11.0)], &[], MIRROR_AT_Z0);
     let cam = world.scene.views["front"].camera(160, 120, world.scene.near);
     let (truth, _) = trace_frame(&world, &cam, 1);
     let mirror_id = 3;

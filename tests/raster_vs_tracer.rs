@@ -109,21 +109,16 @@ fn brute_matches_tracer(
                     if l.counts.real > tol.max_real {
                         why.push(format!("layer {}: {} real (max {})", l.layer, l.counts.real, tol.max_real));
                     }
-                    if l.counts.tie as f64 / px > tol.max_tie_rate {
-                        why.push(format!(
-                            "layer {}: tie rate {:.2e} (max {:.2e})",
-                            l.layer,
-                            l.counts.tie as f64 / px,
-                            tol.max_tie_rate
-                        ));
-                    }
-                    if l.counts.edge as f64 / px > tol.max_edge_rate {
-                        why.push(format!(
-                            "layer {}: edge rate {:.2e} (max {:.2e})",
-                            l.layer,
-                            l.counts.edge as f64 / px,
-                            tol.max_edge_rate
-                        ));
+                    for (class, count, bound) in
+                        [("tie", l.counts.tie, tol.max_tie_rate), ("edge", l.counts.edge, tol.max_edge_rate)]
+                    {
+                        if count as f64 / px > bound {
+                            why.push(format!(
+                                "layer {}: {class} rate {:.2e} (max {bound:.2e})",
+                                l.layer,
+                                count as f64 / px
+                            ));
+                        }
                     }
                 }
                 if c.flip_mean > tol.max_flip_mean {

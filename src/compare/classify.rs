@@ -21,11 +21,12 @@
 //! other triangles (the rule misses true edges), and a whole-pixel shift puts every reference id
 //! in the neighbourhood (the rule explains a real error).
 
-use glam::{DVec2, DVec3, Vec2};
+use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::tolerance::ClassifyTolerance;
+use crate::geometry::camera::{ndc_to_pixel_point_f64, pixel_point_ndc_f64};
 use crate::geometry::Camera;
 use crate::gpu::VisibleSet;
 use crate::ids::PolygonId;
@@ -274,29 +275,20 @@ impl Job<'_> {
         }
         let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
         let Some(outline) = self.outline_distance(centre, &t[..k]) else { return false };
-        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
-        let ndc_of = |p: DVec2| DVec2::new(p.x / w * 2.0 - 1.0, 1.0 - p.y / h * 2.0);
+        let ndc_of = |p: DVec2| pixel_point_ndc_f64(p, self.camera.width, self.camera.height);
         let Some(ray) = self.ray_along(ndc_of(centre), &t[..k]) else { return false };
         // The tested polygon's depth at the centre: where the centre's ray hits it, else where
         // it meets its plane — what a rasteriser interpolates there once snapping has moved the
         // outline across the centre (at grazing angles the depth at the outline's nearest point
         // is far off). Only when the ray runs along the plane, the nearest point's.
-        let distance = match ray.hit(self.world, id) {
-            Some(d) => d,
-            None => {
-                let (gap, nearest) = outline(id);
-                if gap > self.tol.edge_delta_px {
-                    return false;
-                }
-                match ray.plane_distance(self.world, id) {
-                    Some(d) => d,
-                    None => match self.ray_along(ndc_of(nearest), &t[..k]).and_then(|r| r.hit(self.world, id)) {
-                        Some(d) => d,
-                        None => return false,
-                    },
-                }
+        let distance = ray.hit(self.world, id).or_else(|| {
+            let (gap, nearest) = outline(id);
+            if gap > self.tol.edge_delta_px {
+                return None;
             }
-        };
+            ray.plane_distance(self.world, id).or_else(|| self.ray_along(ndc_of(nearest), &t[..k])?.hit(self.world, id))
+        });
+        let Some(distance) = distance else { return false };
         // Every surface in front along the centre's ray (the tracer's f32 BVH, from the nearest
         // on), beyond a tie, must be uncertain at the centre too.
         let (origin, dir) = (ray.origin.as_vec3(), ray.dir.as_vec3());
@@ -325,14 +317,14 @@ impl Job<'_> {
             let mirror = (m != 0).then(|| scene.mirror_of(PolygonId(m))).flatten()?;
             to_virtual *= scene.mirrors[mirror].plane.reflection_matrix_f64();
         }
-        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
+        let (w, h) = (self.camera.width, self.camera.height);
         let clip_from_world = self.camera.view_projection_f64() * to_virtual;
         Some(move |id: u32| {
             let screen: Vec<Option<DVec2>> = scene
                 .polygon_points(PolygonId(id))
                 .map(|p| {
                     let c = clip_from_world * p.as_dvec3().extend(1.0);
-                    (c.w > 0.0).then(|| DVec2::new((c.x / c.w + 1.0) / 2.0 * w, (1.0 - c.y / c.w) / 2.0 * h))
+                    (c.w > 0.0).then(|| ndc_to_pixel_point_f64(DVec2::new(c.x, c.y) / c.w, w, h))
                 })
                 .collect();
             let mut best = (f64::INFINITY, centre);
@@ -372,7 +364,6 @@ impl Job<'_> {
 
     /// The tracer's id layers for the pixel centre and the two rings around it.
     fn nearby_paths(&self, x: u32, y: u32) -> Vec<Vec<u32>> {
-        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
         let delta = self.tol.edge_delta_px;
         let mut offsets = vec![(0.0, 0.0)];
         for radius in [delta, 0.5 * delta] {
@@ -384,10 +375,8 @@ impl Job<'_> {
         offsets
             .into_iter()
             .map(|(dx, dy)| {
-                let ndc = Vec2::new(
-                    ((x as f64 + 0.5 + dx) / w * 2.0 - 1.0) as f32,
-                    (1.0 - (y as f64 + 0.5 + dy) / h * 2.0) as f32,
-                );
+                let point = DVec2::new(x as f64 + 0.5 + dx, y as f64 + 0.5 + dy);
+                let ndc = pixel_point_ndc_f64(point, self.camera.width, self.camera.height).as_vec2();
                 let mut layers = vec![0; self.depth as usize + 1];
                 trace_ndc(self.world, self.camera, &self.basis, ndc, self.depth, &mut layers);
                 layers
@@ -398,9 +387,8 @@ impl Job<'_> {
     /// The ray of layer `k` of pixel (x, y) in f64, bounced off the reference's mirrors (None
     /// where the reference's path does not reach layer k by a front-side mirror hit).
     fn reference_ray(&self, x: u32, y: u32, k: usize, r: &[u32]) -> Option<RayF64> {
-        let (w, h) = (self.camera.width as f64, self.camera.height as f64);
-        let ndc = DVec2::new((x as f64 + 0.5) / w * 2.0 - 1.0, 1.0 - (y as f64 + 0.5) / h * 2.0);
-        self.ray_along(ndc, &r[..k])
+        let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+        self.ray_along(pixel_point_ndc_f64(centre, self.camera.width, self.camera.height), &r[..k])
     }
 
     /// The ray through `ndc` in f64, bounced off the mirrors of the polygons in `chain` (None

@@ -28,6 +28,20 @@ pub fn pixel_point_ndc(p: Vec2, w: u32, h: u32) -> Vec2 {
     Vec2::new(p.x / w as f32 * 2.0 - 1.0, 1.0 - p.y / h as f32 * 2.0)
 }
 
+/// [`pixel_point_ndc`] in f64 (the mismatch classifier moves sample points by fractions of a
+/// pixel as small as 1e-4).
+#[inline]
+pub fn pixel_point_ndc_f64(p: glam::DVec2, w: u32, h: u32) -> glam::DVec2 {
+    glam::DVec2::new(p.x / w as f64 * 2.0 - 1.0, 1.0 - p.y / h as f64 * 2.0)
+}
+
+/// The image point, in pixel units from the top-left corner, of an NDC point: the inverse of
+/// [`pixel_point_ndc_f64`].
+#[inline]
+pub fn ndc_to_pixel_point_f64(ndc: glam::DVec2, w: u32, h: u32) -> glam::DVec2 {
+    glam::DVec2::new((ndc.x + 1.0) / 2.0 * w as f64, (1.0 - ndc.y) / 2.0 * h as f64)
+}
+
 /// Continuous pixel coordinates of an NDC point (inverse of [`pixel_center_ndc`] minus 0.5).
 #[inline]
 pub fn ndc_to_pixel(ndc: Vec2, w: u32, h: u32) -> Vec2 {
@@ -224,6 +238,15 @@ mod tests {
             let (x, y) = (x % w, y % h);
             let p = ndc_to_pixel(pixel_center_ndc(x, y, w, h), w, h);
             prop_assert!((p.x - x as f32).abs() < 1e-2 && (p.y - y as f32).abs() < 1e-2);
+        }
+
+        #[test]
+        fn f64_image_points_round_trip_and_agree_with_f32(px in 0.0f64..2000.0, py in 0.0f64..2000.0, w in 1u32..2000, h in 1u32..2000) {
+            let p = glam::DVec2::new(px, py);
+            let ndc = pixel_point_ndc_f64(p, w, h);
+            prop_assert!((ndc_to_pixel_point_f64(ndc, w, h) - p).abs().max_element() < 1e-9);
+            let single = pixel_point_ndc(p.as_vec2(), w, h);
+            prop_assert!((ndc.as_vec2() - single).abs().max_element() < 1e-5 * (1.0 + ndc.abs().max_element() as f32));
         }
 
         #[test]
