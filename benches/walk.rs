@@ -1,7 +1,10 @@
 //! Walkthrough frames on paper-hall at 1024×768, one bounce (the paper's setting): overlay
 //! (from the paper-preset PVS, baked once into the cache) against frustum and brute force, on
 //! three views and along the `tour` path (24 frames), and a frame that draws nothing (the
-//! per-pixel floor). `cargo bench --bench walk`.
+//! per-pixel floor). Then the frame's CPU work alone at 1M triangles (the kitchen, default
+//! preset, no GPU): the PVS lookup, and the draw list of every pass (mirror paths, per-cluster
+//! culling, index ranges) for the overlay and for frustum culling. `cargo bench --bench walk`
+//! (`-- frame_cpu` for the second group alone; its first run bakes the kitchen into the cache).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use mirrorvis::bake::{cached_bake, SourceChoice};
@@ -63,5 +66,43 @@ fn walk(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, walk);
+fn frame_cpu(c: &mut Criterion) {
+    use mirrorvis::gpu::frame::plan::{mirror_paths, path_ranges, FrameMirror, Plan};
+    use mirrorvis::gpu::RasterMode;
+    use mirrorvis::walk::visible::Lookup;
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/kitchen/scene.toml");
+    let world = World::load(&p, &PrepareOptions::default()).expect("scene loads");
+    let params = BakeParams::for_scene(Preset::Accurate, &world.scene);
+    let cache = mirrorvis::diffuse::cache::default_cache_dir();
+    let baked = cached_bake(&world, &params, SourceChoice::Ray, &cache, true).expect("bake");
+    let pvs = PvsRuntime::new(&world.scene, baked.db).unwrap();
+    let (_, _, draws) = mirrorvis::gpu::upload::mesh_buffers(&world);
+    let mirrors = FrameMirror::of_scene(&world.scene);
+    let scene = &world.scene;
+    eprintln!("kitchen: {} triangles in {} clusters", world.mesh.triangles.len(), draws.chunks.len());
+    let mut g = c.benchmark_group("frame_cpu");
+    for view in ["default", "floor-mirror"] {
+        let cam = scene.views[view].camera(1024, 768, scene.near);
+        let vp = cam.view_projection_f64();
+        let Lookup::Sets(sets, _) = pvs.lookup(scene, &cam) else { panic!("{view}'s eye is in a baked cell") };
+        let draw_list = |plan: Plan| {
+            let paths = mirror_paths(&mirrors, &cam, 1, plan, vp).unwrap();
+            paths.iter().map(|path| path_ranges(&draws, &mirrors, path, plan, vp, (1024, 768)).0.len()).sum::<usize>()
+        };
+        eprintln!(
+            "{view}: {} direct clusters, overlay {} ranges, frustum {} ranges",
+            sets.direct.len(),
+            draw_list(Plan::Sets(&sets)),
+            draw_list(Plan::Whole(RasterMode::Frustum))
+        );
+        g.bench_function(format!("kitchen/{view}/lookup"), |b| b.iter(|| pvs.lookup(scene, &cam)));
+        g.bench_function(format!("kitchen/{view}/overlay-draw-list"), |b| b.iter(|| draw_list(Plan::Sets(&sets))));
+        g.bench_function(format!("kitchen/{view}/frustum-draw-list"), |b| {
+            b.iter(|| draw_list(Plan::Whole(RasterMode::Frustum)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, walk, frame_cpu);
 criterion_main!(benches);

@@ -39,7 +39,9 @@ fn paper_preset_misses_the_subtexel_sphere_and_the_default_does_not() {
     let accurate = pvs_pixel_errors(Preset::Accurate);
     println!("paper {paper:?}\naccurate {accurate:?}");
     let sphere = |v: &[(String, f64)]| v.iter().find(|(n, _)| n == "sphere").unwrap().1;
-    assert!(sphere(&paper) > 1e-2, "the paper preset should leave holes in the sphere: {paper:?}");
+    // The walkthrough draws whole clusters (128 triangles), which already fills most of the paper
+    // granularity's holes (above 1e-2 when sets were drawn polygon by polygon; 2.0e-3 since).
+    assert!(sphere(&paper) > 1e-3, "the paper preset should leave holes in the sphere: {paper:?}");
     let one_pixel = 1.0 / (320.0 * 240.0);
     for (name, e) in &accurate {
         assert!(*e <= one_pixel, "{name}: the accurate preset left {e:.2e} of the frame differing");

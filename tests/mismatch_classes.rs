@@ -102,7 +102,7 @@ fn coplanar_duplicates_tie_and_a_dropped_set_entry_is_pvs() {
     // that lacks the floor it is pvs, without sets real.
     let mut wrong = truth.clone();
     wrong.ids[0].iter_mut().filter(|i| **i == a).for_each(|i| *i = 3);
-    let sets = VisibleSet { direct: vec![PolygonId(3)], reflected: Vec::new() };
+    let sets = VisibleSet::of_polygons(vec![PolygonId(3)], Vec::new());
     let c = classify_mismatches(&world, &cam, 0, &truth, &wrong, Some(&sets), &ClassifyTolerance::default()).unwrap();
     assert!(c.totals().pvs as f64 >= 0.95 * seen(a) as f64, "{:?}", c.totals());
     assert_eq!(c.totals().tie, 0);
@@ -328,7 +328,7 @@ fn a_polygon_missing_from_a_mirror_s_reflected_set_is_pvs_in_layer_1() {
     let tol = ClassifyTolerance::default();
     let all = vec![PolygonId(1), PolygonId(2), PolygonId(mirror_id)];
     for (reflected, pvs) in [(vec![PolygonId(2)], true), (vec![PolygonId(1), PolygonId(2)], false)] {
-        let sets = VisibleSet { direct: all.clone(), reflected: vec![(mirrorvis::ids::MirrorId(0), reflected)] };
+        let sets = VisibleSet::of_polygons(all.clone(), vec![(mirrorvis::ids::MirrorId(0), reflected)]);
         let c = classify_mismatches(&world, &cam, 1, &truth, &test, Some(&sets), &tol).unwrap();
         let l1 = c.layers[1].counts;
         assert_eq!(l1.total(), quad_pixels, "{l1:?}");

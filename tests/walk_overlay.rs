@@ -26,6 +26,8 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
     let (brute, brute_stats) = walk.render(camera, 1, FrameMode::Brute).unwrap();
     let lookup = walk.pvs.as_ref().unwrap().lookup(&walk.world.scene, camera);
     let Lookup::Sets(sets, _) = lookup else { panic!("eye {} should be in a baked cell", camera.eye) };
+    let clusters = walk.world.scene.clusters();
+    let polygons = sets.to_polygons(clusters);
     let (overlay, stats) = walk.render(camera, 1, FrameMode::Overlay).unwrap();
     assert!(stats.fallback.is_none());
     // Overlay ⊆ brute in drawn polygons, level by level.
@@ -35,11 +37,13 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
         "{stats:?} vs {brute_stats:?}"
     );
     let all: std::collections::BTreeSet<PolygonId> = walk.world.scene.drawn_polygon_ids().collect();
-    assert!(sets.direct.iter().chain(sets.reflected.iter().flat_map(|(_, v)| v)).all(|id| all.contains(id)));
+    let direct_polygons: std::collections::BTreeSet<PolygonId> =
+        polygons.direct.iter().map(|&id| PolygonId(id)).filter(|id| all.contains(id)).collect();
     // Table 1's columns against counts made here: brute force submits every drawn polygon
-    // directly, the overlay its direct set; drawn is direct + reflected, and both frames drew.
+    // directly, the overlay what of its direct set's clusters the frustum keeps (each drawn
+    // polygon counted once); drawn is direct + reflected, and both frames drew.
     assert_eq!(brute_stats.polygons_direct, all.len() as u64);
-    assert_eq!(stats.polygons_direct, sets.direct.len() as u64);
+    assert!(stats.polygons_direct > 0 && stats.polygons_direct <= direct_polygons.len() as u64, "{stats:?}");
     for s in [&stats, &brute_stats] {
         assert_eq!(s.polygons_drawn, s.polygons_direct + s.polygons_reflected);
         assert!(s.triangles_submitted >= s.polygons_drawn && s.frame_seconds > 0.0, "{s:?}");
@@ -59,12 +63,12 @@ fn overlay_against_brute(walk: &mut WalkRenderer, camera: &Camera) -> [f64; 2] {
                 continue;
             }
             let drawn = if layer == 0 {
-                sets.direct.binary_search(&PolygonId(bi)).is_ok()
+                sets.holds(None, PolygonId(bi), clusters)
             } else {
                 // The mirror this pixel reflects in: the direct layer's polygon.
                 let mirror =
                     walk.world.scene.mirror_of(PolygonId(brute.ids[0][px])).expect("a layer-1 pixel lies on a mirror");
-                sets.reflected.iter().any(|(m, v)| m.index() == mirror && v.binary_search(&PolygonId(bi)).is_ok())
+                sets.holds(Some(mirror), PolygonId(bi), clusters)
             };
             assert!(bi != 0 && !drawn, "layer {layer} pixel {px}: brute shows polygon {bi}, overlay {oi}, yet polygon {bi} was drawn: not a PVS miss");
         }

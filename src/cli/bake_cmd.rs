@@ -82,7 +82,9 @@ pub struct BakeArgs {
     /// --min-samples..=--mirror-samples (default: the preset's; 0: --mirror-samples per back patch)
     #[arg(long)]
     pub mirror_budget: Option<u32>,
-    #[arg(long, default_value_t = SourceChoice::Gpu, value_parser = named::<SourceChoice>())]
+    /// Who renders the bake's ID buffers (auto: rays on a CPU adapter, where they are faster;
+    /// the GPU otherwise). The same default as `demo` and `sweep`.
+    #[arg(long, default_value_t = SourceChoice::Auto, value_parser = named::<SourceChoice>())]
     pub source: SourceChoice,
     /// Seed of the eye-point sampling (same seed, same file).
     #[arg(long, default_value_t = 1)]

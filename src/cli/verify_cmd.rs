@@ -76,10 +76,17 @@ fn markdown(r: &VerifyReport) -> String {
     );
     let _ = writeln!(
         md,
+        "| overlay ÷ ideal: frame time / polygons drawn | {:.2} / {:.2} |\n| overlay CPU per frame, worst view | {:.3} ms |",
+        s.overlay_over_ideal_seconds,
+        s.overlay_over_ideal_polygons,
+        s.overlay_cpu_seconds_max * 1e3
+    );
+    let _ = writeln!(
+        md,
         "| PVS pixel error, worst view | {:.2e} ({}) |\n| hole pixels: background / farther (mean), worst view | {:.2e} / {:.2e}, {:.2e} |",
         s.pvs_pixel_error_worst, s.pvs_pixel_error_worst_view, s.holes.hole_background, s.holes.hole_farther, s.hole_worst
     );
-    md += "\n| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | total tie / edge / pvs / real | raster tie / edge / real | FLIP | overlay / frustum / brute ms | polygons overlay / brute |\n|---|---|---|---|---|---|---|---|---|\n";
+    md += "\n| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | total tie / edge / pvs / real | raster tie / edge / real | FLIP | overlay / frustum / brute / ideal ms | overlay CPU ms | polygons overlay / frustum / brute / ideal |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let classes = |c: &crate::compare::FrameComparison, pvs: bool| {
         c.classes.as_ref().map_or("-".to_string(), |cl| {
             let t = cl.totals();
@@ -96,7 +103,7 @@ fn markdown(r: &VerifyReport) -> String {
     for v in views {
         let _ = writeln!(
             md,
-            "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {} | {} | {:.4} | {:.1} / {:.1} / {:.1} | {} / {} |",
+            "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {} | {} | {:.4} | {:.1} / {:.1} / {:.1} / {:.1} | {:.3} | {} / {} / {} / {} |",
             v.view,
             v.fallback.as_ref().map_or(String::new(), |f| format!(" ({f})")),
             v.errors.pvs_pixel_error,
@@ -110,8 +117,12 @@ fn markdown(r: &VerifyReport) -> String {
             v.overlay_seconds * 1e3,
             v.frustum_seconds * 1e3,
             v.brute_seconds * 1e3,
+            v.ideal_seconds * 1e3,
+            v.overlay_cpu_seconds * 1e3,
             v.polygons_overlay,
-            v.polygons_brute
+            v.polygons_frustum,
+            v.polygons_brute,
+            v.polygons_ideal
         );
     }
     for (title, sets) in [("F", &r.direct_sets), ("G", &r.mirror_sets)] {

@@ -352,10 +352,11 @@ impl Job<'_> {
             return false;
         }
         let id = PolygonId(r[k]);
+        let clusters = self.world.scene.clusters();
         match k {
-            0 => sets.direct.binary_search(&id).is_err(),
+            0 => !sets.holds(None, id, clusters),
             1 => match self.world.scene.mirror_of(PolygonId(r[0])).filter(|_| r[0] != 0) {
-                Some(m) => !sets.reflected.iter().any(|(mm, s)| mm.index() == m && s.binary_search(&id).is_ok()),
+                Some(m) => !sets.holds(Some(m), id, clusters),
                 None => false,
             },
             _ => false,

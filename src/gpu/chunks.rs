@@ -1,5 +1,5 @@
 //! Triangle chunks with bounds, and the index runs a frustum keeps: the one culling mechanism of
-//! the raster frame (`upload`, `frame`) and the bake's ID pass (`id_pass`).
+//! the raster frame (`upload`, `frame`: a chunk per cluster) and the bake's ID pass (`id_pass`).
 
 use glam::Vec3;
 
@@ -38,12 +38,13 @@ pub struct IndexRun {
 }
 
 /// The chunks not wholly outside `planes` (a box test per chunk), merged into runs of
-/// consecutive indices of one mirror or none; and the polygons they hold.
-pub fn runs_inside(chunks: &[Chunk], planes: &[[f64; 4]]) -> (Vec<IndexRun>, u64) {
+/// consecutive indices of one mirror or none; and the polygons they hold. Work in proportion to
+/// the chunks given, never to their triangles.
+pub fn runs_inside<'c>(chunks: impl IntoIterator<Item = &'c Chunk>, planes: &[[f64; 4]]) -> (Vec<IndexRun>, u64) {
     let mut out: Vec<IndexRun> = Vec::new();
     let mut polygons = 0u64;
     for c in chunks {
-        if box_outside(planes, &c.bounds) {
+        if c.index_count == 0 || box_outside(planes, &c.bounds) {
             continue;
         }
         polygons += c.polygons as u64;

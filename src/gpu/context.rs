@@ -19,6 +19,9 @@ pub struct AdapterReport {
     /// shader translation rewrites clip z as 2z − w, which rounds reversed-Z's small depths to
     /// the float spacing of −1 — a 24-bit fixed-point buffer in effect (docs/PLATFORM.md).
     pub exact_depth: bool,
+    /// Draws are issued as indirect multi-draws from one argument buffer (else one call per
+    /// index range).
+    pub indirect: bool,
 }
 
 /// What kind of device an adapter is (wgpu's `DeviceType`, spelled once for reports).
@@ -136,6 +139,7 @@ impl GpuContext {
             clip_distances,
             depth_format: format!("{depth_format:?}"),
             exact_depth: info.backend == wgpu::Backend::Gl,
+            indirect: adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::INDIRECT_EXECUTION),
         };
         Ok(GpuContext { device, queue, adapter, report, depth_format })
     }

@@ -174,6 +174,7 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         bounds,
         near: m.near.unwrap_or(diag * 1e-4),
         content_hash: String::new(),
+        clusters: Default::default(),
     };
     scene.polygon_mirror = vec![NO_MIRROR; scene.polygon_count()];
     scene.polygon_hidden = vec![false; scene.polygon_count()];

@@ -1,6 +1,7 @@
 //! Scenes: the manifest, OBJ loading, generated scenes, mirror fitting, and export.
 
 pub mod builder;
+pub mod clusters;
 pub mod export;
 pub mod generate;
 pub mod lint;
@@ -10,5 +11,6 @@ pub mod model;
 pub mod obj;
 pub mod summary;
 
+pub use clusters::ClusterTable;
 pub use load::{build_scene, load_scene};
 pub use model::*;

@@ -124,6 +124,8 @@ pub struct Scene {
     /// Default near-plane distance for cameras in this scene.
     pub near: f32,
     pub(crate) content_hash: String,
+    /// Built on first use from the finished scene (`clusters()`).
+    pub(crate) clusters: std::sync::OnceLock<super::clusters::ClusterTable>,
 }
 
 impl Scene {
@@ -163,6 +165,12 @@ impl Scene {
     pub fn polygon_vector_area(&self, id: PolygonId) -> Vec3 {
         let pts: Vec<Vec3> = self.polygon_points(id).collect();
         vector_area(&pts)
+    }
+
+    /// The scene cut into clusters of at most [`super::clusters::CLUSTER_TRIANGLES`] fan
+    /// triangles: the unit the walkthrough culls and draws (built once, on first use).
+    pub fn clusters(&self) -> &super::clusters::ClusterTable {
+        self.clusters.get_or_init(|| super::clusters::ClusterTable::of(self, super::clusters::CLUSTER_TRIANGLES))
     }
 
     /// The mirror a polygon belongs to.

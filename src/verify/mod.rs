@@ -106,8 +106,14 @@ pub struct ViewResult {
     pub overlay_seconds: f64,
     pub frustum_seconds: f64,
     pub brute_seconds: f64,
+    /// The frame that draws exactly what the tracer sees (the limit of any culling).
+    pub ideal_seconds: f64,
+    /// The overlay frame's CPU work, camera to submitted commands.
+    pub overlay_cpu_seconds: f64,
     pub polygons_overlay: u64,
+    pub polygons_frustum: u64,
     pub polygons_brute: u64,
+    pub polygons_ideal: u64,
     pub fallback: Option<crate::walk::visible::Fallback>,
 }
 
@@ -158,6 +164,15 @@ pub struct Summary {
     pub flip_mean: f64,
     pub speedup_vs_brute: f64,
     pub speedup_vs_frustum: f64,
+    /// Geometric means over the views of the overlay's frame time and polygons drawn over the
+    /// ideal frame's: how far the PVS is from the limit.
+    #[serde(default)]
+    pub overlay_over_ideal_seconds: f64,
+    #[serde(default)]
+    pub overlay_over_ideal_polygons: f64,
+    /// The largest overlay frame CPU time over the views (camera to submitted commands).
+    #[serde(default)]
+    pub overlay_cpu_seconds_max: f64,
     pub views: usize,
     pub bake_seconds: f64,
     /// Mean over the views of the polygons the overlay draws (direct and reflected): what the
@@ -259,6 +274,7 @@ fn verify_view(
     let overlay = walk.timed_draw(&camera, 1, FrameMode::Overlay, o.repeats)?;
     let frustum = walk.timed_draw(&camera, 1, FrameMode::Frustum, o.repeats)?;
     let brute = walk.timed_draw(&camera, 1, FrameMode::Brute, o.repeats)?;
+    let ideal = walk.timed_draw(&camera, 1, FrameMode::Ideal, o.repeats)?;
     let result = ViewResult {
         view: name.to_string(),
         eye: view.eye,
@@ -267,8 +283,12 @@ fn verify_view(
         overlay_seconds: overlay.frame_seconds,
         frustum_seconds: frustum.frame_seconds,
         brute_seconds: brute.frame_seconds,
+        ideal_seconds: ideal.frame_seconds,
+        overlay_cpu_seconds: overlay.cpu_seconds,
         polygons_overlay: stats.polygons_drawn,
+        polygons_frustum: frustum.polygons_drawn,
         polygons_brute: brute.polygons_drawn,
+        polygons_ideal: ideal.polygons_drawn,
         fallback: stats.fallback,
     };
     Ok((result, frames))
@@ -439,6 +459,11 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         flip_mean: mean(&mut results.iter().map(|r| r.errors.total.flip_mean)),
         speedup_vs_brute: geometric_mean(results.iter().map(|r| r.brute_seconds / r.overlay_seconds)),
         speedup_vs_frustum: geometric_mean(results.iter().map(|r| r.frustum_seconds / r.overlay_seconds)),
+        overlay_over_ideal_seconds: geometric_mean(results.iter().map(|r| r.overlay_seconds / r.ideal_seconds)),
+        overlay_over_ideal_polygons: geometric_mean(
+            results.iter().map(|r| r.polygons_overlay.max(1) as f64 / r.polygons_ideal.max(1) as f64),
+        ),
+        overlay_cpu_seconds_max: results.iter().map(|r| r.overlay_cpu_seconds).fold(0.0, f64::max),
         views: results.len(),
         bake_seconds,
         polygons_drawn: mean(&mut results.iter().map(|r| r.polygons_overlay as f64)),

@@ -1,6 +1,7 @@
 //! One walkthrough frame in any mode: `brute` and `frustum` straight from the raster core,
 //! `overlay` from the PVS lookup (docs/METHOD.md §5) — falling back to `frustum`, and saying so,
-//! where the database has nothing for the eye.
+//! where the database has nothing for the eye — and `ideal`, exactly what the tracer sees (the
+//! lower bound of any culling method; its tracing is not part of its frame's cost).
 
 use std::time::Instant;
 
@@ -9,8 +10,9 @@ use serde::Serialize;
 use super::visible::{Fallback, Lookup, PvsRuntime, PvsStats};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
-use crate::gpu::{RasterMode, RasterStats, Renderer};
-use crate::tracer::Frame;
+use crate::gpu::{RasterMode, RasterStats, Renderer, VisibleSet};
+use crate::ids::{MirrorId, PolygonId};
+use crate::tracer::{trace_frame, Frame};
 use crate::world::World;
 
 pub use crate::gpu::FrameMode;
@@ -25,8 +27,13 @@ pub struct FrameStats {
     pub polygons_reflected: u64,
     pub polygons_drawn: u64,
     pub triangles_submitted: u64,
-    /// PVS lookup and culling on the CPU (overlay only).
+    /// PVS lookup on the CPU (overlay only).
     pub cpu_cull_seconds: f64,
+    /// All CPU work from the camera to the submitted commands: the lookup, per-cluster culling,
+    /// draw lists and encoding (the GPU's work is `gpu_seconds`).
+    pub cpu_seconds: f64,
+    /// Bytes uploaded for the frame (indirect arguments, uniform blocks).
+    pub upload_bytes: u64,
     /// Draw submission to GPU completion (no readback).
     pub gpu_wall_seconds: f64,
     pub gpu_seconds: Option<f64>,
@@ -57,6 +64,8 @@ impl FrameStats {
             polygons_drawn: polygons_direct + polygons_reflected,
             triangles_submitted: raster.triangles_direct + raster.triangles_reflected,
             cpu_cull_seconds: pvs.as_ref().map_or(0.0, |p| p.cull_seconds),
+            cpu_seconds: pvs.as_ref().map_or(0.0, |p| p.cull_seconds) + raster.cpu_seconds,
+            upload_bytes: raster.upload_bytes,
             gpu_wall_seconds: raster.wall_seconds,
             gpu_seconds: raster.gpu_seconds,
             frame_seconds,
@@ -74,20 +83,68 @@ impl FrameStats {
     }
 }
 
+/// The polygons the tracer's `frame` shows: layer 0's ids as the direct set, and per mirror the
+/// layer-1 ids of the pixels whose layer 0 shows that mirror (every mirror seen gets a set, so
+/// it gets its reflection pass).
+pub fn ideal_set(world: &World, frame: &Frame) -> VisibleSet {
+    let scene = &world.scene;
+    let mut direct = std::collections::BTreeSet::new();
+    let mut reflected = vec![None::<std::collections::BTreeSet<u32>>; scene.mirrors.len()];
+    for (i, &id) in frame.ids[0].iter().enumerate() {
+        if id == 0 {
+            continue;
+        }
+        direct.insert(id);
+        if let Some(m) = scene.mirror_of(PolygonId(id)) {
+            let set = reflected[m].get_or_insert_with(Default::default);
+            if let Some(&seen) = frame.ids.get(1).map(|layer| &layer[i]) {
+                if seen != 0 {
+                    set.insert(seen);
+                }
+            }
+        }
+    }
+    VisibleSet::of_polygons(
+        direct.into_iter().map(PolygonId).collect(),
+        reflected
+            .into_iter()
+            .enumerate()
+            .filter_map(|(m, s)| Some((MirrorId::from_index(m), s?.into_iter().map(PolygonId).collect())))
+            .collect(),
+    )
+}
+
 /// The raster core plus, for overlay frames, a loaded PVS database.
 pub struct WalkRenderer<'w> {
     pub world: &'w World,
     pub renderer: Renderer,
     pub pvs: Option<PvsRuntime>,
+    /// The last ideal frame's camera, depth and set (tracing it again for every repeat of a
+    /// timed draw would only cost time).
+    ideal: Option<(Camera, u32, VisibleSet)>,
 }
 
 impl<'w> WalkRenderer<'w> {
     pub fn new(world: &'w World, renderer: Renderer, pvs: Option<PvsRuntime>) -> Self {
-        WalkRenderer { world, renderer, pvs }
+        WalkRenderer { world, renderer, pvs, ideal: None }
+    }
+
+    /// Traces the ideal set of `camera` at `depth`, once per camera and depth.
+    fn ideal_set(&mut self, camera: &Camera, depth: u32) {
+        if !self.ideal.as_ref().is_some_and(|(c, d, _)| c == camera && *d == depth) {
+            let (frame, _) = trace_frame(self.world, camera, depth);
+            self.ideal = Some((*camera, depth, ideal_set(self.world, &frame)));
+        }
     }
 
     /// Draws one frame (no readback).
     pub fn draw(&mut self, camera: &Camera, depth: u32, mode: FrameMode) -> Result<FrameStats> {
+        if mode == FrameMode::Ideal {
+            // Traced before the clock starts: the ideal frame's cost is drawing its set.
+            camera.validate().map_err(Error::Camera)?;
+            crate::gpu::frame::check_depth(depth)?;
+            self.ideal_set(camera, depth);
+        }
         let start = Instant::now();
         let (raster, pvs, fallback) = match mode {
             FrameMode::Brute => (self.renderer.draw(camera, depth, RasterMode::Brute)?, None, None),
@@ -102,6 +159,13 @@ impl<'w> WalkRenderer<'w> {
                     Lookup::Sets(sets, stats) => (self.renderer.draw_visible(camera, depth, &sets)?, Some(stats), None),
                     Lookup::Fallback(why) => (self.renderer.draw(camera, depth, RasterMode::Frustum)?, None, Some(why)),
                 }
+            }
+            FrameMode::Ideal => {
+                let (_, _, sets) = self
+                    .ideal
+                    .as_ref()
+                    .ok_or(Error::Param { field: "mode", message: "the ideal frame's set was not traced".into() })?;
+                (self.renderer.draw_visible(camera, depth, sets)?, None, None)
             }
         };
         Ok(FrameStats::of_raster(mode, raster, pvs, fallback, start.elapsed().as_secs_f64()))

@@ -1,6 +1,7 @@
 //! The paper's Table 1 for a scene's named views: polygons directly visible, visible through
-//! mirrors, total drawn and frame time, for the overlay, frustum and brute-force modes side by
-//! side, with the paper's own figures (docs/METHOD.md §7) for reference.
+//! mirrors, total drawn and frame time, for the overlay, frustum, brute-force and ideal modes
+//! side by side (ideal: exactly what the tracer sees, the limit of any culling), with the
+//! paper's own figures (docs/METHOD.md §7) for reference.
 
 use serde::Serialize;
 
@@ -29,6 +30,10 @@ pub struct ModeFigures {
     /// The median frame's CPU culling + GPU wall time (over the repeats).
     pub frame_seconds: f64,
     pub cpu_cull_seconds: f64,
+    /// The median frame's CPU work from the camera to the submitted commands, and its upload.
+    pub cpu_seconds: f64,
+    pub upload_bytes: u64,
+    pub gpu_seconds: Option<f64>,
     pub fallback: Option<crate::walk::visible::Fallback>,
 }
 
@@ -41,6 +46,9 @@ impl ModeFigures {
             triangles_submitted: s.triangles_submitted,
             frame_seconds: s.frame_seconds,
             cpu_cull_seconds: s.cpu_cull_seconds,
+            cpu_seconds: s.cpu_seconds,
+            upload_bytes: s.upload_bytes,
+            gpu_seconds: s.gpu_seconds,
             fallback: s.fallback,
         }
     }
@@ -52,20 +60,27 @@ pub struct Table1Row {
     pub overlay: ModeFigures,
     pub frustum: ModeFigures,
     pub brute: ModeFigures,
+    pub ideal: ModeFigures,
     pub speedup_vs_brute: f64,
     pub speedup_vs_frustum: f64,
+    /// How far the overlay is from the limit: its frame time and polygons drawn over ideal's.
+    pub overlay_over_ideal_seconds: f64,
+    pub overlay_over_ideal_polygons: f64,
 }
 
 impl Table1Row {
     /// A view's row: the speed-ups are the other modes' frame times over the overlay's.
-    fn new(view: String, overlay: ModeFigures, frustum: ModeFigures, brute: ModeFigures) -> Table1Row {
+    fn new(view: String, [overlay, frustum, brute, ideal]: [ModeFigures; 4]) -> Table1Row {
         Table1Row {
             view,
             speedup_vs_brute: brute.frame_seconds / overlay.frame_seconds.max(1e-12),
             speedup_vs_frustum: frustum.frame_seconds / overlay.frame_seconds.max(1e-12),
+            overlay_over_ideal_seconds: overlay.frame_seconds / ideal.frame_seconds.max(1e-12),
+            overlay_over_ideal_polygons: overlay.polygons_drawn as f64 / ideal.polygons_drawn.max(1) as f64,
             overlay,
             frustum,
             brute,
+            ideal,
         }
     }
 }
@@ -88,6 +103,9 @@ pub struct Table1 {
     pub rows: Vec<Table1Row>,
 }
 
+/// Table 1's modes, in the order of [`Table1Row::new`]'s figures.
+pub const TABLE1_MODES: [FrameMode; 4] = [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute, FrameMode::Ideal];
+
 /// Measures every view in every mode: one warm-up frame, then the median of `repeats`.
 pub fn measure(
     walk: &mut WalkRenderer,
@@ -101,11 +119,11 @@ pub fn measure(
     for (name, view) in views {
         let camera = view.camera(size.0, size.1, near);
         let mut figures = Vec::new();
-        for mode in [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute] {
+        for mode in TABLE1_MODES {
             figures.push(ModeFigures::from_stats(walk.timed_draw(&camera, depth, mode, repeats)?));
         }
-        let [overlay, frustum, brute]: [ModeFigures; 3] = figures.try_into().expect("three modes");
-        rows.push(Table1Row::new(name.clone(), overlay, frustum, brute));
+        let figures: [ModeFigures; 4] = figures.try_into().expect("one per mode");
+        rows.push(Table1Row::new(name.clone(), figures));
     }
     in_paper_order(&mut rows);
     Ok(Table1 {
@@ -130,29 +148,36 @@ impl Table1 {
 
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "Table 1 — {} ({} polygons), {}×{}, depth {}, {} (median of {})\n\n| view | overlay direct | through mirrors | drawn | ms | frustum drawn | ms | brute drawn | ms | × brute | × frustum |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "Table 1 — {} ({} polygons), {}×{}, depth {}, {} (median of {})\n\n| view | overlay direct | through mirrors | drawn | ms | CPU ms | frustum drawn | ms | CPU ms | brute drawn | ms | ideal drawn | ms | × brute | × frustum | ÷ ideal (polygons / ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
             self.scene, self.scene_polygons, self.width, self.height, self.depth, self.adapter, self.repeats
         );
         for r in &self.rows {
             let note = r.overlay.fallback.as_ref().map_or(String::new(), |f| format!(" (fallback: {f})"));
             s += &format!(
-                "| {}{} | {} | {} | {} | {:.1} | {} | {:.1} | {} | {:.1} | {:.2} | {:.2} |\n",
+                "| {}{} | {} | {} | {} | {:.1} | {:.2} | {} | {:.1} | {:.2} | {} | {:.1} | {} | {:.1} | {:.2} | {:.2} | {:.1} / {:.2} |\n",
                 r.view,
                 note,
                 r.overlay.polygons_direct,
                 r.overlay.polygons_reflected,
                 r.overlay.polygons_drawn,
                 r.overlay.frame_seconds * 1e3,
+                r.overlay.cpu_seconds * 1e3,
                 r.frustum.polygons_drawn,
                 r.frustum.frame_seconds * 1e3,
+                r.frustum.cpu_seconds * 1e3,
                 r.brute.polygons_drawn,
                 r.brute.frame_seconds * 1e3,
+                r.ideal.polygons_drawn,
+                r.ideal.frame_seconds * 1e3,
                 r.speedup_vs_brute,
-                r.speedup_vs_frustum
+                r.speedup_vs_frustum,
+                r.overlay_over_ideal_polygons,
+                r.overlay_over_ideal_seconds,
             );
         }
         let (b, f) = self.speedups();
-        s += &format!("\nGeometric-mean speed-up of overlay: {b:.2}× vs brute, {f:.2}× vs frustum.\n\nThe paper's Table 1 (SGI Octane, 23,872 quadrilaterals, one bounce):\n\n| direct | through mirrors | drawn | s |\n|---|---|---|---|\n");
+        let ideal = geometric_mean(self.rows.iter().map(|r| r.overlay_over_ideal_seconds));
+        s += &format!("\nGeometric-mean speed-up of overlay: {b:.2}× vs brute, {f:.2}× vs frustum; {ideal:.2}× ideal's frame time.\n\nThe paper's Table 1 (SGI Octane, 23,872 quadrilaterals, one bounce):\n\n| direct | through mirrors | drawn | s |\n|---|---|---|---|\n");
         for (d, m, t, sec) in PAPER_TABLE1 {
             s += &format!("| {d} | {m} | {t} | {sec:.2} |\n");
         }
@@ -172,12 +197,16 @@ mod tests {
             triangles_submitted: 2 * (direct + reflected),
             frame_seconds: seconds,
             cpu_cull_seconds: 0.0,
+            cpu_seconds: seconds / 4.0,
+            upload_bytes: 64,
+            gpu_seconds: None,
             fallback: None,
         }
     }
 
     fn row(view: &str, overlay: ModeFigures, brute_seconds: f64, frustum_seconds: f64) -> Table1Row {
-        Table1Row::new(view.into(), overlay, figures(900, 300, frustum_seconds), figures(1000, 400, brute_seconds))
+        let (frustum, brute) = (figures(900, 300, frustum_seconds), figures(1000, 400, brute_seconds));
+        Table1Row::new(view.into(), [overlay, frustum, brute, figures(6, 2, 0.0005)])
     }
 
     #[test]
@@ -185,6 +214,10 @@ mod tests {
         let r = row("v", figures(10, 2, 0.002), 0.010, 0.005);
         assert_eq!((r.speedup_vs_brute, r.speedup_vs_frustum), (5.0, 2.5));
         assert_eq!((r.brute.polygons_direct, r.frustum.polygons_direct), (1000, 900), "each mode in its place");
+        assert_eq!(
+            (r.ideal.polygons_direct, r.overlay_over_ideal_seconds, r.overlay_over_ideal_polygons),
+            (6, 4.0, 1.5)
+        );
         let mut rows = vec![
             row("most-reflected", figures(5, 30, 0.001), 0.002, 0.002),
             row("none-more-direct", figures(40, 0, 0.001), 0.002, 0.002),
@@ -213,9 +246,21 @@ mod tests {
         assert!((b - 4.0).abs() < 1e-12 && (f - 4.5f64.sqrt()).abs() < 1e-12, "{b} {f}");
         let md = t.markdown();
         assert!(md.starts_with("Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3)"), "{md}");
-        assert!(md.contains("| a | 120 | 34 | 154 | 2.0 | 1200 | 3.0 | 1400 | 4.0 | 2.00 | 1.50 |"), "{md}");
-        assert!(md.contains("| b | 56 | 7 | 63 | 1.0 | 1200 | 3.0 | 1400 | 8.0 | 8.00 | 3.00 |"), "{md}");
-        assert!(md.contains("Geometric-mean speed-up of overlay: 4.00× vs brute, 2.12× vs frustum."), "{md}");
+        assert!(
+            md.contains("| a | 120 | 34 | 154 | 2.0 | 0.50 | 1200 | 3.0 | 0.75 | 1400 | 4.0 | 8 | 0.5 | 2.00 | 1.50 | 19.2 / 4.00 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| b | 56 | 7 | 63 | 1.0 | 0.25 | 1200 | 3.0 | 0.75 | 1400 | 8.0 | 8 | 0.5 | 8.00 | 3.00 | 7.9 / 2.00 |"),
+            "{md}"
+        );
+        // √(4 · 2) ≈ 2.83.
+        assert!(
+            md.contains(
+                "Geometric-mean speed-up of overlay: 4.00× vs brute, 2.12× vs frustum; 2.83× ideal's frame time."
+            ),
+            "{md}"
+        );
         assert!(md.contains("| 7701 | 3038 | 10739 | 0.15 |"), "{md}");
     }
 }

@@ -1,23 +1,27 @@
 //! The runtime PVS lookup (docs/METHOD.md §5, steps 1–2 and the reflected sets of step 4): the
 //! eye's view cell, its face patches culled against the frustum by the per-face quadtrees, the
-//! union of their F sets and incident beams, the direct set split into ordinary polygons and
-//! mirror cells, and per mirror with beams the reflected set ∪ F_m[q, mirror(p')].
+//! union of their F sets and incident beams, and per mirror with beams the reflected set
+//! ∪ F_m[q, mirror(p')] — all in clusters of the scene's `ClusterTable`. Every stored set is
+//! turned into clusters once, when the database is loaded (mirror cells become their mirror's
+//! clusters, widened where the database asks for it), so a frame's work is in proportion to the
+//! patches kept and the clusters they hold, never to polygons.
 
 use std::time::Instant;
 
+use rayon::prelude::*;
 use roaring::{MultiOps, RoaringBitmap};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::geometry::{frustum_planes, Camera};
-use crate::gpu::VisibleSet;
-use crate::ids::{MirrorId, PolygonId};
+use crate::gpu::{SetUnit, VisibleSet};
+use crate::ids::MirrorId;
 use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::quadtree::visible_patches;
 use crate::pvs::Clusters;
 use crate::pvs::PvsDatabase;
-use crate::scene::Scene;
+use crate::scene::{ClusterTable, Scene};
 
 /// What the PVS lookup found for one eye and frustum (the paper's Table 1 columns among them).
 #[derive(Clone, Debug, Default, Serialize)]
@@ -26,10 +30,14 @@ pub struct PvsStats {
     pub patches_kept: u32,
     pub patches_total: u32,
     pub incident_beams: u32,
-    /// Polygons of the direct set (mirror polygons included where one of their cells is seen).
+    /// Polygons of the direct set (mirror polygons included where one of their cells is seen),
+    /// before frustum culling.
     pub polygons_direct: u64,
-    /// Polygons of the reflected sets, summed over mirrors.
+    /// Polygons of the reflected sets, summed over mirrors, before culling.
     pub polygons_reflected: u64,
+    /// Clusters of the direct set and of the reflected sets (summed), before culling.
+    pub clusters_direct: u64,
+    pub clusters_reflected: u64,
     /// Mirrors with at least one incident beam (the only ones that get a reflection pass).
     pub mirrors_reflected: Vec<String>,
     pub cull_seconds: f64,
@@ -83,6 +91,12 @@ pub struct PvsRuntime {
     mirror_polygons: Vec<Vec<u32>>,
     /// The clusters looked-up sets are widened to (`cluster_polygons` > 0).
     clusters: Option<Clusters>,
+    /// Every stored set in draw clusters (widened first where asked): per cell, per patch;
+    /// per mirror, per G set. Empty for an unbaked cell or mirror.
+    patch_clusters: Vec<Vec<RoaringBitmap>>,
+    mirror_clusters: Vec<Vec<RoaringBitmap>>,
+    /// Polygons per draw cluster (for the statistics, without touching a polygon per frame).
+    cluster_sizes: Vec<u32>,
     /// Test-only fault injection (see [`Fault`]).
     pub fault: Option<Fault>,
 }
@@ -107,14 +121,53 @@ impl PvsRuntime {
         }
         let p = db.header.params;
         let layout = MirrorLayout::new(scene, p.mirror_grid, p.patch_grid);
-        Ok(PvsRuntime {
+        let table = scene.clusters();
+        let mut runtime = PvsRuntime {
             grid: db.grid(),
             layout,
             mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(),
             clusters: (p.cluster_polygons > 0).then(|| Clusters::of(scene, p.cluster_polygons)),
+            patch_clusters: Vec::new(),
+            mirror_clusters: Vec::new(),
+            cluster_sizes: (0..table.count() as u32).map(|k| table.members(k).len() as u32).collect(),
             db,
             fault: None,
-        })
+        };
+        runtime.patch_clusters =
+            runtime.db.cells.par_iter().map(|c| runtime.sets_in_clusters(&c.patches, table)).collect();
+        runtime.mirror_clusters =
+            runtime.db.mirrors.par_iter().map(|m| runtime.sets_in_clusters(&m.sets, table)).collect();
+        Ok(runtime)
+    }
+
+    /// `sets` (polygon ids and mirror cells) as the draw clusters the walkthrough draws for them.
+    fn sets_in_clusters(&self, sets: &[RoaringBitmap], table: &ClusterTable) -> Vec<RoaringBitmap> {
+        sets.iter()
+            .map(|set| {
+                let mut polygons = RoaringBitmap::new();
+                self.add_ids(set, &mut polygons);
+                table.clusters_of(&self.widened(&polygons), self.layout.base_id)
+            })
+            .collect()
+    }
+
+    /// The index of the patch set the runtime reads for face patch `patch` of `cell`.
+    fn patch_index(&self, cell: usize, patch: usize) -> usize {
+        let n = self.db.cells[cell].patches.len();
+        if self.fault == Some(Fault::ShiftPatch) {
+            (patch + 1) % n
+        } else {
+            patch
+        }
+    }
+
+    /// The front patch whose G sets the runtime reads for `front`.
+    fn mirror_front(&self, front: u32) -> u32 {
+        if self.fault == Some(Fault::WrongMirrorPatch) {
+            (front + 1) % self.layout.patches_per_half_box()
+        } else {
+            front
+        }
     }
 
     /// `set` as the walkthrough draws it: widened to the clusters near its polygons where the
@@ -140,20 +193,28 @@ impl PvsRuntime {
 
     /// F(V, M) of face patch `patch` of `cell`, as the runtime reads it.
     pub fn patch_set(&self, cell: usize, patch: usize) -> &RoaringBitmap {
-        let pvs = &self.db.cells[cell];
-        let patch = if self.fault == Some(Fault::ShiftPatch) { (patch + 1) % pvs.patches.len() } else { patch };
-        &pvs.patches[patch]
+        &self.db.cells[cell].patches[self.patch_index(cell, patch)]
     }
 
     /// G(B_in(q, p')) = F_m[q, mirror(p')] for mirror cell (i, j) of `mirror` and front patch
     /// `front` (back patch p is stored under its front twin's index), as the runtime reads it.
     pub fn mirror_set(&self, mirror: usize, front: u32, i: u32, j: u32) -> &RoaringBitmap {
-        let front = if self.fault == Some(Fault::WrongMirrorPatch) {
-            (front + 1) % self.layout.patches_per_half_box()
-        } else {
-            front
-        };
-        self.db.mirrors[mirror].set(&self.layout, front, i, j)
+        self.db.mirrors[mirror].set(&self.layout, self.mirror_front(front), i, j)
+    }
+
+    /// The draw clusters of [`PvsRuntime::patch_set`].
+    fn patch_clusters(&self, cell: usize, patch: usize) -> &RoaringBitmap {
+        &self.patch_clusters[cell][self.patch_index(cell, patch)]
+    }
+
+    /// The draw clusters of [`PvsRuntime::mirror_set`].
+    fn mirror_clusters(&self, mirror: usize, front: u32, i: u32, j: u32) -> &RoaringBitmap {
+        &self.mirror_clusters[mirror][self.layout.g_set_index(self.mirror_front(front), i, j)]
+    }
+
+    /// Polygons in the clusters of `set`.
+    fn polygons_in(&self, set: &RoaringBitmap) -> u64 {
+        set.iter().map(|k| self.cluster_sizes[k as usize] as u64).sum()
     }
 
     /// Adds `ids` to `out`: polygon ids as they are, mirror-cell ids as their mirror's polygons.
@@ -195,17 +256,14 @@ impl PvsRuntime {
             visible_patches(camera.eye, &face.rect(&vbox), g, &planes, &mut kept);
             for &k in &kept {
                 let patch = f * (g * g) as usize + k as usize;
-                direct_sets.push(self.patch_set(cell, patch));
+                direct_sets.push(self.patch_clusters(cell, patch));
                 beam_sets.extend(pvs.beams.get(patch));
             }
         }
         let patches_kept = direct_sets.len() as u32;
-        let (direct_ids, beams) = (direct_sets.union(), beam_sets.union());
-        let mut direct = RoaringBitmap::new();
-        self.add_ids(&direct_ids, &mut direct);
-        let mut direct = self.widened(&direct).into_owned();
+        let (mut direct, beams) = (direct_sets.union(), beam_sets.union());
         if let Some(Fault::DropEntries(share)) = self.fault {
-            let keep = |id: &u32| (id.wrapping_mul(0x9e37_79b9) >> 16) as f32 / 65536.0 >= share;
+            let keep = |k: &u32| (k.wrapping_mul(0x9e37_79b9) >> 16) as f32 / 65536.0 >= share;
             direct = direct.iter().filter(keep).collect();
         }
         // Reflected sets: G(B_in(q, p')) = F_m[q, mirror(p')]; back patch p is stored under
@@ -216,31 +274,30 @@ impl PvsRuntime {
             if !self.db.mirrors[c.mirror as usize].baked {
                 continue;
             }
-            reflected_sets[c.mirror as usize].push(self.mirror_set(c.mirror as usize, front, c.i, c.j));
+            reflected_sets[c.mirror as usize].push(self.mirror_clusters(c.mirror as usize, front, c.i, c.j));
         }
-        let reflected_ids: Vec<Option<RoaringBitmap>> =
-            reflected_sets.into_iter().map(|sets| (!sets.is_empty()).then(|| sets.union())).collect();
         let mut stats = PvsStats {
             cell,
             patches_kept,
             patches_total: 6 * g * g,
             incident_beams: beams.len() as u32,
-            polygons_direct: direct.len(),
+            polygons_direct: self.polygons_in(&direct),
+            clusters_direct: direct.len(),
             ..Default::default()
         };
         let mut reflected = Vec::new();
-        for (m, ids) in reflected_ids.iter().enumerate() {
-            if let Some(ids) = ids {
-                let mut set = RoaringBitmap::new();
-                self.add_ids(ids, &mut set);
-                let set = self.widened(&set);
-                stats.polygons_reflected += set.len();
-                stats.mirrors_reflected.push(scene.mirrors[m].name.clone());
-                reflected.push((MirrorId::from_index(m), set.iter().map(PolygonId).collect()));
+        for (m, sets) in reflected_sets.into_iter().enumerate() {
+            if sets.is_empty() {
+                continue;
             }
+            let set = sets.union();
+            stats.polygons_reflected += self.polygons_in(&set);
+            stats.clusters_reflected += set.len();
+            stats.mirrors_reflected.push(scene.mirrors[m].name.clone());
+            reflected.push((MirrorId::from_index(m), set.iter().collect()));
         }
         stats.cull_seconds = start.elapsed().as_secs_f64();
-        Lookup::Sets(VisibleSet { direct: direct.iter().map(PolygonId).collect(), reflected }, stats)
+        Lookup::Sets(VisibleSet { unit: SetUnit::Clusters, direct: direct.iter().collect(), reflected }, stats)
     }
 }
 
@@ -253,6 +310,7 @@ mod tests {
     use std::collections::BTreeSet;
 
     use super::*;
+    use crate::ids::PolygonId;
     use crate::pvs::database::DatabaseHeader;
     use crate::pvs::mirrors::MirrorCell;
     use crate::pvs::sets::{CellPvs, MirrorPvs};
@@ -350,14 +408,25 @@ mod tests {
         scene.views[view].camera(64, 48, scene.near)
     }
 
-    fn sets(l: Lookup) -> (VisibleSet, PvsStats) {
+    /// The lookup's sets, in the polygons of their clusters.
+    fn sets(scene: &Scene, l: Lookup) -> (VisibleSet, PvsStats) {
         match l {
-            Lookup::Sets(s, stats) => (s, stats),
+            Lookup::Sets(s, stats) => {
+                assert_eq!(s.unit, SetUnit::Clusters);
+                (s.to_polygons(scene.clusters()), stats)
+            }
             Lookup::Fallback(f) => panic!("{f}"),
         }
     }
 
-    /// Counts the lookup must report, from the database's fields and the quadtree directly.
+    /// `set`'s polygons grown to whole draw clusters: what the walkthrough draws for it.
+    fn whole_clusters(scene: &Scene, set: &BTreeSet<u32>) -> BTreeSet<u32> {
+        let t = scene.clusters();
+        set.iter().flat_map(|&id| t.members(t.cluster_of(PolygonId(id)))).collect()
+    }
+
+    /// Counts the lookup must report, from the database's fields and the quadtree directly: the
+    /// polygon sets as stored (the walkthrough draws them in whole clusters, `whole_clusters`).
     fn expected(k: &Known, rt: &PvsRuntime, cam: &Camera) -> (usize, Vec<usize>, BTreeSet<u32>, Vec<BTreeSet<u32>>) {
         let params = rt.db.header.params;
         let grid = CellGrid::new(k.scene.view_region, params.cells);
@@ -388,7 +457,9 @@ mod tests {
         let (k, rt) = known(Preset::Paper);
         let cam = camera(&k.scene);
         let (cell, kept, direct, reflected) = expected(&k, &rt, &cam);
-        let (sets, stats) = sets(rt.lookup(&k.scene, &cam));
+        let (direct, reflected): (BTreeSet<u32>, Vec<BTreeSet<u32>>) =
+            (whole_clusters(&k.scene, &direct), reflected.iter().map(|r| whole_clusters(&k.scene, r)).collect());
+        let (sets, stats) = sets(&k.scene, rt.lookup(&k.scene, &cam));
         let g = rt.db.header.params.face_grid;
         // Known, non-zero answers: some patches culled, some kept, beams on both mirrors.
         assert!(!kept.is_empty() && kept.len() < rt.db.cells[cell].patches.len(), "{} kept", kept.len());
@@ -401,13 +472,13 @@ mod tests {
             kept.iter().filter_map(|&p| k.beam(p)).map(|(c, f)| k.layout.beam_code(c, f)).collect();
         assert!(beams.len() > 1);
         assert_eq!(stats.incident_beams as usize, beams.len());
-        assert_eq!(sets.direct.iter().map(|id| id.0).collect::<BTreeSet<_>>(), direct);
+        assert_eq!(sets.direct.iter().copied().collect::<BTreeSet<_>>(), direct);
         assert_eq!(sets.direct.len(), direct.len(), "no duplicates");
         assert_eq!(stats.polygons_direct as usize, direct.len());
         assert!(direct.len() > 2 && direct.contains(&k.scene.mirrors[0].polygon_ids[0].0));
         assert_eq!(sets.reflected.len(), 2);
         for (m, s) in &sets.reflected {
-            assert_eq!(s.iter().map(|id| id.0).collect::<BTreeSet<_>>(), reflected[m.index()], "mirror {m:?}");
+            assert_eq!(s.iter().copied().collect::<BTreeSet<_>>(), reflected[m.index()], "mirror {m:?}");
         }
         assert_eq!(stats.polygons_reflected as usize, reflected.iter().map(BTreeSet::len).sum::<usize>());
         let names: Vec<String> = k.scene.mirrors.iter().map(|m| m.name.clone()).collect();
@@ -420,11 +491,12 @@ mod tests {
         let (k, mut rt) = known(Preset::Paper);
         let cam = camera(&k.scene);
         let (_, _, direct, reflected) = expected(&k, &rt, &cam);
+        let (direct, reflected) = (whole_clusters(&k.scene, &direct), whole_clusters(&k.scene, &reflected[0]));
         rt.db.mirrors[1].baked = false;
-        let (sets, stats) = sets(rt.lookup(&k.scene, &cam));
+        let (sets, stats) = sets(&k.scene, rt.lookup(&k.scene, &cam));
         assert_eq!(sets.reflected.len(), 1);
         assert_eq!(sets.reflected[0].0.index(), 0);
-        assert_eq!(stats.polygons_reflected as usize, reflected[0].len());
+        assert_eq!(stats.polygons_reflected as usize, reflected.len());
         assert_eq!(stats.mirrors_reflected, vec![k.scene.mirrors[0].name.clone()]);
         // The beams are still counted: they are what the cell's patches hold.
         assert!(stats.incident_beams > 1);
@@ -439,30 +511,38 @@ mod tests {
         let (_, _, _, reflected) = expected(&k, &rt, &cam);
         let clusters = Clusters::of(&k.scene, rt.db.header.params.cluster_polygons);
         let grow = |s: &BTreeSet<u32>| -> BTreeSet<u32> {
-            clusters.widen(&s.iter().copied().collect(), k.layout.base_id).iter().collect()
+            whole_clusters(&k.scene, &clusters.widen(&s.iter().copied().collect(), k.layout.base_id).iter().collect())
         };
         // Every patch sees one polygon only, one whose clusters have something to add.
-        let one = *k.ordinary.iter().find(|&&id| grow(&BTreeSet::from([id])).len() > 1).expect("a clustered polygon");
+        let one = *k
+            .ordinary
+            .iter()
+            .find(|&&id| grow(&BTreeSet::from([id])).len() > whole_clusters(&k.scene, &BTreeSet::from([id])).len())
+            .expect("a clustered polygon");
         for cell in &mut rt.db.cells {
             cell.patches.iter_mut().for_each(|s| *s = [one].into_iter().collect());
         }
+        let rt = PvsRuntime::new(&k.scene, rt.db).unwrap();
         let direct = BTreeSet::from([one]);
-        let (sets, stats) = sets(rt.lookup(&k.scene, &cam));
+        let (sets, stats) = sets(&k.scene, rt.lookup(&k.scene, &cam));
         let wide = grow(&direct);
-        assert!(wide.len() > direct.len(), "the clusters must add polygons here");
-        assert_eq!(sets.direct.iter().map(|id| id.0).collect::<BTreeSet<_>>(), wide);
+        assert!(wide.len() > whole_clusters(&k.scene, &direct).len(), "the clusters must add polygons here");
+        assert_eq!(sets.direct.iter().copied().collect::<BTreeSet<_>>(), wide);
         assert_eq!(stats.polygons_direct as usize, wide.len());
         let wide_reflected: usize = reflected.iter().map(|r| grow(r).len()).sum();
         assert_eq!(stats.polygons_reflected as usize, wide_reflected);
-        // Without clusters (the paper preset) the same sets are drawn as stored.
+        // Without widening (the paper preset) the sets are drawn as stored, in whole clusters.
         let (k, mut rt) = known_in("paper-hall", Preset::Paper);
         assert_eq!(rt.db.header.params.cluster_polygons, 0);
         for cell in &mut rt.db.cells {
             cell.patches.iter_mut().for_each(|s| *s = [one].into_iter().collect());
         }
-        let (stored, stored_stats) = super::tests::sets(rt.lookup(&k.scene, &camera(&k.scene)));
-        assert_eq!(stored.direct, vec![PolygonId(one)]);
-        assert_eq!(stored_stats.polygons_direct, 1);
+        let rt = PvsRuntime::new(&k.scene, rt.db).unwrap();
+        let (stored, stored_stats) = super::tests::sets(&k.scene, rt.lookup(&k.scene, &camera(&k.scene)));
+        let own = whole_clusters(&k.scene, &BTreeSet::from([one]));
+        assert_eq!(stored.direct, own.iter().copied().collect::<Vec<_>>());
+        assert_eq!(stored_stats.polygons_direct as usize, own.len());
+        assert_eq!(stored_stats.clusters_direct, 1);
     }
 
     #[test]
@@ -495,7 +575,7 @@ mod tests {
         let cam = camera(&k.scene);
         let direct = |rt: &mut PvsRuntime, f: Option<Fault>| {
             rt.fault = f;
-            sets(rt.lookup(&k.scene, &cam)).0.direct
+            sets(&k.scene, rt.lookup(&k.scene, &cam)).0.direct
         };
         let all = direct(&mut rt, None);
         assert_eq!(direct(&mut rt, Some(Fault::DropEntries(0.0))), all);

@@ -1,5 +1,7 @@
-//! Encoding a planned raster frame into wgpu passes: targets, the per-frame index list of a
-//! visible set, per-level mark and scene passes, the composite, timestamps.
+//! Encoding a planned raster frame into wgpu passes: targets, each path's draw ranges (culled
+//! clusters, a set's clusters or polygons) as indirect draws over the static index buffer,
+//! per-level mark and scene passes, the composite, timestamps. The CPU's work per frame is in
+//! proportion to the clusters tested and the ranges drawn, never to triangles.
 
 use std::time::Instant;
 
@@ -7,12 +9,12 @@ use bytemuck::{Pod, Zeroable};
 use glam::DMat4;
 
 use super::plan::{
-    bucket_sets, draw_uniforms, mirror_paths, DrawUniform, LevelPlan, MirrorPath, Plan, Scissor, MAX_LAYERS,
+    draw_uniforms, mirror_paths, path_ranges, DrawUniform, LevelPlan, MirrorPath, Plan, Scissor, MAX_LAYERS,
 };
-use super::{FrameMode, RasterMode, RasterStats, Renderer, VisibleSet};
+use super::{FrameMode, RasterMode, RasterStats, Renderer, SetUnit};
 use crate::error::{Error, Result};
-use crate::geometry::{frustum_planes, Camera};
-use crate::gpu::chunks::{runs_inside, IndexRun};
+use crate::geometry::Camera;
+use crate::gpu::chunks::IndexRun;
 use crate::gpu::texture::{texture, view};
 use crate::gpu::uniforms::{block_binding, block_offset, upload_blocks};
 
@@ -22,13 +24,17 @@ struct CompositeUniform {
     background: [f32; 4],
 }
 
-/// What one mirror path draws: index ranges, whether they index the frame's own list (a
-/// visible set) or the scene's, and how many polygons they hold.
+/// What one mirror path draws: ranges of the scene's index buffer (in stencil order for the
+/// direct view), the first of its indirect draws in the frame's argument list, and how many
+/// polygons they hold.
 struct PathDraw {
     ranges: Vec<IndexRun>,
-    frame_list: bool,
+    first_arg: u32,
     polygons: u64,
 }
+
+/// Bytes of one indexed indirect draw's arguments.
+const ARG_BYTES: u64 = std::mem::size_of::<wgpu::util::DrawIndexedIndirectArgs>() as u64;
 
 pub(super) struct LayerTargets {
     pub(super) ids: wgpu::Texture,
@@ -88,55 +94,46 @@ impl Renderer {
         });
     }
 
-    /// Visible sets as one per-frame index list, uploaded: per path its runs and how many
-    /// polygons they hold. The direct view's set is split into its ordinary polygons and one
-    /// run per mirror (each drawn with its level-1 path's stencil value).
-    fn upload_visible_sets(&mut self, paths: &[MirrorPath], sets: &VisibleSet) -> Vec<Option<(Vec<IndexRun>, u32)>> {
-        let mut frame_indices: Vec<u32> = Vec::new();
-        let mut set_runs = vec![None; paths.len()];
-        let buckets = bucket_sets(paths, sets, self.mirrors.len(), |id| self.scene.mirror_of(id));
-        for (p, path_buckets) in buckets.into_iter().enumerate() {
-            let Some(path_buckets) = path_buckets else { continue };
-            let (mut runs, mut drawn) = (Vec::new(), 0);
-            for (bucket, members) in path_buckets.into_iter().enumerate() {
-                let first = frame_indices.len() as u32;
-                drawn += self.scene.append_polygons(members, &mut frame_indices);
-                runs.push(IndexRun { first, count: frame_indices.len() as u32 - first, mirror: bucket.checked_sub(1) });
-            }
-            set_runs[p] = Some((runs, drawn));
+    /// Every path's ranges, and their indirect arguments uploaded in path order (none where the
+    /// adapter lacks indirect execution: the ranges are then drawn one call each).
+    fn plan_draws(
+        &mut self,
+        paths: &[MirrorPath],
+        plan: Plan,
+        view_proj: DMat4,
+        size: (u32, u32),
+    ) -> (Vec<PathDraw>, u64) {
+        let mut args: Vec<wgpu::util::DrawIndexedIndirectArgs> = Vec::new();
+        let draws: Vec<PathDraw> = paths
+            .iter()
+            .map(|path| {
+                let (ranges, polygons) = path_ranges(&self.scene.draws, &self.mirrors, path, plan, view_proj, size);
+                let first_arg = args.len() as u32;
+                args.extend(ranges.iter().map(|r| wgpu::util::DrawIndexedIndirectArgs {
+                    index_count: r.count,
+                    instance_count: 1,
+                    first_index: r.first,
+                    base_vertex: 0,
+                    first_instance: 0,
+                }));
+                PathDraw { ranges, first_arg, polygons }
+            })
+            .collect();
+        if !self.ctx.report.indirect || args.is_empty() {
+            return (draws, 0);
         }
-        let bytes = (frame_indices.len() * 4).max(4) as u64;
-        if self.frame_indices.as_ref().is_none_or(|b| b.size() < bytes) {
-            let size = bytes.next_power_of_two().max(1 << 16);
-            self.frame_indices = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("frame indices"),
-                size,
-                usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST,
+        let bytes = args.len() as u64 * ARG_BYTES;
+        if self.indirect_args.as_ref().is_none_or(|b| b.size() < bytes) {
+            self.indirect_args = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("indirect draws"),
+                size: bytes.next_power_of_two().max(1 << 12),
+                usage: wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }));
         }
-        if !frame_indices.is_empty() {
-            self.ctx.queue.write_buffer(self.frame_indices.as_ref().unwrap(), 0, bytemuck::cast_slice(&frame_indices));
-        }
-        set_runs
-    }
-
-    /// What a path without a visible set draws: the whole scene, or (`culls`) the chunks inside
-    /// its (virtual) frustum and beyond its mirror, merged into runs of one mirror or none.
-    fn scene_draw(&self, path: &MirrorPath, culls: bool, view_proj: DMat4) -> PathDraw {
-        if !culls {
-            return PathDraw {
-                ranges: self.scene.runs.clone(),
-                frame_list: false,
-                polygons: self.scene.drawn_polygons as u64,
-            };
-        }
-        let mut planes = frustum_planes(&(view_proj * path.unfold));
-        if let Some(m) = path.mirror {
-            planes.push(self.mirrors[m].plane.equation_f64());
-        }
-        let (ranges, polygons) = runs_inside(&self.scene.chunks, &planes);
-        PathDraw { ranges, frame_list: false, polygons }
+        let buffer = self.indirect_args.as_ref().expect("allocated above");
+        self.ctx.queue.write_buffer(buffer, 0, bytemuck::cast_slice(&args));
+        (draws, bytes)
     }
 
     /// A frame of more than one bounce: composites the mirror pixels inside `bounds` (the
@@ -222,6 +219,7 @@ impl Renderer {
                 message: format!("{depth}: the raster core draws at most {} bounces", MAX_LAYERS - 1),
             });
         }
+        let cpu_start = Instant::now();
         camera.validate().map_err(Error::Camera)?;
         let size = (camera.width, camera.height);
         let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -238,10 +236,7 @@ impl Renderer {
             self.pipelines.composite(device, format, levels - 2, false);
         }
         self.drawn_levels = levels;
-        let mut set_runs = match plan {
-            Plan::Sets(sets) => self.upload_visible_sets(&paths, sets),
-            Plan::Whole(_) => vec![None; paths.len()],
-        };
+        let (ranges, arg_bytes) = self.plan_draws(&paths, plan, view_proj, size);
         let device = &self.ctx.device;
         let t = self.targets.as_ref().unwrap();
 
@@ -256,6 +251,7 @@ impl Renderer {
         let mode_name = match plan {
             Plan::Whole(RasterMode::Brute) => FrameMode::Brute,
             Plan::Whole(RasterMode::Frustum) => FrameMode::Frustum,
+            Plan::Sets(sets) if sets.unit == SetUnit::Polygons => FrameMode::Ideal,
             Plan::Sets(_) => FrameMode::Overlay,
         };
         let mut stats = RasterStats {
@@ -264,18 +260,9 @@ impl Renderer {
             height: size.1,
             depth,
             mirror_paths: paths.len() - 1,
+            upload_bytes: arg_bytes + (draws.len() * std::mem::size_of::<DrawUniform>()) as u64,
             ..Default::default()
         };
-        // Draw ranges per path (merged runs of visible chunks, or the path's run of the frame's
-        // index list), whether they index the frame's list, and the polygons they hold.
-        let ranges: Vec<PathDraw> = paths
-            .iter()
-            .enumerate()
-            .map(|(p, path)| match set_runs[p].take() {
-                Some((runs, drawn)) => PathDraw { ranges: runs, frame_list: true, polygons: drawn as u64 },
-                None => self.scene_draw(path, plan.culls(), view_proj),
-            })
-            .collect();
 
         // A clear value for an integer target is converted to the integer: f32 bits (< 2^32)
         // survive the f64 exactly.
@@ -422,14 +409,9 @@ impl Renderer {
                 pass.set_bind_group(1, group, &[]);
             }
             pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
-            let mut bound_frame_list = None;
+            pass.set_index_buffer(self.scene.indices.slice(..), wgpu::IndexFormat::Uint32);
             for &p in &level_paths {
-                let PathDraw { ranges: path_ranges, frame_list, polygons } = &ranges[p];
-                if bound_frame_list != Some(*frame_list) {
-                    let buffer = if *frame_list { self.frame_indices.as_ref().unwrap() } else { &self.scene.indices };
-                    pass.set_index_buffer(buffer.slice(..), wgpu::IndexFormat::Uint32);
-                    bound_frame_list = Some(*frame_list);
-                }
+                let PathDraw { ranges: path_ranges, first_arg, polygons } = &ranges[p];
                 if !bind_path(&mut pass, &paths[p], &draw_group, p) {
                     continue;
                 }
@@ -438,22 +420,39 @@ impl Renderer {
                 } else {
                     stats.polygons_reflected += polygons;
                 }
-                for &IndexRun { first, count, mirror } in path_ranges {
-                    if count == 0 {
-                        continue;
-                    }
+                let triangles: u64 = path_ranges.iter().map(|r| (r.count / 3) as u64).sum();
+                if level == 0 {
+                    stats.triangles_direct += triangles;
+                } else {
+                    stats.triangles_reflected += triangles;
+                }
+                stats.index_ranges += path_ranges.len() as u64;
+                // The direct view marks each mirror's visible pixels with its level-1 path's
+                // stencil value (0: everything else, and mirrors without a path): one group of
+                // ranges per value, in stencil order. A reflection draws its ranges as one group.
+                let stencil_of = |r: &IndexRun| if level == 0 { r.mirror.map_or(0, |m| mirror_stencil[m]) } else { 0 };
+                let mut start = 0;
+                while start < path_ranges.len() {
+                    let stencil = stencil_of(&path_ranges[start]);
+                    let end = start
+                        + path_ranges[start..].iter().take_while(|r| level > 0 || stencil_of(r) == stencil).count();
                     if level == 0 {
-                        // The direct view marks each mirror's visible pixels with its level-1
-                        // path's stencil value (0: everything else, and mirrors without a path).
-                        pass.set_stencil_reference(mirror.map_or(0, |m| mirror_stencil[m]));
+                        pass.set_stencil_reference(stencil);
                     }
-                    pass.draw_indexed(first..first + count, 0, 0..1);
-                    stats.draw_calls += 1;
-                    if level == 0 {
-                        stats.triangles_direct += (count / 3) as u64;
-                    } else {
-                        stats.triangles_reflected += (count / 3) as u64;
+                    match self.indirect_args.as_ref().filter(|_| self.ctx.report.indirect) {
+                        Some(args) => {
+                            let offset = (*first_arg as u64 + start as u64) * ARG_BYTES;
+                            pass.multi_draw_indexed_indirect(args, offset, (end - start) as u32);
+                            stats.draw_calls += 1;
+                        }
+                        None => {
+                            for r in &path_ranges[start..end] {
+                                pass.draw_indexed(r.first..r.first + r.count, 0, 0..1);
+                                stats.draw_calls += 1;
+                            }
+                        }
                     }
+                    start = end;
                 }
             }
         }
@@ -464,7 +463,11 @@ impl Renderer {
             enc.resolve_query_set(qs, 0..2, resolve, 0);
             enc.copy_buffer_to_buffer(resolve, 0, read, 0, 16);
         }
-        self.ctx.queue.submit([enc.finish()]);
+        let commands = enc.finish();
+        // Before the submission: a GL queue replays the commands on the submitting thread, and on
+        // a CPU driver that is the rasterisation itself, which `gpu_seconds` measures.
+        stats.cpu_seconds = cpu_start.elapsed().as_secs_f64();
+        self.ctx.queue.submit([commands]);
         self.ctx.wait();
         stats.wall_seconds = start.elapsed().as_secs_f64();
         if let Some(e) = pollster::block_on(scope.pop()) {

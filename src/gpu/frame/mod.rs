@@ -61,21 +61,87 @@ pub enum FrameMode {
     Brute,
     /// Per-chunk frustum culling of direct and reflected draws.
     Frustum,
-    /// Only the baked PVS and the reflected PVS through the mirrors with incident beams.
+    /// Only the baked PVS and the reflected PVS through the mirrors with incident beams, per
+    /// cluster culled against each pass's (virtual) frustum and mirror rectangle.
     Overlay,
+    /// Exactly the polygons the tracer sees in this frame, per layer: the lower bound of any
+    /// culling method (the "OPT" renderer of the occlusion-culling literature).
+    Ideal,
 }
 
-crate::util::named_enum!(FrameMode { Brute => "brute", Frustum => "frustum", Overlay => "overlay" });
+crate::util::named_enum!(FrameMode { Brute => "brute", Frustum => "frustum", Overlay => "overlay", Ideal => "ideal" });
 
-/// Polygons chosen by the caller (the walkthrough's PVS), drawn instead of the whole scene in
-/// the direct view and through the first bounce; deeper bounces are frustum-culled.
+/// What a [`VisibleSet`]'s ids count.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SetUnit {
+    /// Clusters of the scene's [`crate::scene::ClusterTable`] (the walkthrough's PVS): each
+    /// path culls them by their boxes and draws what is left as index ranges.
+    #[default]
+    Clusters,
+    /// Single polygons (the `ideal` frame: exactly what the tracer sees), drawn as they are.
+    Polygons,
+}
+
+/// Sets chosen by the caller (the walkthrough's PVS, or the ideal frame's), drawn instead of the
+/// whole scene in the direct view and through the first bounce; deeper bounces are
+/// frustum-culled.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct VisibleSet {
-    /// Polygons drawn in the direct view (ascending).
-    pub direct: Vec<PolygonId>,
-    /// Per mirror to reflect in: the polygons drawn through it (ascending). A mirror not listed
+    pub unit: SetUnit,
+    /// Ids drawn in the direct view (ascending).
+    pub direct: Vec<u32>,
+    /// Per mirror to reflect in: the ids drawn through it (ascending). A mirror not listed
     /// gets no reflection pass at all.
-    pub reflected: Vec<(MirrorId, Vec<PolygonId>)>,
+    pub reflected: Vec<(MirrorId, Vec<u32>)>,
+}
+
+impl VisibleSet {
+    /// A polygon-granular set.
+    pub fn of_polygons(direct: Vec<PolygonId>, reflected: Vec<(MirrorId, Vec<PolygonId>)>) -> VisibleSet {
+        let ids = |v: Vec<PolygonId>| v.into_iter().map(|id| id.0).collect();
+        VisibleSet {
+            unit: SetUnit::Polygons,
+            direct: ids(direct),
+            reflected: reflected.into_iter().map(|(m, v)| (m, ids(v))).collect(),
+        }
+    }
+
+    /// The ids drawn in the direct view (`None`) or through `mirror`'s first bounce, if the
+    /// set has them.
+    pub fn ids(&self, mirror: Option<usize>) -> Option<&[u32]> {
+        match mirror {
+            None => Some(&self.direct),
+            Some(m) => self.reflected.iter().find(|(rm, _)| rm.index() == m).map(|(_, v)| v.as_slice()),
+        }
+    }
+
+    /// Whether polygon `id` is in the set drawn in the direct view (`None`) or through
+    /// `mirror`; a cluster set holds a polygon when it holds the polygon's cluster (before
+    /// culling, which removes only what a frustum cannot show).
+    pub fn holds(&self, mirror: Option<usize>, id: PolygonId, clusters: &crate::scene::ClusterTable) -> bool {
+        let Some(ids) = self.ids(mirror) else { return false };
+        let key = match self.unit {
+            SetUnit::Clusters => clusters.cluster_of(id),
+            SetUnit::Polygons => id.0,
+        };
+        ids.binary_search(&key).is_ok()
+    }
+
+    /// The polygons of the set, as a polygon-granular set (expanded through `clusters`).
+    pub fn to_polygons(&self, clusters: &crate::scene::ClusterTable) -> VisibleSet {
+        match self.unit {
+            SetUnit::Polygons => self.clone(),
+            SetUnit::Clusters => {
+                let ids = |v: &[u32]| clusters.polygons_of(v.iter().copied()).into_iter().map(|p| p.0).collect();
+                VisibleSet {
+                    unit: SetUnit::Polygons,
+                    direct: ids(&self.direct),
+                    reflected: self.reflected.iter().map(|(m, v)| (*m, ids(v))).collect(),
+                }
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -90,7 +156,15 @@ pub struct RasterStats {
     /// Polygons submitted in the direct view and through mirrors (each path counts its own).
     pub polygons_direct: u64,
     pub polygons_reflected: u64,
+    /// Draw commands recorded (an indirect multi-draw counts once) and the index ranges they
+    /// draw.
     pub draw_calls: u64,
+    pub index_ranges: u64,
+    /// CPU time from the camera to the recorded commands: culling, draw lists, encoding (a GL
+    /// queue replays them at submission, which on a CPU driver is the drawing itself).
+    pub cpu_seconds: f64,
+    /// Bytes written to the GPU for this frame: indirect arguments and uniform blocks.
+    pub upload_bytes: u64,
     /// Submission to completion, without the readback.
     pub wall_seconds: f64,
     /// From timestamp queries, where the adapter has them.
@@ -109,8 +183,8 @@ pub struct Renderer {
     background: Vec3,
     clip_epsilon: f32,
     timestamps: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
-    /// Per-frame index lists of visible sets (grown as needed, never shrunk).
-    frame_indices: Option<wgpu::Buffer>,
+    /// The frame's indirect draw arguments (grown as needed, never shrunk).
+    indirect_args: Option<wgpu::Buffer>,
     /// ID layers the last frame drew (levels without mirror paths are skipped).
     drawn_levels: usize,
 }
@@ -161,15 +235,11 @@ impl Renderer {
             pipelines,
             fault_skip_stencil_clip: false,
             targets: None,
-            mirrors: scene
-                .mirrors
-                .iter()
-                .map(|m| FrameMirror { plane: m.plane, reflectance: m.reflectance, rect: m.rect })
-                .collect(),
+            mirrors: FrameMirror::of_scene(scene),
             background: scene.shading.background,
             clip_epsilon: scene.mirror_clip_epsilon(),
             timestamps,
-            frame_indices: None,
+            indirect_args: None,
             drawn_levels: 0,
             ctx,
         })
@@ -211,8 +281,9 @@ impl Renderer {
         self.draw_plan(camera, depth, plan::Plan::Whole(mode))
     }
 
-    /// Draws only `sets` in the direct view and through the first bounce (deeper bounces
-    /// frustum-culled), and waits for the GPU; no readback.
+    /// Draws only `sets` in the direct view and through the first bounce — a cluster set culled
+    /// per cluster against each pass's frustum, a polygon set as it is; deeper bounces
+    /// frustum-culled — and waits for the GPU; no readback.
     pub fn draw_visible(&mut self, camera: &Camera, depth: u32, sets: &VisibleSet) -> Result<RasterStats> {
         self.draw_plan(camera, depth, plan::Plan::Sets(sets))
     }

@@ -1,6 +1,6 @@
 //! Planning a raster frame, without the GPU: which mirror paths exist (a chain of mirrors seen
 //! in one another; path 0 is the direct view), what pixels each can cover (scissors), which
-//! levels are drawn and how they are composited, how a visible set splits into draw buckets,
+//! levels are drawn and how they are composited, the planes that cull each path's clusters,
 //! and each path's uniform block. `encode` turns the plan into passes.
 
 use bytemuck::{Pod, Zeroable};
@@ -40,6 +40,12 @@ pub struct FrameMirror {
     pub plane: Plane,
     pub reflectance: f32,
     pub rect: Rect3,
+}
+
+impl FrameMirror {
+    pub fn of_scene(scene: &crate::scene::Scene) -> Vec<FrameMirror> {
+        scene.mirrors.iter().map(|m| FrameMirror { plane: m.plane, reflectance: m.reflectance, rect: m.rect }).collect()
+    }
 }
 
 /// A chain of mirrors: path 0 is the direct view.
@@ -225,34 +231,70 @@ impl LevelPlan {
     }
 }
 
-/// Per path, the polygons of `sets` it draws, bucketed: the direct view's into ordinary polygons
-/// (bucket 0) and one bucket per mirror (m + 1), each drawn with its level-1 path's stencil value;
-/// a level-1 path's reflected set as one bucket. `None` for paths without a set (they draw the
-/// culled scene).
-pub fn bucket_sets(
-    paths: &[MirrorPath],
-    sets: &VisibleSet,
-    mirror_count: usize,
-    mirror_of: impl Fn(u32) -> Option<usize>,
-) -> Vec<Option<Vec<Vec<u32>>>> {
-    paths
-        .iter()
-        .map(|path| {
-            let polygons = match (path.level, path.mirror) {
-                (0, _) => &sets.direct,
-                (1, Some(m)) => &sets.reflected.iter().find(|(rm, _)| rm.index() == m)?.1,
-                _ => return None,
-            };
-            if path.level > 0 {
-                return Some(vec![polygons.iter().map(|id| id.0).collect()]);
-            }
-            let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); mirror_count + 1];
-            for id in polygons {
-                buckets[mirror_of(id.0).map_or(0, |m| m + 1)].push(id.0);
-            }
-            Some(buckets)
-        })
-        .collect()
+/// The planes (n·x + d ≥ 0 inside) that bound what path `path` can show: its (virtual)
+/// frustum, for a reflection also what lies beyond its mirror's plane and inside its scissor
+/// (the mirror's projected rectangle). A box wholly outside one of them cannot reach a pixel the
+/// path draws, so culling by them never removes a visible surface.
+pub fn culling_planes(path: &MirrorPath, mirrors: &[FrameMirror], view_proj: DMat4, size: (u32, u32)) -> Vec<[f64; 4]> {
+    let clip = view_proj * path.unfold;
+    let mut planes = frustum_planes(&clip);
+    if let Some(m) = path.mirror {
+        planes.push(mirrors[m].plane.equation_f64());
+        planes.extend(scissor_planes(&clip, path.scissor, size));
+    }
+    planes
+}
+
+/// The four clip-space planes of the pixel rectangle `scissor` of a `size` frame under `clip`:
+/// NDC x between the rectangle's left and right edges, NDC y (up) between its bottom and top.
+pub fn scissor_planes(clip: &DMat4, scissor: Scissor, size: (u32, u32)) -> [[f64; 4]; 4] {
+    let r = |i: usize| glam::DVec4::new(clip.x_axis[i], clip.y_axis[i], clip.z_axis[i], clip.w_axis[i]);
+    let (r0, r1, r3) = (r(0), r(1), r(3));
+    let (x, y, w, h) = scissor;
+    let (fw, fh) = (size.0.max(1) as f64, size.1.max(1) as f64);
+    let x0 = 2.0 * x as f64 / fw - 1.0;
+    let x1 = 2.0 * (x + w) as f64 / fw - 1.0;
+    let y_top = 1.0 - 2.0 * y as f64 / fh;
+    let y_bottom = 1.0 - 2.0 * (y + h) as f64 / fh;
+    [r0 - r3 * x0, r3 * x1 - r0, r1 - r3 * y_bottom, r3 * y_top - r1].map(|p| p.to_array())
+}
+
+/// What `path` draws under `plan`: the whole scene (brute force), the clusters inside its
+/// culling planes — of the whole scene (frustum culling, and levels below a set's), or of its set
+/// (PVS ∩ frustum) — or a polygon set as it is (the ideal frame); the direct view's in stencil
+/// order. Returns the ranges and the polygons they hold. Work in proportion to the clusters
+/// tested and the ranges made (polygons only for a polygon set).
+pub fn path_ranges(
+    draws: &crate::gpu::upload::DrawIndex,
+    mirrors: &[FrameMirror],
+    path: &MirrorPath,
+    plan: Plan,
+    view_proj: DMat4,
+    size: (u32, u32),
+) -> (Vec<crate::gpu::chunks::IndexRun>, u64) {
+    use crate::gpu::chunks::runs_inside;
+    let chunks = &draws.chunks;
+    let planes = || culling_planes(path, mirrors, view_proj, size);
+    let set = match plan {
+        Plan::Sets(sets) if path.level <= 1 => sets.ids(path.mirror).map(|ids| (sets.unit, ids)),
+        _ => None,
+    };
+    let (ranges, polygons) = match (plan, set) {
+        (Plan::Whole(super::RasterMode::Brute), _) => (draws.runs.clone(), draws.drawn_polygons as u64),
+        (_, Some((super::SetUnit::Clusters, ids))) => {
+            runs_inside(ids.iter().filter_map(|&k| chunks.get(k as usize)), &planes())
+        }
+        (_, Some((super::SetUnit::Polygons, ids))) => draws.polygon_ranges(ids.iter().copied()),
+        _ => runs_inside(chunks, &planes()),
+    };
+    (if path.level == 0 { in_stencil_order(ranges) } else { ranges }, polygons)
+}
+
+/// `ranges` grouped by the stencil value the direct view draws them with — ordinary polygons,
+/// then each mirror's — each group in index order (a stable sort: work per range only).
+pub fn in_stencil_order(mut ranges: Vec<crate::gpu::chunks::IndexRun>) -> Vec<crate::gpu::chunks::IndexRun> {
+    ranges.sort_by_key(|r| r.mirror.map_or(0, |m| m + 1));
+    ranges
 }
 
 /// One path's uniform block (`Draw` in scene.wgsl), one dynamic-offset block per path.
@@ -383,7 +425,7 @@ mod tests {
         let cam = camera(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0));
         let vp = cam.view_projection_f64();
         let levels = |m: u32| {
-            let sets = VisibleSet { direct: vec![], reflected: vec![(MirrorId(m), vec![PolygonId(3)])] };
+            let sets = VisibleSet::of_polygons(vec![], vec![(MirrorId(m), vec![PolygonId(3)])]);
             mirror_paths(&mirrors, &cam, 1, Plan::Sets(&sets), vp).unwrap().iter().map(|p| p.mirror).collect::<Vec<_>>()
         };
         assert_eq!(levels(1), vec![None]);
@@ -427,24 +469,43 @@ mod tests {
     }
 
     #[test]
-    fn sets_are_bucketed_by_mirror_in_the_direct_view_only() {
+    fn ranges_are_grouped_by_mirror_in_index_order() {
+        use crate::gpu::chunks::IndexRun;
+        let run = |first, mirror| IndexRun { first, count: 3, mirror };
+        let ranges = vec![run(0, None), run(30, Some(1)), run(6, None), run(21, Some(0)), run(27, Some(0))];
+        let firsts: Vec<u32> = in_stencil_order(ranges).iter().map(|r| r.first).collect();
+        assert_eq!(firsts, vec![0, 6, 21, 27, 30]);
+    }
+
+    #[test]
+    fn a_reflection_culls_outside_its_scissor_and_behind_its_mirror() {
         let (mirrors, cam) = (facing_mirrors(), camera(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0)));
-        let sets = VisibleSet {
-            direct: [1, 2, 7, 8, 9].map(PolygonId).to_vec(),
-            reflected: vec![(MirrorId(0), [1, 7].map(PolygonId).to_vec())],
-        };
-        let paths = mirror_paths(&mirrors, &cam, 2, Plan::Sets(&sets), cam.view_projection_f64()).unwrap();
-        // Polygons 7 and 8 are mirror 0's, 9 is mirror 1's.
-        let mirror_of = |id: u32| match id {
-            7 | 8 => Some(0),
-            9 => Some(1),
-            _ => None,
-        };
-        let buckets = bucket_sets(&paths, &sets, 2, mirror_of);
-        assert_eq!(buckets[0], Some(vec![vec![1, 2], vec![7, 8], vec![9]]));
-        assert_eq!(buckets[1], Some(vec![vec![1, 7]]));
-        // Level 2 draws the culled scene, not a set.
-        assert!(paths.iter().zip(&buckets).all(|(p, b)| (p.level < 2) == b.is_some()));
+        let vp = cam.view_projection_f64();
+        let paths = mirror_paths(&mirrors, &cam, 1, Plan::Whole(RasterMode::Frustum), vp).unwrap();
+        let size = (cam.width, cam.height);
+        let direct = culling_planes(&paths[0], &mirrors, vp, size);
+        let reflected = culling_planes(&paths[1], &mirrors, vp, size);
+        assert_eq!((direct.len(), reflected.len()), (5, 10));
+        let small = |c: Vec3| Aabb::new(c - 0.01, c + 0.01);
+        // Mirror 0 (z = -1, facing +z, ±0.5 wide): the virtual eye is at z = -2 and sees what
+        // lies in front of the mirror, through the mirror's rectangle.
+        let through = small(Vec3::new(0.0, 0.0, 1.0));
+        assert!(!box_outside(&reflected, &through), "seen through the middle of the mirror");
+        // Inside the full virtual frustum but outside the mirror's rectangle on screen.
+        let beside = small(Vec3::new(2.5, 0.0, 2.0));
+        assert!(!box_outside(&frustum_planes(&(vp * paths[1].unfold)), &beside));
+        assert!(box_outside(&reflected, &beside), "outside the scissor");
+        // Behind the mirror's plane.
+        assert!(box_outside(&reflected, &small(Vec3::new(0.0, 0.0, -1.5))));
+        // The scissor's planes keep every point whose pixel is inside it.
+        let (x, y, w, h) = paths[1].scissor;
+        let planes = scissor_planes(&(vp * paths[1].unfold), paths[1].scissor, size);
+        for (px, py) in [(x as f64 + 0.5, y as f64 + 0.5), ((x + w) as f64 - 0.5, (y + h) as f64 - 0.5)] {
+            let ndc = glam::DVec4::new(2.0 * px / 64.0 - 1.0, 1.0 - 2.0 * py / 48.0, 0.5, 1.0);
+            let world = (vp * paths[1].unfold).inverse() * ndc;
+            let p = (world / world.w).truncate().as_vec3();
+            assert!(!box_outside(&planes, &small(p)), "pixel ({px}, {py}) is inside");
+        }
     }
 
     #[test]
