@@ -4,7 +4,8 @@
 //! per-pixel floor). Then the frame's CPU work alone at 1M triangles (the kitchen, default
 //! preset, no GPU): the PVS lookup, and the draw list of every pass (mirror paths, per-cluster
 //! culling, index ranges) for the overlay and for frustum culling. `cargo bench --bench walk`
-//! (`-- frame_cpu` for the second group alone; its first run bakes the kitchen into the cache).
+//! (`-- frame_cpu` for the second group alone; its first run bakes the kitchen into the cache,
+//! unless `MIRRORVIS_BENCH_KITCHEN_DB` names a database baked from it with the default preset).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use mirrorvis::bake::{cached_bake, SourceChoice};
@@ -72,10 +73,15 @@ fn frame_cpu(c: &mut Criterion) {
     use mirrorvis::walk::visible::Lookup;
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/kitchen/scene.toml");
     let world = World::load(&p, &PrepareOptions::default()).expect("scene loads");
-    let params = BakeParams::for_scene(Preset::Accurate, &world.scene);
-    let cache = mirrorvis::diffuse::cache::default_cache_dir();
-    let baked = cached_bake(&world, &params, SourceChoice::Ray, &cache, true).expect("bake");
-    let pvs = PvsRuntime::new(&world.scene, baked.db).unwrap();
+    let pvs = match std::env::var_os("MIRRORVIS_BENCH_KITCHEN_DB") {
+        Some(db) => PvsRuntime::load(&world.scene, std::path::Path::new(&db)).expect("the database loads"),
+        None => {
+            let params = BakeParams::for_scene(Preset::Accurate, &world.scene);
+            let cache = mirrorvis::diffuse::cache::default_cache_dir();
+            let baked = cached_bake(&world, &params, SourceChoice::Ray, &cache, true).expect("bake");
+            PvsRuntime::new(&world.scene, baked.db).unwrap()
+        }
+    };
     let (_, _, draws) = mirrorvis::gpu::upload::mesh_buffers(&world);
     let mirrors = FrameMirror::of_scene(&world.scene);
     let scene = &world.scene;

@@ -1,6 +1,7 @@
 //! What each stage costs on a scene (issue 12's scale case: the 1M-triangle kitchen): scene
 //! load, shading mesh, BVH build, diffuse, orientation repair, GPU upload, the PVS lookup with
-//! its cluster widening, and brute / frustum / overlay frames at two sizes; peak memory.
+//! its cluster widening, and brute / frustum / overlay / ideal frames at two sizes (frame, CPU
+//! and GPU time, upload); peak memory.
 //! `cargo run --release --example scale_report -- scenes/kitchen/scene.toml DB.pvs`
 //! (DB: a database baked from the scene, e.g. `mirrorvis bake … --out DB.pvs`; its bake time is
 //! in DB.pvs.json). Prints one JSON object.
@@ -36,11 +37,13 @@ fn main() {
     for (w, h) in [(320, 240), (1024, 768)] {
         for (name, view) in &world.scene.views {
             let camera = view.camera(w, h, world.scene.near);
-            for mode in [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute] {
+            for mode in [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute, FrameMode::Ideal] {
                 let s = walk.timed_draw(&camera, 1, mode, 3).expect("a frame");
                 frames.push(serde_json::json!({
                     "view": name, "size": [w, h], "mode": mode.to_string(),
                     "frame_ms": s.frame_seconds * 1e3, "lookup_ms": s.cpu_cull_seconds * 1e3,
+                    "cpu_ms": s.cpu_seconds * 1e3, "upload_bytes": s.upload_bytes,
+                    "gpu_ms": s.gpu_seconds.map(|g| g * 1e3),
                     "polygons_drawn": s.polygons_drawn, "triangles_submitted": s.triangles_submitted,
                 }));
             }

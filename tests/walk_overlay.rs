@@ -109,6 +109,70 @@ fn two_mirrors_overlay_equals_brute_except_for_attributed_pvs_misses() {
 }
 
 #[test]
+fn the_overlay_never_draws_more_than_frustum_culling_and_small_frames_cost_no_triangle_upload() {
+    // PVS ∩ frustum: every pass keeps only its set's clusters inside its culling planes, the
+    // planes frustum culling uses on the whole scene, so per pass the overlay draws a subset.
+    let world = common::world("paper-hall");
+    let mut walk = walk_renderer(&world, Preset::Fast);
+    for (name, view) in &world.scene.views {
+        let camera = view.camera(160, 120, world.scene.near);
+        let overlay = walk.draw(&camera, 1, FrameMode::Overlay).unwrap();
+        let frustum = walk.draw(&camera, 1, FrameMode::Frustum).unwrap();
+        assert!(overlay.fallback.is_none(), "{name}");
+        assert!(
+            overlay.raster.triangles_direct <= frustum.raster.triangles_direct
+                && overlay.raster.triangles_reflected <= frustum.raster.triangles_reflected,
+            "{name}: overlay {:?} against frustum {:?}",
+            (overlay.raster.triangles_direct, overlay.raster.triangles_reflected),
+            (frustum.raster.triangles_direct, frustum.raster.triangles_reflected)
+        );
+        // The upload is the indirect arguments (20 bytes a range) and the uniform blocks: no
+        // index list, so it stays far below the triangles' own 12 bytes each.
+        let ranges = overlay.raster.index_ranges;
+        assert!(ranges > 0 && overlay.upload_bytes < 20 * ranges + 8192, "{name}: {overlay:?}");
+        assert!(overlay.upload_bytes < 12 * overlay.triangles_submitted, "{name}: {overlay:?}");
+        assert!(overlay.cpu_seconds > 0.0 && overlay.cpu_seconds <= overlay.frame_seconds, "{name}");
+    }
+}
+
+#[test]
+fn the_ideal_frame_draws_what_the_tracer_sees_and_equals_brute_force_but_for_sub_pixel_polygons() {
+    let world = common::world("two-mirrors");
+    let mut walk = walk_renderer(&world, Preset::Paper);
+    for (name, view) in &world.scene.views {
+        let camera = view.camera(160, 120, world.scene.near);
+        let (truth, _) = mirrorvis::tracer::trace_frame(&world, &camera, 1);
+        let ideal_set = mirrorvis::walk::frame::ideal_set(&world, &truth);
+        let (brute, _) = walk.render(&camera, 1, FrameMode::Brute).unwrap();
+        let (ideal, stats) = walk.render(&camera, 1, FrameMode::Ideal).unwrap();
+        // It draws exactly the polygons the tracer's layer 0 shows, and through each mirror those
+        // its layer 1 shows.
+        let seen: std::collections::BTreeSet<u32> = truth.ids[0].iter().copied().filter(|&id| id != 0).collect();
+        assert_eq!(ideal_set.direct, seen.iter().copied().collect::<Vec<_>>(), "{name}");
+        assert_eq!(stats.polygons_direct, seen.len() as u64, "{name}");
+        assert!(stats.polygons_drawn < brute.ids[0].len() as u64 && stats.polygons_drawn > 0);
+        // Where its frame differs from brute force, brute force shows a polygon the ideal set
+        // lacks (seen by the rasteriser but by no pixel-centre ray): never a wrong surface.
+        for layer in 0..2 {
+            let mut differing = 0;
+            for (px, (&b, &i)) in brute.ids[layer].iter().zip(&ideal.ids[layer]).enumerate() {
+                if b == i || (layer == 1 && brute.ids[0][px] != ideal.ids[0][px]) {
+                    continue;
+                }
+                differing += 1;
+                // Layer 0 draws the direct set; layer 1 the set of the mirror layer 0 shows.
+                let mirror = if layer == 0 { None } else { world.scene.mirror_of(PolygonId(brute.ids[0][px])) };
+                let lacks = b != 0
+                    && (layer == 0 || mirror.is_some())
+                    && ideal_set.ids(mirror).is_none_or(|s| s.binary_search(&b).is_err());
+                assert!(lacks, "{name} layer {layer} pixel {px}: brute {b}, ideal {i}, yet {b} is in the ideal set");
+            }
+            assert!((differing as f64) < 0.01 * brute.ids[layer].len() as f64, "{name} layer {layer}: {differing}");
+        }
+    }
+}
+
+#[test]
 fn no_mirror_in_sight_means_no_reflected_work() {
     let world = common::world("paper-hall");
     let mut walk = walk_renderer(&world, Preset::Fast);
