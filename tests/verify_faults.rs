@@ -60,7 +60,7 @@ fn verify_flags_every_injected_fault() {
         ("no stencil clip", None, true, true),
     ];
     for (name, fault, skip_stencil, in_pixels) in faults {
-        walk.pvs.as_mut().unwrap().fault = fault;
+        walk.pvs.as_mut().unwrap().set_fault(fault);
         walk.renderer.fault_skip_stencil_clip = skip_stencil;
         let s = verify(&mut walk, &o, 0.0).unwrap().summary;
         let flagged = exceeds(&s, &base);

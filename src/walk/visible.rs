@@ -95,10 +95,14 @@ pub struct PvsRuntime {
     /// per mirror, per G set. Empty for an unbaked cell or mirror.
     patch_clusters: Vec<Vec<RoaringBitmap>>,
     mirror_clusters: Vec<Vec<RoaringBitmap>>,
+    /// Per cell, per mirror: the union of the reflected cluster sets of every beam the cell's
+    /// patches hold (`None`: no beam on that mirror).
+    cell_reflected: Vec<Vec<Option<RoaringBitmap>>>,
     /// Polygons per draw cluster (for the statistics, without touching a polygon per frame).
     cluster_sizes: Vec<u32>,
-    /// Test-only fault injection (see [`Fault`]).
-    pub fault: Option<Fault>,
+    /// Test-only fault injection (see [`Fault`]; set through `set_fault`, which re-derives
+    /// what depends on it).
+    fault: Option<Fault>,
 }
 
 impl PvsRuntime {
@@ -129,6 +133,7 @@ impl PvsRuntime {
             clusters: (p.cluster_polygons > 0).then(|| Clusters::of(scene, p.cluster_polygons)),
             patch_clusters: Vec::new(),
             mirror_clusters: Vec::new(),
+            cell_reflected: Vec::new(),
             cluster_sizes: (0..table.count() as u32).map(|k| table.members(k).len() as u32).collect(),
             db,
             fault: None,
@@ -137,7 +142,22 @@ impl PvsRuntime {
             runtime.db.cells.par_iter().map(|c| runtime.sets_in_clusters(&c.patches, table)).collect();
         runtime.mirror_clusters =
             runtime.db.mirrors.par_iter().map(|m| runtime.sets_in_clusters(&m.sets, table)).collect();
+        runtime.cell_reflected =
+            (0..runtime.db.cells.len()).into_par_iter().map(|c| runtime.reflected_of_cell(c)).collect();
         Ok(runtime)
+    }
+
+    /// Per mirror, the union of the reflected cluster sets of all beams of `cell`'s patches.
+    fn reflected_of_cell(&self, cell: usize) -> Vec<Option<RoaringBitmap>> {
+        let beams = self.db.cells[cell].beams.iter().union();
+        let mut sets: Vec<Vec<&RoaringBitmap>> = vec![Vec::new(); self.db.mirrors.len()];
+        for code in &beams {
+            let (c, front) = self.layout.decode_beam(code);
+            if self.db.mirrors[c.mirror as usize].baked {
+                sets[c.mirror as usize].push(self.mirror_clusters(c.mirror as usize, front, c.i, c.j));
+            }
+        }
+        sets.into_iter().map(|s| (!s.is_empty()).then(|| s.union())).collect()
     }
 
     /// `sets` (polygon ids and mirror cells) as the draw clusters the walkthrough draws for them.
@@ -149,6 +169,16 @@ impl PvsRuntime {
                 table.clusters_of(&self.widened(&polygons), self.layout.base_id)
             })
             .collect()
+    }
+
+    /// Injects `fault` (tests only): the sets derived at load are derived again through it.
+    pub fn set_fault(&mut self, fault: Option<Fault>) {
+        self.fault = fault;
+        self.cell_reflected = (0..self.db.cells.len()).into_par_iter().map(|c| self.reflected_of_cell(c)).collect();
+    }
+
+    pub fn fault(&self) -> Option<Fault> {
+        self.fault
     }
 
     /// The index of the patch set the runtime reads for face patch `patch` of `cell`.
@@ -266,15 +296,17 @@ impl PvsRuntime {
             let keep = |k: &u32| (k.wrapping_mul(0x9e37_79b9) >> 16) as f32 / 65536.0 >= share;
             direct = direct.iter().filter(keep).collect();
         }
-        // Reflected sets: G(B_in(q, p')) = F_m[q, mirror(p')]; back patch p is stored under
-        // its front twin's index.
-        let mut reflected_sets: Vec<Vec<&RoaringBitmap>> = vec![Vec::new(); scene.mirrors.len()];
+        // Reflected sets: G(B_in(q, p')) = F_m[q, mirror(p')] over the beams of the cell, per
+        // mirror that a kept patch's beam reaches (only those get a reflection pass). The union
+        // over all of the cell's beams is made at load: each pass culls it to its mirror's
+        // rectangle, which leaves what the kept beams' union leaves but for 0–2 % (measured,
+        // docs/METHOD.md §5), and a frame then unions nothing per beam.
+        let mut reached = vec![0u32; scene.mirrors.len()];
         for code in &beams {
-            let (c, front) = self.layout.decode_beam(code);
-            if !self.db.mirrors[c.mirror as usize].baked {
-                continue;
+            let (c, _) = self.layout.decode_beam(code);
+            if self.db.mirrors[c.mirror as usize].baked {
+                reached[c.mirror as usize] += 1;
             }
-            reflected_sets[c.mirror as usize].push(self.mirror_clusters(c.mirror as usize, front, c.i, c.j));
         }
         let mut stats = PvsStats {
             cell,
@@ -286,12 +318,9 @@ impl PvsRuntime {
             ..Default::default()
         };
         let mut reflected = Vec::new();
-        for (m, sets) in reflected_sets.into_iter().enumerate() {
-            if sets.is_empty() {
-                continue;
-            }
-            let set = sets.union();
-            stats.polygons_reflected += self.polygons_in(&set);
+        for (m, beams) in reached.into_iter().enumerate() {
+            let Some(set) = self.cell_reflected[cell][m].as_ref().filter(|_| beams > 0) else { continue };
+            stats.polygons_reflected += self.polygons_in(set);
             stats.clusters_reflected += set.len();
             stats.mirrors_reflected.push(scene.mirrors[m].name.clone());
             reflected.push((MirrorId::from_index(m), set.iter().collect()));
@@ -444,8 +473,12 @@ mod tests {
         if kept.iter().any(|p| p % 5 == 0) {
             direct.extend(k.scene.mirrors[0].polygon_ids.iter().map(|id| id.0));
         }
+        // A mirror that a kept patch's beam reaches draws the reflected sets of every beam of the
+        // cell (all its patches'); the others draw nothing.
+        let reached: BTreeSet<u32> = kept.iter().filter_map(|&p| k.beam(p)).map(|(c, _)| c.mirror).collect();
         let mut reflected = vec![BTreeSet::new(); 2];
-        for (c, front) in kept.iter().filter_map(|&p| k.beam(p)) {
+        let patches = rt.db.cells[cell].patches.len();
+        for (c, front) in (0..patches).filter_map(|p| k.beam(p)).filter(|(c, _)| reached.contains(&c.mirror)) {
             let index = (front * k.layout.cells_per_mirror()) as usize; // cell (0, 0)
             reflected[c.mirror as usize].insert(k.ordinary[index % k.ordinary.len()]);
         }
@@ -564,17 +597,17 @@ mod tests {
     fn faults_read_the_neighbouring_index_and_drop_a_share() {
         let (k, mut rt) = known(Preset::Paper);
         let n = rt.db.cells[0].patches.len();
-        rt.fault = Some(Fault::ShiftPatch);
+        rt.set_fault(Some(Fault::ShiftPatch));
         assert_eq!(rt.patch_set(0, 4), &rt.db.cells[0].patches[5]);
         assert_eq!(rt.patch_set(0, n - 1), &rt.db.cells[0].patches[0]);
-        rt.fault = Some(Fault::WrongMirrorPatch);
+        rt.set_fault(Some(Fault::WrongMirrorPatch));
         let last = k.layout.patches_per_half_box() - 1;
         assert_eq!(rt.mirror_set(1, 2, 0, 0), rt.db.mirrors[1].set(&k.layout, 3, 0, 0));
         assert_eq!(rt.mirror_set(1, last, 0, 0), rt.db.mirrors[1].set(&k.layout, 0, 0, 0));
         assert_ne!(rt.mirror_set(1, 2, 0, 0), rt.db.mirrors[1].set(&k.layout, 2, 0, 0));
         let cam = camera(&k.scene);
         let direct = |rt: &mut PvsRuntime, f: Option<Fault>| {
-            rt.fault = f;
+            rt.set_fault(f);
             sets(&k.scene, rt.lookup(&k.scene, &cam)).0.direct
         };
         let all = direct(&mut rt, None);
