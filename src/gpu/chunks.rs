@@ -37,23 +37,55 @@ pub struct IndexRun {
     pub mirror: Option<usize>,
 }
 
-/// Consecutive chunks per culling group: a group's box is tested first, so a frame tests each
-/// chunk only where its group straddles a plane (a frustum keeps or drops most groups whole).
+/// Appends `run` to `runs`, merged into the last run where it continues it with the same mirror.
+pub fn push_merged(runs: &mut Vec<IndexRun>, run: IndexRun) {
+    match runs.last_mut() {
+        Some(r) if r.first + r.count == run.first && r.mirror == run.mirror => r.count += run.count,
+        _ => runs.push(run),
+    }
+}
+
+/// Chunks per culling group: a group's box is tested first, so a frame tests each chunk only
+/// where its group straddles a plane (a frustum keeps or drops most groups whole).
 pub const CHUNK_GROUP: usize = 32;
 
-/// The boxes of `chunks`' groups of [`CHUNK_GROUP`] (group g: chunks `g·CHUNK_GROUP..`).
-pub fn group_bounds(chunks: &[Chunk]) -> Vec<Aabb> {
-    chunks
-        .chunks(CHUNK_GROUP)
-        .map(|group| {
+/// Culling groups of [`CHUNK_GROUP`] chunks that lie close together: the chunks in the Morton
+/// order of their boxes' centres, cut into runs. Each chunk's group and each group's box.
+#[derive(Clone, Debug, Default)]
+pub struct ChunkGroups {
+    pub group_of: Vec<u32>,
+    pub bounds: Vec<Aabb>,
+}
+
+impl ChunkGroups {
+    pub fn of(chunks: &[Chunk]) -> ChunkGroups {
+        let mut all = Aabb::EMPTY;
+        for c in chunks.iter().filter(|c| c.index_count > 0) {
+            all.grow(c.bounds.min);
+            all.grow(c.bounds.max);
+        }
+        let scale = 1023.0 / all.size().max_element().max(1e-30);
+        let morton = |c: &Chunk| -> u32 {
+            let q = ((c.bounds.center() - all.min) * scale).clamp(Vec3::ZERO, Vec3::splat(1023.0)).as_uvec3();
+            // Three 10-bit coordinates interleaved.
+            (0..10).fold(0, |m, b| {
+                m | ((q.x >> b) & 1) << (3 * b) | ((q.y >> b) & 1) << (3 * b + 1) | ((q.z >> b) & 1) << (3 * b + 2)
+            })
+        };
+        let mut order: Vec<u32> = (0..chunks.len() as u32).filter(|&k| chunks[k as usize].index_count > 0).collect();
+        order.sort_by_key(|&k| (morton(&chunks[k as usize]), k));
+        let mut groups = ChunkGroups { group_of: vec![u32::MAX; chunks.len()], bounds: Vec::new() };
+        for (g, members) in order.chunks(CHUNK_GROUP).enumerate() {
             let mut b = Aabb::EMPTY;
-            for c in group.iter().filter(|c| c.index_count > 0) {
-                b.grow(c.bounds.min);
-                b.grow(c.bounds.max);
+            for &k in members {
+                groups.group_of[k as usize] = g as u32;
+                b.grow(chunks[k as usize].bounds.min);
+                b.grow(chunks[k as usize].bounds.max);
             }
-            b
-        })
-        .collect()
+            groups.bounds.push(b);
+        }
+        groups
+    }
 }
 
 /// Where a box lies against a set of planes.
@@ -84,51 +116,38 @@ fn side(planes: &[[f64; 4]], b: &Aabb) -> Side {
     }
 }
 
-/// [`runs_inside`] for the chunks `ids` (ascending) of `chunks`, with the group boxes of
-/// [`group_bounds`]: a chunk of a group wholly inside is kept and one of a group wholly
-/// outside dropped without a test of its own. The same chunks as `runs_inside` keeps, or more
-/// only where a group is inside and a chunk is not: never, as a chunk lies inside its group.
+/// [`runs_inside`] for the chunks `ids` (ascending; all of them where `None`) of `chunks`,
+/// with their culling `groups`: a chunk of a group wholly inside is kept and one of a group
+/// wholly outside dropped without a test of its own — the same chunks `runs_inside` keeps, as a
+/// chunk lies inside its group's box. Work per chunk given is a table look-up where its group
+/// decides it.
 pub fn runs_inside_grouped(
     chunks: &[Chunk],
-    groups: &[Aabb],
-    ids: impl IntoIterator<Item = u32>,
+    groups: &ChunkGroups,
+    ids: Option<&[u32]>,
     planes: &[[f64; 4]],
 ) -> (Vec<IndexRun>, u64) {
-    let mut sides: Vec<Option<Side>> = vec![None; groups.len()];
+    let mut sides: Vec<Option<Side>> = vec![None; groups.bounds.len()];
     let mut out: Vec<IndexRun> = Vec::new();
     let mut polygons = 0u64;
-    for id in ids {
-        let Some(c) = chunks.get(id as usize) else { continue };
-        let g = id as usize / CHUNK_GROUP;
-        let group_side = *sides[g].get_or_insert_with(|| side(planes, &groups[g]));
-        let keep = match group_side {
+    let mut visit = |id: u32| {
+        let Some(c) = chunks.get(id as usize).filter(|c| c.index_count > 0) else { return };
+        let g = groups.group_of[id as usize] as usize;
+        let keep = match *sides[g].get_or_insert_with(|| side(planes, &groups.bounds[g])) {
             Side::Outside => false,
-            Side::Inside => c.index_count > 0,
-            Side::Straddles => c.index_count > 0 && !box_outside(planes, &c.bounds),
+            Side::Inside => true,
+            Side::Straddles => !box_outside(planes, &c.bounds),
         };
-        if !keep {
-            continue;
+        if keep {
+            polygons += c.polygons as u64;
+            push_merged(&mut out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
         }
-        polygons += c.polygons as u64;
-        match out.last_mut() {
-            Some(r) if r.first + r.count == c.first_index && r.mirror == c.mirror => r.count += c.index_count,
-            _ => out.push(IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror }),
-        }
+    };
+    match ids {
+        Some(ids) => ids.iter().for_each(|&id| visit(id)),
+        None => (0..chunks.len() as u32).for_each(visit),
     }
     (out, polygons)
-}
-
-/// Every chunk's id whose group is not wholly outside `planes`: the whole scene's candidates,
-/// skipping the groups a frustum drops without visiting their chunks.
-pub fn ids_in_groups<'a>(
-    groups: &'a [Aabb],
-    chunk_count: usize,
-    planes: &'a [[f64; 4]],
-) -> impl Iterator<Item = u32> + 'a {
-    groups.iter().enumerate().filter(move |(_, b)| side(planes, b) != Side::Outside).flat_map(move |(g, _)| {
-        let start = g * CHUNK_GROUP;
-        (start..(start + CHUNK_GROUP).min(chunk_count)).map(|k| k as u32)
-    })
 }
 
 /// The chunks not wholly outside `planes` (a box test per chunk), merged into runs of
@@ -142,10 +161,7 @@ pub fn runs_inside<'c>(chunks: impl IntoIterator<Item = &'c Chunk>, planes: &[[f
             continue;
         }
         polygons += c.polygons as u64;
-        match out.last_mut() {
-            Some(r) if r.first + r.count == c.first_index && r.mirror == c.mirror => r.count += c.index_count,
-            _ => out.push(IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror }),
-        }
+        push_merged(&mut out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
     }
     (out, polygons)
 }
@@ -201,16 +217,20 @@ mod tests {
                 c
             })
             .collect();
-        let groups = group_bounds(&chunks);
-        assert_eq!(groups.len(), 200usize.div_ceil(CHUNK_GROUP));
+        let groups = ChunkGroups::of(&chunks);
+        let drawn = chunks.iter().filter(|c| c.index_count > 0).count();
+        assert_eq!(groups.bounds.len(), drawn.div_ceil(CHUNK_GROUP));
+        for (k, c) in chunks.iter().enumerate().filter(|(_, c)| c.index_count > 0) {
+            let b = groups.bounds[groups.group_of[k] as usize];
+            assert!(b.min.cmple(c.bounds.min).all() && b.max.cmpge(c.bounds.max).all(), "chunk {k} inside its group");
+        }
         let plain = runs_inside(&chunks, &planes);
-        let all = ids_in_groups(&groups, chunks.len(), &planes);
-        assert_eq!(runs_inside_grouped(&chunks, &groups, all, &planes), plain);
+        assert_eq!(runs_inside_grouped(&chunks, &groups, None, &planes), plain);
         assert!(!plain.0.is_empty() && plain.1 < 200 - 200 / 37, "the frustum keeps some, not all: {plain:?}");
         // A subset, as a visible set gives it.
         let subset: Vec<u32> = (0..200).filter(|k| k % 3 != 0).collect();
         let expected = runs_inside(subset.iter().map(|&k| &chunks[k as usize]), &planes);
-        assert_eq!(runs_inside_grouped(&chunks, &groups, subset.iter().copied(), &planes), expected);
+        assert_eq!(runs_inside_grouped(&chunks, &groups, Some(&subset), &planes), expected);
     }
 
     #[test]

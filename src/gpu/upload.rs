@@ -25,8 +25,8 @@ pub struct DrawIndex {
     /// One chunk per cluster of the scene's [`crate::scene::ClusterTable`], in cluster order:
     /// its index range, its box and the polygons it draws.
     pub chunks: Vec<Chunk>,
-    /// The boxes of the chunks' culling groups (`chunks::group_bounds`).
-    pub groups: Vec<crate::geometry::Aabb>,
+    /// The chunks' culling groups.
+    pub groups: super::chunks::ChunkGroups,
     /// The whole index buffer as runs: ordinary polygons, then one run per mirror.
     pub runs: Vec<IndexRun>,
     /// Per polygon index, its run `(first index, index count)` in the index buffer (triangles
@@ -83,7 +83,7 @@ pub fn mesh_buffers(world: &World) -> (Vec<GpuVertex>, Vec<u32>, DrawIndex) {
     }
     let chunks = cluster_chunks(scene, &polygon_runs, &indices, |v| mesh.positions[v as usize]);
     let drawn_polygons = polygon_runs.iter().filter(|r| r.1 > 0).count() as u32;
-    let groups = super::chunks::group_bounds(&chunks);
+    let groups = super::chunks::ChunkGroups::of(&chunks);
     (verts, indices, DrawIndex { chunks, groups, runs, polygon_runs, drawn_polygons })
 }
 
@@ -132,11 +132,7 @@ impl DrawIndex {
                 continue;
             }
             drawn += 1;
-            let mirror = self.mirror_of(id);
-            match out.last_mut() {
-                Some(r) if r.first + r.count == first && r.mirror == mirror => r.count += count,
-                _ => out.push(IndexRun { first, count, mirror }),
-            }
+            super::chunks::push_merged(&mut out, IndexRun { first, count, mirror: self.mirror_of(id) });
         }
         (out, drawn)
     }

@@ -82,6 +82,13 @@ pub enum Fault {
     WrongMirrorPatch,
 }
 
+/// Clusters (ascending) and the polygons they hold.
+#[derive(Clone, Debug, Default)]
+struct ClusterList {
+    ids: Vec<u32>,
+    polygons: u64,
+}
+
 /// A loaded database ready for per-frame lookups.
 pub struct PvsRuntime {
     pub db: PvsDatabase,
@@ -97,7 +104,7 @@ pub struct PvsRuntime {
     mirror_clusters: Vec<Vec<RoaringBitmap>>,
     /// Per cell, per mirror: the union of the reflected cluster sets of every beam the cell's
     /// patches hold (`None`: no beam on that mirror).
-    cell_reflected: Vec<Vec<Option<RoaringBitmap>>>,
+    cell_reflected: Vec<Vec<Option<ClusterList>>>,
     /// Polygons per draw cluster (for the statistics, without touching a polygon per frame).
     cluster_sizes: Vec<u32>,
     /// Test-only fault injection (see [`Fault`]; set through `set_fault`, which re-derives
@@ -148,7 +155,7 @@ impl PvsRuntime {
     }
 
     /// Per mirror, the union of the reflected cluster sets of all beams of `cell`'s patches.
-    fn reflected_of_cell(&self, cell: usize) -> Vec<Option<RoaringBitmap>> {
+    fn reflected_of_cell(&self, cell: usize) -> Vec<Option<ClusterList>> {
         let beams = self.db.cells[cell].beams.iter().union();
         let mut sets: Vec<Vec<&RoaringBitmap>> = vec![Vec::new(); self.db.mirrors.len()];
         for code in &beams {
@@ -157,7 +164,19 @@ impl PvsRuntime {
                 sets[c.mirror as usize].push(self.mirror_clusters(c.mirror as usize, front, c.i, c.j));
             }
         }
-        sets.into_iter().map(|s| (!s.is_empty()).then(|| s.union())).collect()
+        sets.into_iter().map(|s| (!s.is_empty()).then(|| self.listed(&s.union()))).collect()
+    }
+
+    /// `set`'s clusters as a list, with the polygons they hold: one pass over the bitmap
+    /// (iterating a bitmap costs more per element than anything else a frame does with it).
+    fn listed(&self, set: &RoaringBitmap) -> ClusterList {
+        let mut ids = Vec::with_capacity(set.len() as usize);
+        let mut polygons = 0;
+        for k in set {
+            ids.push(k);
+            polygons += self.cluster_sizes[k as usize] as u64;
+        }
+        ClusterList { ids, polygons }
     }
 
     /// `sets` (polygon ids and mirror cells) as the draw clusters the walkthrough draws for them.
@@ -242,11 +261,6 @@ impl PvsRuntime {
         &self.mirror_clusters[mirror][self.layout.g_set_index(self.mirror_front(front), i, j)]
     }
 
-    /// Polygons in the clusters of `set`.
-    fn polygons_in(&self, set: &RoaringBitmap) -> u64 {
-        set.iter().map(|k| self.cluster_sizes[k as usize] as u64).sum()
-    }
-
     /// Adds `ids` to `out`: polygon ids as they are, mirror-cell ids as their mirror's polygons.
     fn add_ids(&self, ids: &RoaringBitmap, out: &mut RoaringBitmap) {
         let polygons = ids.range(..self.layout.base_id);
@@ -308,25 +322,26 @@ impl PvsRuntime {
                 reached[c.mirror as usize] += 1;
             }
         }
+        let direct = self.listed(&direct);
         let mut stats = PvsStats {
             cell,
             patches_kept,
             patches_total: 6 * g * g,
             incident_beams: beams.len() as u32,
-            polygons_direct: self.polygons_in(&direct),
-            clusters_direct: direct.len(),
+            polygons_direct: direct.polygons,
+            clusters_direct: direct.ids.len() as u64,
             ..Default::default()
         };
         let mut reflected = Vec::new();
         for (m, beams) in reached.into_iter().enumerate() {
             let Some(set) = self.cell_reflected[cell][m].as_ref().filter(|_| beams > 0) else { continue };
-            stats.polygons_reflected += self.polygons_in(set);
-            stats.clusters_reflected += set.len();
+            stats.polygons_reflected += set.polygons;
+            stats.clusters_reflected += set.ids.len() as u64;
             stats.mirrors_reflected.push(scene.mirrors[m].name.clone());
-            reflected.push((MirrorId::from_index(m), set.iter().collect()));
+            reflected.push((MirrorId::from_index(m), set.ids.clone()));
         }
         stats.cull_seconds = start.elapsed().as_secs_f64();
-        Lookup::Sets(VisibleSet { unit: SetUnit::Clusters, direct: direct.iter().collect(), reflected }, stats)
+        Lookup::Sets(VisibleSet { unit: SetUnit::Clusters, direct: direct.ids, reflected }, stats)
     }
 }
 

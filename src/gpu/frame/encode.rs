@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Camera;
 use crate::gpu::chunks::IndexRun;
 use crate::gpu::texture::{texture, view};
-use crate::gpu::uniforms::{block_binding, block_offset, upload_blocks};
+use crate::gpu::uniforms::{block_binding, block_offset};
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -36,10 +36,19 @@ struct PathDraw {
 /// Bytes of one indexed indirect draw's arguments.
 const ARG_BYTES: u64 = std::mem::size_of::<wgpu::util::DrawIndexedIndirectArgs>() as u64;
 
+/// A layer's targets and their views (made once with the targets, not per frame).
 pub(super) struct LayerTargets {
     pub(super) ids: wgpu::Texture,
     pub(super) diffuse: wgpu::Texture,
-    path: wgpu::Texture,
+    ids_view: wgpu::TextureView,
+    diffuse_view: wgpu::TextureView,
+    path_view: wgpu::TextureView,
+}
+
+impl LayerTargets {
+    fn new(ids: wgpu::Texture, diffuse: wgpu::Texture, path: wgpu::Texture) -> LayerTargets {
+        LayerTargets { ids_view: view(&ids), diffuse_view: view(&diffuse), path_view: view(&path), ids, diffuse }
+    }
 }
 
 /// Layer 0's diffuse target is also the frame's colour: the direct pass writes it composited as
@@ -47,8 +56,9 @@ pub(super) struct LayerTargets {
 pub(super) struct Targets {
     pub(super) size: (u32, u32),
     pub(super) layers: Vec<LayerTargets>,
-    depth: wgpu::Texture,
+    depth_view: wgpu::TextureView,
     layer0_copy: wgpu::Texture,
+    layer0_copy_view: wgpu::TextureView,
 }
 
 /// Scissors `pass` to path `p`'s pixels and binds its uniforms and stencil reference; `false`
@@ -74,24 +84,47 @@ impl Renderer {
             | wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC;
         let layers = (0..MAX_LAYERS)
-            .map(|k| LayerTargets {
-                ids: texture(d, &format!("ids{k}"), size, wgpu::TextureFormat::Rg32Uint, rt),
-                diffuse: texture(d, &format!("diffuse{k}"), size, wgpu::TextureFormat::Rgba32Uint, rt),
-                path: texture(d, &format!("path{k}"), size, wgpu::TextureFormat::R32Uint, rt),
+            .map(|k| {
+                LayerTargets::new(
+                    texture(d, &format!("ids{k}"), size, wgpu::TextureFormat::Rg32Uint, rt),
+                    texture(d, &format!("diffuse{k}"), size, wgpu::TextureFormat::Rgba32Uint, rt),
+                    texture(d, &format!("path{k}"), size, wgpu::TextureFormat::R32Uint, rt),
+                )
             })
             .collect();
-        self.targets = Some(Targets {
+        let depth = texture(d, "depth-stencil", size, self.ctx.depth_format, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let layer0_copy = texture(
+            d,
+            "layer0 copy",
             size,
-            layers,
-            depth: texture(d, "depth-stencil", size, self.ctx.depth_format, wgpu::TextureUsages::RENDER_ATTACHMENT),
-            layer0_copy: texture(
-                d,
-                "layer0 copy",
-                size,
-                wgpu::TextureFormat::Rgba32Uint,
-                wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING,
-            ),
-        });
+            wgpu::TextureFormat::Rgba32Uint,
+            wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        self.targets =
+            Some(Targets { size, layers, depth_view: view(&depth), layer0_copy_view: view(&layer0_copy), layer0_copy });
+    }
+
+    /// Writes the frame's uniform blocks into the persistent block buffer (grown as needed, with
+    /// its bind group): no buffer or bind group is created per frame.
+    fn write_draw_blocks(&mut self, draws: &[DrawUniform]) {
+        let bytes = std::mem::size_of_val(draws) as u64;
+        if self.draw_blocks.as_ref().is_none_or(|(b, _)| b.size() < bytes) {
+            let device = &self.ctx.device;
+            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("draws"),
+                size: bytes.next_power_of_two().max(8 * std::mem::size_of::<DrawUniform>() as u64),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("draws"),
+                layout: &self.pipelines.draw_layout,
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: block_binding::<DrawUniform>(&buffer) }],
+            });
+            self.draw_blocks = Some((buffer, group));
+        }
+        let (buffer, _) = self.draw_blocks.as_ref().expect("allocated above");
+        self.ctx.queue.write_buffer(buffer, 0, bytemuck::cast_slice(draws));
     }
 
     /// Every path's ranges, and their indirect arguments uploaded in path order (none where the
@@ -162,28 +195,28 @@ impl Renderer {
                 usage: wgpu::BufferUsages::UNIFORM,
             },
         );
-        let layer_views: Vec<[wgpu::TextureView; 2]> = (0..MAX_LAYERS)
+        let layer_views: Vec<[&wgpu::TextureView; 2]> = (0..MAX_LAYERS)
             .map(|k| {
                 let l = &t.layers[k.min(levels - 1)];
-                [view(&l.ids), view(if k == 0 { &t.layer0_copy } else { &l.diffuse })]
+                [&l.ids_view, if k == 0 { &t.layer0_copy_view } else { &l.diffuse_view }]
             })
             .collect();
         let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: comp_buffer.as_entire_binding() }];
         for (k, v) in layer_views.iter().enumerate() {
             let k = k as u32;
-            entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(&v[0]) });
-            entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(&v[1]) });
+            entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(v[0]) });
+            entries.push(wgpu::BindGroupEntry { binding: 6 + k, resource: wgpu::BindingResource::TextureView(v[1]) });
         }
         let comp_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("composite"),
             layout: &self.pipelines.composite_bind_layout,
             entries: &entries,
         });
-        let color_view = view(&t.layers[0].diffuse);
+        let color_view = &t.layers[0].diffuse_view;
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("composite"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &color_view,
+                view: color_view,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
@@ -237,16 +270,11 @@ impl Renderer {
         }
         self.drawn_levels = levels;
         let (ranges, arg_bytes) = self.plan_draws(&paths, plan, view_proj, size);
+        let draws = draw_uniforms(&self.mirrors, self.clip_epsilon, self.background, &paths, view_proj);
+        self.write_draw_blocks(&draws);
         let device = &self.ctx.device;
         let t = self.targets.as_ref().unwrap();
-
-        let draws = draw_uniforms(&self.mirrors, self.clip_epsilon, self.background, &paths, view_proj);
-        let draw_buffer = upload_blocks(device, "draws", &draws);
-        let draw_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("draws"),
-            layout: &self.pipelines.draw_layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: block_binding::<DrawUniform>(&draw_buffer) }],
-        });
+        let draw_group = &self.draw_blocks.as_ref().expect("written above").1;
 
         let mode_name = match plan {
             Plan::Whole(RasterMode::Brute) => FrameMode::Brute,
@@ -271,25 +299,25 @@ impl Renderer {
             wgpu::Color { r: bits(self.background.x), g: bits(self.background.y), b: bits(self.background.z), a: 0.0 };
         let start = Instant::now();
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
-        let depth_view = view(&t.depth);
+        let depth_view = &t.depth_view;
         let ts = self.timestamps.as_ref();
         // Only pixels inside the level-1 paths' scissors can show a reflection; layer 0's
         // diffuse target (the frame's colour) already holds every other pixel composited.
-        let layer0_copy_view = view(&t.layer0_copy);
+        let layer0_copy_view = &t.layer0_copy_view;
         let layer0_group = (in_place && mirrors_in_sight).then(|| {
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("layer0 copy"),
                 layout: &self.pipelines.layer0_layout,
                 entries: &[wgpu::BindGroupEntry {
                     binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&layer0_copy_view),
+                    resource: wgpu::BindingResource::TextureView(layer0_copy_view),
                 }],
             })
         });
         for level in 0..levels {
             let layer = &t.layers[level];
             let level_paths = LevelPlan::paths_of(&paths, level);
-            let path_view = view(&layer.path);
+            let path_view = &layer.path_view;
             if level == 1 && mirrors_in_sight {
                 // The colour is rewritten where mirrors are, reading layer 0 from this copy.
                 let (x, y, w, h) = mirror_bounds;
@@ -320,11 +348,11 @@ impl Renderer {
                     entries: &[
                         wgpu::BindGroupEntry {
                             binding: 0,
-                            resource: wgpu::BindingResource::TextureView(&view(&prev.ids)),
+                            resource: wgpu::BindingResource::TextureView(&prev.ids_view),
                         },
                         wgpu::BindGroupEntry {
                             binding: 1,
-                            resource: wgpu::BindingResource::TextureView(&view(&prev.path)),
+                            resource: wgpu::BindingResource::TextureView(&prev.path_view),
                         },
                     ],
                 });
@@ -333,13 +361,13 @@ impl Renderer {
                     // No clear: the next level's mark reads a path id only where this level's
                     // ids show a mirror, which the stencil confines to pixels this pass marks.
                     color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &path_view,
+                        view: path_view,
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
                     })],
                     depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                        view: &depth_view,
+                        view: depth_view,
                         depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store }),
                         stencil_ops: Some(wgpu::Operations {
                             load: wgpu::LoadOp::Clear(0),
@@ -353,23 +381,23 @@ impl Renderer {
                 pass.set_pipeline(&self.pipelines.mark);
                 pass.set_bind_group(1, &mark_group, &[]);
                 for &p in &level_paths {
-                    if !bind_path(&mut pass, &paths[p], &draw_group, p) {
+                    if !bind_path(&mut pass, &paths[p], draw_group, p) {
                         continue;
                     }
                     pass.draw(0..3, 0..1);
                     stats.draw_calls += 1;
                 }
             }
-            let ids_view = view(&layer.ids);
+            let ids_view = &layer.ids_view;
             // In place, the last layer's colour goes straight into the frame's colour.
-            let diffuse_view = view(if level > 0 && in_place { &t.layers[0].diffuse } else { &layer.diffuse });
+            let diffuse_view = if level > 0 && in_place { &t.layers[0].diffuse_view } else { &layer.diffuse_view };
             let clear =
                 wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store };
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
                 color_attachments: &[
                     Some(wgpu::RenderPassColorAttachment {
-                        view: &ids_view,
+                        view: ids_view,
                         depth_slice: None,
                         resolve_target: None,
                         ops: clear,
@@ -377,7 +405,7 @@ impl Renderer {
                     // Layer 0's diffuse is the frame's colour: the background where nothing is
                     // drawn. Deeper layers' are read only where their ids are non-zero.
                     Some(wgpu::RenderPassColorAttachment {
-                        view: &diffuse_view,
+                        view: diffuse_view,
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
@@ -387,7 +415,7 @@ impl Renderer {
                     }),
                 ],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
+                    view: depth_view,
                     depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
                     stencil_ops: Some(wgpu::Operations {
                         load: if level == 0 { wgpu::LoadOp::Clear(0) } else { wgpu::LoadOp::Load },
@@ -412,7 +440,7 @@ impl Renderer {
             pass.set_index_buffer(self.scene.indices.slice(..), wgpu::IndexFormat::Uint32);
             for &p in &level_paths {
                 let PathDraw { ranges: path_ranges, first_arg, polygons } = &ranges[p];
-                if !bind_path(&mut pass, &paths[p], &draw_group, p) {
+                if !bind_path(&mut pass, &paths[p], draw_group, p) {
                     continue;
                 }
                 if level == 0 {
@@ -457,7 +485,7 @@ impl Renderer {
             }
         }
         if composite {
-            stats.draw_calls += self.encode_composite(&mut enc, levels, mirror_bounds, &depth_view);
+            stats.draw_calls += self.encode_composite(&mut enc, levels, mirror_bounds, depth_view);
         }
         if let Some((qs, resolve, read)) = ts {
             enc.resolve_query_set(qs, 0..2, resolve, 0);

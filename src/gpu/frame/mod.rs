@@ -185,6 +185,8 @@ pub struct Renderer {
     timestamps: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
     /// The frame's indirect draw arguments (grown as needed, never shrunk).
     indirect_args: Option<wgpu::Buffer>,
+    /// The frame's uniform blocks, one per path, and their bind group (grown as needed).
+    draw_blocks: Option<(wgpu::Buffer, wgpu::BindGroup)>,
     /// ID layers the last frame drew (levels without mirror paths are skipped).
     drawn_levels: usize,
 }
@@ -240,6 +242,7 @@ impl Renderer {
             clip_epsilon: scene.mirror_clip_epsilon(),
             timestamps,
             indirect_args: None,
+            draw_blocks: None,
             drawn_levels: 0,
             ctx,
         })

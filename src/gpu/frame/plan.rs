@@ -272,7 +272,7 @@ pub fn path_ranges(
     view_proj: DMat4,
     size: (u32, u32),
 ) -> (Vec<crate::gpu::chunks::IndexRun>, u64) {
-    use crate::gpu::chunks::{ids_in_groups, runs_inside_grouped};
+    use crate::gpu::chunks::runs_inside_grouped;
     let (chunks, groups) = (&draws.chunks, &draws.groups);
     let planes = || culling_planes(path, mirrors, view_proj, size);
     let set = match plan {
@@ -281,14 +281,9 @@ pub fn path_ranges(
     };
     let (ranges, polygons) = match (plan, set) {
         (Plan::Whole(super::RasterMode::Brute), _) => (draws.runs.clone(), draws.drawn_polygons as u64),
-        (_, Some((super::SetUnit::Clusters, ids))) => {
-            runs_inside_grouped(chunks, groups, ids.iter().copied(), &planes())
-        }
+        (_, Some((super::SetUnit::Clusters, ids))) => runs_inside_grouped(chunks, groups, Some(ids), &planes()),
         (_, Some((super::SetUnit::Polygons, ids))) => draws.polygon_ranges(ids.iter().copied()),
-        _ => {
-            let planes = planes();
-            runs_inside_grouped(chunks, groups, ids_in_groups(groups, chunks.len(), &planes), &planes)
-        }
+        _ => runs_inside_grouped(chunks, groups, None, &planes()),
     };
     (if path.level == 0 { in_stencil_order(ranges) } else { ranges }, polygons)
 }
