@@ -16,8 +16,9 @@ use crate::util::{write_atomic, ContentHasher};
 use crate::walk::{PvsRuntime, WalkRenderer};
 
 /// Bump when verify's measures or the renderer they time change, so cached sweep rows are
-/// recomputed (v4: the raster frame rework changed every speed-up).
-const ROW_FORMAT: &str = "verify-rows-v6";
+/// recomputed (v4: the raster frame rework changed every speed-up; v7: clusters, indirect
+/// draws and the ideal frame).
+const ROW_FORMAT: &str = "verify-rows-v7";
 
 /// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
 /// grid, mirror grid and half-box grid.
