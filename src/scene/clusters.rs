@@ -18,8 +18,9 @@ use crate::geometry::Aabb;
 use crate::ids::PolygonId;
 use crate::scene::Scene;
 
-/// Fan triangles per cluster at most: what the walk bench measured as the best trade between
-/// culling granularity and draw ranges (benches/README.md, "Cluster size").
+/// Fan triangles per cluster at most: the trade between culling granularity and the clusters a
+/// frame walks. Measured on the kitchen (benches/README.md, "Cluster size"): 64 drew 5 % fewer
+/// polygons and 256 5 % more, with the frame's CPU within noise.
 pub const CLUSTER_TRIANGLES: u32 = 128;
 
 /// The extent cap: the view region's diagonal over this (kitchen 0.25 m, paper-hall 0.8 m). A
