@@ -49,42 +49,28 @@ pub fn push_merged(runs: &mut Vec<IndexRun>, run: IndexRun) {
 /// where its group straddles a plane (a frustum keeps or drops most groups whole).
 pub const CHUNK_GROUP: usize = 32;
 
-/// Culling groups of [`CHUNK_GROUP`] chunks that lie close together: the chunks in the Morton
-/// order of their boxes' centres, cut into runs. Each chunk's group and each group's box.
+/// Culling groups: chunk k is in group k / [`CHUNK_GROUP`] (clusters are id runs, and an
+/// object's neighbouring runs lie together; Morton-ordered groups were measured no faster).
 #[derive(Clone, Debug, Default)]
 pub struct ChunkGroups {
-    pub group_of: Vec<u32>,
+    /// Each group's box, over its chunks that draw something.
     pub bounds: Vec<Aabb>,
 }
 
 impl ChunkGroups {
     pub fn of(chunks: &[Chunk]) -> ChunkGroups {
-        let mut all = Aabb::EMPTY;
-        for c in chunks.iter().filter(|c| c.index_count > 0) {
-            all.grow(c.bounds.min);
-            all.grow(c.bounds.max);
-        }
-        let scale = 1023.0 / all.size().max_element().max(1e-30);
-        let morton = |c: &Chunk| -> u32 {
-            let q = ((c.bounds.center() - all.min) * scale).clamp(Vec3::ZERO, Vec3::splat(1023.0)).as_uvec3();
-            // Three 10-bit coordinates interleaved.
-            (0..10).fold(0, |m, b| {
-                m | ((q.x >> b) & 1) << (3 * b) | ((q.y >> b) & 1) << (3 * b + 1) | ((q.z >> b) & 1) << (3 * b + 2)
+        let bounds = chunks
+            .chunks(CHUNK_GROUP)
+            .map(|group| {
+                let mut b = Aabb::EMPTY;
+                for c in group.iter().filter(|c| c.index_count > 0) {
+                    b.grow(c.bounds.min);
+                    b.grow(c.bounds.max);
+                }
+                b
             })
-        };
-        let mut order: Vec<u32> = (0..chunks.len() as u32).filter(|&k| chunks[k as usize].index_count > 0).collect();
-        order.sort_by_key(|&k| (morton(&chunks[k as usize]), k));
-        let mut groups = ChunkGroups { group_of: vec![u32::MAX; chunks.len()], bounds: Vec::new() };
-        for (g, members) in order.chunks(CHUNK_GROUP).enumerate() {
-            let mut b = Aabb::EMPTY;
-            for &k in members {
-                groups.group_of[k as usize] = g as u32;
-                b.grow(chunks[k as usize].bounds.min);
-                b.grow(chunks[k as usize].bounds.max);
-            }
-            groups.bounds.push(b);
-        }
-        groups
+            .collect();
+        ChunkGroups { bounds }
     }
 }
 
@@ -132,7 +118,7 @@ pub fn runs_inside_grouped(
     let mut polygons = 0u64;
     let mut visit = |id: u32| {
         let Some(c) = chunks.get(id as usize).filter(|c| c.index_count > 0) else { return };
-        let g = groups.group_of[id as usize] as usize;
+        let g = id as usize / CHUNK_GROUP;
         let keep = match *sides[g].get_or_insert_with(|| side(planes, &groups.bounds[g])) {
             Side::Outside => false,
             Side::Inside => true,
@@ -218,10 +204,9 @@ mod tests {
             })
             .collect();
         let groups = ChunkGroups::of(&chunks);
-        let drawn = chunks.iter().filter(|c| c.index_count > 0).count();
-        assert_eq!(groups.bounds.len(), drawn.div_ceil(CHUNK_GROUP));
+        assert_eq!(groups.bounds.len(), chunks.len().div_ceil(CHUNK_GROUP));
         for (k, c) in chunks.iter().enumerate().filter(|(_, c)| c.index_count > 0) {
-            let b = groups.bounds[groups.group_of[k] as usize];
+            let b = groups.bounds[k / CHUNK_GROUP];
             assert!(b.min.cmple(c.bounds.min).all() && b.max.cmpge(c.bounds.max).all(), "chunk {k} inside its group");
         }
         let plain = runs_inside(&chunks, &planes);

@@ -274,6 +274,7 @@ fn verify_view(
     let overlay = walk.timed_draw(&camera, 1, FrameMode::Overlay, o.repeats)?;
     let frustum = walk.timed_draw(&camera, 1, FrameMode::Frustum, o.repeats)?;
     let brute = walk.timed_draw(&camera, 1, FrameMode::Brute, o.repeats)?;
+    walk.use_traced(&camera, &frames.truth);
     let ideal = walk.timed_draw(&camera, 1, FrameMode::Ideal, o.repeats)?;
     let result = ViewResult {
         view: name.to_string(),

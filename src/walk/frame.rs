@@ -29,7 +29,7 @@ pub struct FrameStats {
     pub triangles_submitted: u64,
     /// PVS lookup on the CPU (overlay only).
     pub cpu_cull_seconds: f64,
-    /// All CPU work from the camera to the submitted commands: the lookup, per-cluster culling,
+    /// All CPU work from the camera to the recorded commands: the lookup, per-cluster culling,
     /// draw lists and encoding (the GPU's work is `gpu_seconds`).
     pub cpu_seconds: f64,
     /// Bytes uploaded for the frame (indirect arguments, uniform blocks).
@@ -119,9 +119,9 @@ pub struct WalkRenderer<'w> {
     pub world: &'w World,
     pub renderer: Renderer,
     pub pvs: Option<PvsRuntime>,
-    /// The last ideal frame's camera, depth and set (tracing it again for every repeat of a
-    /// timed draw would only cost time).
-    ideal: Option<(Camera, u32, VisibleSet)>,
+    /// The last ideal frame's camera and set (tracing it again for every repeat of a timed draw
+    /// would only cost time).
+    ideal: Option<(Camera, VisibleSet)>,
 }
 
 impl<'w> WalkRenderer<'w> {
@@ -129,12 +129,19 @@ impl<'w> WalkRenderer<'w> {
         WalkRenderer { world, renderer, pvs, ideal: None }
     }
 
-    /// Traces the ideal set of `camera` at `depth`, once per camera and depth.
-    fn ideal_set(&mut self, camera: &Camera, depth: u32) {
-        if !self.ideal.as_ref().is_some_and(|(c, d, _)| c == camera && *d == depth) {
-            let (frame, _) = trace_frame(self.world, camera, depth);
-            self.ideal = Some((*camera, depth, ideal_set(self.world, &frame)));
+    /// Traces the ideal set of `camera`, once per camera: the set covers layers 0 and 1 (deeper
+    /// levels are frustum-culled), so one bounce is traced whatever the frame's depth.
+    fn trace_ideal(&mut self, camera: &Camera) {
+        if !self.ideal.as_ref().is_some_and(|(c, _)| c == camera) {
+            let (frame, _) = trace_frame(self.world, camera, 1);
+            self.ideal = Some((*camera, ideal_set(self.world, &frame)));
         }
+    }
+
+    /// Takes the ideal set of `camera` from a tracer frame of it the caller already has (at
+    /// least one bounce), so an `ideal` draw does not trace it again.
+    pub fn use_traced(&mut self, camera: &Camera, traced: &Frame) {
+        self.ideal = Some((*camera, ideal_set(self.world, traced)));
     }
 
     /// Draws one frame (no readback).
@@ -143,7 +150,7 @@ impl<'w> WalkRenderer<'w> {
             // Traced before the clock starts: the ideal frame's cost is drawing its set.
             camera.validate().map_err(Error::Camera)?;
             crate::gpu::frame::check_depth(depth)?;
-            self.ideal_set(camera, depth);
+            self.trace_ideal(camera);
         }
         let start = Instant::now();
         let (raster, pvs, fallback) = match mode {
@@ -161,7 +168,7 @@ impl<'w> WalkRenderer<'w> {
                 }
             }
             FrameMode::Ideal => {
-                let (_, _, sets) = self
+                let (_, sets) = self
                     .ideal
                     .as_ref()
                     .ok_or(Error::Param { field: "mode", message: "the ideal frame's set was not traced".into() })?;

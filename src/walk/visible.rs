@@ -315,12 +315,10 @@ impl PvsRuntime {
         // over all of the cell's beams is made at load: each pass culls it to its mirror's
         // rectangle, which leaves what the kept beams' union leaves but for 0–2 % (measured,
         // docs/METHOD.md §5), and a frame then unions nothing per beam.
-        let mut reached = vec![0u32; scene.mirrors.len()];
+        let mut reached = vec![false; scene.mirrors.len()];
         for code in &beams {
             let (c, _) = self.layout.decode_beam(code);
-            if self.db.mirrors[c.mirror as usize].baked {
-                reached[c.mirror as usize] += 1;
-            }
+            reached[c.mirror as usize] |= self.db.mirrors[c.mirror as usize].baked;
         }
         let direct = self.listed(&direct);
         let mut stats = PvsStats {
@@ -333,8 +331,8 @@ impl PvsRuntime {
             ..Default::default()
         };
         let mut reflected = Vec::new();
-        for (m, beams) in reached.into_iter().enumerate() {
-            let Some(set) = self.cell_reflected[cell][m].as_ref().filter(|_| beams > 0) else { continue };
+        for (m, reached) in reached.into_iter().enumerate() {
+            let Some(set) = self.cell_reflected[cell][m].as_ref().filter(|_| reached) else { continue };
             stats.polygons_reflected += set.polygons;
             stats.clusters_reflected += set.ids.len() as u64;
             stats.mirrors_reflected.push(scene.mirrors[m].name.clone());

@@ -61,6 +61,27 @@ pub(super) struct Targets {
     layer0_copy_view: wgpu::TextureView,
 }
 
+/// A new buffer (writable by the queue) for `bytes`, sized to a power of two of at least `min`,
+/// where `current` is missing or too small; `None` where it holds them. Per-frame buffers grow
+/// and are never shrunk, so a frame writes into them instead of creating one.
+fn grown(
+    device: &wgpu::Device,
+    current: Option<&wgpu::Buffer>,
+    bytes: u64,
+    min: u64,
+    usage: wgpu::BufferUsages,
+    label: &str,
+) -> Option<wgpu::Buffer> {
+    current.is_none_or(|b| b.size() < bytes).then(|| {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.next_power_of_two().max(min),
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    })
+}
+
 /// Scissors `pass` to path `p`'s pixels and binds its uniforms and stencil reference; `false`
 /// (nothing bound) when the path covers no pixel.
 fn bind_path(pass: &mut wgpu::RenderPass, path: &MirrorPath, draws: &wgpu::BindGroup, p: usize) -> bool {
@@ -108,15 +129,10 @@ impl Renderer {
     /// its bind group): no buffer or bind group is created per frame.
     fn write_draw_blocks(&mut self, draws: &[DrawUniform]) {
         let bytes = std::mem::size_of_val(draws) as u64;
-        if self.draw_blocks.as_ref().is_none_or(|(b, _)| b.size() < bytes) {
-            let device = &self.ctx.device;
-            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("draws"),
-                size: bytes.next_power_of_two().max(8 * std::mem::size_of::<DrawUniform>() as u64),
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        let current = self.draw_blocks.as_ref().map(|(b, _)| b);
+        let min = 8 * std::mem::size_of::<DrawUniform>() as u64;
+        if let Some(buffer) = grown(&self.ctx.device, current, bytes, min, wgpu::BufferUsages::UNIFORM, "draws") {
+            let group = self.ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("draws"),
                 layout: &self.pipelines.draw_layout,
                 entries: &[wgpu::BindGroupEntry { binding: 0, resource: block_binding::<DrawUniform>(&buffer) }],
@@ -156,13 +172,9 @@ impl Renderer {
             return (draws, 0);
         }
         let bytes = args.len() as u64 * ARG_BYTES;
-        if self.indirect_args.as_ref().is_none_or(|b| b.size() < bytes) {
-            self.indirect_args = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("indirect draws"),
-                size: bytes.next_power_of_two().max(1 << 12),
-                usage: wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }));
+        let usage = wgpu::BufferUsages::INDIRECT;
+        if let Some(b) = grown(&self.ctx.device, self.indirect_args.as_ref(), bytes, 1 << 12, usage, "indirect draws") {
+            self.indirect_args = Some(b);
         }
         let buffer = self.indirect_args.as_ref().expect("allocated above");
         self.ctx.queue.write_buffer(buffer, 0, bytemuck::cast_slice(&args));
