@@ -102,37 +102,50 @@ fn side(planes: &[[f64; 4]], b: &Aabb) -> Side {
     }
 }
 
-/// [`runs_inside`] for the chunks `ids` (ascending; all of them where `None`) of `chunks`,
-/// with their culling `groups`: a chunk of a group wholly inside is kept and one of a group
-/// wholly outside dropped without a test of its own — the same chunks `runs_inside` keeps, as a
-/// chunk lies inside its group's box. Work per chunk given is a table look-up where its group
-/// decides it.
-pub fn runs_inside_grouped(
+/// Calls `keep(id, chunk)` for each of the chunks `ids` (ascending; all of them where `None`)
+/// of `chunks` that is not wholly outside `planes`, with their culling `groups`: a chunk of a
+/// group wholly inside is kept and one of a group wholly outside dropped without a test of its
+/// own — the same chunks a box test per chunk keeps, as a chunk lies inside its group's box.
+/// Work per chunk given is a table look-up where its group decides it.
+pub fn chunks_inside_grouped(
     chunks: &[Chunk],
     groups: &ChunkGroups,
     ids: Option<&[u32]>,
     planes: &[[f64; 4]],
-) -> (Vec<IndexRun>, u64) {
+    mut keep: impl FnMut(u32, &Chunk),
+) {
     let mut sides: Vec<Option<Side>> = vec![None; groups.bounds.len()];
-    let mut out: Vec<IndexRun> = Vec::new();
-    let mut polygons = 0u64;
     let mut visit = |id: u32| {
         let Some(c) = chunks.get(id as usize).filter(|c| c.index_count > 0) else { return };
         let g = id as usize / CHUNK_GROUP;
-        let keep = match *sides[g].get_or_insert_with(|| side(planes, &groups.bounds[g])) {
+        let inside = match *sides[g].get_or_insert_with(|| side(planes, &groups.bounds[g])) {
             Side::Outside => false,
             Side::Inside => true,
             Side::Straddles => !box_outside(planes, &c.bounds),
         };
-        if keep {
-            polygons += c.polygons as u64;
-            push_merged(&mut out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
+        if inside {
+            keep(id, c);
         }
     };
     match ids {
         Some(ids) => ids.iter().for_each(|&id| visit(id)),
         None => (0..chunks.len() as u32).for_each(visit),
     }
+}
+
+/// [`runs_inside`] for the chunks [`chunks_inside_grouped`] keeps.
+pub fn runs_inside_grouped(
+    chunks: &[Chunk],
+    groups: &ChunkGroups,
+    ids: Option<&[u32]>,
+    planes: &[[f64; 4]],
+) -> (Vec<IndexRun>, u64) {
+    let mut out: Vec<IndexRun> = Vec::new();
+    let mut polygons = 0u64;
+    chunks_inside_grouped(chunks, groups, ids, planes, |_, c| {
+        polygons += c.polygons as u64;
+        push_merged(&mut out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
+    });
     (out, polygons)
 }
 

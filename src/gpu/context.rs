@@ -22,6 +22,8 @@ pub struct AdapterReport {
     /// Draws are issued as indirect multi-draws from one argument buffer (else one call per
     /// index range).
     pub indirect: bool,
+    /// Compute shaders run (the occlusion test needs them).
+    pub compute: bool,
 }
 
 /// What kind of device an adapter is (wgpu's `DeviceType`, spelled once for reports).
@@ -121,7 +123,14 @@ impl GpuContext {
         } else {
             wgpu::TextureFormat::Depth24PlusStencil8
         };
-        let limits = wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits());
+        let mut limits = wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits());
+        // The occlusion test binds eight storage buffers and the scene's whole index list.
+        let offered = adapter.limits();
+        limits.max_storage_buffers_per_shader_stage =
+            offered.max_storage_buffers_per_shader_stage.min(8).max(limits.max_storage_buffers_per_shader_stage);
+        limits.max_storage_buffer_binding_size =
+            offered.max_storage_buffer_binding_size.max(limits.max_storage_buffer_binding_size);
+        let downlevel = adapter.get_downlevel_capabilities().flags;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mirrorvis"),
             required_features: required,
@@ -139,7 +148,8 @@ impl GpuContext {
             clip_distances,
             depth_format: format!("{depth_format:?}"),
             exact_depth: info.backend == wgpu::Backend::Gl,
-            indirect: adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::INDIRECT_EXECUTION),
+            indirect: downlevel.contains(wgpu::DownlevelFlags::INDIRECT_EXECUTION),
+            compute: downlevel.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS),
         };
         Ok(GpuContext { device, queue, adapter, report, depth_format })
     }

@@ -55,25 +55,39 @@ impl PendingReadback {
 
     /// Maps the buffer (after the copy's submission) and returns the rows without padding.
     pub fn finish(self, ctx: &GpuContext) -> Result<Vec<u8>> {
-        let slice = self.buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        ctx.wait();
-        rx.recv()
-            .map_err(|_| Error::Gpu("readback: the device dropped the map request".into()))?
-            .map_err(|e| Error::Gpu(format!("readback failed: {e}")))?;
-        let data = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("readback map: {e:?}")))?;
-        let mut out = Vec::with_capacity((self.row_bytes * self.rows) as usize);
-        for y in 0..self.rows {
-            let start = (y * self.padded_row_bytes) as usize;
-            out.extend_from_slice(&data[start..start + self.row_bytes as usize]);
-        }
-        drop(data);
-        self.buffer.unmap();
-        Ok(out)
+        let (row_bytes, padded, rows) = (self.row_bytes as usize, self.padded_row_bytes as usize, self.rows as usize);
+        mapped(ctx, &self.buffer, self.buffer.size(), |data| {
+            let mut out = Vec::with_capacity(row_bytes * rows);
+            for y in 0..rows {
+                out.extend_from_slice(&data[y * padded..y * padded + row_bytes]);
+            }
+            out
+        })
     }
+}
+
+/// Maps the first `bytes` of `buffer` (MAP_READ, its copy submitted), reads them through `read`
+/// and unmaps it.
+fn mapped<T>(ctx: &GpuContext, buffer: &wgpu::Buffer, bytes: u64, read: impl FnOnce(&[u8]) -> T) -> Result<T> {
+    let slice = buffer.slice(..bytes);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    ctx.wait();
+    rx.recv()
+        .map_err(|_| Error::Gpu("readback: the device dropped the map request".into()))?
+        .map_err(|e| Error::Gpu(format!("readback failed: {e}")))?;
+    let data = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("readback map: {e:?}")))?;
+    let out = read(&data);
+    drop(data);
+    buffer.unmap();
+    Ok(out)
+}
+
+/// The first `bytes` of a MAP_READ `buffer` whose copy was submitted.
+pub fn read_buffer(ctx: &GpuContext, buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>> {
+    mapped(ctx, buffer, bytes, |data| data.to_vec())
 }
 
 /// Reads one layer of a 2-D (array) texture with `bytes_per_pixel`-sized texels.

@@ -88,7 +88,9 @@ pub fn mesh_buffers(world: &World) -> (Vec<GpuVertex>, Vec<u32>, DrawIndex) {
 }
 
 impl GpuScene {
-    pub fn upload(device: &wgpu::Device, world: &World) -> GpuScene {
+    /// The scene's buffers; `storage` also lets compute passes read the index list (the
+    /// occlusion test copies visible clusters' indices from it).
+    pub fn upload(device: &wgpu::Device, world: &World, storage: bool) -> GpuScene {
         let (verts, indices, draws) = mesh_buffers(world);
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene vertices"),
@@ -98,7 +100,11 @@ impl GpuScene {
         let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene indices"),
             contents: bytemuck::cast_slice(&indices),
-            usage: wgpu::BufferUsages::INDEX,
+            usage: if storage {
+                wgpu::BufferUsages::INDEX | wgpu::BufferUsages::STORAGE
+            } else {
+                wgpu::BufferUsages::INDEX
+            },
         });
         GpuScene {
             vertices,

@@ -156,15 +156,28 @@ impl<'w> WalkRenderer<'w> {
         let (raster, pvs, fallback) = match mode {
             FrameMode::Brute => (self.renderer.draw(camera, depth, RasterMode::Brute)?, None, None),
             FrameMode::Frustum => (self.renderer.draw(camera, depth, RasterMode::Frustum)?, None, None),
-            FrameMode::Overlay => {
+            FrameMode::Occlusion => (self.renderer.draw(camera, depth, RasterMode::Occlusion)?, None, None),
+            FrameMode::Overlay | FrameMode::OverlayOcclusion => {
                 let runtime = self
                     .pvs
                     .as_ref()
                     .ok_or(Error::Param { field: "pvs", message: "overlay frames need a PVS database".into() })?;
                 // (A non-finite eye is outside every cell: the frustum draw rejects the camera.)
                 match runtime.lookup(&self.world.scene, camera) {
-                    Lookup::Sets(sets, stats) => (self.renderer.draw_visible(camera, depth, &sets)?, Some(stats), None),
-                    Lookup::Fallback(why) => (self.renderer.draw(camera, depth, RasterMode::Frustum)?, None, Some(why)),
+                    Lookup::Sets(sets, stats) => {
+                        let raster = if mode == FrameMode::OverlayOcclusion {
+                            self.renderer.draw_visible_occluded(camera, depth, &sets)?
+                        } else {
+                            self.renderer.draw_visible(camera, depth, &sets)?
+                        };
+                        (raster, Some(stats), None)
+                    }
+                    Lookup::Fallback(why) => {
+                        // Without sets, the mode's culling of the whole scene.
+                        let fallback =
+                            if mode == FrameMode::OverlayOcclusion { RasterMode::Occlusion } else { RasterMode::Frustum };
+                        (self.renderer.draw(camera, depth, fallback)?, None, Some(why))
+                    }
                 }
             }
             FrameMode::Ideal => {

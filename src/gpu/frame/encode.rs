@@ -8,10 +8,11 @@ use std::time::Instant;
 use bytemuck::{Pod, Zeroable};
 use glam::DMat4;
 
+use super::occlusion::{self, Occlusion};
 use super::plan::{
-    draw_uniforms, mirror_paths, path_ranges, DrawUniform, LevelPlan, MirrorPath, Plan, Scissor, MAX_LAYERS,
+    draw_uniforms, mirror_paths, path_work, DrawUniform, LevelPlan, MirrorPath, PathWork, Plan, Scissor, MAX_LAYERS,
 };
-use super::{FrameMode, RasterMode, RasterStats, Renderer, SetUnit};
+use super::{FrameMode, OcclusionStats, RasterMode, RasterStats, Renderer, SetUnit};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
 use crate::gpu::chunks::IndexRun;
@@ -24,13 +25,12 @@ struct CompositeUniform {
     background: [f32; 4],
 }
 
-/// What one mirror path draws: ranges of the scene's index buffer (in stencil order for the
-/// direct view), the first of its indirect draws in the frame's argument list, and how many
-/// polygons they hold.
+/// What one mirror path draws — ranges of the scene's index buffer (in stencil order for the
+/// direct view) and the clusters for the occlusion test — and the first of its ranges' indirect
+/// draws in the frame's argument list.
 struct PathDraw {
-    ranges: Vec<IndexRun>,
+    work: PathWork,
     first_arg: u32,
-    polygons: u64,
 }
 
 /// Bytes of one indexed indirect draw's arguments.
@@ -57,6 +57,8 @@ pub(super) struct Targets {
     pub(super) size: (u32, u32),
     pub(super) layers: Vec<LayerTargets>,
     depth_view: wgpu::TextureView,
+    /// The depth aspect alone, which the occlusion test reads (where it can run).
+    depth_sample_view: Option<wgpu::TextureView>,
     layer0_copy: wgpu::Texture,
     layer0_copy_view: wgpu::TextureView,
 }
@@ -113,7 +115,19 @@ impl Renderer {
                 )
             })
             .collect();
-        let depth = texture(d, "depth-stencil", size, self.ctx.depth_format, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let sampled = occlusion::supported(&self.ctx);
+        let depth_usage = if sampled {
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING
+        } else {
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+        };
+        let depth = texture(d, "depth-stencil", size, self.ctx.depth_format, depth_usage);
+        let depth_sample_view = sampled.then(|| {
+            depth.create_view(&wgpu::TextureViewDescriptor {
+                aspect: wgpu::TextureAspect::DepthOnly,
+                ..Default::default()
+            })
+        });
         let layer0_copy = texture(
             d,
             "layer0 copy",
@@ -122,7 +136,14 @@ impl Renderer {
             wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING,
         );
         self.targets =
-            Some(Targets { size, layers, depth_view: view(&depth), layer0_copy_view: view(&layer0_copy), layer0_copy });
+            Some(Targets {
+                size,
+                layers,
+                depth_view: view(&depth),
+                depth_sample_view,
+                layer0_copy_view: view(&layer0_copy),
+                layer0_copy,
+            });
     }
 
     /// Writes the frame's uniform blocks into the persistent block buffer (grown as needed, with
@@ -131,7 +152,13 @@ impl Renderer {
         let bytes = std::mem::size_of_val(draws) as u64;
         let current = self.draw_blocks.as_ref().map(|(b, _)| b);
         let min = 8 * std::mem::size_of::<DrawUniform>() as u64;
-        if let Some(buffer) = grown(&self.ctx.device, current, bytes, min, wgpu::BufferUsages::UNIFORM, "draws") {
+        // The occlusion test reads the paths' blocks as one storage array.
+        let usage = if occlusion::supported(&self.ctx) {
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::STORAGE
+        } else {
+            wgpu::BufferUsages::UNIFORM
+        };
+        if let Some(buffer) = grown(&self.ctx.device, current, bytes, min, usage, "draws") {
             let group = self.ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("draws"),
                 layout: &self.pipelines.draw_layout,
@@ -156,16 +183,16 @@ impl Renderer {
         let draws: Vec<PathDraw> = paths
             .iter()
             .map(|path| {
-                let (ranges, polygons) = path_ranges(&self.scene.draws, &self.mirrors, path, plan, view_proj, size);
+                let work = path_work(&self.scene.draws, &self.mirrors, path, plan, view_proj, size);
                 let first_arg = args.len() as u32;
-                args.extend(ranges.iter().map(|r| wgpu::util::DrawIndexedIndirectArgs {
+                args.extend(work.ranges.iter().map(|r| wgpu::util::DrawIndexedIndirectArgs {
                     index_count: r.count,
                     instance_count: 1,
                     first_index: r.first,
                     base_vertex: 0,
                     first_instance: 0,
                 }));
-                PathDraw { ranges, first_arg, polygons }
+                PathDraw { work, first_arg }
             })
             .collect();
         if !self.ctx.report.indirect || args.is_empty() {
@@ -267,6 +294,10 @@ impl Renderer {
         let cpu_start = Instant::now();
         camera.validate().map_err(Error::Camera)?;
         let size = (camera.width, camera.height);
+        let occludes = plan.occludes();
+        if occludes && self.occlusion.is_none() {
+            self.occlusion = Some(Occlusion::new(&self.ctx, &self.scene.draws.chunks)?);
+        }
         let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.ensure_targets(size);
         let view_proj = camera.view_projection_f64();
@@ -281,18 +312,33 @@ impl Renderer {
             self.pipelines.composite(device, format, levels - 2, false);
         }
         self.drawn_levels = levels;
+        self.last_path_mirrors = paths.iter().map(|p| p.mirror).collect();
         let (ranges, arg_bytes) = self.plan_draws(&paths, plan, view_proj, size);
         let draws = draw_uniforms(&self.mirrors, self.clip_epsilon, self.background, &paths, view_proj);
         self.write_draw_blocks(&draws);
+        let occlusion_bytes = match (occludes, self.occlusion.as_mut()) {
+            (true, Some(o)) => {
+                let works: Vec<PathWork> = ranges.iter().map(|d| d.work.clone()).collect();
+                o.prepare(&self.ctx, &paths, &works, levels, size)?
+            }
+            _ => 0,
+        };
         let device = &self.ctx.device;
         let t = self.targets.as_ref().unwrap();
-        let draw_group = &self.draw_blocks.as_ref().expect("written above").1;
+        let (draw_buffer, draw_group) = self.draw_blocks.as_ref().expect("written above");
+        let occlusion = self.occlusion.as_ref().filter(|_| occludes);
+        let occlusion_group = occlusion.map(|o| {
+            let depth = t.depth_sample_view.as_ref().expect("the occlusion test runs only where depth is sampled");
+            o.bind_group(device, depth, draw_buffer, &self.scene.indices)
+        });
 
         let mode_name = match plan {
             Plan::Whole(RasterMode::Brute) => FrameMode::Brute,
             Plan::Whole(RasterMode::Frustum) => FrameMode::Frustum,
-            Plan::Sets(sets) if sets.unit == SetUnit::Polygons => FrameMode::Ideal,
+            Plan::Whole(RasterMode::Occlusion) => FrameMode::Occlusion,
+            Plan::Sets(sets) | Plan::OccludedSets(sets) if sets.unit == SetUnit::Polygons => FrameMode::Ideal,
             Plan::Sets(_) => FrameMode::Overlay,
+            Plan::OccludedSets(_) => FrameMode::OverlayOcclusion,
         };
         let mut stats = RasterStats {
             mode: mode_name,
@@ -300,7 +346,12 @@ impl Renderer {
             height: size.1,
             depth,
             mirror_paths: paths.len() - 1,
-            upload_bytes: arg_bytes + (draws.len() * std::mem::size_of::<DrawUniform>()) as u64,
+            upload_bytes: arg_bytes + occlusion_bytes + (draws.len() * std::mem::size_of::<DrawUniform>()) as u64,
+            occlusion: occlusion.map(|o| OcclusionStats {
+                history: if self.occlusion_warm { "previous frame" } else { "empty" },
+                pyramid_levels: o.frame.pyramid_levels,
+                levels: Vec::new(),
+            }),
             ..Default::default()
         };
 
@@ -311,6 +362,9 @@ impl Renderer {
             wgpu::Color { r: bits(self.background.x), g: bits(self.background.y), b: bits(self.background.z), a: 0.0 };
         let start = Instant::now();
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        if let Some(o) = occlusion {
+            o.begin(&mut enc);
+        }
         let depth_view = &t.depth_view;
         let ts = self.timestamps.as_ref();
         // Only pixels inside the level-1 paths' scissors can show a reflection; layer 0's
@@ -400,65 +454,89 @@ impl Renderer {
                     stats.draw_calls += 1;
                 }
             }
+            // With occlusion culling a level is drawn in two passes: last frame's visible
+            // clusters, then (after the depth pyramid) the ones found visible now.
+            let occluded = occlusion.zip(occlusion_group.as_ref()).filter(|(o, _)| o.has_level(level));
+            if let Some((o, group)) = occluded {
+                o.encode_select(&mut enc, group, level, 1);
+            }
+            let last_pass_of_frame = level + 1 == levels && !composite;
             let ids_view = &layer.ids_view;
             // In place, the last layer's colour goes straight into the frame's colour.
             let diffuse_view = if level > 0 && in_place { &t.layers[0].diffuse_view } else { &layer.diffuse_view };
-            let clear =
-                wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store };
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("scene"),
-                color_attachments: &[
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: ids_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: clear,
-                    }),
-                    // Layer 0's diffuse is the frame's colour: the background where nothing is
-                    // drawn. Deeper layers' are read only where their ids are non-zero.
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: diffuse_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: if level == 0 { wgpu::LoadOp::Clear(background_bits) } else { wgpu::LoadOp::Load },
-                            store: wgpu::StoreOp::Store,
-                        },
-                    }),
-                ],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: depth_view,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
-                    stencil_ops: Some(wgpu::Operations {
-                        load: if level == 0 { wgpu::LoadOp::Clear(0) } else { wgpu::LoadOp::Load },
-                        store: wgpu::StoreOp::Store,
-                    }),
-                }),
-                timestamp_writes: ts.filter(|_| level == 0 || (level + 1 == levels && !composite)).map(|(qs, _, _)| {
-                    wgpu::RenderPassTimestampWrites {
-                        query_set: qs,
-                        beginning_of_pass_write_index: (level == 0).then_some(0),
-                        end_of_pass_write_index: (level + 1 == levels && !composite).then_some(1),
+            let scene_pass = |enc: &mut wgpu::CommandEncoder, first: bool, end_timestamp: bool| {
+                fn load_or<V>(first: bool, clear: V) -> wgpu::LoadOp<V> {
+                    if first {
+                        wgpu::LoadOp::Clear(clear)
+                    } else {
+                        wgpu::LoadOp::Load
                     }
-                }),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(self.pipelines.scene(level, in_place, self.fault_skip_stencil_clip));
-            if let (true, Some(group)) = (level > 0, &layer0_group) {
-                pass.set_bind_group(1, group, &[]);
-            }
-            pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
-            pass.set_index_buffer(self.scene.indices.slice(..), wgpu::IndexFormat::Uint32);
+                }
+                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("scene"),
+                    color_attachments: &[
+                        Some(wgpu::RenderPassColorAttachment {
+                            view: ids_view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: load_or(first, wgpu::Color::TRANSPARENT),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        }),
+                        // Layer 0's diffuse is the frame's colour: the background where nothing
+                        // is drawn. Deeper layers' are read only where their ids are non-zero.
+                        Some(wgpu::RenderPassColorAttachment {
+                            view: diffuse_view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: if level == 0 { load_or(first, background_bits) } else { wgpu::LoadOp::Load },
+                                store: wgpu::StoreOp::Store,
+                            },
+                        }),
+                    ],
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                        view: depth_view,
+                        depth_ops: Some(wgpu::Operations {
+                            load: load_or(first, 0.0),
+                            store: wgpu::StoreOp::Store,
+                        }),
+                        stencil_ops: Some(wgpu::Operations {
+                            load: if level == 0 { load_or(first, 0) } else { wgpu::LoadOp::Load },
+                            store: wgpu::StoreOp::Store,
+                        }),
+                    }),
+                    timestamp_writes: ts.filter(|_| (first && level == 0) || end_timestamp).map(|(qs, _, _)| {
+                        wgpu::RenderPassTimestampWrites {
+                            query_set: qs,
+                            beginning_of_pass_write_index: (first && level == 0).then_some(0),
+                            end_of_pass_write_index: end_timestamp.then_some(1),
+                        }
+                    }),
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(self.pipelines.scene(level, in_place, self.fault_skip_stencil_clip));
+                if let (true, Some(group)) = (level > 0, &layer0_group) {
+                    pass.set_bind_group(1, group, &[]);
+                }
+                pass.set_vertex_buffer(0, self.scene.vertices.slice(..));
+                pass.set_index_buffer(self.scene.indices.slice(..), wgpu::IndexFormat::Uint32);
+                // The encoder stays locked while the pass lives (checked by wgpu at run time).
+                pass.forget_lifetime()
+            };
+            let mut pass = scene_pass(&mut enc, true, last_pass_of_frame && occluded.is_none());
             for &p in &level_paths {
-                let PathDraw { ranges: path_ranges, first_arg, polygons } = &ranges[p];
+                let PathDraw { work, first_arg } = &ranges[p];
+                let path_ranges = &work.ranges;
                 if !bind_path(&mut pass, &paths[p], draw_group, p) {
                     continue;
                 }
                 if level == 0 {
-                    stats.polygons_direct += polygons;
+                    stats.polygons_direct += work.polygons;
                 } else {
-                    stats.polygons_reflected += polygons;
+                    stats.polygons_reflected += work.polygons;
                 }
                 let triangles: u64 = path_ranges.iter().map(|r| (r.count / 3) as u64).sum();
                 if level == 0 {
@@ -495,6 +573,14 @@ impl Renderer {
                     start = end;
                 }
             }
+            if let Some((o, group)) = occluded {
+                stats.draw_calls += draw_occluded(&mut pass, o, &paths, draw_group, level, 1);
+                drop(pass);
+                o.encode_pyramid(&mut enc, group, size);
+                o.encode_select(&mut enc, group, level, 2);
+                let mut pass = scene_pass(&mut enc, false, last_pass_of_frame);
+                stats.draw_calls += draw_occluded(&mut pass, o, &paths, draw_group, level, 2);
+            }
         }
         if composite {
             stats.draw_calls += self.encode_composite(&mut enc, levels, mirror_bounds, depth_view);
@@ -502,6 +588,11 @@ impl Renderer {
         if let Some((qs, resolve, read)) = ts {
             enc.resolve_query_set(qs, 0..2, resolve, 0);
             enc.copy_buffer_to_buffer(resolve, 0, read, 0, 16);
+        }
+        if occludes {
+            if let Some(o) = self.occlusion.as_mut() {
+                o.end(&mut enc);
+            }
         }
         let commands = enc.finish();
         // Before the submission: a GL queue replays the commands on the submitting thread, and on
@@ -524,6 +615,40 @@ impl Renderer {
             }
             read.unmap();
         }
+        if let (Some(o), Some(report)) = (self.occlusion.as_ref().filter(|_| occludes), stats.occlusion.as_mut()) {
+            // Read after the frame's clock: the figures are the report's, not the frame's work.
+            report.levels = o.read_counts(&self.ctx)?;
+            for (level, counts) in report.levels.iter().enumerate() {
+                if level == 0 {
+                    stats.polygons_direct += counts.polygons;
+                    stats.triangles_direct += counts.triangles;
+                } else {
+                    stats.polygons_reflected += counts.polygons;
+                    stats.triangles_reflected += counts.triangles;
+                }
+            }
+            self.occlusion_warm = true;
+        }
         Ok(stats)
     }
+}
+
+/// Draws phase `phase`'s occlusion-culled lists of `level`'s paths into `pass`; returns the
+/// draw calls.
+fn draw_occluded(
+    pass: &mut wgpu::RenderPass,
+    occlusion: &Occlusion,
+    paths: &[MirrorPath],
+    draws: &wgpu::BindGroup,
+    level: usize,
+    phase: u32,
+) -> u64 {
+    let mut calls = 0;
+    for (segment, p) in occlusion.segments(level) {
+        if bind_path(pass, &paths[p], draws, p) {
+            occlusion.draw(pass, level, phase, segment);
+            calls += 1;
+        }
+    }
+    calls
 }

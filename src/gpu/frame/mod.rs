@@ -10,6 +10,7 @@
 //! shader then has no `discard` and the stencil test stays early), else by `discard`.
 
 mod encode;
+pub mod occlusion;
 mod pipelines;
 pub mod plan;
 
@@ -50,6 +51,9 @@ pub enum RasterMode {
     /// The same, with per-chunk frustum culling of direct and reflected draws and mirrors
     /// outside the (virtual) frustum skipped.
     Frustum,
+    /// Frustum culling, then two-phase hierarchical-Z occlusion culling of the clusters left,
+    /// on every pass (`occlusion`: the engine-standard peer of a PVS).
+    Occlusion,
 }
 
 /// What a frame drew: the whole scene, frustum-culled, or the walkthrough's sets (overlay).
@@ -67,9 +71,21 @@ pub enum FrameMode {
     /// Exactly the polygons the tracer sees in this frame, per layer: the lower bound of any
     /// culling method (the "OPT" renderer of the occlusion-culling literature).
     Ideal,
+    /// Frustum culling and two-phase hierarchical-Z occlusion culling of clusters, no PVS.
+    Occlusion,
+    /// The overlay's sets (PVS ∩ frustum), then occlusion-culled on every pass.
+    #[serde(rename = "overlay-occlusion")]
+    OverlayOcclusion,
 }
 
-crate::util::named_enum!(FrameMode { Brute => "brute", Frustum => "frustum", Overlay => "overlay", Ideal => "ideal" });
+crate::util::named_enum!(FrameMode {
+    Brute => "brute",
+    Frustum => "frustum",
+    Overlay => "overlay",
+    Ideal => "ideal",
+    Occlusion => "occlusion",
+    OverlayOcclusion => "overlay-occlusion",
+});
 
 /// What a [`VisibleSet`]'s ids count.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
@@ -170,6 +186,20 @@ pub struct RasterStats {
     /// From timestamp queries, where the adapter has them.
     pub gpu_seconds: Option<f64>,
     pub readback_seconds: f64,
+    /// Occlusion culling's figures, where the frame used it.
+    pub occlusion: Option<OcclusionStats>,
+}
+
+/// What occlusion culling did in a frame: per level, the clusters tested and what both phases
+/// drew, and where phase 1's history came from.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct OcclusionStats {
+    /// `previous frame` (this renderer's last occlusion frame, whatever its camera) or `empty`
+    /// (the first frame, or after a reset: phase 1 draws nothing and nothing is culled).
+    pub history: &'static str,
+    /// Depth pyramid levels built per level (0: no candidates, nothing built).
+    pub pyramid_levels: u32,
+    pub levels: Vec<occlusion::OcclusionCounts>,
 }
 
 pub struct Renderer {
@@ -189,6 +219,12 @@ pub struct Renderer {
     draw_blocks: Option<(wgpu::Buffer, wgpu::BindGroup)>,
     /// ID layers the last frame drew (levels without mirror paths are skipped).
     drawn_levels: usize,
+    /// The occlusion test's pipelines and history (made by the first frame that uses it).
+    occlusion: Option<occlusion::Occlusion>,
+    /// Whether the occlusion history holds a frame.
+    occlusion_warm: bool,
+    /// The last frame's paths' mirrors (`None`: the direct view), by path index.
+    last_path_mirrors: Vec<Option<usize>>,
 }
 
 impl Renderer {
@@ -204,7 +240,7 @@ impl Renderer {
         }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let gpu_scene = GpuScene::upload(device, world);
+        let gpu_scene = GpuScene::upload(device, world, occlusion::supported(&ctx));
         let pipelines = Pipelines::new(&ctx);
         let timestamps = ctx.report.timestamps.then(|| {
             let qs = device.create_query_set(&wgpu::QuerySetDescriptor {
@@ -244,6 +280,9 @@ impl Renderer {
             indirect_args: None,
             draw_blocks: None,
             drawn_levels: 0,
+            occlusion: None,
+            occlusion_warm: false,
+            last_path_mirrors: Vec::new(),
             ctx,
         })
     }
@@ -289,5 +328,28 @@ impl Renderer {
     /// frustum-culled — and waits for the GPU; no readback.
     pub fn draw_visible(&mut self, camera: &Camera, depth: u32, sets: &VisibleSet) -> Result<RasterStats> {
         self.draw_plan(camera, depth, plan::Plan::Sets(sets))
+    }
+
+    /// [`Renderer::draw_visible`] with the clusters each pass keeps then occlusion-culled on the
+    /// GPU (a polygon set is drawn as it is).
+    pub fn draw_visible_occluded(&mut self, camera: &Camera, depth: u32, sets: &VisibleSet) -> Result<RasterStats> {
+        self.draw_plan(camera, depth, plan::Plan::OccludedSets(sets))
+    }
+
+    /// Per level, the (path, cluster) pairs the last occlusion frame drew through its occlusion
+    /// test (clusters drawn without the test, such as the direct view's mirrors, are not listed),
+    /// and the paths' mirrors (`None`: the direct view).
+    pub fn occlusion_drawn(&self) -> Result<(Vec<Vec<(usize, u32)>>, Vec<Option<usize>>)> {
+        let o = self.occlusion.as_ref().ok_or_else(|| Error::Gpu("no occlusion frame drawn yet".into()))?;
+        Ok((o.read_drawn(&self.ctx)?, self.last_path_mirrors.clone()))
+    }
+
+    /// Forgets what earlier occlusion frames saw: the next one starts from an empty history
+    /// (phase 1 draws nothing, phase 2 tests against an empty pyramid and culls nothing).
+    pub fn reset_occlusion_history(&mut self) {
+        if let Some(o) = &mut self.occlusion {
+            o.clear_history(&self.ctx.queue);
+        }
+        self.occlusion_warm = false;
     }
 }

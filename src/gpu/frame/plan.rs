@@ -26,11 +26,31 @@ pub type Scissor = (u32, u32, u32, u32);
 pub enum Plan<'a> {
     Whole(super::RasterMode),
     Sets(&'a VisibleSet),
+    /// A cluster set whose clusters the GPU then tests against the frame's depth pyramid.
+    OccludedSets(&'a VisibleSet),
 }
 
-impl Plan<'_> {
+impl<'a> Plan<'a> {
     pub fn culls(&self) -> bool {
         !matches!(self, Plan::Whole(super::RasterMode::Brute))
+    }
+
+    /// The caller's sets, if the plan draws sets.
+    pub fn sets(&self) -> Option<&'a VisibleSet> {
+        match *self {
+            Plan::Sets(sets) | Plan::OccludedSets(sets) => Some(sets),
+            Plan::Whole(_) => None,
+        }
+    }
+
+    /// Whether the clusters a path keeps go to the GPU's occlusion test (`occlusion` frames,
+    /// and overlay frames with occlusion culling; a polygon set is drawn as it is).
+    pub fn occludes(&self) -> bool {
+        match *self {
+            Plan::Whole(mode) => mode == super::RasterMode::Occlusion,
+            Plan::OccludedSets(sets) => sets.unit == super::SetUnit::Clusters,
+            Plan::Sets(_) => false,
+        }
     }
 }
 
@@ -140,7 +160,7 @@ pub fn mirror_paths(
                 if mirror.plane.signed_distance_f64(parent.eye) <= 0.0 {
                     continue;
                 }
-                if let (Plan::Sets(sets), 1) = (plan, level) {
+                if let (Some(sets), 1) = (plan.sets(), level) {
                     if !sets.reflected.iter().any(|(rm, _)| rm.index() == m) {
                         continue;
                     }
@@ -259,11 +279,69 @@ pub fn scissor_planes(clip: &DMat4, scissor: Scissor, size: (u32, u32)) -> [[f64
     [r0 - r3 * x0, r3 * x1 - r0, r1 - r3 * y_bottom, r3 * y_top - r1].map(|p| p.to_array())
 }
 
+/// What one path draws: index ranges drawn as they are, and (occlusion culling) the clusters
+/// the GPU tests against the depth pyramid before drawing them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PathWork {
+    pub ranges: Vec<crate::gpu::chunks::IndexRun>,
+    /// The polygons `ranges` hold.
+    pub polygons: u64,
+    /// Chunk (cluster) ids for the occlusion test, ascending, and the indices they hold.
+    pub occluded: Vec<u32>,
+    pub occluded_indices: u64,
+}
+
 /// What `path` draws under `plan`: the whole scene (brute force), the clusters inside its
 /// culling planes — of the whole scene (frustum culling, and levels below a set's), or of its set
 /// (PVS ∩ frustum) — or a polygon set as it is (the ideal frame); the direct view's in stencil
-/// order. Returns the ranges and the polygons they hold. Work in proportion to the clusters
-/// tested and the ranges made (polygons only for a polygon set).
+/// order. Where the plan occludes, the kept clusters go to the occlusion test instead of the
+/// ranges, but for the direct view's mirrors, which mark the stencil and are always drawn. Work
+/// in proportion to the clusters tested and the ranges made (polygons only for a polygon set).
+pub fn path_work(
+    draws: &crate::gpu::upload::DrawIndex,
+    mirrors: &[FrameMirror],
+    path: &MirrorPath,
+    plan: Plan,
+    view_proj: DMat4,
+    size: (u32, u32),
+) -> PathWork {
+    use crate::gpu::chunks::{chunks_inside_grouped, push_merged, IndexRun};
+    let (chunks, groups) = (&draws.chunks, &draws.groups);
+    let planes = || culling_planes(path, mirrors, view_proj, size);
+    let set = match plan.sets() {
+        Some(sets) if path.level <= 1 => sets.ids(path.mirror).map(|ids| (sets.unit, ids)),
+        _ => None,
+    };
+    let mut work = PathWork::default();
+    match (plan, set) {
+        (Plan::Whole(super::RasterMode::Brute), _) => {
+            work.ranges = draws.runs.clone();
+            work.polygons = draws.drawn_polygons as u64;
+        }
+        (_, Some((super::SetUnit::Polygons, ids))) => {
+            (work.ranges, work.polygons) = draws.polygon_ranges(ids.iter().copied());
+        }
+        (_, set) => {
+            let ids = set.map(|(_, ids)| ids);
+            let occludes = plan.occludes();
+            chunks_inside_grouped(chunks, groups, ids, &planes(), |id, c| {
+                if occludes && (path.level > 0 || c.mirror.is_none()) {
+                    work.occluded.push(id);
+                    work.occluded_indices += c.index_count as u64;
+                } else {
+                    work.polygons += c.polygons as u64;
+                    push_merged(&mut work.ranges, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
+                }
+            });
+        }
+    }
+    if path.level == 0 {
+        work.ranges = in_stencil_order(std::mem::take(&mut work.ranges));
+    }
+    work
+}
+
+/// [`path_work`]'s ranges where nothing is occlusion-tested, and the polygons they hold.
 pub fn path_ranges(
     draws: &crate::gpu::upload::DrawIndex,
     mirrors: &[FrameMirror],
@@ -272,20 +350,8 @@ pub fn path_ranges(
     view_proj: DMat4,
     size: (u32, u32),
 ) -> (Vec<crate::gpu::chunks::IndexRun>, u64) {
-    use crate::gpu::chunks::runs_inside_grouped;
-    let (chunks, groups) = (&draws.chunks, &draws.groups);
-    let planes = || culling_planes(path, mirrors, view_proj, size);
-    let set = match plan {
-        Plan::Sets(sets) if path.level <= 1 => sets.ids(path.mirror).map(|ids| (sets.unit, ids)),
-        _ => None,
-    };
-    let (ranges, polygons) = match (plan, set) {
-        (Plan::Whole(super::RasterMode::Brute), _) => (draws.runs.clone(), draws.drawn_polygons as u64),
-        (_, Some((super::SetUnit::Clusters, ids))) => runs_inside_grouped(chunks, groups, Some(ids), &planes()),
-        (_, Some((super::SetUnit::Polygons, ids))) => draws.polygon_ranges(ids.iter().copied()),
-        _ => runs_inside_grouped(chunks, groups, None, &planes()),
-    };
-    (if path.level == 0 { in_stencil_order(ranges) } else { ranges }, polygons)
+    let work = path_work(draws, mirrors, path, plan, view_proj, size);
+    (work.ranges, work.polygons)
 }
 
 /// `ranges` grouped by the stencil value the direct view draws them with — ordinary polygons,
@@ -309,7 +375,10 @@ pub struct DrawUniform {
     pub mirror_reflectance: [[f32; 4]; MAX_MIRRORS / 4],
     /// The scene's background (the direct pass writes layer 0 already composited).
     pub background: [f32; 4],
-    pub _pad: [f32; 36],
+    /// The path's scissor (x, y, width, height): the occlusion test clamps a cluster's pixels
+    /// to it.
+    pub scissor: [u32; 4],
+    pub _pad: [f32; 32],
 }
 const _: () = assert!(crate::gpu::uniforms::is_aligned_block::<DrawUniform>());
 
@@ -347,7 +416,8 @@ pub fn draw_uniforms(
                 params: [path.parent as u32, mirror_plus_one, p as u32, path.level as u32],
                 mirror_reflectance,
                 background: background.extend(0.0).to_array(),
-                _pad: [0.0; 36],
+                scissor: [path.scissor.0, path.scissor.1, path.scissor.2, path.scissor.3],
+                _pad: [0.0; 32],
             }
         })
         .collect()

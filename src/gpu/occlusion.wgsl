@@ -1,0 +1,264 @@
+// Two-phase hierarchical-Z occlusion culling of clusters (docs/METHOD.md §5, "Occlusion").
+//
+// Per level of a frame: phase 1 draws the candidates that were visible last frame; the depth
+// they leave is reduced into a pyramid (each texel the farthest depth of the pixels it covers:
+// reversed Z, so the smallest value); phase 2 tests every candidate's box against the pyramid,
+// records the visible ones for the next frame and draws those phase 1 did not. Drawn clusters
+// are compacted into one index list per path in candidate order (a prefix sum, no atomics on
+// the order), so a frame is the same for the same history.
+
+struct Step {
+    // The frame's size in pixels (the pyramid's level 0).
+    width: u32,
+    height: u32,
+    // `pyramid_down`: the level it writes.
+    level: u32,
+    // Candidates at this level, and the phase (1: last frame's visible, 2: the rest).
+    count: u32,
+    phase: u32,
+    // u32 offsets into `work`: candidates (cluster | segment << 24), offsets (count + 1),
+    // segments (start, end, path, history slot).
+    candidates_at: u32,
+    offsets_at: u32,
+    segments_at: u32,
+    segment_count: u32,
+    // u32 offsets into `history` of last frame's bits and this frame's; words per slot.
+    history_read: u32,
+    history_write: u32,
+    history_words: u32,
+    // The first index of this phase's region of `out_indices`, and its first draw record.
+    out_base: u32,
+    records_at: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad: array<vec4<u32>, 12>,
+};
+
+struct Cluster {
+    lo: vec3<f32>,
+    first_index: u32,
+    hi: vec3<f32>,
+    index_count: u32,
+    polygons: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+};
+
+// The frame's per-path block (`DrawUniform`; scene.wgsl reads its head).
+struct Draw {
+    clip_from_world: mat4x4<f32>,
+    clip_plane: vec4<f32>,
+    params: vec4<u32>,
+    mirror_reflectance: array<vec4<f32>, 16>,
+    background: vec4<f32>,
+    scissor: vec4<u32>,
+    _pad: array<vec4<f32>, 8>,
+};
+
+// A draw record: DrawIndexedIndirectArgs (5 words), then the polygons and clusters it draws.
+const RECORD_WORDS: u32 = 8u;
+
+@group(0) @binding(0) var<uniform> step: Step;
+@group(0) @binding(1) var<storage, read_write> pyramid: array<f32>;
+@group(0) @binding(2) var depth: texture_2d<f32>;
+@group(0) @binding(3) var<storage, read> clusters: array<Cluster>;
+@group(0) @binding(4) var<storage, read> draws: array<Draw>;
+@group(0) @binding(5) var<storage, read_write> work: array<u32>;
+@group(0) @binding(6) var<storage, read_write> history: array<atomic<u32>>;
+@group(0) @binding(7) var<storage, read_write> records: array<atomic<u32>>;
+@group(0) @binding(8) var<storage, read> indices: array<u32>;
+@group(0) @binding(9) var<storage, read_write> out_indices: array<u32>;
+
+fn level_size(k: u32) -> vec2<u32> {
+    let round = (1u << k) - 1u;
+    return vec2<u32>((step.width + round) >> k, (step.height + round) >> k);
+}
+
+fn level_offset(k: u32) -> u32 {
+    var offset = 0u;
+    for (var j = 0u; j < k; j++) {
+        let s = level_size(j);
+        offset += s.x * s.y;
+    }
+    return offset;
+}
+
+@compute @workgroup_size(8, 8)
+fn pyramid_base(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (id.x >= step.width || id.y >= step.height) {
+        return;
+    }
+    pyramid[id.y * step.width + id.x] = textureLoad(depth, vec2<i32>(id.xy), 0).x;
+}
+
+@compute @workgroup_size(8, 8)
+fn pyramid_down(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = level_size(step.level);
+    if (id.x >= size.x || id.y >= size.y) {
+        return;
+    }
+    let below = level_size(step.level - 1u);
+    let src = level_offset(step.level - 1u);
+    // Clamped at an odd edge: the texel then covers its one or two children only.
+    let x0 = 2u * id.x;
+    let y0 = 2u * id.y;
+    let x1 = min(x0 + 1u, below.x - 1u);
+    let y1 = min(y0 + 1u, below.y - 1u);
+    let a = min(pyramid[src + y0 * below.x + x0], pyramid[src + y0 * below.x + x1]);
+    let b = min(pyramid[src + y1 * below.x + x0], pyramid[src + y1 * below.x + x1]);
+    pyramid[level_offset(step.level) + id.y * size.x + id.x] = min(a, b);
+}
+
+// Whether any fragment of `c`, drawn by path `d`, can pass the depth test against what the
+// pyramid holds: the box's nearest depth (over its corners, where a linear depth's extremes
+// are) against the farthest depth of every pixel the box's projection may touch (a pixel of
+// guard band, clamped to the path's scissor). A box reaching behind the eye is visible.
+fn visible(c: Cluster, d: Draw) -> bool {
+    var lo = vec2<f32>(1e30);
+    var hi = vec2<f32>(-1e30);
+    var nearest = 0.0;
+    for (var k = 0u; k < 8u; k++) {
+        let corner = select(c.lo, c.hi, vec3<bool>((k & 1u) != 0u, (k & 2u) != 0u, (k & 4u) != 0u));
+        let p = d.clip_from_world * vec4<f32>(corner, 1.0);
+        if (p.w <= 1e-6) {
+            return true;
+        }
+        let ndc = p.xyz / p.w;
+        lo = min(lo, ndc.xy);
+        hi = max(hi, ndc.xy);
+        nearest = max(nearest, ndc.z);
+    }
+    // Rounding of the vertex transform against this one; depth buffers quantise monotonically.
+    nearest = nearest * (1.0 + 1e-5) + 1e-9;
+    let size = vec2<f32>(f32(step.width), f32(step.height));
+    let s = vec4<f32>(d.scissor);
+    let x0 = clamp(floor((lo.x * 0.5 + 0.5) * size.x) - 1.0, s.x, s.x + s.z - 1.0);
+    let x1 = clamp(floor((hi.x * 0.5 + 0.5) * size.x) + 1.0, s.x, s.x + s.z - 1.0);
+    let y0 = clamp(floor((0.5 - hi.y * 0.5) * size.y) - 1.0, s.y, s.y + s.w - 1.0);
+    let y1 = clamp(floor((0.5 - lo.y * 0.5) * size.y) + 1.0, s.y, s.y + s.w - 1.0);
+    let p0 = vec2<u32>(u32(x0), u32(y0));
+    let p1 = vec2<u32>(u32(x1), u32(y1));
+    // The finest level at which the rectangle spans at most 2 × 2 texels.
+    var k = 0u;
+    while (((p1.x >> k) - (p0.x >> k)) > 1u || ((p1.y >> k) - (p0.y >> k)) > 1u) {
+        k++;
+    }
+    let t0 = p0 >> vec2<u32>(k);
+    let t1 = p1 >> vec2<u32>(k);
+    let width = level_size(k).x;
+    let base = level_offset(k);
+    let farthest = min(
+        min(pyramid[base + t0.y * width + t0.x], pyramid[base + t0.y * width + t1.x]),
+        min(pyramid[base + t1.y * width + t0.x], pyramid[base + t1.y * width + t1.x]),
+    );
+    // A fragment passes `Greater` only over a farther stored depth.
+    return nearest >= farthest;
+}
+
+fn flat_id(id: vec3<u32>, groups: vec3<u32>, width: u32) -> u32 {
+    return id.x + id.y * groups.x * width;
+}
+
+@compute @workgroup_size(64)
+fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = flat_id(id, groups, 64u);
+    if (i >= step.count) {
+        return;
+    }
+    let packed = work[step.candidates_at + i];
+    let c = packed & 0xffffffu;
+    let segment = packed >> 24u;
+    let seg = step.segments_at + 4u * segment;
+    let path = work[seg + 2u];
+    let slot = work[seg + 3u];
+    let word = slot * step.history_words + c / 32u;
+    let bit = 1u << (c % 32u);
+    let seen = (atomicLoad(&history[step.history_read + word]) & bit) != 0u;
+    let cluster = clusters[c];
+    var keep = seen;
+    if (step.phase == 2u) {
+        let now = visible(cluster, draws[path]);
+        if (now) {
+            atomicOr(&history[step.history_write + word], bit);
+        }
+        keep = now && !seen;
+    }
+    var count = 0u;
+    if (keep) {
+        count = cluster.index_count;
+        let record = (step.records_at + segment) * RECORD_WORDS;
+        atomicAdd(&records[record + 5u], cluster.polygons);
+        atomicAdd(&records[record + 6u], 1u);
+    }
+    work[step.offsets_at + i] = count;
+}
+
+var<workgroup> sums: array<u32, 256>;
+
+// The exclusive prefix sum of the kept index counts (one workgroup: a frame's candidates are
+// tens of thousands at most), then each path's draw arguments.
+@compute @workgroup_size(256)
+fn scan(@builtin(local_invocation_index) t: u32) {
+    let n = step.count;
+    let per = (n + 255u) / 256u;
+    let begin = min(t * per, n);
+    let end = min(begin + per, n);
+    var own = 0u;
+    for (var i = begin; i < end; i++) {
+        own += work[step.offsets_at + i];
+    }
+    sums[t] = own;
+    workgroupBarrier();
+    for (var d = 1u; d < 256u; d <<= 1u) {
+        var add = 0u;
+        if (t >= d) {
+            add = sums[t - d];
+        }
+        workgroupBarrier();
+        sums[t] += add;
+        workgroupBarrier();
+    }
+    var run = sums[t] - own;
+    for (var i = begin; i < end; i++) {
+        let count = work[step.offsets_at + i];
+        work[step.offsets_at + i] = run;
+        run += count;
+    }
+    if (t == 255u) {
+        work[step.offsets_at + n] = sums[255];
+    }
+    storageBarrier();
+    workgroupBarrier();
+    for (var g = t; g < step.segment_count; g += 256u) {
+        let seg = step.segments_at + 4u * g;
+        let first = work[step.offsets_at + work[seg]];
+        let last = work[step.offsets_at + work[seg + 1u]];
+        let record = (step.records_at + g) * RECORD_WORDS;
+        atomicStore(&records[record], last - first);
+        atomicStore(&records[record + 1u], 1u);
+        atomicStore(&records[record + 2u], step.out_base + first);
+        atomicStore(&records[record + 3u], 0u);
+        atomicStore(&records[record + 4u], 0u);
+    }
+}
+
+// One workgroup per candidate: its kept indices into the path's list.
+@compute @workgroup_size(64)
+fn copy(
+    @builtin(workgroup_id) group: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let i = flat_id(group, groups, 1u);
+    if (i >= step.count) {
+        return;
+    }
+    let begin = work[step.offsets_at + i];
+    let count = work[step.offsets_at + i + 1u] - begin;
+    let c = work[step.candidates_at + i] & 0xffffffu;
+    let first = clusters[c].first_index;
+    for (var j = t; j < count; j += 64u) {
+        out_indices[step.out_base + begin + j] = indices[first + j];
+    }
+}
