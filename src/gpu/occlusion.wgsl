@@ -56,6 +56,12 @@ struct Draw {
     _pad: array<vec4<f32>, 8>,
 };
 
+// Texels per axis the test reads at most (SPAN² loads): finer levels cull more.
+const SPAN: u32 = 8u;
+
+// Pixels of guard band around a box's projection.
+const GUARD: f32 = 0.0625;
+
 // A draw record: DrawIndexedIndirectArgs (5 words), then the polygons and clusters it draws.
 const RECORD_WORDS: u32 = 8u;
 
@@ -133,25 +139,30 @@ fn visible(c: Cluster, d: Draw) -> bool {
     nearest = nearest * (1.0 + 1e-5) + 1e-9;
     let size = vec2<f32>(f32(step.width), f32(step.height));
     let s = vec4<f32>(d.scissor);
-    let x0 = clamp(floor((lo.x * 0.5 + 0.5) * size.x) - 1.0, s.x, s.x + s.z - 1.0);
-    let x1 = clamp(floor((hi.x * 0.5 + 0.5) * size.x) + 1.0, s.x, s.x + s.z - 1.0);
-    let y0 = clamp(floor((0.5 - hi.y * 0.5) * size.y) - 1.0, s.y, s.y + s.w - 1.0);
-    let y1 = clamp(floor((0.5 - lo.y * 0.5) * size.y) + 1.0, s.y, s.y + s.w - 1.0);
+    // A fragment is a pixel whose centre the triangle covers: pixels floor(min) to floor(max)
+    // hold every such centre; GUARD covers the rounding of this transform against the vertex
+    // shader's.
+    let x0 = clamp(floor((lo.x * 0.5 + 0.5) * size.x - GUARD), s.x, s.x + s.z - 1.0);
+    let x1 = clamp(floor((hi.x * 0.5 + 0.5) * size.x + GUARD), s.x, s.x + s.z - 1.0);
+    let y0 = clamp(floor((0.5 - hi.y * 0.5) * size.y - GUARD), s.y, s.y + s.w - 1.0);
+    let y1 = clamp(floor((0.5 - lo.y * 0.5) * size.y + GUARD), s.y, s.y + s.w - 1.0);
     let p0 = vec2<u32>(u32(x0), u32(y0));
     let p1 = vec2<u32>(u32(x1), u32(y1));
-    // The finest level at which the rectangle spans at most 2 × 2 texels.
+    // The finest level at which the rectangle spans at most SPAN × SPAN texels, all read.
     var k = 0u;
-    while (((p1.x >> k) - (p0.x >> k)) > 1u || ((p1.y >> k) - (p0.y >> k)) > 1u) {
+    while (((p1.x >> k) - (p0.x >> k)) >= SPAN || ((p1.y >> k) - (p0.y >> k)) >= SPAN) {
         k++;
     }
     let t0 = p0 >> vec2<u32>(k);
     let t1 = p1 >> vec2<u32>(k);
     let width = level_size(k).x;
     let base = level_offset(k);
-    let farthest = min(
-        min(pyramid[base + t0.y * width + t0.x], pyramid[base + t0.y * width + t1.x]),
-        min(pyramid[base + t1.y * width + t0.x], pyramid[base + t1.y * width + t1.x]),
-    );
+    var farthest = 1e30;
+    for (var y = t0.y; y <= t1.y; y++) {
+        for (var x = t0.x; x <= t1.x; x++) {
+            farthest = min(farthest, pyramid[base + y * width + x]);
+        }
+    }
     // A fragment passes `Greater` only over a farther stored depth.
     return nearest >= farthest;
 }

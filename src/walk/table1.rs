@@ -1,6 +1,7 @@
 //! The paper's Table 1 for a scene's named views: polygons directly visible, visible through
-//! mirrors, total drawn and frame time, for the overlay, frustum, brute-force and ideal modes
-//! side by side (ideal: exactly what the tracer sees, the limit of any culling), with the
+//! mirrors, total drawn and frame time, for the overlay (the paper's, and with occlusion
+//! culling), occlusion culling alone (the engine-standard peer), frustum, brute-force and ideal
+//! modes side by side (ideal: exactly what the tracer sees, the limit of any culling), with the
 //! paper's own figures (docs/METHOD.md §7) for reference.
 
 use serde::Serialize;
@@ -57,27 +58,58 @@ impl ModeFigures {
 #[derive(Clone, Debug, Serialize)]
 pub struct Table1Row {
     pub view: String,
+    /// The paper's overlay: PVS ∩ frustum.
     pub overlay: ModeFigures,
+    /// The overlay with occlusion culling on every pass: PVS ∩ frustum ∩ hierarchical Z.
+    pub overlay_occlusion: ModeFigures,
+    /// Occlusion culling without a PVS: frustum ∩ hierarchical Z.
+    pub occlusion: ModeFigures,
     pub frustum: ModeFigures,
     pub brute: ModeFigures,
     pub ideal: ModeFigures,
+    /// The paper's overlay: brute's and frustum's frame times over its own.
     pub speedup_vs_brute: f64,
     pub speedup_vs_frustum: f64,
-    /// How far the overlay is from the limit: its frame time and polygons drawn over ideal's.
+    /// Frustum culling's frame time over the occlusion-culled overlay's, and over occlusion
+    /// culling's alone.
+    pub overlay_occlusion_vs_frustum: f64,
+    pub occlusion_vs_frustum: f64,
+    /// How far each overlay is from the limit: its frame time and polygons drawn over ideal's.
     pub overlay_over_ideal_seconds: f64,
     pub overlay_over_ideal_polygons: f64,
+    pub overlay_occlusion_over_ideal_seconds: f64,
+    pub overlay_occlusion_over_ideal_polygons: f64,
+}
+
+/// `a`'s frame time over `b`'s.
+fn time_ratio(a: &ModeFigures, b: &ModeFigures) -> f64 {
+    a.frame_seconds / b.frame_seconds.max(1e-12)
+}
+
+/// `a`'s polygons drawn over `b`'s.
+fn polygon_ratio(a: &ModeFigures, b: &ModeFigures) -> f64 {
+    a.polygons_drawn as f64 / b.polygons_drawn.max(1) as f64
 }
 
 impl Table1Row {
-    /// A view's row: the speed-ups are the other modes' frame times over the overlay's.
-    fn new(view: String, [overlay, frustum, brute, ideal]: [ModeFigures; 4]) -> Table1Row {
+    /// A view's row from its figures in [`TABLE1_MODES`]' order.
+    fn new(
+        view: String,
+        [overlay, overlay_occlusion, occlusion, frustum, brute, ideal]: [ModeFigures; 6],
+    ) -> Table1Row {
         Table1Row {
             view,
-            speedup_vs_brute: brute.frame_seconds / overlay.frame_seconds.max(1e-12),
-            speedup_vs_frustum: frustum.frame_seconds / overlay.frame_seconds.max(1e-12),
-            overlay_over_ideal_seconds: overlay.frame_seconds / ideal.frame_seconds.max(1e-12),
-            overlay_over_ideal_polygons: overlay.polygons_drawn as f64 / ideal.polygons_drawn.max(1) as f64,
+            speedup_vs_brute: time_ratio(&brute, &overlay),
+            speedup_vs_frustum: time_ratio(&frustum, &overlay),
+            overlay_occlusion_vs_frustum: time_ratio(&frustum, &overlay_occlusion),
+            occlusion_vs_frustum: time_ratio(&frustum, &occlusion),
+            overlay_over_ideal_seconds: time_ratio(&overlay, &ideal),
+            overlay_over_ideal_polygons: polygon_ratio(&overlay, &ideal),
+            overlay_occlusion_over_ideal_seconds: time_ratio(&overlay_occlusion, &ideal),
+            overlay_occlusion_over_ideal_polygons: polygon_ratio(&overlay_occlusion, &ideal),
             overlay,
+            overlay_occlusion,
+            occlusion,
             frustum,
             brute,
             ideal,
@@ -104,9 +136,18 @@ pub struct Table1 {
 }
 
 /// Table 1's modes, in the order of [`Table1Row::new`]'s figures.
-pub const TABLE1_MODES: [FrameMode; 4] = [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute, FrameMode::Ideal];
+pub const TABLE1_MODES: [FrameMode; 6] = [
+    FrameMode::Overlay,
+    FrameMode::OverlayOcclusion,
+    FrameMode::Occlusion,
+    FrameMode::Frustum,
+    FrameMode::Brute,
+    FrameMode::Ideal,
+];
 
-/// Measures every view in every mode: one warm-up frame, then the median of `repeats`.
+/// Measures every view in every mode: one warm-up frame, then the median of `repeats`. The
+/// occlusion modes' history is the frame before at the same camera (a camera at rest; `walk`
+/// measures a moving one).
 pub fn measure(
     walk: &mut WalkRenderer,
     views: &[(String, ViewSpec)],
@@ -122,7 +163,7 @@ pub fn measure(
         for mode in TABLE1_MODES {
             figures.push(ModeFigures::from_stats(walk.timed_draw(&camera, depth, mode, repeats)?));
         }
-        let figures: [ModeFigures; 4] = figures.try_into().expect("one per mode");
+        let figures: [ModeFigures; 6] = figures.try_into().expect("one per mode");
         rows.push(Table1Row::new(name.clone(), figures));
     }
     in_paper_order(&mut rows);
@@ -139,6 +180,7 @@ pub fn measure(
 }
 
 impl Table1 {
+    /// The paper's overlay: geometric means of brute's and frustum's frame times over its own.
     pub fn speedups(&self) -> (f64, f64) {
         (
             geometric_mean(self.rows.iter().map(|r| r.speedup_vs_brute)),
@@ -148,36 +190,55 @@ impl Table1 {
 
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "Table 1 — {} ({} polygons), {}×{}, depth {}, {} (median of {})\n\n| view | overlay direct | through mirrors | drawn | ms | CPU ms | frustum drawn | ms | CPU ms | brute drawn | ms | ideal drawn | ms | × brute | × frustum | ÷ ideal (polygons / ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "Table 1 — {} ({} polygons), {}×{}, depth {}, {} (median of {}; the occlusion modes' history: the frame before, same camera)\n\n",
             self.scene, self.scene_polygons, self.width, self.height, self.depth, self.adapter, self.repeats
         );
+        s += "Polygons drawn:\n\n| view | overlay direct | through mirrors | overlay | overlay + occlusion | occlusion | frustum | brute | ideal |\n|---|---|---|---|---|---|---|---|---|\n";
         for r in &self.rows {
             let note = r.overlay.fallback.as_ref().map_or(String::new(), |f| format!(" (fallback: {f})"));
             s += &format!(
-                "| {}{} | {} | {} | {} | {:.1} | {:.2} | {} | {:.1} | {:.2} | {} | {:.1} | {} | {:.1} | {:.2} | {:.2} | {:.1} / {:.2} |\n",
+                "| {}{} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 r.view,
                 note,
                 r.overlay.polygons_direct,
                 r.overlay.polygons_reflected,
                 r.overlay.polygons_drawn,
-                r.overlay.frame_seconds * 1e3,
-                r.overlay.cpu_seconds * 1e3,
+                r.overlay_occlusion.polygons_drawn,
+                r.occlusion.polygons_drawn,
                 r.frustum.polygons_drawn,
-                r.frustum.frame_seconds * 1e3,
-                r.frustum.cpu_seconds * 1e3,
                 r.brute.polygons_drawn,
-                r.brute.frame_seconds * 1e3,
                 r.ideal.polygons_drawn,
+            );
+        }
+        s += "\nFrame ms (CPU ms), and speed-ups over frustum culling:\n\n| view | overlay | overlay + occlusion | occlusion | frustum | brute | ideal | overlay × brute | overlay × frustum | overlay + occlusion × frustum | occlusion × frustum | ÷ ideal: overlay / + occlusion (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        let ms = |f: &ModeFigures| format!("{:.1} ({:.2})", f.frame_seconds * 1e3, f.cpu_seconds * 1e3);
+        for r in &self.rows {
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} |\n",
+                r.view,
+                ms(&r.overlay),
+                ms(&r.overlay_occlusion),
+                ms(&r.occlusion),
+                ms(&r.frustum),
+                r.brute.frame_seconds * 1e3,
                 r.ideal.frame_seconds * 1e3,
                 r.speedup_vs_brute,
                 r.speedup_vs_frustum,
-                r.overlay_over_ideal_polygons,
+                r.overlay_occlusion_vs_frustum,
+                r.occlusion_vs_frustum,
                 r.overlay_over_ideal_seconds,
+                r.overlay_occlusion_over_ideal_seconds,
             );
         }
         let (b, f) = self.speedups();
-        let ideal = geometric_mean(self.rows.iter().map(|r| r.overlay_over_ideal_seconds));
-        s += &format!("\nGeometric-mean speed-up of overlay: {b:.2}× vs brute, {f:.2}× vs frustum; {ideal:.2}× ideal's frame time.\n\nThe paper's Table 1 (SGI Octane, 23,872 quadrilaterals, one bounce):\n\n| direct | through mirrors | drawn | s |\n|---|---|---|---|\n");
+        let mean = |v: fn(&Table1Row) -> f64| geometric_mean(self.rows.iter().map(v));
+        s += &format!(
+            "\nGeometric means: overlay {b:.2}× vs brute, {f:.2}× vs frustum, {:.2}× ideal's frame time; overlay + occlusion {:.2}× vs frustum, {:.2}× ideal's frame time; occlusion alone {:.2}× vs frustum.\n\nThe paper's Table 1 (SGI Octane, 23,872 quadrilaterals, one bounce):\n\n| direct | through mirrors | drawn | s |\n|---|---|---|---|\n",
+            mean(|r| r.overlay_over_ideal_seconds),
+            mean(|r| r.overlay_occlusion_vs_frustum),
+            mean(|r| r.overlay_occlusion_over_ideal_seconds),
+            mean(|r| r.occlusion_vs_frustum),
+        );
         for (d, m, t, sec) in PAPER_TABLE1 {
             s += &format!("| {d} | {m} | {t} | {sec:.2} |\n");
         }
@@ -206,7 +267,8 @@ mod tests {
 
     fn row(view: &str, overlay: ModeFigures, brute_seconds: f64, frustum_seconds: f64) -> Table1Row {
         let (frustum, brute) = (figures(900, 300, frustum_seconds), figures(1000, 400, brute_seconds));
-        Table1Row::new(view.into(), [overlay, frustum, brute, figures(6, 2, 0.0005)])
+        let (with_occlusion, occlusion) = (figures(8, 2, 0.001), figures(30, 10, 0.0025));
+        Table1Row::new(view.into(), [overlay, with_occlusion, occlusion, frustum, brute, figures(6, 2, 0.0005)])
     }
 
     #[test]
@@ -218,6 +280,9 @@ mod tests {
             (r.ideal.polygons_direct, r.overlay_over_ideal_seconds, r.overlay_over_ideal_polygons),
             (6, 4.0, 1.5)
         );
+        assert_eq!((r.overlay_occlusion.polygons_direct, r.occlusion.polygons_direct), (8, 30));
+        assert_eq!((r.overlay_occlusion_vs_frustum, r.occlusion_vs_frustum), (5.0, 2.0));
+        assert_eq!((r.overlay_occlusion_over_ideal_seconds, r.overlay_occlusion_over_ideal_polygons), (2.0, 1.25));
         let mut rows = vec![
             row("most-reflected", figures(5, 30, 0.001), 0.002, 0.002),
             row("none-more-direct", figures(40, 0, 0.001), 0.002, 0.002),
@@ -245,20 +310,16 @@ mod tests {
         // √(2 · 8) = 4 and √(1.5 · 3) ≈ 2.1213.
         assert!((b - 4.0).abs() < 1e-12 && (f - 4.5f64.sqrt()).abs() < 1e-12, "{b} {f}");
         let md = t.markdown();
-        assert!(md.starts_with("Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3)"), "{md}");
+        assert!(md.starts_with("Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3;"), "{md}");
+        assert!(md.contains("| a | 120 | 34 | 154 | 10 | 40 | 1200 | 1400 | 8 |"), "{md}");
+        assert!(md.contains("| b | 56 | 7 | 63 | 10 | 40 | 1200 | 1400 | 8 |"), "{md}");
         assert!(
-            md.contains("| a | 120 | 34 | 154 | 2.0 | 0.50 | 1200 | 3.0 | 0.75 | 1400 | 4.0 | 8 | 0.5 | 2.00 | 1.50 | 19.2 / 4.00 |"),
+            md.contains("| a | 2.0 (0.50) | 1.0 (0.25) | 2.5 (0.62) | 3.0 (0.75) | 4.0 | 0.5 | 2.00 | 1.50 | 3.00 | 1.20 | 4.00 / 2.00 |"),
             "{md}"
         );
+        // √(4 · 2) ≈ 2.83; overlay + occlusion 3×, occlusion 1.2× frustum's 3 ms.
         assert!(
-            md.contains("| b | 56 | 7 | 63 | 1.0 | 0.25 | 1200 | 3.0 | 0.75 | 1400 | 8.0 | 8 | 0.5 | 8.00 | 3.00 | 7.9 / 2.00 |"),
-            "{md}"
-        );
-        // √(4 · 2) ≈ 2.83.
-        assert!(
-            md.contains(
-                "Geometric-mean speed-up of overlay: 4.00× vs brute, 2.12× vs frustum; 2.83× ideal's frame time."
-            ),
+            md.contains("Geometric means: overlay 4.00× vs brute, 2.12× vs frustum, 2.83× ideal's frame time; overlay + occlusion 3.00× vs frustum, 2.00× ideal's frame time; occlusion alone 1.20× vs frustum."),
             "{md}"
         );
         assert!(md.contains("| 7701 | 3038 | 10739 | 0.15 |"), "{md}");

@@ -344,6 +344,14 @@ impl Renderer {
         Ok((o.read_drawn(&self.ctx)?, self.last_path_mirrors.clone()))
     }
 
+    /// The last occlusion frame's depth pyramid (of the last level it was built for), level by
+    /// level, row by row.
+    pub fn occlusion_pyramid(&self) -> Result<Vec<Vec<f32>>> {
+        let o = self.occlusion.as_ref().ok_or_else(|| Error::Gpu("no occlusion frame drawn yet".into()))?;
+        let size = self.targets.as_ref().map_or((0, 0), |t| t.size);
+        o.read_pyramid(&self.ctx, size)
+    }
+
     /// Forgets what earlier occlusion frames saw: the next one starts from an empty history
     /// (phase 1 draws nothing, phase 2 tests against an empty pyramid and culls nothing).
     pub fn reset_occlusion_history(&mut self) {

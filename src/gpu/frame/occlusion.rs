@@ -374,7 +374,13 @@ impl Occlusion {
             wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             "occlusion draws read",
         );
-        ensure(device, &mut self.pyramid, pyramid_texels(size) * 4, wgpu::BufferUsages::STORAGE, "depth pyramid");
+        ensure(
+            device,
+            &mut self.pyramid,
+            pyramid_texels(size) * 4,
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            "depth pyramid",
+        );
         ensure(
             device,
             &mut self.out_indices,
@@ -519,6 +525,31 @@ impl Occlusion {
             enc.copy_buffer_to_buffer(self.records.as_ref().expect("prepared"), 0, self.records_read.as_ref().expect("prepared"), 0, bytes);
         }
         self.parity = !self.parity;
+    }
+
+    /// The last frame's depth pyramid (of its deepest level with candidates), level by level.
+    pub fn read_pyramid(&self, ctx: &GpuContext, size: (u32, u32)) -> Result<Vec<Vec<f32>>> {
+        let pyramid = self.pyramid.as_ref().ok_or_else(|| Error::Gpu("no pyramid built".into()))?;
+        let bytes = pyramid_texels(size) * 4;
+        let read = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("pyramid read"),
+            size: bytes,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(pyramid, 0, &read, 0, bytes);
+        ctx.queue.submit([enc.finish()]);
+        let data = crate::gpu::readback::read_buffer(ctx, &read, bytes)?;
+        let texels: &[f32] = bytemuck::cast_slice(&data);
+        let mut levels = Vec::new();
+        let mut at = 0;
+        for k in 0..pyramid_levels(size) {
+            let n = (size.0.div_ceil(1 << k) * size.1.div_ceil(1 << k)) as usize;
+            levels.push(texels[at..at + n].to_vec());
+            at += n;
+        }
+        Ok(levels)
     }
 
     /// Per level, the (path, cluster) pairs the last frame's two phases drew, ascending: what a
