@@ -12,46 +12,25 @@ mod common;
 use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
-use mirrorvis::ids::PolygonId;
 use mirrorvis::pvs::{BakeParams, Preset};
 use mirrorvis::tracer::Frame;
+use mirrorvis::verify::occlusion::judge_occlusion;
 use mirrorvis::walk::path::path_views;
 use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
 use mirrorvis::World;
 
 /// Checks `occluded` (just drawn by `renderer` with occlusion culling) against `reference` (the
-/// same camera without it): panics on a false cull, returns the ties per layer.
-fn false_culls(world: &World, renderer: &Renderer, reference: &Frame, occluded: &Frame, what: &str) -> Vec<usize> {
-    let scene = &world.scene;
-    let clusters = scene.clusters();
-    let (drawn, mirrors) = renderer.occlusion_drawn().unwrap();
-    let mut ties = vec![0; reference.ids.len()];
-    for layer in 0..reference.ids.len() {
-        for px in 0..reference.ids[layer].len() {
-            let (a, b) = (reference.ids[layer][px], occluded.ids[layer][px]);
-            // A difference in a layer below changes every layer above it: attributed there.
-            if a == b || (0..layer).any(|k| reference.ids[k][px] != occluded.ids[k][px]) {
-                continue;
-            }
-            assert!(a != 0, "{what}: layer {layer} pixel {px}: nothing without occlusion, polygon {b} with it");
-            let cluster = clusters.cluster_of(PolygonId(a));
-            // The mirror this layer's pixel is seen through: the layer below's polygon.
-            let mirror = (layer > 0)
-                .then(|| scene.mirror_of(PolygonId(reference.ids[layer - 1][px])).expect("seen through a mirror"));
-            // The direct view's mirrors are drawn without the test (they mark the stencil).
-            let untested = layer == 0 && scene.mirror_of(PolygonId(a)).is_some();
-            let was_drawn = untested
-                || drawn.get(layer).is_some_and(|level| {
-                    level.iter().any(|&(path, c)| c == cluster && (layer == 0 || mirrors[path] == mirror))
-                });
-            assert!(was_drawn, "{what}: layer {layer} pixel {px}: polygon {a} (cluster {cluster}) is visible but the occlusion test dropped it");
-            ties[layer] += 1;
-        }
-    }
+/// same camera without it): no false cull, few ties. Returns the tie share.
+fn false_culls(world: &World, renderer: &Renderer, reference: &Frame, occluded: &Frame, what: &str) -> f64 {
+    let j = judge_occlusion(world, renderer, reference, occluded).unwrap();
+    assert_eq!(
+        j.false_cull_rate, 0.0,
+        "{what}: a visible cluster was culled: (layer, pixel, polygon) {:?}",
+        j.first_false_cull
+    );
     // Ties are pixels where coplanar polygons meet: rare, or the test is broken.
-    let pixels = reference.ids[0].len() as f64;
-    assert!(ties.iter().all(|&t| (t as f64) < 1e-2 * pixels), "{what}: ties {ties:?}");
-    ties
+    assert!(j.tie_rate < 1e-2, "{what}: ties {}", j.tie_rate);
+    j.tie_rate
 }
 
 fn renderer(world: &World) -> Renderer {
@@ -66,7 +45,7 @@ fn check_camera(world: &World, renderer: &mut Renderer, camera: &Camera, depth: 
     let report = stats.occlusion.expect("an occlusion frame reports its figures");
     let candidates: u64 = report.levels.iter().map(|l| l.candidates).sum();
     let drawn: u64 = report.levels.iter().map(|l| l.clusters_drawn).sum();
-    eprintln!("{what}: no false cull; {drawn} of {candidates} clusters drawn, ties per layer {ties:?}");
+    eprintln!("{what}: no false cull; {drawn} of {candidates} clusters drawn, ties {ties:.1e}");
     candidates - drawn
 }
 
@@ -122,4 +101,17 @@ fn the_overlay_with_occlusion_culling_drops_no_visible_cluster_of_its_sets() {
         }
     }
     assert!(culled > 0, "the paper hall's rooms hide one another: something must be culled");
+}
+
+#[test]
+fn a_test_that_culls_everything_is_caught_as_false_culls() {
+    let world = common::world("paper-hall");
+    let mut renderer = renderer(&world);
+    renderer.fault_occlusion_culls_all = true;
+    let camera = world.scene.views["library"].camera(160, 120, world.scene.near);
+    let (reference, _) = renderer.render(&camera, 1, RasterMode::Frustum).unwrap();
+    let (occluded, _) = renderer.render(&camera, 1, RasterMode::Occlusion).unwrap();
+    let j = judge_occlusion(&world, &renderer, &reference, &occluded).unwrap();
+    // An empty history and a test that fails everything draw the mirrors alone.
+    assert!(j.false_cull_rate > 0.5 && j.first_false_cull.is_some(), "{j:?}");
 }

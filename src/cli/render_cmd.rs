@@ -18,10 +18,13 @@ pub struct RenderArgs {
     #[command(flatten)]
     pub camera: CameraArgs,
     /// brute: every mirror, no culling; frustum: the same with frustum culling; overlay: only
-    /// the baked PVS (needs --pvs).
+    /// the baked PVS (needs --pvs); ideal: exactly what the tracer sees; occlusion: frustum and
+    /// two-phase hierarchical-Z occlusion culling; overlay-occlusion: the PVS, then occlusion
+    /// culling (needs --pvs). Occlusion frames get the history of two frames before them at the
+    /// same camera (a camera at rest).
     #[arg(long, default_value_t = FrameMode::Brute, value_parser = named::<FrameMode>())]
     pub mode: FrameMode,
-    /// The PVS database (`mirrorvis bake`) for --mode overlay.
+    /// The PVS database (`mirrorvis bake`) for --mode overlay and overlay-occlusion.
     #[arg(long)]
     pub pvs: Option<PathBuf>,
     /// Maximum number of mirror bounces (at most 4).
@@ -45,8 +48,11 @@ pub fn run(a: RenderArgs) -> Result<()> {
     inputs.extend(a.pvs.clone());
     check_outputs(&inputs, &Output::files_in("out", &a.out, &["color.exr", "color.png", "ids.exr", "stats.json"]))?;
     crate::gpu::frame::check_depth(a.depth)?;
-    if a.mode == FrameMode::Overlay && a.pvs.is_none() {
-        return Err(crate::Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()));
+    if a.mode.needs_pvs() && a.pvs.is_none() {
+        return Err(crate::Error::Usage(format!(
+            "--mode {} needs --pvs FILE (bake one with `mirrorvis bake`)",
+            a.mode
+        )));
     }
     let scene = crate::scene::load_scene(&a.manifest)?;
     let (camera, view) = a.camera.camera(&scene)?;
@@ -54,15 +60,18 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let world = World::prepare(scene, &PrepareOptions::default())?;
     let pvs = match (&a.pvs, a.mode) {
         (Some(p), _) => Some(PvsRuntime::load(&world.scene, p)?),
-        (None, FrameMode::Overlay) => {
-            return Err(crate::Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()))
+        (None, mode) if mode.needs_pvs() => {
+            return Err(crate::Error::Usage(format!("--mode {mode} needs --pvs FILE (bake one with `mirrorvis bake`)")))
         }
         (None, _) => None,
     };
     let ctx = GpuContext::new()?;
     let mut walk = WalkRenderer::new(&world, Renderer::new(ctx, &world)?, pvs);
-    // A warm-up frame first, so that the reported times exclude pipeline compilation.
-    walk.render(&camera, a.depth, a.mode)?;
+    // A warm-up frame first, so that the reported times exclude pipeline compilation; occlusion
+    // culling's history needs two (stats.json says whose history the frame had).
+    for _ in 0..if a.mode.occludes() { 2 } else { 1 } {
+        walk.render(&camera, a.depth, a.mode)?;
+    }
     let (frame, stats) = walk.render(&camera, a.depth, a.mode)?;
     let renderer = &walk.renderer;
     write_frame(&a.out, &frame)?;

@@ -63,6 +63,10 @@ pub struct VerifyArgs {
     pub max_pvs_class_rate: Option<f64>,
     #[arg(long)]
     pub max_flip_mean: Option<f64>,
+    /// Fail where an occlusion-culled frame dropped a visible cluster on more than this share of
+    /// a view's pixels (`occlusion_error`; 0 expects none).
+    #[arg(long)]
+    pub max_occlusion_error: Option<f64>,
     /// Fail below this speed-up of overlay over brute force.
     #[arg(long)]
     pub min_speedup_vs_brute: Option<f64>,
@@ -83,10 +87,20 @@ fn markdown(r: &VerifyReport) -> String {
     );
     let _ = writeln!(
         md,
+        "| occlusion error: pixels a dropped visible cluster changed (worst view) / ties (mean) | {:.2e} / {:.2e} |\n| overlay + occlusion × frustum / ÷ ideal (frame time) | {:.2} / {:.2} |\n| occlusion alone × frustum | {:.2} |\n| overlay + occlusion CPU per frame, worst view | {:.3} ms |",
+        s.occlusion_error,
+        s.occlusion_tie_rate,
+        s.overlay_occlusion_vs_frustum,
+        s.overlay_occlusion_over_ideal_seconds,
+        s.occlusion_vs_frustum,
+        s.overlay_occlusion_cpu_seconds_max * 1e3
+    );
+    let _ = writeln!(
+        md,
         "| PVS pixel error, worst view | {:.2e} ({}) |\n| hole pixels: background / farther (mean), worst view | {:.2e} / {:.2e}, {:.2e} |",
         s.pvs_pixel_error_worst, s.pvs_pixel_error_worst_view, s.holes.hole_background, s.holes.hole_farther, s.hole_worst
     );
-    md += "\n| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | total tie / edge / pvs / real | raster tie / edge / real | FLIP | overlay / frustum / brute / ideal ms | overlay CPU ms | polygons overlay / frustum / brute / ideal |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    md += "\n| view | PVS px error | total unexplained L0 / L1 | raster unexplained L0 / L1 | total tie / edge / pvs / real | raster tie / edge / real | FLIP | overlay / frustum / brute / ideal ms | overlay + occlusion / occlusion ms | overlay CPU ms | polygons overlay / frustum / brute / ideal | polygons overlay + occlusion / occlusion |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let classes = |c: &crate::compare::FrameComparison, pvs: bool| {
         c.classes.as_ref().map_or("-".to_string(), |cl| {
             let t = cl.totals();
@@ -103,7 +117,7 @@ fn markdown(r: &VerifyReport) -> String {
     for v in views {
         let _ = writeln!(
             md,
-            "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {} | {} | {:.4} | {:.1} / {:.1} / {:.1} / {:.1} | {:.3} | {} / {} / {} / {} |",
+            "| {}{} | {:.2e} | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {} | {} | {:.4} | {:.1} / {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {:.3} | {} / {} / {} / {} | {} / {} |",
             v.view,
             v.fallback.as_ref().map_or(String::new(), |f| format!(" ({f})")),
             v.errors.pvs_pixel_error,
@@ -118,11 +132,15 @@ fn markdown(r: &VerifyReport) -> String {
             v.frustum_seconds * 1e3,
             v.brute_seconds * 1e3,
             v.ideal_seconds * 1e3,
+            v.overlay_occlusion_seconds * 1e3,
+            v.occlusion_seconds * 1e3,
             v.overlay_cpu_seconds * 1e3,
             v.polygons_overlay,
             v.polygons_frustum,
             v.polygons_brute,
-            v.polygons_ideal
+            v.polygons_ideal,
+            v.polygons_overlay_occlusion,
+            v.polygons_occlusion
         );
     }
     for (title, sets) in [("F", &r.direct_sets), ("G", &r.mirror_sets)] {
@@ -160,6 +178,7 @@ pub fn run(a: VerifyArgs) -> Result<()> {
         ("--max-mirror-set-miss-rate", a.max_mirror_set_miss_rate),
         ("--max-unexplained-mismatch-rate", a.max_unexplained_mismatch_rate),
         ("--max-flip-mean", a.max_flip_mean),
+        ("--max-occlusion-error", a.max_occlusion_error),
         ("--min-speedup-vs-brute", a.min_speedup_vs_brute),
     ] {
         check_threshold(flag, v)?;
@@ -203,6 +222,7 @@ pub fn run(a: VerifyArgs) -> Result<()> {
         ("raster_real_rate", s.raster_real_rate, a.max_raster_real_rate),
         ("pvs_class_rate", s.pvs_class_rate, a.max_pvs_class_rate),
         ("flip_mean", s.flip_mean, a.max_flip_mean),
+        ("occlusion_error", s.occlusion_error, a.max_occlusion_error),
     ] {
         if let Some(max) = max {
             // (A NaN bound was refused above; a NaN measure fails any bound.)

@@ -25,6 +25,8 @@ pub struct WalkArgs {
     /// A camera path named in the manifest (`[paths.NAME]`).
     #[arg(long)]
     pub path: String,
+    /// How frames are culled (render --help); occlusion modes carry their history from frame
+    /// to frame along the path.
     #[arg(long, default_value_t = FrameMode::Overlay, value_parser = named::<FrameMode>())]
     pub mode: FrameMode,
     #[arg(long, default_value = "640x480")]
@@ -62,8 +64,8 @@ pub fn run(a: WalkArgs) -> Result<()> {
     let (w, h) = parse_size(&a.size)?;
     crate::gpu::frame::check_depth(a.depth)?;
     check_count("--sheet-frames", a.sheet_frames, 1024)?;
-    if a.mode == FrameMode::Overlay && a.pvs.is_none() {
-        return Err(Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()));
+    if a.mode.needs_pvs() && a.pvs.is_none() {
+        return Err(Error::Usage(format!("--mode {} needs --pvs FILE (bake one with `mirrorvis bake`)", a.mode)));
     }
     crate::budget::check_frame("size", w, h, a.depth + 1)?;
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
@@ -79,8 +81,8 @@ pub fn run(a: WalkArgs) -> Result<()> {
     })?;
     let pvs = match (&a.pvs, a.mode) {
         (Some(p), _) => Some(PvsRuntime::load(scene, p)?),
-        (None, FrameMode::Overlay) => {
-            return Err(Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()))
+        (None, mode) if mode.needs_pvs() => {
+            return Err(Error::Usage(format!("--mode {mode} needs --pvs FILE (bake one with `mirrorvis bake`)")))
         }
         (None, _) => None,
     };

@@ -29,7 +29,8 @@ struct Step {
     // The first index of this phase's region of `out_indices`, and its first draw record.
     out_base: u32,
     records_at: u32,
-    _pad0: u32,
+    // A deliberate fault for verification tests: every test fails (nothing new is drawn).
+    fault: u32,
     _pad1: u32,
     _pad: array<vec4<u32>, 12>,
 };
@@ -121,6 +122,9 @@ fn pyramid_down(@builtin(global_invocation_id) id: vec3<u32>) {
 // are) against the farthest depth of every pixel the box's projection may touch (a pixel of
 // guard band, clamped to the path's scissor). A box reaching behind the eye is visible.
 fn visible(c: Cluster, d: Draw) -> bool {
+    if (step.fault != 0u) {
+        return false;
+    }
     var lo = vec2<f32>(1e30);
     var hi = vec2<f32>(-1e30);
     var nearest = 0.0;
@@ -254,14 +258,11 @@ fn scan(@builtin(local_invocation_index) t: u32) {
     }
 }
 
-// One workgroup per candidate: its kept indices into the path's list.
+// One invocation per candidate: its kept indices into the path's list (a CPU driver runs a
+// workgroup per candidate far slower than a loop per invocation).
 @compute @workgroup_size(64)
-fn copy(
-    @builtin(workgroup_id) group: vec3<u32>,
-    @builtin(num_workgroups) groups: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let i = flat_id(group, groups, 1u);
+fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = flat_id(id, groups, 64u);
     if (i >= step.count) {
         return;
     }
@@ -269,7 +270,8 @@ fn copy(
     let count = work[step.offsets_at + i + 1u] - begin;
     let c = work[step.candidates_at + i] & 0xffffffu;
     let first = clusters[c].first_index;
-    for (var j = t; j < count; j += 64u) {
-        out_indices[step.out_base + begin + j] = indices[first + j];
+    let out = step.out_base + begin;
+    for (var j = 0u; j < count; j++) {
+        out_indices[out + j] = indices[first + j];
     }
 }

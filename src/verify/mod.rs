@@ -8,6 +8,7 @@
 //! rays of an F beam start from free space in the cell (as the bake's eye points do): from
 //! inside a wall they would see its inner faces, which no eye point sees.
 
+pub mod occlusion;
 pub mod snapshot;
 pub mod sweep;
 
@@ -26,6 +27,8 @@ use crate::scene::model::ViewSpec;
 use crate::tracer::{inside_solid, trace_frame, visible_from_region, Region, RegionQuery};
 use crate::util::{geometric_mean, Rng};
 use crate::walk::{FrameMode, WalkRenderer};
+
+use self::occlusion::{judge_occlusion, OcclusionJudgement};
 
 #[derive(Clone, Copy, Debug)]
 pub struct VerifyOptions {
@@ -108,9 +111,20 @@ pub struct ViewResult {
     pub brute_seconds: f64,
     /// The frame that draws exactly what the tracer sees (the limit of any culling).
     pub ideal_seconds: f64,
+    /// The overlay with occlusion culling, and occlusion culling alone (their history: the
+    /// frames before at the same camera).
+    pub overlay_occlusion_seconds: f64,
+    pub occlusion_seconds: f64,
     /// The overlay frame's CPU work, camera to submitted commands.
     pub overlay_cpu_seconds: f64,
+    pub overlay_occlusion_cpu_seconds: f64,
     pub polygons_overlay: u64,
+    pub polygons_overlay_occlusion: u64,
+    pub polygons_occlusion: u64,
+    /// The overlay + occlusion frame judged against the overlay's, occlusion alone against
+    /// frustum culling's: false culls (the `occlusion` class) and ties.
+    pub overlay_occlusion_judgement: OcclusionJudgement,
+    pub occlusion_judgement: OcclusionJudgement,
     pub polygons_frustum: u64,
     pub polygons_brute: u64,
     pub polygons_ideal: u64,
@@ -173,6 +187,23 @@ pub struct Summary {
     /// The largest overlay frame CPU time over the views (camera to submitted commands).
     #[serde(default)]
     pub overlay_cpu_seconds_max: f64,
+    /// The largest share over the views of pixels an occlusion-culled frame (overlay +
+    /// occlusion, or occlusion alone) changed by dropping a visible cluster: 0 by construction.
+    #[serde(default)]
+    pub occlusion_error: f64,
+    /// Mean share of pixels the occlusion frames changed by coplanar ties (reported, not a gate).
+    #[serde(default)]
+    pub occlusion_tie_rate: f64,
+    /// Geometric means over the views: frustum's frame time over the overlay + occlusion's and
+    /// over occlusion alone's, and the overlay + occlusion's over ideal's.
+    #[serde(default)]
+    pub overlay_occlusion_vs_frustum: f64,
+    #[serde(default)]
+    pub occlusion_vs_frustum: f64,
+    #[serde(default)]
+    pub overlay_occlusion_over_ideal_seconds: f64,
+    #[serde(default)]
+    pub overlay_occlusion_cpu_seconds_max: f64,
     pub views: usize,
     pub bake_seconds: f64,
     /// Mean over the views of the polygons the overlay draws (direct and reflected): what the
@@ -273,6 +304,15 @@ fn verify_view(
     let (errors, frames, stats) = decompose_view(walk, &camera)?;
     let overlay = walk.timed_draw(&camera, 1, FrameMode::Overlay, o.repeats)?;
     let frustum = walk.timed_draw(&camera, 1, FrameMode::Frustum, o.repeats)?;
+    // Occlusion frames, timed and then judged with the history their timing left (the same
+    // camera's) against the frames without occlusion culling.
+    let overlay_occlusion = walk.timed_draw(&camera, 1, FrameMode::OverlayOcclusion, o.repeats)?;
+    let (occluded, _) = walk.render(&camera, 1, FrameMode::OverlayOcclusion)?;
+    let overlay_occlusion_judgement = judge_occlusion(walk.world, &walk.renderer, &frames.overlay, &occluded)?;
+    let occlusion = walk.timed_draw(&camera, 1, FrameMode::Occlusion, o.repeats)?;
+    let (culled, _) = walk.render(&camera, 1, FrameMode::Frustum)?;
+    let (occluded, _) = walk.render(&camera, 1, FrameMode::Occlusion)?;
+    let occlusion_judgement = judge_occlusion(walk.world, &walk.renderer, &culled, &occluded)?;
     let brute = walk.timed_draw(&camera, 1, FrameMode::Brute, o.repeats)?;
     walk.use_traced(&camera, &frames.truth);
     let ideal = walk.timed_draw(&camera, 1, FrameMode::Ideal, o.repeats)?;
@@ -285,8 +325,15 @@ fn verify_view(
         frustum_seconds: frustum.frame_seconds,
         brute_seconds: brute.frame_seconds,
         ideal_seconds: ideal.frame_seconds,
+        overlay_occlusion_seconds: overlay_occlusion.frame_seconds,
+        occlusion_seconds: occlusion.frame_seconds,
         overlay_cpu_seconds: overlay.cpu_seconds,
+        overlay_occlusion_cpu_seconds: overlay_occlusion.cpu_seconds,
         polygons_overlay: stats.polygons_drawn,
+        polygons_overlay_occlusion: overlay_occlusion.polygons_drawn,
+        polygons_occlusion: occlusion.polygons_drawn,
+        overlay_occlusion_judgement,
+        occlusion_judgement,
         polygons_frustum: frustum.polygons_drawn,
         polygons_brute: brute.polygons_drawn,
         polygons_ideal: ideal.polygons_drawn,
@@ -465,6 +512,21 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
             results.iter().map(|r| r.polygons_overlay.max(1) as f64 / r.polygons_ideal.max(1) as f64),
         ),
         overlay_cpu_seconds_max: results.iter().map(|r| r.overlay_cpu_seconds).fold(0.0, f64::max),
+        occlusion_error: results
+            .iter()
+            .flat_map(|r| [r.overlay_occlusion_judgement.false_cull_rate, r.occlusion_judgement.false_cull_rate])
+            .fold(0.0, f64::max),
+        occlusion_tie_rate: mean(
+            &mut results.iter().flat_map(|r| [r.overlay_occlusion_judgement.tie_rate, r.occlusion_judgement.tie_rate]),
+        ),
+        overlay_occlusion_vs_frustum: geometric_mean(
+            results.iter().map(|r| r.frustum_seconds / r.overlay_occlusion_seconds),
+        ),
+        occlusion_vs_frustum: geometric_mean(results.iter().map(|r| r.frustum_seconds / r.occlusion_seconds)),
+        overlay_occlusion_over_ideal_seconds: geometric_mean(
+            results.iter().map(|r| r.overlay_occlusion_seconds / r.ideal_seconds),
+        ),
+        overlay_occlusion_cpu_seconds_max: results.iter().map(|r| r.overlay_occlusion_cpu_seconds).fold(0.0, f64::max),
         views: results.len(),
         bake_seconds,
         polygons_drawn: mean(&mut results.iter().map(|r| r.polygons_overlay as f64)),

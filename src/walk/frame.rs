@@ -174,8 +174,11 @@ impl<'w> WalkRenderer<'w> {
                     }
                     Lookup::Fallback(why) => {
                         // Without sets, the mode's culling of the whole scene.
-                        let fallback =
-                            if mode == FrameMode::OverlayOcclusion { RasterMode::Occlusion } else { RasterMode::Frustum };
+                        let fallback = if mode == FrameMode::OverlayOcclusion {
+                            RasterMode::Occlusion
+                        } else {
+                            RasterMode::Frustum
+                        };
                         (self.renderer.draw(camera, depth, fallback)?, None, Some(why))
                     }
                 }

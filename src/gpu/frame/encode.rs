@@ -135,15 +135,14 @@ impl Renderer {
             wgpu::TextureFormat::Rgba32Uint,
             wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING,
         );
-        self.targets =
-            Some(Targets {
-                size,
-                layers,
-                depth_view: view(&depth),
-                depth_sample_view,
-                layer0_copy_view: view(&layer0_copy),
-                layer0_copy,
-            });
+        self.targets = Some(Targets {
+            size,
+            layers,
+            depth_view: view(&depth),
+            depth_sample_view,
+            layer0_copy_view: view(&layer0_copy),
+            layer0_copy,
+        });
     }
 
     /// Writes the frame's uniform blocks into the persistent block buffer (grown as needed, with
@@ -319,7 +318,7 @@ impl Renderer {
         let occlusion_bytes = match (occludes, self.occlusion.as_mut()) {
             (true, Some(o)) => {
                 let works: Vec<PathWork> = ranges.iter().map(|d| d.work.clone()).collect();
-                o.prepare(&self.ctx, &paths, &works, levels, size)?
+                o.prepare(&self.ctx, &paths, &works, levels, size, self.fault_occlusion_culls_all)?
             }
             _ => 0,
         };
@@ -498,10 +497,7 @@ impl Renderer {
                     ],
                     depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                         view: depth_view,
-                        depth_ops: Some(wgpu::Operations {
-                            load: load_or(first, 0.0),
-                            store: wgpu::StoreOp::Store,
-                        }),
+                        depth_ops: Some(wgpu::Operations { load: load_or(first, 0.0), store: wgpu::StoreOp::Store }),
                         stencil_ops: Some(wgpu::Operations {
                             load: if level == 0 { load_or(first, 0) } else { wgpu::LoadOp::Load },
                             store: wgpu::StoreOp::Store,

@@ -78,6 +78,19 @@ pub enum FrameMode {
     OverlayOcclusion,
 }
 
+impl FrameMode {
+    /// Whether the mode draws a PVS database's sets.
+    pub fn needs_pvs(self) -> bool {
+        matches!(self, FrameMode::Overlay | FrameMode::OverlayOcclusion)
+    }
+
+    /// Whether the mode culls by occlusion, whose phase 1 draws what the frame before found
+    /// visible: a frame of a camera at rest needs two frames before it to be steady.
+    pub fn occludes(self) -> bool {
+        matches!(self, FrameMode::Occlusion | FrameMode::OverlayOcclusion)
+    }
+}
+
 crate::util::named_enum!(FrameMode {
     Brute => "brute",
     Frustum => "frustum",
@@ -190,6 +203,16 @@ pub struct RasterStats {
     pub occlusion: Option<OcclusionStats>,
 }
 
+/// The clusters an occlusion frame drew through its occlusion test (clusters drawn without the
+/// test, such as the direct view's mirrors, are not listed).
+#[derive(Clone, Debug, Default)]
+pub struct OcclusionDrawn {
+    /// Per level, the (path, cluster) pairs drawn, ascending.
+    pub levels: Vec<Vec<(usize, u32)>>,
+    /// Each path's mirror (`None`: the direct view), by path index.
+    pub path_mirrors: Vec<Option<usize>>,
+}
+
 /// What occlusion culling did in a frame: per level, the clusters tested and what both phases
 /// drew, and where phase 1's history came from.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -208,6 +231,8 @@ pub struct Renderer {
     pipelines: Pipelines,
     /// Test-only fault: draw reflections without the stencil clip (verification must flag it).
     pub fault_skip_stencil_clip: bool,
+    /// Test-only fault: the occlusion test fails every cluster (verification must flag it).
+    pub fault_occlusion_culls_all: bool,
     targets: Option<Targets>,
     mirrors: Vec<FrameMirror>,
     background: Vec3,
@@ -272,6 +297,7 @@ impl Renderer {
             scene: gpu_scene,
             pipelines,
             fault_skip_stencil_clip: false,
+            fault_occlusion_culls_all: false,
             targets: None,
             mirrors: FrameMirror::of_scene(scene),
             background: scene.shading.background,
@@ -336,12 +362,10 @@ impl Renderer {
         self.draw_plan(camera, depth, plan::Plan::OccludedSets(sets))
     }
 
-    /// Per level, the (path, cluster) pairs the last occlusion frame drew through its occlusion
-    /// test (clusters drawn without the test, such as the direct view's mirrors, are not listed),
-    /// and the paths' mirrors (`None`: the direct view).
-    pub fn occlusion_drawn(&self) -> Result<(Vec<Vec<(usize, u32)>>, Vec<Option<usize>>)> {
+    /// What the last occlusion frame drew through its occlusion test.
+    pub fn occlusion_drawn(&self) -> Result<OcclusionDrawn> {
         let o = self.occlusion.as_ref().ok_or_else(|| Error::Gpu("no occlusion frame drawn yet".into()))?;
-        Ok((o.read_drawn(&self.ctx)?, self.last_path_mirrors.clone()))
+        Ok(OcclusionDrawn { levels: o.read_drawn(&self.ctx)?, path_mirrors: self.last_path_mirrors.clone() })
     }
 
     /// The last occlusion frame's depth pyramid (of the last level it was built for), level by

@@ -34,7 +34,8 @@ struct Step {
     history_words: u32,
     out_base: u32,
     records_at: u32,
-    _pad: [u32; 50],
+    fault: u32,
+    _pad: [u32; 49],
 }
 const _: () = assert!(crate::gpu::uniforms::is_aligned_block::<Step>());
 
@@ -295,7 +296,7 @@ impl Occlusion {
             records_read: None,
             pyramid: None,
             out_indices: None,
-            max_binding: device.limits().max_storage_buffer_binding_size as u64,
+            max_binding: device.limits().max_storage_buffer_binding_size,
             frame: OcclusionFrame::default(),
         })
     }
@@ -316,6 +317,7 @@ impl Occlusion {
         works: &[PathWork],
         levels: usize,
         size: (u32, u32),
+        fault: bool,
     ) -> Result<u64> {
         let mut frame = OcclusionFrame::default();
         let mut at = 0u32;
@@ -397,6 +399,7 @@ impl Occlusion {
             history_read: read,
             history_write: write,
             history_words: self.history_words,
+            fault: fault as u32,
             ..Zeroable::zeroed()
         };
         let mut steps: Vec<Step> = (0..pyramid_levels(size)).map(|k| Step { level: k, ..base }).collect();
@@ -415,7 +418,13 @@ impl Occlusion {
                 });
             }
         }
-        ensure(device, &mut self.steps, std::mem::size_of_val(&steps[..]) as u64, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST, "occlusion steps");
+        ensure(
+            device,
+            &mut self.steps,
+            std::mem::size_of_val(&steps[..]) as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            "occlusion steps",
+        );
         let queue = &ctx.queue;
         queue.write_buffer(self.steps.as_ref().expect("ensured"), 0, bytemuck::cast_slice(&steps));
         let mut uploaded = std::mem::size_of_val(&steps[..]) as u64;
@@ -450,7 +459,10 @@ impl Occlusion {
             label: Some("occlusion"),
             layout: &self.layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: block_binding::<Step>(self.steps.as_ref().expect("prepared")) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: block_binding::<Step>(self.steps.as_ref().expect("prepared")),
+                },
                 wgpu::BindGroupEntry { binding: 1, resource: whole(&self.pyramid) },
                 wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(depth) },
                 wgpu::BindGroupEntry { binding: 3, resource: self.clusters.as_entire_binding() },
@@ -469,7 +481,11 @@ impl Occlusion {
         let half = SLOTS as u64 * self.history_words as u64 * 4;
         enc.clear_buffer(&self.history, if self.parity { 0 } else { half }, Some(half));
         if self.frame.records > 0 {
-            enc.clear_buffer(self.records.as_ref().expect("prepared"), 0, Some(self.frame.records as u64 * RECORD_BYTES));
+            enc.clear_buffer(
+                self.records.as_ref().expect("prepared"),
+                0,
+                Some(self.frame.records as u64 * RECORD_BYTES),
+            );
         }
     }
 
@@ -481,21 +497,25 @@ impl Occlusion {
     /// them into each path's list.
     pub fn encode_select(&self, enc: &mut wgpu::CommandEncoder, group: &wgpu::BindGroup, level: usize, phase: u32) {
         let n = self.frame.levels[level].candidates.len() as u32;
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("occlusion select"), timestamp_writes: None });
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("occlusion select"),
+            timestamp_writes: None,
+        });
         pass.set_bind_group(0, group, &[self.step_offset(level, phase)]);
         let (x, y) = grid(n.div_ceil(64));
         pass.set_pipeline(&self.classify);
         pass.dispatch_workgroups(x, y, 1);
         pass.set_pipeline(&self.scan);
         pass.dispatch_workgroups(1, 1, 1);
-        let (x, y) = grid(n);
+        let (x, y) = grid(n.div_ceil(64));
         pass.set_pipeline(&self.copy);
         pass.dispatch_workgroups(x, y, 1);
     }
 
     /// The depth pyramid of what the depth target holds now.
     pub fn encode_pyramid(&self, enc: &mut wgpu::CommandEncoder, group: &wgpu::BindGroup, size: (u32, u32)) {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("depth pyramid"), timestamp_writes: None });
+        let mut pass = enc
+            .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("depth pyramid"), timestamp_writes: None });
         for k in 0..pyramid_levels(size) {
             pass.set_bind_group(0, group, &[block_offset::<Step>(k as usize)]);
             let (w, h) = (size.0.div_ceil(1 << k), size.1.div_ceil(1 << k));
@@ -506,7 +526,11 @@ impl Occlusion {
 
     /// The segments of `level`: (segment, path).
     pub fn segments(&self, level: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
-        self.frame.levels.get(level).into_iter().flat_map(|l| l.segments.iter().enumerate().map(|(g, s)| (g, s[2] as usize)))
+        self.frame
+            .levels
+            .get(level)
+            .into_iter()
+            .flat_map(|l| l.segments.iter().enumerate().map(|(g, s)| (g, s[2] as usize)))
     }
 
     /// Draws phase `phase`'s list of `segment` at `level` (the path's uniforms already bound).
@@ -522,7 +546,13 @@ impl Occlusion {
     pub fn end(&mut self, enc: &mut wgpu::CommandEncoder) {
         if self.frame.records > 0 {
             let bytes = self.frame.records as u64 * RECORD_BYTES;
-            enc.copy_buffer_to_buffer(self.records.as_ref().expect("prepared"), 0, self.records_read.as_ref().expect("prepared"), 0, bytes);
+            enc.copy_buffer_to_buffer(
+                self.records.as_ref().expect("prepared"),
+                0,
+                self.records_read.as_ref().expect("prepared"),
+                0,
+                bytes,
+            );
         }
         self.parity = !self.parity;
     }

@@ -330,7 +330,10 @@ pub fn path_work(
                     work.occluded_indices += c.index_count as u64;
                 } else {
                     work.polygons += c.polygons as u64;
-                    push_merged(&mut work.ranges, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
+                    push_merged(
+                        &mut work.ranges,
+                        IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror },
+                    );
                 }
             });
         }
