@@ -33,8 +33,11 @@ fn false_culls(world: &World, renderer: &Renderer, reference: &Frame, occluded: 
     j.tie_rate
 }
 
+/// A renderer that runs the occlusion test wherever it has candidates (not only where it pays).
 fn renderer(world: &World) -> Renderer {
-    Renderer::new(GpuContext::new().expect("a GPU adapter (lavapipe in CI)"), world).unwrap()
+    let mut r = Renderer::new(GpuContext::new().expect("a GPU adapter (lavapipe in CI)"), world).unwrap();
+    r.occlusion_min_triangles_per_pixel = 0.0;
+    r
 }
 
 /// Renders `camera` without and with occlusion culling and checks the pair.
@@ -46,6 +49,7 @@ fn check_camera(world: &World, renderer: &mut Renderer, camera: &Camera, depth: 
     let candidates: u64 = report.levels.iter().map(|l| l.candidates).sum();
     let drawn: u64 = report.levels.iter().map(|l| l.clusters_drawn).sum();
     eprintln!("{what}: no false cull; {drawn} of {candidates} clusters drawn, ties {ties:.1e}");
+    assert!(report.skipped.iter().all(|&s| !s), "{what}: nothing is skipped at 0 triangles per pixel");
     candidates - drawn
 }
 
@@ -114,4 +118,22 @@ fn a_test_that_culls_everything_is_caught_as_false_culls() {
     let j = judge_occlusion(&world, &renderer, &reference, &occluded).unwrap();
     // An empty history and a test that fails everything draw the mirrors alone.
     assert!(j.false_cull_rate > 0.5 && j.first_false_cull.is_some(), "{j:?}");
+}
+
+#[test]
+fn a_level_too_light_to_pay_is_drawn_without_the_test_and_says_so() {
+    let world = common::world("two-mirrors");
+    let mut renderer = renderer(&world);
+    renderer.occlusion_min_triangles_per_pixel = 1e9;
+    let camera = world.scene.views.values().next().unwrap().camera(160, 120, world.scene.near);
+    let (reference, plain) = renderer.render(&camera, 1, RasterMode::Frustum).unwrap();
+    let (skipped, stats) = renderer.render(&camera, 1, RasterMode::Occlusion).unwrap();
+    let report = stats.occlusion.expect("occlusion figures");
+    assert!(!report.skipped.is_empty() && report.skipped.iter().all(|&s| s), "{report:?}");
+    assert_eq!(report.pyramid_levels, 0, "no pyramid is built for skipped levels");
+    assert_eq!(reference.ids, skipped.ids, "a skipped level is the frame without occlusion culling");
+    assert_eq!(
+        (stats.triangles_direct, stats.triangles_reflected),
+        (plain.triangles_direct, plain.triangles_reflected)
+    );
 }

@@ -10,7 +10,8 @@ use glam::DMat4;
 
 use super::occlusion::{self, Occlusion};
 use super::plan::{
-    draw_uniforms, mirror_paths, path_work, DrawUniform, LevelPlan, MirrorPath, PathWork, Plan, Scissor, MAX_LAYERS,
+    draw_uniforms, mirror_paths, path_work, skip_unpaying_occlusion, DrawUniform, LevelPlan, MirrorPath, PathWork,
+    Plan, Scissor, MAX_LAYERS,
 };
 use super::{FrameMode, OcclusionStats, RasterMode, RasterStats, Renderer, SetUnit};
 use crate::error::{Error, Result};
@@ -177,12 +178,16 @@ impl Renderer {
         plan: Plan,
         view_proj: DMat4,
         size: (u32, u32),
-    ) -> (Vec<PathDraw>, u64) {
+        levels: usize,
+    ) -> (Vec<PathDraw>, u64, Vec<bool>) {
         let mut args: Vec<wgpu::util::DrawIndexedIndirectArgs> = Vec::new();
-        let draws: Vec<PathDraw> = paths
-            .iter()
-            .map(|path| {
-                let work = path_work(&self.scene.draws, &self.mirrors, path, plan, view_proj, size);
+        let mut works: Vec<PathWork> =
+            paths.iter().map(|path| path_work(&self.scene.draws, &self.mirrors, path, plan, view_proj, size)).collect();
+        let min = self.occlusion_min_triangles_per_pixel;
+        let skipped = skip_unpaying_occlusion(&mut works, paths, &self.scene.draws.chunks, levels, size, min);
+        let draws: Vec<PathDraw> = works
+            .into_iter()
+            .map(|work| {
                 let first_arg = args.len() as u32;
                 args.extend(work.ranges.iter().map(|r| wgpu::util::DrawIndexedIndirectArgs {
                     index_count: r.count,
@@ -195,7 +200,7 @@ impl Renderer {
             })
             .collect();
         if !self.ctx.report.indirect || args.is_empty() {
-            return (draws, 0);
+            return (draws, 0, skipped);
         }
         let bytes = args.len() as u64 * ARG_BYTES;
         let usage = wgpu::BufferUsages::INDIRECT;
@@ -204,7 +209,7 @@ impl Renderer {
         }
         let buffer = self.indirect_args.as_ref().expect("allocated above");
         self.ctx.queue.write_buffer(buffer, 0, bytemuck::cast_slice(&args));
-        (draws, bytes)
+        (draws, bytes, skipped)
     }
 
     /// A frame of more than one bounce: composites the mirror pixels inside `bounds` (the
@@ -312,7 +317,7 @@ impl Renderer {
         }
         self.drawn_levels = levels;
         self.last_path_mirrors = paths.iter().map(|p| p.mirror).collect();
-        let (ranges, arg_bytes) = self.plan_draws(&paths, plan, view_proj, size);
+        let (ranges, arg_bytes, skipped) = self.plan_draws(&paths, plan, view_proj, size, levels);
         let draws = draw_uniforms(&self.mirrors, self.clip_epsilon, self.background, &paths, view_proj);
         self.write_draw_blocks(&draws);
         let occlusion_bytes = match (occludes, self.occlusion.as_mut()) {
@@ -349,6 +354,7 @@ impl Renderer {
             occlusion: occlusion.map(|o| OcclusionStats {
                 history: if self.occlusion_warm { "previous frame" } else { "empty" },
                 pyramid_levels: o.frame.pyramid_levels,
+                skipped: skipped.clone(),
                 levels: Vec::new(),
             }),
             ..Default::default()

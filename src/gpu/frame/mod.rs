@@ -222,6 +222,10 @@ pub struct OcclusionStats {
     pub history: &'static str,
     /// Depth pyramid levels built per level (0: no candidates, nothing built).
     pub pyramid_levels: u32,
+    /// Per level, whether the test was skipped because it could not pay (too few triangles
+    /// for the pixels: `plan::OCCLUSION_MIN_TRIANGLES_PER_PIXEL`); a skipped level is drawn as
+    /// without occlusion culling.
+    pub skipped: Vec<bool>,
     pub levels: Vec<occlusion::OcclusionCounts>,
 }
 
@@ -231,6 +235,9 @@ pub struct Renderer {
     pipelines: Pipelines,
     /// Test-only fault: draw reflections without the stencil clip (verification must flag it).
     pub fault_skip_stencil_clip: bool,
+    /// The occlusion test runs at a level only where its candidates hold at least this many
+    /// triangles per pixel of the level's scissors (0: always).
+    pub occlusion_min_triangles_per_pixel: f64,
     /// Test-only fault: the occlusion test fails every cluster (verification must flag it).
     pub fault_occlusion_culls_all: bool,
     targets: Option<Targets>,
@@ -298,6 +305,7 @@ impl Renderer {
             pipelines,
             fault_skip_stencil_clip: false,
             fault_occlusion_culls_all: false,
+            occlusion_min_triangles_per_pixel: plan::OCCLUSION_MIN_TRIANGLES_PER_PIXEL,
             targets: None,
             mirrors: FrameMirror::of_scene(scene),
             background: scene.shading.background,

@@ -344,6 +344,55 @@ pub fn path_work(
     work
 }
 
+/// Triangles a level's occlusion candidates must hold per pixel of its paths' scissors for the
+/// occlusion test to run there: below it, the pyramid, the selection passes and the second
+/// scene pass cost more than the triangles they could cull (measured: benches/README.md,
+/// "Occlusion culling").
+pub const OCCLUSION_MIN_TRIANGLES_PER_PIXEL: f64 = 0.5;
+
+/// Where occlusion culling cannot pay — a level whose candidates hold fewer triangles than
+/// `min_per_pixel` (by default [`OCCLUSION_MIN_TRIANGLES_PER_PIXEL`]) per pixel its paths
+/// cover — moves the level's candidates
+/// back into its paths' ranges, as a frame without occlusion culling draws them. Returns, per
+/// level up to `levels`, whether it was skipped (a level without candidates is not).
+pub fn skip_unpaying_occlusion(
+    works: &mut [PathWork],
+    paths: &[MirrorPath],
+    chunks: &[crate::gpu::chunks::Chunk],
+    levels: usize,
+    size: (u32, u32),
+    min_per_pixel: f64,
+) -> Vec<bool> {
+    use crate::gpu::chunks::{push_merged, IndexRun};
+    let frame = size.0 as f64 * size.1 as f64;
+    (0..levels)
+        .map(|level| {
+            let at_level = || paths.iter().zip(works.iter()).filter(|(p, _)| p.level == level);
+            let triangles: u64 = at_level().map(|(_, w)| w.occluded_indices / 3).sum();
+            let pixels: f64 = at_level().map(|(p, _)| p.scissor.2 as f64 * p.scissor.3 as f64).sum::<f64>().min(frame);
+            let skip = triangles > 0 && (triangles as f64) < min_per_pixel * pixels;
+            if skip {
+                for (path, work) in paths.iter().zip(works.iter_mut()).filter(|(p, _)| p.level == level) {
+                    let mut ranges = Vec::new();
+                    for &id in &work.occluded {
+                        let c = &chunks[id as usize];
+                        work.polygons += c.polygons as u64;
+                        push_merged(
+                            &mut ranges,
+                            IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror },
+                        );
+                    }
+                    ranges.append(&mut work.ranges);
+                    work.ranges = if path.level == 0 { in_stencil_order(ranges) } else { ranges };
+                    work.occluded.clear();
+                    work.occluded_indices = 0;
+                }
+            }
+            skip
+        })
+        .collect()
+}
+
 /// [`path_work`]'s ranges where nothing is occlusion-tested, and the polygons they hold.
 pub fn path_ranges(
     draws: &crate::gpu::upload::DrawIndex,
