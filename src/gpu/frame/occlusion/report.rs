@@ -1,0 +1,90 @@
+//! Reading an occlusion frame back: what its two phases drew (the statistics), which clusters
+//! (for `verify`'s judgement of false culls) and its depth pyramid (for probes).
+
+use super::{pyramid_levels, pyramid_texels, Occlusion, OcclusionCounts, RECORD_BYTES, RECORD_WORDS};
+use crate::error::{Error, Result};
+use crate::gpu::context::GpuContext;
+
+/// A MAP_READ copy of the first `bytes` of `source`, read back.
+fn copy_back(ctx: &GpuContext, source: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>> {
+    let bytes = bytes.max(4);
+    let read = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("occlusion read"),
+        size: bytes,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(source, 0, &read, 0, bytes.min(source.size()));
+    ctx.queue.submit([enc.finish()]);
+    crate::gpu::readback::read_buffer(ctx, &read, bytes)
+}
+
+impl Occlusion {
+    /// The last frame's depth pyramid (of its deepest level with candidates), level by level.
+    pub fn read_pyramid(&self, ctx: &GpuContext, size: (u32, u32)) -> Result<Vec<Vec<f32>>> {
+        let pyramid = self.pyramid.as_ref().ok_or_else(|| Error::Gpu("no pyramid built".into()))?;
+        let data = copy_back(ctx, pyramid, pyramid_texels(size) * 4)?;
+        let texels: &[f32] = bytemuck::cast_slice(&data);
+        let mut levels = Vec::new();
+        let mut at = 0;
+        for k in 0..pyramid_levels(size) {
+            let n = (size.0.div_ceil(1 << k) * size.1.div_ceil(1 << k)) as usize;
+            levels.push(texels[at..at + n].to_vec());
+            at += n;
+        }
+        Ok(levels)
+    }
+
+    /// Per level, the (path, cluster) pairs the last frame's two phases drew, ascending: what a
+    /// check needs to tell a false cull (a visible cluster not drawn) from a tie between
+    /// coplanar polygons drawn in another order. Reads the frame's work buffer back.
+    pub fn read_drawn(&self, ctx: &GpuContext) -> Result<Vec<Vec<(usize, u32)>>> {
+        let Some(work) = self.work.as_ref() else { return Ok(Vec::new()) };
+        let end = self.frame.levels.iter().map(|l| l.offsets_at[1] + l.candidates.len() as u32 + 1).max().unwrap_or(0);
+        let data = copy_back(ctx, work, end as u64 * 4)?;
+        let words: &[u32] = bytemuck::cast_slice(&data);
+        Ok(self
+            .frame
+            .levels
+            .iter()
+            .map(|lw| {
+                let mut drawn: Vec<(usize, u32)> = Vec::new();
+                for (i, &packed) in lw.candidates.iter().enumerate() {
+                    let kept = lw.offsets_at.iter().any(|&at| words[at as usize + i + 1] > words[at as usize + i]);
+                    if kept {
+                        let path = lw.segments[(packed >> 24) as usize][2] as usize;
+                        drawn.push((path, packed & 0xff_ffff));
+                    }
+                }
+                drawn.sort_unstable();
+                drawn
+            })
+            .collect())
+    }
+
+    /// Per level, what the last frame's two phases drew (after its submission completed).
+    pub fn read_counts(&self, ctx: &GpuContext) -> Result<Vec<OcclusionCounts>> {
+        let mut counts: Vec<OcclusionCounts> = self
+            .frame
+            .levels
+            .iter()
+            .map(|l| OcclusionCounts { candidates: l.candidates.len() as u64, ..Default::default() })
+            .collect();
+        if self.frame.records == 0 {
+            return Ok(counts);
+        }
+        let bytes = self.frame.records as u64 * RECORD_BYTES;
+        let words = crate::gpu::readback::read_buffer(ctx, self.records_read.as_ref().expect("prepared"), bytes)?;
+        let words: &[u32] = bytemuck::cast_slice(&words);
+        for (lw, c) in self.frame.levels.iter().zip(&mut counts) {
+            for r in lw.records_at as usize..lw.records_at as usize + 2 * lw.segments.len() {
+                let rec = &words[r * RECORD_WORDS as usize..(r + 1) * RECORD_WORDS as usize];
+                c.triangles += rec[0] as u64 / 3;
+                c.polygons += rec[5] as u64;
+                c.clusters_drawn += rec[6] as u64;
+            }
+        }
+        Ok(counts)
+    }
+}
