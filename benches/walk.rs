@@ -1,5 +1,6 @@
 //! Walkthrough frames on paper-hall at 1024×768, one bounce (the paper's setting): overlay
-//! (from the paper-preset PVS, baked once into the cache) against frustum and brute force, on
+//! (from the paper-preset PVS, baked once into the cache), with and without occlusion culling,
+//! against occlusion culling alone, frustum and brute force, on
 //! three views and along the `tour` path (24 frames), and a frame that draws nothing (the
 //! per-pixel floor). Then the frame's CPU work alone at 1M triangles (the kitchen, default
 //! preset, no GPU): the PVS lookup, and the draw list of every pass (mirror paths, per-cluster
@@ -27,7 +28,10 @@ fn walk(c: &mut Criterion) {
     let mut w = WalkRenderer::new(&world, Renderer::new(ctx, &world).unwrap(), Some(pvs));
     let mut g = c.benchmark_group("walk_frame");
     g.sample_size(10);
-    let modes = [FrameMode::Overlay, FrameMode::Frustum, FrameMode::Brute];
+    // The occlusion modes' history is the frame before (a camera at rest; along the tour, the
+    // previous frame of the tour).
+    let modes =
+        [FrameMode::Overlay, FrameMode::OverlayOcclusion, FrameMode::Occlusion, FrameMode::Frustum, FrameMode::Brute];
     for view in ["library", "hall-wall", "mirror-close"] {
         let cam = world.scene.views[view].camera(1024, 768, world.scene.near);
         for mode in modes {

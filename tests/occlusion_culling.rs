@@ -42,9 +42,18 @@ fn renderer(world: &World) -> Renderer {
 
 /// Renders `camera` without and with occlusion culling and checks the pair.
 fn check_camera(world: &World, renderer: &mut Renderer, camera: &Camera, depth: u32, what: &str) -> u64 {
-    let (reference, _) = renderer.render(camera, depth, RasterMode::Frustum).unwrap();
+    let (reference, plain) = renderer.render(camera, depth, RasterMode::Frustum).unwrap();
     let (occluded, stats) = renderer.render(camera, depth, RasterMode::Occlusion).unwrap();
     let ties = false_culls(world, renderer, &reference, &occluded, what);
+    // Per path figures add up to the frame's, and a path never draws more with the test.
+    for s in [&plain, &stats] {
+        let sum = |f: fn(&mirrorvis::gpu::frame::PathFigures) -> u64| s.paths.iter().map(f).sum::<u64>();
+        assert_eq!(sum(|p| p.polygons), s.polygons_direct + s.polygons_reflected, "{what}");
+        assert_eq!(sum(|p| p.triangles), s.triangles_direct + s.triangles_reflected, "{what}");
+    }
+    for (a, b) in stats.paths.iter().zip(&plain.paths) {
+        assert!(a.mirrors == b.mirrors && a.triangles <= b.triangles, "{what}: {a:?} against {b:?}");
+    }
     let report = stats.occlusion.expect("an occlusion frame reports its figures");
     let candidates: u64 = report.levels.iter().map(|l| l.candidates).sum();
     let drawn: u64 = report.levels.iter().map(|l| l.clusters_drawn).sum();

@@ -13,7 +13,7 @@ use super::plan::{
     draw_uniforms, mirror_paths, path_work, skip_unpaying_occlusion, DrawUniform, LevelPlan, MirrorPath, PathWork,
     Plan, Scissor, MAX_LAYERS,
 };
-use super::{FrameMode, OcclusionStats, RasterMode, RasterStats, Renderer, SetUnit};
+use super::{FrameMode, OcclusionStats, PathFigures, RasterMode, RasterStats, Renderer, SetUnit};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
 use crate::gpu::chunks::IndexRun;
@@ -357,6 +357,19 @@ impl Renderer {
                 skipped: skipped.clone(),
                 levels: Vec::new(),
             }),
+            paths: paths
+                .iter()
+                .map(|p| {
+                    let mut mirrors = Vec::new();
+                    let mut q = p;
+                    while let Some(m) = q.mirror {
+                        mirrors.push(m);
+                        q = &paths[q.parent];
+                    }
+                    mirrors.reverse();
+                    PathFigures { level: p.level, mirrors, ..Default::default() }
+                })
+                .collect(),
             ..Default::default()
         };
 
@@ -541,6 +554,8 @@ impl Renderer {
                     stats.polygons_reflected += work.polygons;
                 }
                 let triangles: u64 = path_ranges.iter().map(|r| (r.count / 3) as u64).sum();
+                stats.paths[p].polygons += work.polygons;
+                stats.paths[p].triangles += triangles;
                 if level == 0 {
                     stats.triangles_direct += triangles;
                 } else {
@@ -619,7 +634,12 @@ impl Renderer {
         }
         if let (Some(o), Some(report)) = (self.occlusion.as_ref().filter(|_| occludes), stats.occlusion.as_mut()) {
             // Read after the frame's clock: the figures are the report's, not the frame's work.
-            report.levels = o.read_counts(&self.ctx)?;
+            let per_path;
+            (report.levels, per_path) = o.read_counts(&self.ctx)?;
+            for (p, polygons, triangles) in per_path {
+                stats.paths[p].polygons += polygons;
+                stats.paths[p].triangles += triangles;
+            }
             for (level, counts) in report.levels.iter().enumerate() {
                 if level == 0 {
                     stats.polygons_direct += counts.polygons;

@@ -201,6 +201,18 @@ pub struct RasterStats {
     pub readback_seconds: f64,
     /// Occlusion culling's figures, where the frame used it.
     pub occlusion: Option<OcclusionStats>,
+    /// Per mirror path (path 0: the direct view), what it drew.
+    pub paths: Vec<PathFigures>,
+}
+
+/// What one mirror path of a frame drew.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct PathFigures {
+    pub level: usize,
+    /// The path's mirrors, first bounce first (none: the direct view).
+    pub mirrors: Vec<usize>,
+    pub polygons: u64,
+    pub triangles: u64,
 }
 
 /// The clusters an occlusion frame drew through its occlusion test (clusters drawn without the

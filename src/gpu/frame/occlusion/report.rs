@@ -63,28 +63,39 @@ impl Occlusion {
             .collect())
     }
 
-    /// Per level, what the last frame's two phases drew (after its submission completed).
-    pub fn read_counts(&self, ctx: &GpuContext) -> Result<Vec<OcclusionCounts>> {
+    /// Per level, what the last frame's two phases drew (after its submission completed), and
+    /// per path with candidates: (path, polygons, triangles) drawn through the test.
+    pub fn read_counts(&self, ctx: &GpuContext) -> Result<(Vec<OcclusionCounts>, Vec<(usize, u64, u64)>)> {
         let mut counts: Vec<OcclusionCounts> = self
             .frame
             .levels
             .iter()
             .map(|l| OcclusionCounts { candidates: l.candidates.len() as u64, ..Default::default() })
             .collect();
+        let mut per_path = Vec::new();
         if self.frame.records == 0 {
-            return Ok(counts);
+            return Ok((counts, per_path));
         }
         let bytes = self.frame.records as u64 * RECORD_BYTES;
         let words = crate::gpu::readback::read_buffer(ctx, self.records_read.as_ref().expect("prepared"), bytes)?;
         let words: &[u32] = bytemuck::cast_slice(&words);
+        let record = |r: usize| &words[r * RECORD_WORDS as usize..(r + 1) * RECORD_WORDS as usize];
         for (lw, c) in self.frame.levels.iter().zip(&mut counts) {
-            for r in lw.records_at as usize..lw.records_at as usize + 2 * lw.segments.len() {
-                let rec = &words[r * RECORD_WORDS as usize..(r + 1) * RECORD_WORDS as usize];
-                c.triangles += rec[0] as u64 / 3;
-                c.polygons += rec[5] as u64;
-                c.clusters_drawn += rec[6] as u64;
+            let n = lw.segments.len();
+            for (g, segment) in lw.segments.iter().enumerate() {
+                // Phase 1's record of the segment, then phase 2's.
+                let (mut polygons, mut triangles) = (0, 0);
+                for r in [lw.records_at as usize + g, lw.records_at as usize + n + g] {
+                    let rec = record(r);
+                    triangles += rec[0] as u64 / 3;
+                    polygons += rec[5] as u64;
+                    c.clusters_drawn += rec[6] as u64;
+                }
+                c.triangles += triangles;
+                c.polygons += polygons;
+                per_path.push((segment[2] as usize, polygons, triangles));
             }
         }
-        Ok(counts)
+        Ok((counts, per_path))
     }
 }
