@@ -20,6 +20,9 @@ fn copy_back(ctx: &GpuContext, source: &wgpu::Buffer, bytes: u64) -> Result<Vec<
     crate::gpu::readback::read_buffer(ctx, &read, bytes)
 }
 
+/// (path, polygons, triangles) one path drew through the occlusion test.
+pub type PathDrawn = (usize, u64, u64);
+
 impl Occlusion {
     /// The last frame's depth pyramid (of its deepest level with candidates), level by level.
     pub fn read_pyramid(&self, ctx: &GpuContext, size: (u32, u32)) -> Result<Vec<Vec<f32>>> {
@@ -65,7 +68,7 @@ impl Occlusion {
 
     /// Per level, what the last frame's two phases drew (after its submission completed), and
     /// per path with candidates: (path, polygons, triangles) drawn through the test.
-    pub fn read_counts(&self, ctx: &GpuContext) -> Result<(Vec<OcclusionCounts>, Vec<(usize, u64, u64)>)> {
+    pub fn read_counts(&self, ctx: &GpuContext) -> Result<(Vec<OcclusionCounts>, Vec<PathDrawn>)> {
         let mut counts: Vec<OcclusionCounts> = self
             .frame
             .levels
