@@ -9,6 +9,7 @@ use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::compare::id_differing_share;
 use mirrorvis::gpu::{GpuContext, Renderer};
 use mirrorvis::pvs::{BakeParams, Preset};
+use mirrorvis::verify::occlusion::judge_occlusion;
 use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
 
 #[test]
@@ -39,4 +40,29 @@ fn kitchen_bakes_and_draws_overlay_frames_at_a_million_triangles() {
     // "Accurate PVS"). Twice the measured value: a frame that lost the furniture fails.
     let e = id_differing_share(&brute, &overlay);
     assert!(e <= 4.4e-2, "PVS pixel error {e:.2e}");
+    // Occlusion culling at a million triangles, inside the overlay and alone: a steady history
+    // (the third frame at the camera), no visible cluster dropped, and fewer triangles drawn —
+    // most of the kitchen's cover no pixel centre at this size and are left out.
+    walk.renderer.occlusion_min_triangles_per_pixel = 0.0;
+    for (mode, reference, plain) in
+        [(FrameMode::OverlayOcclusion, &overlay, &stats), (FrameMode::Occlusion, &brute, &brute_stats)]
+    {
+        let reference = if mode == FrameMode::Occlusion {
+            walk.render(&camera, 1, FrameMode::Frustum).unwrap().0
+        } else {
+            reference.clone()
+        };
+        walk.render(&camera, 1, mode).unwrap();
+        walk.render(&camera, 1, mode).unwrap();
+        let (occluded, s) = walk.render(&camera, 1, mode).unwrap();
+        let j = judge_occlusion(&world, &walk.renderer, &reference, &occluded).unwrap();
+        assert_eq!(j.false_cull_rate, 0.0, "{mode}: {j:?}");
+        assert!(j.tie_rate < 1e-2, "{mode}: {j:?}");
+        assert!(
+            s.triangles_submitted < plain.triangles_submitted / 2,
+            "{mode}: {} against {}",
+            s.triangles_submitted,
+            plain.triangles_submitted
+        );
+    }
 }

@@ -124,10 +124,12 @@ impl GpuContext {
             wgpu::TextureFormat::Depth24PlusStencil8
         };
         let mut limits = wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits());
-        // The occlusion test binds eight storage buffers and the scene's whole index list.
+        // The occlusion test binds nine storage buffers and the scene's whole index list.
         let offered = adapter.limits();
-        limits.max_storage_buffers_per_shader_stage =
-            offered.max_storage_buffers_per_shader_stage.min(8).max(limits.max_storage_buffers_per_shader_stage);
+        limits.max_storage_buffers_per_shader_stage = offered
+            .max_storage_buffers_per_shader_stage
+            .min(crate::gpu::frame::occlusion::STORAGE_BUFFERS)
+            .max(limits.max_storage_buffers_per_shader_stage);
         limits.max_storage_buffer_binding_size =
             offered.max_storage_buffer_binding_size.max(limits.max_storage_buffer_binding_size);
         let downlevel = adapter.get_downlevel_capabilities().flags;

@@ -63,7 +63,8 @@ const SPAN: u32 = 8u;
 // Pixels of guard band around a box's projection.
 const GUARD: f32 = 0.0625;
 
-// A draw record: DrawIndexedIndirectArgs (5 words), then the polygons and clusters it draws.
+// A draw record: DrawIndexedIndirectArgs (5 words, the triangles that may cover a pixel centre),
+// then the polygons, clusters and triangles of the clusters drawn.
 const RECORD_WORDS: u32 = 8u;
 
 @group(0) @binding(0) var<uniform> step: Step;
@@ -76,6 +77,8 @@ const RECORD_WORDS: u32 = 8u;
 @group(0) @binding(7) var<storage, read_write> records: array<atomic<u32>>;
 @group(0) @binding(8) var<storage, read> indices: array<u32>;
 @group(0) @binding(9) var<storage, read_write> out_indices: array<u32>;
+// The scene's vertices (`GpuVertex`: position, diffuse, ids; 8 words each).
+@group(0) @binding(10) var<storage, read> vertices: array<f32>;
 
 fn level_size(k: u32) -> vec2<u32> {
     let round = (1u << k) - 1u;
@@ -201,10 +204,11 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     }
     var count = 0u;
     if (keep) {
-        count = cluster.index_count;
+        count = 3u * covering_triangles(cluster, draws[path]);
         let record = (step.records_at + segment) * RECORD_WORDS;
         atomicAdd(&records[record + 5u], cluster.polygons);
         atomicAdd(&records[record + 6u], 1u);
+        atomicAdd(&records[record + 7u], cluster.index_count / 3u);
     }
     work[step.offsets_at + i] = count;
 }
@@ -258,8 +262,55 @@ fn scan(@builtin(local_invocation_index) t: u32) {
     }
 }
 
-// One invocation per candidate: its kept indices into the path's list (a CPU driver runs a
-// workgroup per candidate far slower than a loop per invocation).
+// Whether the triangle of clip-space corners a, b, c may cover a pixel centre inside `scissor`
+// (rasterisation samples pixel centres: a triangle whose box holds none makes no fragment). A
+// corner at or behind the eye plane keeps it (it is clipped, not projected). SAMPLE_GUARD covers
+// the rasteriser's vertex snapping (sub-pixel precision of 8 bits or finer).
+fn may_cover_a_sample(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, scissor: vec4<u32>) -> bool {
+    if (min(a.w, min(b.w, c.w)) <= 1e-6) {
+        return true;
+    }
+    let size = vec2<f32>(f32(step.width), f32(step.height));
+    let to_pixels = vec2<f32>(0.5, -0.5);
+    let pa = (a.xy / a.w * to_pixels + 0.5) * size;
+    let pb = (b.xy / b.w * to_pixels + 0.5) * size;
+    let pc = (c.xy / c.w * to_pixels + 0.5) * size;
+    let lo = min(pa, min(pb, pc)) - SAMPLE_GUARD;
+    let hi = max(pa, max(pb, pc)) + SAMPLE_GUARD;
+    // The first and last pixel whose centre (i + 0.5) lies in [lo, hi], clamped to the scissor.
+    let s = vec4<f32>(scissor);
+    let first = max(ceil(lo - 0.5), s.xy);
+    let last = min(floor(hi - 0.5), s.xy + s.zw - 1.0);
+    return all(first <= last);
+}
+
+const SAMPLE_GUARD: f32 = 0.015625;
+
+fn clip_of(vertex: u32, clip_from_world: mat4x4<f32>) -> vec4<f32> {
+    let v = 8u * vertex;
+    return clip_from_world * vec4<f32>(vertices[v], vertices[v + 1u], vertices[v + 2u], 1.0);
+}
+
+// The triangles of `c` drawn by path `d` that may cover a pixel centre.
+fn covering_triangles(c: Cluster, d: Draw) -> u32 {
+    var n = 0u;
+    for (var t = 0u; t < c.index_count; t += 3u) {
+        if (triangle_may_show(c.first_index + t, d)) {
+            n++;
+        }
+    }
+    return n;
+}
+
+fn triangle_may_show(at: u32, d: Draw) -> bool {
+    let m = d.clip_from_world;
+    return may_cover_a_sample(clip_of(indices[at], m), clip_of(indices[at + 1u], m), clip_of(indices[at + 2u], m), d.scissor);
+}
+
+// One invocation per candidate: its kept triangles that may cover a pixel centre, in order,
+// into the path's list — the same test `classify` counted them by, so they fill the candidate's
+// range exactly. A CPU driver runs a workgroup per candidate far slower than a loop per
+// invocation.
 @compute @workgroup_size(64)
 fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = flat_id(id, groups, 64u);
@@ -268,10 +319,21 @@ fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) g
     }
     let begin = work[step.offsets_at + i];
     let count = work[step.offsets_at + i + 1u] - begin;
-    let c = work[step.candidates_at + i] & 0xffffffu;
-    let first = clusters[c].first_index;
+    if (count == 0u) {
+        return;
+    }
+    let packed = work[step.candidates_at + i];
+    let cluster = clusters[packed & 0xffffffu];
+    let d = draws[work[step.segments_at + 4u * (packed >> 24u) + 2u]];
     let out = step.out_base + begin;
-    for (var j = 0u; j < count; j++) {
-        out_indices[out + j] = indices[first + j];
+    var kept = 0u;
+    for (var t = 0u; t < cluster.index_count && kept < count; t += 3u) {
+        let at = cluster.first_index + t;
+        if (triangle_may_show(at, d)) {
+            out_indices[out + kept] = indices[at];
+            out_indices[out + kept + 1u] = indices[at + 1u];
+            out_indices[out + kept + 2u] = indices[at + 2u];
+            kept += 3u;
+        }
     }
 }

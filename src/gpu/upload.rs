@@ -88,14 +88,19 @@ pub fn mesh_buffers(world: &World) -> (Vec<GpuVertex>, Vec<u32>, DrawIndex) {
 }
 
 impl GpuScene {
-    /// The scene's buffers; `storage` also lets compute passes read the index list (the
-    /// occlusion test copies visible clusters' indices from it).
+    /// The scene's buffers; `storage` also lets compute passes read the index list and the
+    /// vertices (the occlusion test copies visible clusters' triangles from them).
     pub fn upload(device: &wgpu::Device, world: &World, storage: bool) -> GpuScene {
         let (verts, indices, draws) = mesh_buffers(world);
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene vertices"),
             contents: bytemuck::cast_slice(&verts),
-            usage: wgpu::BufferUsages::VERTEX,
+            // The occlusion test reads positions to leave out triangles that cover no pixel.
+            usage: if storage {
+                wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::STORAGE
+            } else {
+                wgpu::BufferUsages::VERTEX
+            },
         });
         let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene indices"),

@@ -333,7 +333,7 @@ impl Renderer {
         let occlusion = self.occlusion.as_ref().filter(|_| occludes);
         let occlusion_group = occlusion.map(|o| {
             let depth = t.depth_sample_view.as_ref().expect("the occlusion test runs only where depth is sampled");
-            o.bind_group(device, depth, draw_buffer, &self.scene.indices)
+            o.bind_group(device, depth, draw_buffer, &self.scene.indices, &self.scene.vertices)
         });
 
         let mode_name = match plan {

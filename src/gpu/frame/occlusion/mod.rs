@@ -53,7 +53,8 @@ struct GpuCluster {
     _pad: [u32; 3],
 }
 
-/// Words of one draw record: `DrawIndexedIndirectArgs`, then the polygons and clusters drawn.
+/// Words of one draw record: `DrawIndexedIndirectArgs`, then the polygons, clusters and
+/// triangles of the clusters drawn.
 const RECORD_WORDS: u64 = 8;
 const RECORD_BYTES: u64 = RECORD_WORDS * 4;
 /// History slots: one per level and mirror seen last (or none, the direct view).
@@ -116,7 +117,11 @@ pub struct OcclusionFrame {
 pub struct OcclusionCounts {
     pub candidates: u64,
     pub clusters_drawn: u64,
+    /// Triangles submitted: those of the clusters drawn that may cover a pixel centre.
     pub triangles: u64,
+    /// Triangles of the clusters drawn (the rest cover no pixel centre, so they are left out:
+    /// no fragment is lost).
+    pub triangles_of_clusters: u64,
     pub polygons: u64,
 }
 
@@ -143,10 +148,13 @@ pub(super) struct Occlusion {
     pub(super) frame: OcclusionFrame,
 }
 
-/// Whether `ctx`'s adapter can run the occlusion test: compute shaders and eight storage
-/// buffers per stage.
+/// Storage buffers the occlusion test binds.
+pub const STORAGE_BUFFERS: u32 = 9;
+
+/// Whether `ctx`'s adapter can run the occlusion test: compute shaders and
+/// [`STORAGE_BUFFERS`] storage buffers per stage.
 pub fn supported(ctx: &GpuContext) -> bool {
-    ctx.report.compute && ctx.device.limits().max_storage_buffers_per_shader_stage >= 8
+    ctx.report.compute && ctx.device.limits().max_storage_buffers_per_shader_stage >= STORAGE_BUFFERS
 }
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
@@ -185,7 +193,7 @@ impl Occlusion {
     pub fn new(ctx: &GpuContext, chunks: &[Chunk]) -> Result<Occlusion> {
         if !supported(ctx) {
             return Err(Error::Gpu(format!(
-                "'{}' ({}) cannot run the occlusion test: it needs compute shaders and 8 storage buffers per stage",
+                "'{}' ({}) cannot run the occlusion test: it needs compute shaders and {STORAGE_BUFFERS} storage buffers per stage",
                 ctx.report.name, ctx.report.backend
             )));
         }
@@ -226,6 +234,7 @@ impl Occlusion {
                 storage_entry(7, false),
                 storage_entry(8, true),
                 storage_entry(9, false),
+                storage_entry(10, true),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -453,6 +462,7 @@ impl Occlusion {
         depth: &wgpu::TextureView,
         draws: &wgpu::Buffer,
         indices: &wgpu::Buffer,
+        vertices: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
         fn whole(b: &Option<wgpu::Buffer>) -> wgpu::BindingResource<'_> {
             b.as_ref().expect("prepared").as_entire_binding()
@@ -474,6 +484,7 @@ impl Occlusion {
                 wgpu::BindGroupEntry { binding: 7, resource: whole(&self.records) },
                 wgpu::BindGroupEntry { binding: 8, resource: indices.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 9, resource: whole(&self.out_indices) },
+                wgpu::BindGroupEntry { binding: 10, resource: vertices.as_entire_binding() },
             ],
         })
     }

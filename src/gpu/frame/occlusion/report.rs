@@ -93,6 +93,7 @@ impl Occlusion {
                     triangles += rec[0] as u64 / 3;
                     polygons += rec[5] as u64;
                     c.clusters_drawn += rec[6] as u64;
+                    c.triangles_of_clusters += rec[7] as u64;
                 }
                 c.triangles += triangles;
                 c.polygons += polygons;
