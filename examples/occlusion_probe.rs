@@ -25,13 +25,19 @@ fn main() {
         r.draw(&cam, depth, RasterMode::Occlusion).unwrap();
         r.draw(&cam, depth, RasterMode::Occlusion).unwrap();
         let o = r.draw(&cam, depth, RasterMode::Occlusion).unwrap();
+        let report = o.occlusion.as_ref().unwrap();
+        let ms = |s: Option<f64>| s.map_or("-".to_string(), |s| format!("{:.1}", s * 1e3));
         println!(
-            "{name}: frustum {} tris / {:.1} ms; occlusion {} tris / {:.1} ms; {:?}",
+            "{name}: frustum {} tris / {:.1} ms (GPU {}); occlusion {} tris / {:.1} ms (GPU {}, of which pyramid {}, selection {}); {:?}",
             f.triangles_direct + f.triangles_reflected,
             f.wall_seconds * 1e3,
+            ms(f.gpu_seconds),
             o.triangles_direct + o.triangles_reflected,
             o.wall_seconds * 1e3,
-            o.occlusion.as_ref().unwrap().levels
+            ms(o.gpu_seconds),
+            ms(report.pyramid_seconds),
+            ms(report.select_seconds),
+            report.levels
         );
         let pyr = r.occlusion_pyramid().unwrap();
         let stats = |v: &[f32]| {

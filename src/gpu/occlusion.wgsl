@@ -31,7 +31,8 @@ struct Step {
     records_at: u32,
     // A deliberate fault for verification tests: every test fails (nothing new is drawn).
     fault: u32,
-    _pad1: u32,
+    // u32 offset into `work` of the candidates' triangle masks (MASK_WORDS each).
+    masks_at: u32,
     _pad: array<vec4<u32>, 12>,
 };
 
@@ -204,7 +205,7 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     }
     var count = 0u;
     if (keep) {
-        count = 3u * covering_triangles(cluster, draws[path]);
+        count = 3u * covering_triangles(cluster, draws[path], step.masks_at + MASK_WORDS * i);
         let record = (step.records_at + segment) * RECORD_WORDS;
         atomicAdd(&records[record + 5u], cluster.polygons);
         atomicAdd(&records[record + 6u], 1u);
@@ -291,26 +292,36 @@ fn clip_of(vertex: u32, clip_from_world: mat4x4<f32>) -> vec4<f32> {
     return clip_from_world * vec4<f32>(vertices[v], vertices[v + 1u], vertices[v + 2u], 1.0);
 }
 
-// The triangles of `c` drawn by path `d` that may cover a pixel centre.
-fn covering_triangles(c: Cluster, d: Draw) -> u32 {
+// Triangles a candidate's mask records (a cluster holds at most 128 fan triangles; a lone larger
+// polygon is drawn whole, untested).
+const MASK_WORDS: u32 = 4u;
+
+// The triangles of `c` drawn by path `d` that may cover a pixel centre, recorded one bit each in
+// the mask at `work[mask]` for the copy.
+fn covering_triangles(c: Cluster, d: Draw, mask: u32) -> u32 {
+    let triangles = c.index_count / 3u;
+    if (triangles > 32u * MASK_WORDS) {
+        return triangles;
+    }
+    let m = d.clip_from_world;
     var n = 0u;
-    for (var t = 0u; t < c.index_count; t += 3u) {
-        if (triangle_may_show(c.first_index + t, d)) {
-            n++;
+    for (var w = 0u; w < MASK_WORDS; w++) {
+        var bits = 0u;
+        for (var b = 0u; b < 32u && 32u * w + b < triangles; b++) {
+            let at = c.first_index + 3u * (32u * w + b);
+            if (may_cover_a_sample(clip_of(indices[at], m), clip_of(indices[at + 1u], m), clip_of(indices[at + 2u], m), d.scissor)) {
+                bits |= 1u << b;
+                n++;
+            }
         }
+        work[mask + w] = bits;
     }
     return n;
 }
 
-fn triangle_may_show(at: u32, d: Draw) -> bool {
-    let m = d.clip_from_world;
-    return may_cover_a_sample(clip_of(indices[at], m), clip_of(indices[at + 1u], m), clip_of(indices[at + 2u], m), d.scissor);
-}
-
-// One invocation per candidate: its kept triangles that may cover a pixel centre, in order,
-// into the path's list — the same test `classify` counted them by, so they fill the candidate's
-// range exactly. A CPU driver runs a workgroup per candidate far slower than a loop per
-// invocation.
+// One invocation per candidate: its kept triangles that may cover a pixel centre (by the mask
+// `classify` left), in order, into the path's list. A CPU driver runs a workgroup per candidate
+// far slower than a loop per invocation.
 @compute @workgroup_size(64)
 fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = flat_id(id, groups, 64u);
@@ -322,14 +333,19 @@ fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) g
     if (count == 0u) {
         return;
     }
-    let packed = work[step.candidates_at + i];
-    let cluster = clusters[packed & 0xffffffu];
-    let d = draws[work[step.segments_at + 4u * (packed >> 24u) + 2u]];
+    let cluster = clusters[work[step.candidates_at + i] & 0xffffffu];
     let out = step.out_base + begin;
+    let triangles = cluster.index_count / 3u;
+    if (triangles > 32u * MASK_WORDS) {
+        for (var j = 0u; j < count; j++) {
+            out_indices[out + j] = indices[cluster.first_index + j];
+        }
+        return;
+    }
     var kept = 0u;
-    for (var t = 0u; t < cluster.index_count && kept < count; t += 3u) {
-        let at = cluster.first_index + t;
-        if (triangle_may_show(at, d)) {
+    for (var t = 0u; t < triangles; t++) {
+        if ((work[step.masks_at + MASK_WORDS * i + t / 32u] & (1u << (t % 32u))) != 0u) {
+            let at = cluster.first_index + 3u * t;
             out_indices[out + kept] = indices[at];
             out_indices[out + kept + 1u] = indices[at + 1u];
             out_indices[out + kept + 2u] = indices[at + 2u];

@@ -13,7 +13,7 @@ use super::plan::{
     draw_uniforms, mirror_paths, path_work, skip_unpaying_occlusion, DrawUniform, LevelPlan, MirrorPath, PathWork,
     Plan, Scissor, MAX_LAYERS,
 };
-use super::{FrameMode, OcclusionStats, PathFigures, RasterMode, RasterStats, Renderer, SetUnit};
+use super::{FrameMode, OcclusionStats, PathFigures, RasterMode, RasterStats, Renderer, SetUnit, TIMESTAMPS};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
 use crate::gpu::chunks::IndexRun;
@@ -354,6 +354,8 @@ impl Renderer {
             occlusion: occlusion.map(|o| OcclusionStats {
                 history: if self.occlusion_warm { "previous frame" } else { "empty" },
                 pyramid_levels: o.frame.pyramid_levels,
+                pyramid_seconds: None,
+                select_seconds: None,
                 skipped: skipped.clone(),
                 levels: Vec::new(),
             }),
@@ -476,7 +478,7 @@ impl Renderer {
             // clusters, then (after the depth pyramid) the ones found visible now.
             let occluded = occlusion.zip(occlusion_group.as_ref()).filter(|(o, _)| o.has_level(level));
             if let Some((o, group)) = occluded {
-                o.encode_select(&mut enc, group, level, 1);
+                o.encode_select(&mut enc, group, level, 1, compute_timestamps(ts, level, 0));
             }
             let last_pass_of_frame = level + 1 == levels && !composite;
             let ids_view = &layer.ids_view;
@@ -593,8 +595,8 @@ impl Renderer {
             if let Some((o, group)) = occluded {
                 stats.draw_calls += draw_occluded(&mut pass, o, &paths, draw_group, level, 1);
                 drop(pass);
-                o.encode_pyramid(&mut enc, group, size);
-                o.encode_select(&mut enc, group, level, 2);
+                o.encode_pyramid(&mut enc, group, size, compute_timestamps(ts, level, 1));
+                o.encode_select(&mut enc, group, level, 2, compute_timestamps(ts, level, 2));
                 let mut pass = scene_pass(&mut enc, false, last_pass_of_frame);
                 stats.draw_calls += draw_occluded(&mut pass, o, &paths, draw_group, level, 2);
             }
@@ -603,8 +605,8 @@ impl Renderer {
             stats.draw_calls += self.encode_composite(&mut enc, levels, mirror_bounds, depth_view);
         }
         if let Some((qs, resolve, read)) = ts {
-            enc.resolve_query_set(qs, 0..2, resolve, 0);
-            enc.copy_buffer_to_buffer(resolve, 0, read, 0, 16);
+            enc.resolve_query_set(qs, 0..TIMESTAMPS, resolve, 0);
+            enc.copy_buffer_to_buffer(resolve, 0, read, 0, 8 * TIMESTAMPS as u64);
         }
         if occludes {
             if let Some(o) = self.occlusion.as_mut() {
@@ -627,8 +629,25 @@ impl Renderer {
             self.ctx.wait();
             if let Ok(data) = slice.get_mapped_range() {
                 let v: &[u64] = bytemuck::cast_slice(&data);
-                let ticks = v[1].saturating_sub(v[0]);
-                stats.gpu_seconds = Some(ticks as f64 * self.ctx.queue.get_timestamp_period() as f64 * 1e-9);
+                let seconds = |ticks: u64| ticks as f64 * self.ctx.queue.get_timestamp_period() as f64 * 1e-9;
+                // The pairs of the occlusion passes this frame ran (phase 1's selection of level 0
+                // comes before the first scene pass, so the frame starts at the earliest).
+                let pairs: Vec<(usize, usize)> = match (stats.occlusion.as_ref(), self.occlusion.as_ref()) {
+                    (Some(_), Some(o)) => (0..levels)
+                        .filter(|&level| o.has_level(level))
+                        .flat_map(|level| (0..3).map(move |k| (k, 2 + 2 * (3 * level + k))))
+                        .collect(),
+                    _ => Vec::new(),
+                };
+                let start = pairs.iter().map(|&(_, i)| v[i]).fold(v[0], u64::min);
+                stats.gpu_seconds = Some(seconds(v[1].saturating_sub(start)));
+                if let Some(report) = stats.occlusion.as_mut() {
+                    let of = |pyramid: bool| {
+                        let ticks = pairs.iter().filter(|&&(k, _)| (k == 1) == pyramid);
+                        seconds(ticks.map(|&(_, i)| v[i + 1].saturating_sub(v[i])).sum())
+                    };
+                    (report.pyramid_seconds, report.select_seconds) = (Some(of(true)), Some(of(false)));
+                }
             }
             read.unmap();
         }
@@ -653,6 +672,21 @@ impl Renderer {
         }
         Ok(stats)
     }
+}
+
+/// The timestamp pair of occlusion compute pass `k` (0: phase 1's selection, 1: the pyramid,
+/// 2: phase 2's selection) of `level`.
+fn compute_timestamps(
+    ts: Option<&(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
+    level: usize,
+    k: usize,
+) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+    let first = (2 + 2 * (3 * level + k)) as u32;
+    ts.map(|(qs, _, _)| wgpu::ComputePassTimestampWrites {
+        query_set: qs,
+        beginning_of_pass_write_index: Some(first),
+        end_of_pass_write_index: Some(first + 1),
+    })
 }
 
 /// Draws phase `phase`'s occlusion-culled lists of `level`'s paths into `pass`; returns the

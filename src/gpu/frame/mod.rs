@@ -234,12 +234,21 @@ pub struct OcclusionStats {
     pub history: &'static str,
     /// Depth pyramid levels built per level (0: no candidates, nothing built).
     pub pyramid_levels: u32,
+    /// GPU time of the occlusion test's compute passes, within the frame's `gpu_seconds`, where
+    /// the adapter has timestamps: the depth pyramids, and both phases' selection (test,
+    /// prefix sum, copy).
+    pub pyramid_seconds: Option<f64>,
+    pub select_seconds: Option<f64>,
     /// Per level, whether the test was skipped because it could not pay (too few triangles
     /// for the pixels: `plan::OCCLUSION_MIN_TRIANGLES_PER_PIXEL`); a skipped level is drawn as
     /// without occlusion culling.
     pub skipped: Vec<bool>,
     pub levels: Vec<occlusion::OcclusionCounts>,
 }
+
+/// Timestamps a frame writes: its start and end, then a pair per occlusion compute pass (three
+/// per level: phase 1's selection, the pyramid, phase 2's selection).
+const TIMESTAMPS: u32 = 2 + 6 * MAX_LAYERS as u32;
 
 pub struct Renderer {
     pub ctx: GpuContext,
@@ -290,17 +299,17 @@ impl Renderer {
             let qs = device.create_query_set(&wgpu::QuerySetDescriptor {
                 label: Some("frame time"),
                 ty: wgpu::QueryType::Timestamp,
-                count: 2,
+                count: TIMESTAMPS,
             });
             let resolve = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("ts resolve"),
-                size: 16,
+                size: 8 * TIMESTAMPS as u64,
                 usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             });
             let read = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("ts read"),
-                size: 16,
+                size: 8 * TIMESTAMPS as u64,
                 usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
                 mapped_at_creation: false,
             });

@@ -37,7 +37,8 @@ struct Step {
     out_base: u32,
     records_at: u32,
     fault: u32,
-    _pad: [u32; 49],
+    masks_at: u32,
+    _pad: [u32; 48],
 }
 const _: () = assert!(crate::gpu::uniforms::is_aligned_block::<Step>());
 
@@ -57,6 +58,8 @@ struct GpuCluster {
 /// triangles of the clusters drawn.
 const RECORD_WORDS: u64 = 8;
 const RECORD_BYTES: u64 = RECORD_WORDS * 4;
+/// Words of a candidate's triangle mask (`MASK_WORDS` in occlusion.wgsl).
+const MASK_WORDS: u32 = 4;
 /// History slots: one per level and mirror seen last (or none, the direct view).
 const SLOTS: usize = MAX_LAYERS * (MAX_MIRRORS + 1);
 /// Clusters the candidate word addresses (the top 8 bits name the path's segment).
@@ -97,6 +100,7 @@ struct LevelWork {
     candidates_at: u32,
     offsets_at: [u32; 2],
     segments_at: u32,
+    masks_at: u32,
     /// The level's first draw record in phase 1; phase 2's follow its segments.
     records_at: u32,
 }
@@ -354,7 +358,8 @@ impl Occlusion {
             lw.candidates_at = at;
             lw.segments_at = at + n;
             lw.offsets_at = [at + n + 4 * lw.segments.len() as u32, at + n + 4 * lw.segments.len() as u32 + n + 1];
-            at = lw.offsets_at[1] + n + 1;
+            lw.masks_at = lw.offsets_at[1] + n + 1;
+            at = lw.masks_at + MASK_WORDS * n;
             lw.records_at = frame.records;
             frame.records += 2 * lw.segments.len() as u32;
             frame.levels.push(lw);
@@ -425,6 +430,7 @@ impl Occlusion {
                     segment_count: lw.segments.len() as u32,
                     out_base: if phase == 1 { 0 } else { region as u32 },
                     records_at: lw.records_at + (phase - 1) * lw.segments.len() as u32,
+                    masks_at: lw.masks_at,
                     ..base
                 });
             }
@@ -508,11 +514,18 @@ impl Occlusion {
 
     /// Phase `phase` of `level`: classifies its candidates, sums the kept indices and copies
     /// them into each path's list.
-    pub fn encode_select(&self, enc: &mut wgpu::CommandEncoder, group: &wgpu::BindGroup, level: usize, phase: u32) {
+    pub fn encode_select(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        group: &wgpu::BindGroup,
+        level: usize,
+        phase: u32,
+        timestamps: Option<wgpu::ComputePassTimestampWrites>,
+    ) {
         let n = self.frame.levels[level].candidates.len() as u32;
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("occlusion select"),
-            timestamp_writes: None,
+            timestamp_writes: timestamps,
         });
         pass.set_bind_group(0, group, &[self.step_offset(level, phase)]);
         let (x, y) = grid(n.div_ceil(64));
@@ -526,9 +539,17 @@ impl Occlusion {
     }
 
     /// The depth pyramid of what the depth target holds now.
-    pub fn encode_pyramid(&self, enc: &mut wgpu::CommandEncoder, group: &wgpu::BindGroup, size: (u32, u32)) {
-        let mut pass = enc
-            .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("depth pyramid"), timestamp_writes: None });
+    pub fn encode_pyramid(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        group: &wgpu::BindGroup,
+        size: (u32, u32),
+        timestamps: Option<wgpu::ComputePassTimestampWrites>,
+    ) {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("depth pyramid"),
+            timestamp_writes: timestamps,
+        });
         for k in 0..pyramid_levels(size) {
             pass.set_bind_group(0, group, &[block_offset::<Step>(k as usize)]);
             let (w, h) = (size.0.div_ceil(1 << k), size.1.div_ceil(1 << k));
