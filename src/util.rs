@@ -1,6 +1,5 @@
 //! Small shared utilities: a seeded RNG, atomic file writes, content hashing.
 
-use std::io::Write;
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -58,17 +57,57 @@ impl Rng {
     }
 }
 
-/// Reads an input file whole, after [`check_input`].
+/// Reads an input file whole, through the checked reader: opened without blocking (a FIFO
+/// with no writer, a device), the *opened* file checked to be a regular file within the memory
+/// budget ([`crate::budget`]) before a byte is read, so a path swapped after a check cannot
+/// make it hang. The one way input files are read.
 pub fn read_input(path: &Path) -> Result<Vec<u8>> {
-    check_input(path)?;
-    std::fs::read(path).map_err(|e| crate::error::Error::io(path, e))
+    use std::io::Read;
+    let mut file = open_input(path)?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let mut bytes = Vec::with_capacity(len as usize);
+    // At most what fstat said (plus one byte, to see a file that grew): never unbounded.
+    (&mut file).take(len + 1).read_to_end(&mut bytes).map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > len {
+        return Err(Error::io(path, std::io::Error::other("the file grew while it was read")));
+    }
+    Ok(bytes)
+}
+
+/// Opens an input for reading: `O_NONBLOCK` (opening a FIFO never waits for a writer), then
+/// the opened file's type and size checked ([`check_input`]'s rules), then blocking again.
+pub fn open_input(path: &Path) -> Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY | libc::O_CLOEXEC)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    check_meta(path, &meta)?;
+    {
+        use std::os::fd::AsRawFd;
+        let fd = file.as_raw_fd();
+        // SAFETY: fcntl on the descriptor `file` owns, integer arguments only.
+        let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+        // SAFETY: as above.
+        if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } < 0 {
+            return Err(Error::io(path, std::io::Error::last_os_error()));
+        }
+    }
+    Ok(file)
 }
 
 /// Refuses an input, naming the file, that is not a regular file (a FIFO blocks forever,
 /// `/dev/zero` never ends, a directory is a mistake) or is larger than the memory budget
-/// ([`crate::budget`]), before a byte is read.
+/// ([`crate::budget`]), before a byte is read. Readers use [`read_input`], which applies the
+/// same rules to the file it opened.
 pub fn check_input(path: &Path) -> Result<()> {
     let meta = std::fs::metadata(path).map_err(|e| crate::error::Error::io(path, e))?;
+    check_meta(path, &meta)
+}
+
+fn check_meta(path: &Path, meta: &std::fs::Metadata) -> Result<()> {
     if !meta.is_file() {
         use std::os::unix::fs::FileTypeExt;
         let t = meta.file_type();
@@ -88,6 +127,15 @@ pub fn check_input(path: &Path) -> Result<()> {
     crate::budget::check_file(path, "reading it whole", meta.len())
 }
 
+/// [`read_input`], or `None` where nothing is at `path` (an optional input: a cache entry, a
+/// sidecar). Anything that is there goes through the same checks.
+pub fn read_optional(path: &Path) -> Result<Option<Vec<u8>>> {
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        _ => read_input(path).map(Some),
+    }
+}
+
 /// [`read_input`] as UTF-8 text.
 pub fn read_input_text(path: &Path) -> Result<String> {
     String::from_utf8(read_input(path)?).map_err(|e| {
@@ -105,6 +153,50 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
         .map_err(|e| crate::error::Error::Manifest { path: path.to_path_buf(), message: e.to_string() })
 }
 
+/// The one name sanitiser: a name from a manifest or spec (a scene, view, path or snapshot
+/// name) that becomes part of a file name must be a plain name — non-empty, at most 200 bytes,
+/// not `.` or `..`, without `/`, `\\`, NUL or control characters, not starting with `-` or `.`
+/// (an option, a hidden file) — so it can never name a path outside its folder. `Err` says why;
+/// callers name the file and field.
+pub fn plain_name(name: &str) -> std::result::Result<(), String> {
+    let why = if name.is_empty() {
+        Some("is empty")
+    } else if name.len() > 200 {
+        Some("is longer than 200 bytes")
+    } else if name == "." || name == ".." || name.contains("..") {
+        Some("contains '..'")
+    } else if name.contains(['/', '\\']) {
+        Some("contains a path separator")
+    } else if name.contains('\0') {
+        Some("contains a NUL character")
+    } else if name.chars().any(char::is_control) {
+        Some("contains a control character")
+    } else if name.starts_with(['-', '.']) {
+        Some("starts with '-' or '.'")
+    } else {
+        None
+    };
+    match why {
+        None => Ok(()),
+        Some(w) => Err(format!(
+            "{name:?} {w}: it names a file, so it must be a plain name (letters, digits, '-', '_', spaces)"
+        )),
+    }
+}
+
+/// Refuses a number read from a data file (tolerances, snapshot specs, recorded cameras) that is
+/// not finite or lies outside `lo..=hi`, naming the file and the field: a NaN bound passes every
+/// comparison, an infinite or negative one makes a check void.
+pub fn check_value(path: &Path, field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if v.is_finite() && v >= lo && v <= hi {
+        return Ok(());
+    }
+    Err(Error::Manifest {
+        path: path.to_path_buf(),
+        message: format!("{field}: {v} must be a finite number in [{lo}, {hi}]"),
+    })
+}
+
 /// Geometric mean of positive ratios (speed-ups); 0 for none. Values are floored at 1e-12.
 pub fn geometric_mean(values: impl Iterator<Item = f64>) -> f64 {
     let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v.max(1e-12).ln(), n + 1));
@@ -115,29 +207,17 @@ pub fn geometric_mean(values: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename,
-/// so a crash never leaves a half-written output.
+/// Writes `bytes` to `path` atomically through the one writer ([`crate::output::write`]):
+/// an exclusive temporary file with an unpredictable name in the same folder, then a rename,
+/// so a crash never leaves a half-written output; a target that is not a regular file is
+/// refused, never replaced.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(path, |file| file.write_all(bytes))
+    crate::output::write::write_bytes(path, bytes)
 }
 
 /// Like [`write_atomic`] but the content is produced by a writer callback.
 pub fn write_atomic_with(path: &Path, produce: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{file_name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        produce(&mut file)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(path, e));
-    }
-    Ok(())
+    crate::output::write::write_regular(path, produce)
 }
 
 /// Streaming 128-bit content hash (xxh3), used to key caches and databases to a scene.

@@ -70,6 +70,14 @@ pub struct BakeReport {
     pub skipped: Vec<Skipped>,
     /// Size of the encoded file; set by whoever encodes it ([`PvsDatabase::encode`] once).
     pub database_bytes: usize,
+    /// xxh3-128 of the encoded file: binds this report to those bytes (database and report are
+    /// two files; a reader uses a report only beside the database it describes).
+    #[serde(default)]
+    pub database_xxh3: String,
+    /// Set by the bake cache only: the full key (scene hash, every parameter, source, format)
+    /// the entry was baked for, checked before it is served.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub cache_key: String,
     pub distinct_polygons_in_pvs: u64,
     /// Distinct incident beams recorded over all cells.
     pub incident_beams: u64,
@@ -83,10 +91,37 @@ impl BakeReport {
         self.direct_seconds + self.mirror_seconds
     }
 
-    /// The report beside database `db` (`DB.json`), if it is there and readable.
-    pub fn read_sidecar(db: &std::path::Path) -> Option<BakeReport> {
-        std::fs::read(sidecar_path(db)).ok().and_then(|b| serde_json::from_slice(&b).ok())
+    /// The report beside database `db` (`DB.json`), if it is there, readable, and the report
+    /// of these very bytes (its `database_xxh3` is the hash of `db_bytes`): a sidecar left
+    /// from another bake, or edited, is not used. Read through the checked reader: a FIFO or
+    /// device there is an error, never a hang.
+    pub fn read_sidecar(db: &std::path::Path, db_bytes: &[u8]) -> Result<Option<BakeReport>> {
+        let path = sidecar_path(db);
+        let Some(bytes) = crate::util::read_optional(&path)? else { return Ok(None) };
+        let Ok(report) = serde_json::from_slice::<BakeReport>(&bytes) else {
+            log::warn!("{}: not a bake report; ignored", path.display());
+            return Ok(None);
+        };
+        if report.database_xxh3 != database_hash(db_bytes) {
+            log::warn!("{}: the report of another database (its hash differs); ignored", path.display());
+            return Ok(None);
+        }
+        if !report.seconds().is_finite() || report.seconds() < 0.0 {
+            return Err(crate::Error::Manifest {
+                path,
+                message: format!(
+                    "direct_seconds + mirror_seconds = {}: must be finite and non-negative",
+                    report.seconds()
+                ),
+            });
+        }
+        Ok(Some(report))
     }
+}
+
+/// The content hash of an encoded database, as its report records it.
+pub fn database_hash(bytes: &[u8]) -> String {
+    format!("{:032x}", xxhash_rust::xxh3::xxh3_128(bytes))
 }
 
 /// Where a database's report goes: `FILE.json` beside `FILE`.
@@ -100,6 +135,7 @@ pub fn sidecar_path(db: &std::path::Path) -> std::path::PathBuf {
 pub fn write_database(path: &std::path::Path, db: &PvsDatabase, report: &mut BakeReport) -> Result<()> {
     let bytes = db.encode();
     report.database_bytes = bytes.len();
+    report.database_xxh3 = database_hash(&bytes);
     crate::util::write_atomic(path, &bytes)?;
     crate::output::write_json(&sidecar_path(path), report)
 }
@@ -252,6 +288,8 @@ pub fn bake(
         seconds_per_cell: direct_seconds / grid.cell_count() as f64,
         skipped,
         database_bytes: 0,
+        database_xxh3: String::new(),
+        cache_key: String::new(),
         distinct_polygons_in_pvs: union.iter().filter(|&id| id < layout.base_id).count() as u64,
         incident_beams: beams.len(),
         mirrors_seen: scene.mirrors.iter().zip(&seen).filter(|(_, s)| **s).map(|(m, _)| m.name.clone()).collect(),

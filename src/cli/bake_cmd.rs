@@ -1,5 +1,6 @@
 use std::path::PathBuf;
 
+use crate::cli::io::{outln, say};
 use clap::Args;
 
 use crate::bake::{bake_with, write_database, SourceChoice};
@@ -167,7 +168,7 @@ pub fn run(a: BakeArgs) -> Result<()> {
     let world = World::prepare(scene, &PrepareOptions::default())?;
     let (db, mut report) = bake_with(&world, &params, a.source, true)?;
     write_database(&a.out, &db, &mut report)?;
-    eprintln!(
+    say!(
         "baked {} cells ({} samples, {} renders) in {:.2} s and {} mirrors ({} renders) in {:.2} s with the {} source ({:.0} renders/s, {:.3} s per cell); {} bytes -> {}",
         report.cells,
         report.samples,
@@ -183,7 +184,7 @@ pub fn run(a: BakeArgs) -> Result<()> {
         a.out.display()
     );
     for s in &report.skipped {
-        eprintln!("skipped: {s}");
+        say!("skipped: {s}");
     }
     Ok(())
 }
@@ -202,10 +203,10 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
     if let Some(m) = &a.manifest {
         let scene = crate::scene::load_scene(m)?;
         PvsDatabase::read(&a.database, scene.content_hash())?.validate_for(&scene, &a.database)?;
-        println!("matches {} ({})", m.display(), scene.content_hash());
+        outln!("matches {} ({})", m.display(), scene.content_hash());
     }
     let h = &db.header;
-    println!(
+    outln!(
         "{}: {} bytes, scene {} (hash {}), source {}",
         a.database.display(),
         bytes.len(),
@@ -213,25 +214,25 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         h.scene_hash,
         h.source
     );
-    println!("params {}", serde_json::to_string(&h.params).unwrap_or_default());
-    println!("cell  samples  renders  |union|  largest patch  empty patches  beams");
+    outln!("params {}", serde_json::to_string(&h.params).unwrap_or_default());
+    outln!("cell  samples  renders  |union|  largest patch  empty patches  beams");
     for (i, c) in db.cells.iter().enumerate() {
         let largest = c.patches.iter().map(|p| p.len()).max().unwrap_or(0);
         let empty = c.patches.iter().filter(|p| p.is_empty()).count();
         let beams = c.beams.iter().fold(roaring::RoaringBitmap::new(), |a, b| a | b).len();
-        println!(
+        outln!(
             "{i:>4}  {:>7}  {:>7}  {:>7}  {largest:>13}  {empty:>13}  {beams:>5}",
             c.samples,
             c.renders,
             c.union().len()
         );
     }
-    println!("mirror  baked  renders  non-empty sets  largest set");
+    outln!("mirror  baked  renders  non-empty sets  largest set");
     for (m, g) in db.mirrors.iter().enumerate() {
         let renders: u32 = g.samples.iter().sum();
         let nonempty = g.sets.iter().filter(|s| !s.is_empty()).count();
         let largest = g.sets.iter().map(|s| s.len()).max().unwrap_or(0);
-        println!("{m:>6}  {:>5}  {renders:>7}  {nonempty:>14}  {largest:>11}", g.baked);
+        outln!("{m:>6}  {:>5}  {renders:>7}  {nonempty:>14}  {largest:>11}", g.baked);
     }
     Ok(())
 }

@@ -1,12 +1,15 @@
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use crate::cli::io::out;
 use crate::compare::tolerance::Tolerances;
 use crate::compare::{compare_and_classify, compare_frames, write_difference_images};
 use crate::error::{Error, Result};
 use crate::geometry::Camera;
-use crate::output::{read_frame, write_json};
+use crate::output::write::FolderUnit;
+use crate::output::{read_frame, write_json_report};
 use crate::world::{PrepareOptions, World};
 
 #[derive(Args, Debug)]
@@ -33,61 +36,103 @@ pub struct CompareArgs {
     pub diff: Option<PathBuf>,
 }
 
+/// The files `--diff` writes (its folder is replaced as a unit).
+const DIFF_FILES: &[&str] = &["difference.png", "ids-difference-layer*"];
+
 /// The camera recorded in a frame folder's stats.json (the `camera` of the
 /// [`crate::output::FrameHeader`] that trace and render write at the top level).
-fn recorded_camera(dir: &Path) -> Result<Camera> {
+/// Validated like a camera given on the command line (finite, target ≠ eye, up not parallel,
+/// vfov and near in range) and of the frames' own size: a camera that cannot have made the
+/// frames would classify every mismatch against the wrong rays.
+pub(crate) fn recorded_camera(dir: &Path, frame: (u32, u32)) -> Result<Camera> {
     let p = dir.join("stats.json");
     let text = crate::util::read_input_text(&p)?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| Error::Usage(format!("{}: {e}", p.display())))?;
-    serde_json::from_value(v["camera"].clone())
-        .map_err(|e| Error::Usage(format!("{}: no usable `camera` ({e})", p.display())))
+    let bad = |message: String| Error::Manifest { path: p.clone(), message };
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let camera: Camera =
+        serde_json::from_value(v["camera"].clone()).map_err(|e| bad(format!("camera: not a usable camera ({e})")))?;
+    camera.validate().map_err(|e| bad(format!("camera: {e}")))?;
+    if (camera.width, camera.height) != frame {
+        return Err(bad(format!(
+            "camera: its image size {}x{} is not the frames' {}x{}",
+            camera.width, camera.height, frame.0, frame.1
+        )));
+    }
+    Ok(camera)
 }
 
 pub fn run(a: CompareArgs) -> Result<()> {
-    crate::output::guard::check_compare(&a.reference, &a.test, a.json.as_deref(), a.diff.as_deref())?;
+    crate::output::guard::check_compare(
+        &a.reference,
+        &a.test,
+        a.scene.as_deref(),
+        a.json.as_deref(),
+        a.diff.as_deref(),
+    )?;
+    if let Some(m) = a.max_real_rate {
+        if !(m.is_finite() && (0.0..=1.0).contains(&m)) {
+            return Err(Error::Usage(format!("--max-real-rate {m}: a share of the frame, a finite number in [0, 1]")));
+        }
+    }
+    if let Some(d) = a.depth {
+        if d > crate::tracer::frame::MAX_TRACE_DEPTH {
+            return Err(Error::Usage(format!(
+                "--depth {d}: at most {} bounces",
+                crate::tracer::frame::MAX_TRACE_DEPTH
+            )));
+        }
+    }
+    let diff = a.diff.as_deref().map(|d| FolderUnit::begin("diff", d, DIFF_FILES)).transpose()?;
     let r = read_frame(&a.reference)?;
     let t = read_frame(&a.test)?;
     let c = match &a.scene {
         Some(manifest) => {
             let world = World::load(manifest, &PrepareOptions::default())?;
-            let camera = recorded_camera(&a.reference)?;
+            let camera = recorded_camera(&a.reference, (r.width, r.height))?;
             let depth = a.depth.unwrap_or(r.ids.len().max(t.ids.len()) as u32 - 1);
+            crate::tracer::frame::check_trace(&camera, depth)?;
             compare_and_classify(&world, &camera, depth, &r, &t, None, &Tolerances::classify_beside(manifest)?)?
         }
         None if a.max_real_rate.is_some() => return Err(Error::Usage("--max-real-rate needs --scene".into())),
         None => compare_frames(&r, &t)?,
     };
-    println!(
-        "{}x{}  FLIP mean {:.4}  p95 {:.4}  p99 {:.4}  PSNR {:.2} dB",
+    let mut text = format!(
+        "{}x{}  FLIP mean {:.4}  p95 {:.4}  p99 {:.4}  PSNR {:.2} dB\n",
         c.width, c.height, c.flip_mean, c.flip_p95, c.flip_p99, c.psnr_db
     );
-    println!("layer  mismatch      3x3-explained  unexplained  unexplained rate");
+    text += "layer  mismatch      3x3-explained  unexplained  unexplained rate\n";
     for l in &c.layers {
-        println!(
+        let _ = writeln!(
+            text,
             "{:>5}  {:>8} ({:.2e})  {:>13}  {:>11}  {:.2e}",
             l.layer, l.mismatched, l.mismatch_rate, l.explained, l.unexplained, l.unexplained_rate
         );
     }
     if let Some(cl) = &c.classes {
-        println!("layer  tie  edge  pvs  real  real rate");
+        text += "layer  tie  edge  pvs  real  real rate\n";
         for l in &cl.layers {
             let k = &l.counts;
-            println!("{:>5}  {:>3}  {:>4}  {:>3}  {:>4}  {:.2e}", l.layer, k.tie, k.edge, k.pvs, k.real, l.real_rate);
+            let _ = writeln!(
+                text,
+                "{:>5}  {:>3}  {:>4}  {:>3}  {:>4}  {:.2e}",
+                l.layer, k.tie, k.edge, k.pvs, k.real, l.real_rate
+            );
         }
         for g in &cl.worst_real {
-            println!(
+            let _ = writeln!(
+                text,
                 "real: layer {} expected {} got {}: {} px, first at ({}, {})",
                 g.layer, g.reference, g.test, g.pixels, g.at.0, g.at.1
             );
         }
     }
+    out(&text)?;
     if let Some(p) = &a.json {
-        write_json(p, &c)?;
+        write_json_report(p, &c)?;
     }
-    if let Some(d) = &a.diff {
-        std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
-        write_difference_images(&r, &t, c.classes.as_ref(), d)?;
+    if let Some(unit) = diff {
+        write_difference_images(&r, &t, c.classes.as_ref(), unit.path())?;
+        unit.commit()?;
     }
     match (a.max_real_rate, c.max_real_rate()) {
         (Some(max), Some(real)) if real > max => {

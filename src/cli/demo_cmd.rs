@@ -1,6 +1,7 @@
 //! `mirrorvis demo`: the whole pipeline on the built-in paper-hall — bake (cached), overlay
 //! frames of the six views against the ray tracer and brute force, Table 1, and a report.
 
+use crate::cli::io::{outln, say};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -15,6 +16,7 @@ use crate::compare::{flip_heatmap, FrameComparison};
 use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::guard::{check_outputs, scene_inputs, Output};
+use crate::output::write::FolderUnit;
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
 use crate::pvs::{BakeParams, Preset};
 use crate::scene::manifest::Manifest;
@@ -81,17 +83,17 @@ fn load_world(a: &DemoArgs) -> Result<World> {
 pub fn run(a: DemoArgs) -> Result<()> {
     let start = Instant::now();
     let inputs = a.manifest.as_deref().map(scene_inputs).unwrap_or_default();
-    let mut outputs: Vec<Output> =
-        ["report.md", "table1.md", "table1.json", "report.json"].map(|n| Output::file("out", a.out.join(n))).into();
-    outputs.push(Output::folder("out", a.out.join("views")));
-    check_outputs(&inputs, &outputs)?;
+    check_outputs(&inputs, &[Output::folder("out", &a.out)])?;
+    // The report, its tables and its images are replaced together, as one folder.
+    let unit = FolderUnit::begin("out", &a.out, &["report.md", "table1.md", "table1.json", "report.json", "views"])?;
+    let out = unit.path().to_path_buf();
     let (w, h) = parse_size(&a.size)?;
     let table_size = parse_size_flag("--table-size", &a.table_size)?;
     crate::budget::check_frame("size", w, h, 2)?;
     crate::budget::check_frame("table_size", table_size.0, table_size.1, 2)?;
     let world = load_world(&a)?;
     let scene = &world.scene;
-    eprintln!(
+    say!(
         "scene {}: {} polygons, {} mirrors, {} views",
         scene.name,
         scene.polygon_count(),
@@ -104,7 +106,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let bake_start = Instant::now();
     let baked = cached_bake(&world, &params, a.source, &cache, true)?;
     let bake_seconds = bake_start.elapsed().as_secs_f64();
-    eprintln!(
+    say!(
         "{} {} ({:.1} s)",
         if baked.from_cache { "PVS from cache" } else { "baked" },
         baked.path.display(),
@@ -115,7 +117,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
     let adapter = walk.renderer.ctx.report.name.clone();
 
-    let views_dir = a.out.join("views");
+    let views_dir = out.join("views");
     let mut accuracy = Vec::new();
     for (name, view) in &scene.views {
         let camera = view.camera(w, h, scene.near);
@@ -126,7 +128,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         let (sw, sh, px) = sheet::tile(&[&ov, &tr, &heat], w, h, 3, 1);
         let image = format!("views/{name}.png");
         write_png_rgb8(&views_dir.join(format!("{name}.png")), sw, sh, &px)?;
-        eprintln!(
+        say!(
             "{name:>14}: overlay vs tracer unexplained {:.1e} / {:.1e}, FLIP {:.4}; {} + {} polygons{}",
             c.layers[0].unexplained_rate,
             c.layers.get(1).map_or(0.0, |l| l.unexplained_rate),
@@ -140,7 +142,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let views: Vec<_> = scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();
     let t1 = table1::measure(&mut walk, &views, table_size, 1, 3)?;
     let t1_md = t1.markdown();
-    println!("\n{t1_md}");
+    outln!("\n{t1_md}");
 
     let mut md = format!(
         "# mirrorvis demo — {}\n\n{} polygons, {} mirrors; adapter {adapter}. PVS: `{database}` ({}).\n\n",
@@ -175,11 +177,11 @@ pub fn run(a: DemoArgs) -> Result<()> {
     }
     let seconds = start.elapsed().as_secs_f64();
     let _ = writeln!(md, "Demo run time: {seconds:.1} s.");
-    write_atomic(&a.out.join("report.md"), md.as_bytes())?;
-    write_atomic(&a.out.join("table1.md"), t1_md.as_bytes())?;
-    write_json(&a.out.join("table1.json"), &t1)?;
+    write_atomic(&out.join("report.md"), md.as_bytes())?;
+    write_atomic(&out.join("table1.md"), t1_md.as_bytes())?;
+    write_json(&out.join("table1.json"), &t1)?;
     write_json(
-        &a.out.join("report.json"),
+        &out.join("report.json"),
         &DemoReport {
             scene: &scene.name,
             adapter: &adapter,
@@ -192,6 +194,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
             seconds,
         },
     )?;
-    eprintln!("demo finished in {seconds:.1} s -> {}", a.out.join("report.md").display());
+    unit.commit()?;
+    say!("demo finished in {seconds:.1} s -> {}", a.out.join("report.md").display());
     Ok(())
 }

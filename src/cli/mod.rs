@@ -5,6 +5,7 @@ mod bake_cmd;
 mod camera_args;
 mod compare_cmd;
 mod demo_cmd;
+pub mod io;
 pub mod parse;
 mod render_cmd;
 mod scene_cmd;
@@ -15,6 +16,7 @@ mod trace_cmd;
 mod verify_cmd;
 mod walk_cmd;
 
+use crate::cli::io::say;
 use clap::{Parser, Subcommand};
 
 pub use camera_args::CameraArgs;
@@ -65,8 +67,14 @@ pub fn main() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() { 2 } else { 0 };
+            // clap's own output (--help, usage errors) to a closed or full stream: no panic.
+            let printed = e.print();
+            return match printed {
+                _ if e.use_stderr() => 2,
+                Ok(()) => 0,
+                Err(p) if p.kind() == std::io::ErrorKind::BrokenPipe => io::BROKEN_PIPE_EXIT,
+                Err(_) => 1,
+            };
         }
     };
     let result = match cli.command {
@@ -85,8 +93,10 @@ pub fn main() -> i32 {
     };
     match result {
         Ok(()) => 0,
+        // A closed stdout (`| head`): the reader wanted no more; quiet, as Unix tools are.
+        Err(e) if io::is_broken_pipe(&e) => io::BROKEN_PIPE_EXIT,
         Err(e) => {
-            eprintln!("error: {}", cli_message(&e));
+            say!("error: {}", cli_message(&e));
             1
         }
     }

@@ -1,5 +1,6 @@
 use std::path::PathBuf;
 
+use crate::cli::io::say;
 use clap::Args;
 use serde::Serialize;
 
@@ -7,8 +8,9 @@ use super::CameraArgs;
 use crate::cli::parse::named;
 use crate::error::Result;
 use crate::gpu::{AdapterReport, GpuContext, Renderer};
-use crate::output::guard::{check_outputs, scene_inputs, Output};
-use crate::output::{write_frame, write_json, FrameHeader};
+use crate::output::guard::{check_outputs, pvs_inputs, scene_inputs, Output};
+use crate::output::write::FolderUnit;
+use crate::output::{write_frame, write_json, FrameHeader, FRAME_FILES};
 use crate::walk::{FrameMode, FrameStats, PvsRuntime, WalkRenderer};
 use crate::world::{PrepareOptions, World};
 
@@ -42,8 +44,8 @@ struct RenderReport<'a> {
 
 pub fn run(a: RenderArgs) -> Result<()> {
     let mut inputs = scene_inputs(&a.manifest);
-    inputs.extend(a.pvs.clone());
-    check_outputs(&inputs, &Output::files_in("out", &a.out, &["color.exr", "color.png", "ids.exr", "stats.json"]))?;
+    inputs.extend(a.pvs.iter().flat_map(|p| pvs_inputs(p)));
+    check_outputs(&inputs, &[Output::folder("out", &a.out)])?;
     crate::gpu::frame::check_depth(a.depth)?;
     if a.mode == FrameMode::Overlay && a.pvs.is_none() {
         return Err(crate::Error::Usage("--mode overlay needs --pvs FILE (bake one with `mirrorvis bake`)".into()));
@@ -59,21 +61,23 @@ pub fn run(a: RenderArgs) -> Result<()> {
         }
         (None, _) => None,
     };
+    let unit = FolderUnit::begin("out", &a.out, FRAME_FILES)?;
     let ctx = GpuContext::new()?;
     let mut walk = WalkRenderer::new(&world, Renderer::new(ctx, &world)?, pvs);
     // A warm-up frame first, so that the reported times exclude pipeline compilation.
     walk.render(&camera, a.depth, a.mode)?;
     let (frame, stats) = walk.render(&camera, a.depth, a.mode)?;
     let renderer = &walk.renderer;
-    write_frame(&a.out, &frame)?;
+    write_frame(unit.path(), &frame)?;
     let report = RenderReport {
         header: FrameHeader::new("mirrorvis render", &world.scene, &view, &camera),
         adapter: &renderer.ctx.report,
         frame: &stats,
         scene_triangles: renderer.scene.triangle_count,
     };
-    write_json(&a.out.join("stats.json"), &report)?;
-    eprintln!(
+    write_json(&unit.path().join("stats.json"), &report)?;
+    unit.commit()?;
+    say!(
         "rendered {}x{} {} on {} ({}): {} polygons direct + {} through mirrors, {} triangles, {:.1} ms -> {}",
         camera.width,
         camera.height,
@@ -87,7 +91,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         a.out.display()
     );
     if let Some(f) = &stats.fallback {
-        eprintln!("fallback to frustum mode: {f}");
+        say!("fallback to frustum mode: {f}");
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 use std::path::PathBuf;
 
+use crate::cli::io::{outln, say};
 use clap::Args;
 
 use crate::error::{Error, Result};
@@ -28,9 +29,9 @@ const SHOWN: usize = 8;
 fn lint(scene: &crate::scene::Scene, json: bool) -> Result<()> {
     let r = crate::scene::lint::lint(scene);
     if json {
-        println!("{}", serde_json::to_string_pretty(&r).map_err(|e| Error::Usage(e.to_string()))?);
+        outln!("{}", serde_json::to_string_pretty(&r).map_err(|e| Error::Usage(e.to_string()))?);
     } else {
-        println!(
+        outln!(
             "lint {}: {} polygons, {} findings, {} problems ({:.2} s)",
             r.scene,
             r.polygons,
@@ -41,14 +42,14 @@ fn lint(scene: &crate::scene::Scene, json: bool) -> Result<()> {
         for kind in <crate::scene::lint::LintKind as crate::util::Named>::ALL {
             let of: Vec<_> = r.findings.iter().filter(|f| f.kind == *kind).collect();
             for f in of.iter().take(SHOWN) {
-                println!("  {kind}: {}", f.detail);
+                outln!("  {kind}: {}", f.detail);
             }
             if of.len() > SHOWN {
-                println!("  {kind}: ... and {} more", of.len() - SHOWN);
+                outln!("  {kind}: ... and {} more", of.len() - SHOWN);
             }
         }
         for s in &r.suggestions {
-            println!("suggested fix: {s}");
+            outln!("suggested fix: {s}");
         }
     }
     if r.problems > 0 {
@@ -68,13 +69,13 @@ pub fn run(a: SceneArgs) -> Result<()> {
     }
     let summary = summarize(&scene);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary).map_err(|e| Error::Usage(e.to_string()))?);
+        outln!("{}", serde_json::to_string_pretty(&summary).map_err(|e| Error::Usage(e.to_string()))?);
     } else {
-        println!("{summary}");
+        outln!("{summary}");
     }
     if let Some(p) = a.export_obj {
         export_obj(&scene, &p)?;
-        eprintln!("wrote {} and its .mtl", p.display());
+        say!("wrote {} and its .mtl", p.display());
     }
     Ok(())
 }

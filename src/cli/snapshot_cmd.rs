@@ -1,10 +1,11 @@
 use std::path::PathBuf;
 
+use crate::cli::io::outln;
 use clap::Args;
 
 use crate::error::{Error, Result};
 use crate::output::guard::{check_outputs, scene_inputs, Output};
-use crate::output::write_json;
+use crate::output::write_json_report;
 use crate::verify::snapshot::{run_snapshots, SnapshotOptions, SnapshotSpec, UPDATE_ENV};
 use crate::world::{PrepareOptions, World};
 
@@ -31,18 +32,22 @@ pub fn run(a: SnapshotArgs) -> Result<()> {
         .unwrap_or_else(|| a.manifest.parent().unwrap_or(std::path::Path::new(".")).join("snapshots.toml"));
     let mut inputs = scene_inputs(&a.manifest);
     inputs.push(spec_path.clone());
-    let outputs: Vec<Output> = a.json.iter().map(|j| Output::file("json", j)).collect();
-    check_outputs(&inputs, &outputs)?;
-    let world = World::load(&a.manifest, &PrepareOptions::default())?;
-    let spec = SnapshotSpec::read(&spec_path)?;
+    // The references are inputs (a folder of them): neither `--failures` nor `--json` may
+    // write among them, with or without `--update` (which rewrites them itself, case by case).
     let mut o = SnapshotOptions::beside(&spec_path, a.failures.clone());
+    inputs.push(o.reference_dir.clone());
+    let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::report("json", j)).collect();
+    outputs.push(Output::folder("failures", &a.failures));
+    check_outputs(&inputs, &outputs)?;
+    let spec = SnapshotSpec::read(&spec_path)?;
+    let world = World::load(&a.manifest, &PrepareOptions::default())?;
     o.update |= a.update;
     let report = run_snapshots(&world, &spec, &o)?;
     for r in &report.results {
-        println!("{} {}: {}", if r.passed { "ok  " } else { "FAIL" }, r.case, r.outcome);
+        outln!("{} {}: {}", if r.passed { "ok  " } else { "FAIL" }, r.case, r.outcome);
     }
     if let Some(j) = &a.json {
-        write_json(j, &report)?;
+        write_json_report(j, &report)?;
     }
     let failed = report.results.iter().filter(|r| !r.passed).count();
     if failed > 0 {

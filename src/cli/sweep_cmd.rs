@@ -1,5 +1,6 @@
 use std::path::PathBuf;
 
+use crate::cli::io::outln;
 use clap::Args;
 
 use crate::bake::SourceChoice;
@@ -8,7 +9,8 @@ use crate::cli::parse::{check_count, parse_size};
 use crate::error::Result;
 use crate::gpu::{GpuContext, Renderer};
 use crate::output::guard::{check_outputs, scene_inputs, Output};
-use crate::output::write_json;
+use crate::output::write::FolderUnit;
+use crate::output::write_json_report;
 use crate::util::write_atomic;
 use crate::verify::sweep::{default_densities, markdown, plot_svg, sweep, Density, SweepRow};
 use crate::verify::VerifyOptions;
@@ -41,14 +43,20 @@ pub struct SweepArgs {
 }
 
 pub fn run(a: SweepArgs) -> Result<()> {
-    let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::file("json", j)).collect();
-    if let Some(d) = &a.plot {
-        outputs.extend(
-            ["sweep.md", "time-vs-error.svg", "polygons-vs-error.svg", "speedup-vs-error.svg"]
-                .map(|n| Output::file("plot", d.join(n))),
-        );
-    }
+    let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::report("json", j)).collect();
+    outputs.extend(a.plot.iter().map(|d| Output::folder("plot", d)));
     check_outputs(&scene_inputs(&a.manifest), &outputs)?;
+    let plot_unit = a
+        .plot
+        .as_deref()
+        .map(|d| {
+            FolderUnit::begin(
+                "plot",
+                d,
+                &["sweep.md", "time-vs-error.svg", "polygons-vs-error.svg", "speedup-vs-error.svg"],
+            )
+        })
+        .transpose()?;
     let size = parse_size(&a.size)?;
     check_count("--set-samples", a.set_samples, 1 << 20)?;
     crate::budget::check_frame("size", size.0, size.1, 2)?;
@@ -74,11 +82,12 @@ pub fn run(a: SweepArgs) -> Result<()> {
     };
     let rows = sweep(&mut walk, &densities, &o, a.source, &crate::diffuse::cache::default_cache_dir(), true)?;
     let md = markdown(&world.scene.name, &rows);
-    println!("{md}");
+    outln!("{md}");
     if let Some(j) = &a.json {
-        write_json(j, &rows)?;
+        write_json_report(j, &rows)?;
     }
-    if let Some(dir) = &a.plot {
+    if let Some(unit) = plot_unit {
+        let dir = unit.path();
         write_atomic(&dir.join("sweep.md"), md.as_bytes())?;
         // Both plots put the PVS pixel error on y; x and the Pareto flag differ.
         let plot = |file: &str, what: &str, x_label: &str, x: fn(&SweepRow) -> (f64, bool)| {
@@ -99,6 +108,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
         plot("speedup-vs-error.svg", "frame speed-up", "speed-up of overlay over brute force", |r| {
             (r.summary.speedup_vs_brute, r.pareto_speedup)
         })?;
+        unit.commit()?;
     }
     Ok(())
 }

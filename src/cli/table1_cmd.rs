@@ -1,9 +1,11 @@
 use std::path::PathBuf;
 
+use crate::cli::io::outln;
 use clap::Args;
 
 use crate::cli::parse::{check_count, parse_size};
-use crate::output::guard::{check_outputs, scene_inputs, Output};
+use crate::output::guard::{check_outputs, pvs_inputs, scene_inputs, Output};
+use crate::output::write::FolderUnit;
 
 /// Timed frames per view and mode at most: the median of a thousand is as good as of more.
 pub(super) const MAX_REPEATS: u32 = 1000;
@@ -35,13 +37,10 @@ pub struct Table1Args {
 
 pub fn run(a: Table1Args) -> Result<()> {
     let mut inputs = scene_inputs(&a.manifest);
-    inputs.push(a.pvs.clone());
-    let outputs: Vec<Output> = a
-        .out
-        .iter()
-        .flat_map(|d| [Output::file("out", d.join("table1.json")), Output::file("out", d.join("table1.md"))])
-        .collect();
+    inputs.extend(pvs_inputs(&a.pvs));
+    let outputs: Vec<Output> = a.out.iter().map(|d| Output::folder("out", d)).collect();
     check_outputs(&inputs, &outputs)?;
+    let unit = a.out.as_deref().map(|d| FolderUnit::begin("out", d, &["table1.json", "table1.md"])).transpose()?;
     let size = parse_size(&a.size)?;
     check_count("--repeats", a.repeats, MAX_REPEATS)?;
     crate::gpu::frame::check_depth(a.depth)?;
@@ -55,10 +54,11 @@ pub fn run(a: Table1Args) -> Result<()> {
     let views: Vec<_> = world.scene.views.iter().map(|(k, v)| (k.clone(), *v)).collect();
     let t = table1::measure(&mut walk, &views, size, a.depth, a.repeats)?;
     let md = t.markdown();
-    println!("{md}");
-    if let Some(dir) = &a.out {
-        write_json(&dir.join("table1.json"), &t)?;
-        write_atomic(&dir.join("table1.md"), md.as_bytes())?;
+    outln!("{md}");
+    if let Some(unit) = unit {
+        write_json(&unit.path().join("table1.json"), &t)?;
+        write_atomic(&unit.path().join("table1.md"), md.as_bytes())?;
+        unit.commit()?;
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 use std::path::PathBuf;
 
+use crate::cli::io::say;
 use clap::Args;
 use serde::Serialize;
 
@@ -8,7 +9,8 @@ use crate::bvh::BvhKind;
 use crate::cli::parse::named;
 use crate::error::Result;
 use crate::output::guard::{check_outputs, scene_inputs, Output};
-use crate::output::{write_frame, write_json, FrameHeader};
+use crate::output::write::FolderUnit;
+use crate::output::{write_frame, write_json, FrameHeader, FRAME_FILES};
 use crate::tracer::{trace_frame, TraceStats};
 use crate::world::{PrepareOptions, PrepareReport, World};
 
@@ -47,16 +49,15 @@ struct LayerSummary {
 }
 
 pub fn run(a: TraceArgs) -> Result<()> {
-    check_outputs(
-        &scene_inputs(&a.manifest),
-        &Output::files_in("out", &a.out, &["color.exr", "color.png", "ids.exr", "stats.json"]),
-    )?;
+    check_outputs(&scene_inputs(&a.manifest), &[Output::folder("out", &a.out)])?;
+    // The frame folder is replaced as one unit, locked against another writer from here on.
+    let unit = FolderUnit::begin("out", &a.out, FRAME_FILES)?;
     let scene = crate::scene::load_scene(&a.manifest)?;
     let (camera, view) = a.camera.camera(&scene)?;
     crate::tracer::frame::check_trace(&camera, a.depth)?;
     let world = World::prepare(scene, &PrepareOptions { bvh: a.bvh, ..Default::default() })?;
     let (frame, stats) = trace_frame(&world, &camera, a.depth);
-    write_frame(&a.out, &frame)?;
+    write_frame(unit.path(), &frame)?;
     let layers = frame
         .ids
         .iter()
@@ -74,8 +75,9 @@ pub fn run(a: TraceArgs) -> Result<()> {
         trace: &stats,
         layers,
     };
-    write_json(&a.out.join("stats.json"), &report)?;
-    eprintln!(
+    write_json(&unit.path().join("stats.json"), &report)?;
+    unit.commit()?;
+    say!(
         "traced {}x{} ({} rays) in {:.3} s: {:.2} Mrays/s on {} threads -> {}",
         camera.width,
         camera.height,

@@ -1,3 +1,4 @@
+use crate::cli::io::outln;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -6,8 +7,9 @@ use clap::Args;
 use crate::cli::parse::{check_count, check_threshold, parse_size};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
-use crate::output::guard::{check_outputs, scene_inputs, Output};
-use crate::output::write_json;
+use crate::output::guard::{check_outputs, pvs_inputs, scene_inputs, Output};
+use crate::output::write::FolderUnit;
+use crate::output::write_json_report;
 use crate::util::write_atomic;
 use crate::verify::{verify, write_worst_view_images, VerifyOptions, VerifyReport};
 use crate::walk::{PvsRuntime, WalkRenderer};
@@ -140,11 +142,9 @@ fn markdown(r: &VerifyReport) -> String {
 
 pub fn run(a: VerifyArgs) -> Result<()> {
     let mut inputs = scene_inputs(&a.manifest);
-    inputs.push(a.pvs.clone());
-    let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::file("json", j)).collect();
-    if let Some(d) = &a.report {
-        outputs.extend([Output::file("report", d.join("report.md")), Output::folder("report", d.join("views"))]);
-    }
+    inputs.extend(pvs_inputs(&a.pvs));
+    let mut outputs: Vec<Output> = a.json.iter().map(|j| Output::report("json", j)).collect();
+    outputs.extend(a.report.iter().map(|d| Output::folder("report", d)));
     check_outputs(&inputs, &outputs)?;
     let size = parse_size(&a.size)?;
     check_count("--set-samples", a.set_samples, 1 << 20)?;
@@ -167,7 +167,10 @@ pub fn run(a: VerifyArgs) -> Result<()> {
     crate::budget::check_frame("size", size.0, size.1, 2)?;
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
     let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
-    let bake_seconds = crate::bake::BakeReport::read_sidecar(&a.pvs).map_or(0.0, |r| r.seconds());
+    let bake_seconds =
+        crate::bake::BakeReport::read_sidecar(&a.pvs, &crate::util::read_input(&a.pvs)?)?.map_or(0.0, |r| r.seconds());
+    let report_unit =
+        a.report.as_deref().map(|d| FolderUnit::begin("report", d, &["report.md", "views"])).transpose()?;
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
     let o = VerifyOptions {
         random_views: a.views,
@@ -179,17 +182,19 @@ pub fn run(a: VerifyArgs) -> Result<()> {
     };
     let r = verify(&mut walk, &o, bake_seconds)?;
     let md = markdown(&r);
-    println!("{md}");
+    outln!("{md}");
     if let Some(j) = &a.json {
-        write_json(j, &r)?;
+        write_json_report(j, &r)?;
     }
-    if let Some(d) = &a.report {
+    if let Some(unit) = report_unit {
+        let d = unit.path();
         let mut md = md.clone();
         md += "\n## Worst views\n\nEach: overlay | brute force | ray tracer | ID differences of overlay against brute force, direct and reflected layer, coloured by class (magenta: pvs, a polygon the set lacks; red: real; yellow: edge; blue: tie).\n\n";
         for (view, file) in write_worst_view_images(&r, d, 3)? {
             md += &format!("### {view}\n\n![{view}]({file})\n\n");
         }
         write_atomic(&d.join("report.md"), md.as_bytes())?;
+        unit.commit()?;
     }
     let s = &r.summary;
     let mut failures = Vec::new();

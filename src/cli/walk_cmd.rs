@@ -1,3 +1,4 @@
+use crate::cli::io::say;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -9,7 +10,8 @@ use crate::cli::parse::named;
 use crate::cli::parse::{check_count, parse_size};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
-use crate::output::guard::{check_outputs, scene_inputs, Output};
+use crate::output::guard::{check_outputs, pvs_inputs, scene_inputs, Output};
+use crate::output::write::FolderUnit;
 use crate::output::{sheet, srgb8, write_json, write_png_rgb8};
 use crate::util::write_atomic;
 use crate::walk::path::path_views;
@@ -55,10 +57,8 @@ struct WalkReport<'a> {
 
 pub fn run(a: WalkArgs) -> Result<()> {
     let mut inputs = scene_inputs(&a.manifest);
-    inputs.extend(a.pvs.clone());
-    let mut outputs = Output::files_in("out", &a.out, &["stats.csv", "stats.json", "contact.png"]);
-    outputs.push(Output::folder("out", a.out.join("frames")));
-    check_outputs(&inputs, &outputs)?;
+    inputs.extend(a.pvs.iter().flat_map(|p| pvs_inputs(p)));
+    check_outputs(&inputs, &[Output::folder("out", &a.out)])?;
     let (w, h) = parse_size(&a.size)?;
     crate::gpu::frame::check_depth(a.depth)?;
     check_count("--sheet-frames", a.sheet_frames, 1024)?;
@@ -84,9 +84,12 @@ pub fn run(a: WalkArgs) -> Result<()> {
         }
         (None, _) => None,
     };
+    // The whole folder (frames, CSV, JSON, contact sheet) is replaced as one unit.
+    let unit = FolderUnit::begin("out", &a.out, &["stats.csv", "stats.json", "contact.png", "frames"])?;
+    let out = unit.path().to_path_buf();
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, pvs);
     let views = path_views(path);
-    let frames_dir = a.out.join("frames");
+    let frames_dir = out.join("frames");
     let bar = ProgressBar::new(views.len() as u64);
     bar.set_style(ProgressStyle::with_template("walk {bar:30} {pos}/{len} frames  {msg}  eta {eta}").unwrap());
     let sheet_every = (views.len() as u32 / a.sheet_frames.max(1)).max(1) as usize;
@@ -122,14 +125,14 @@ pub fn run(a: WalkArgs) -> Result<()> {
             s.fallback.map_or(String::new(), |f| f.to_string()).replace(',', ";")
         );
     }
-    write_atomic(&a.out.join("stats.csv"), csv.as_bytes())?;
+    write_atomic(&out.join("stats.csv"), csv.as_bytes())?;
     let refs: Vec<&[u8]> = sheet_images.iter().map(|v| v.as_slice()).collect();
     let (sw, sh, px) = sheet::tile(&refs, w, h, 4, (w / 320).max(1));
-    write_png_rgb8(&a.out.join("contact.png"), sw, sh, &px)?;
+    write_png_rgb8(&out.join("contact.png"), sw, sh, &px)?;
     let mean = stats.iter().map(|s| s.frame_seconds).sum::<f64>() / stats.len().max(1) as f64;
     let fallback_frames = stats.iter().filter(|s| s.fallback.is_some()).count();
     write_json(
-        &a.out.join("stats.json"),
+        &out.join("stats.json"),
         &WalkReport {
             tool: "mirrorvis walk",
             scene: &scene.name,
@@ -143,7 +146,8 @@ pub fn run(a: WalkArgs) -> Result<()> {
             fallback_frames,
         },
     )?;
-    eprintln!(
+    unit.commit()?;
+    say!(
         "walked '{}': {} frames, mean {:.1} ms/frame ({} in frustum fallback) -> {}",
         a.path,
         stats.len(),

@@ -36,6 +36,32 @@ pub struct ClassifyTolerance {
 /// triangles 1.5e-3 px across a shared edge `real` in scenes that were not tuned for (the
 /// Stanford bunny). A rasteriser with fewer sub-pixel bits (Vulkan allows 4) needs a larger δ,
 /// set beside the scene.
+impl ClassifyTolerance {
+    /// The largest δ accepted: a few pixels already call most mismatches edges.
+    pub const MAX_EDGE_DELTA_PX: f64 = 4.0;
+    /// The largest relative ε accepted for a tie.
+    pub const MAX_TIE_EPSILON: f64 = 1e-2;
+
+    /// Refuses a tolerance that would turn every mismatch into a tie or an edge (NaN, ∞,
+    /// negative, or beyond the maxima), naming the file and `section.field`.
+    pub fn validate(&self, path: &Path, section: &str) -> Result<()> {
+        crate::util::check_value(
+            path,
+            &format!("{section}.tie_epsilon"),
+            self.tie_epsilon,
+            0.0,
+            Self::MAX_TIE_EPSILON,
+        )?;
+        crate::util::check_value(
+            path,
+            &format!("{section}.edge_delta_px"),
+            self.edge_delta_px,
+            0.0,
+            Self::MAX_EDGE_DELTA_PX,
+        )
+    }
+}
+
 impl Default for ClassifyTolerance {
     fn default() -> Self {
         ClassifyTolerance { tie_epsilon: 1e-6, edge_delta_px: 1.0 / 256.0 }
@@ -117,17 +143,56 @@ impl Tolerances {
                 message: "raster_vs_tracer: the tolerance list is empty".into(),
             });
         }
+        t.classify.validate(path, "classify")?;
+        for (k, r) in t.raster_vs_tracer.iter().enumerate() {
+            let f = |name: &str| format!("raster_vs_tracer[{k}].{name}");
+            let rates = [
+                ("max_tie_rate", r.max_tie_rate),
+                ("max_edge_rate", r.max_edge_rate),
+                ("max_flip_mean", r.max_flip_mean),
+                ("max_reflected_colour_difference", r.max_reflected_colour_difference),
+                ("measured.tie_rate", r.measured.tie_rate),
+                ("measured.edge_rate", r.measured.edge_rate),
+                ("measured.flip_mean", r.measured.flip_mean),
+                ("measured.reflected_colour_difference", r.measured.reflected_colour_difference),
+            ];
+            for (name, v) in rates {
+                crate::util::check_value(path, &f(name), v, 0.0, 1.0)?;
+            }
+            if r.size.iter().any(|&s| s == 0 || s > 16384) {
+                return Err(Error::Manifest {
+                    path: path.to_path_buf(),
+                    message: format!("{}: {:?}: each side must be in 1..=16384", f("size"), r.size),
+                });
+            }
+            if r.depths.is_empty() || r.depths.iter().any(|&d| d > 4) {
+                return Err(Error::Manifest {
+                    path: path.to_path_buf(),
+                    message: format!("{}: {:?}: one or more depths, each in 0..=4", f("depths"), r.depths),
+                });
+            }
+            if r.views.is_empty() {
+                return Err(Error::Manifest { path: path.to_path_buf(), message: format!("{}: no views", f("views")) });
+            }
+        }
         Ok(t)
     }
 
     /// The classifier's tolerances beside a scene's manifest, or the defaults where the scene
     /// has no `tolerances.toml` (a user's scene).
     pub fn classify_beside(manifest: &Path) -> Result<ClassifyTolerance> {
-        let p = manifest.with_file_name("tolerances.toml");
-        if !p.is_file() {
+        let p = Self::beside(manifest);
+        // Anything there (a FIFO, a folder) is read and refused by the checked reader, not
+        // taken for an absent file.
+        if std::fs::symlink_metadata(&p).is_err() {
             return Ok(ClassifyTolerance::default());
         }
         Ok(Tolerances::read(&p)?.classify)
+    }
+
+    /// Where a scene's tolerances live: `tolerances.toml` beside its manifest.
+    pub fn beside(manifest: &Path) -> std::path::PathBuf {
+        manifest.with_file_name("tolerances.toml")
     }
 }
 

@@ -40,11 +40,8 @@ pub fn cache_path(dir: &Path, key: &str) -> PathBuf {
 
 /// Reads a cached entry; `Ok(None)` if absent, an error if present but unreadable or corrupt.
 pub fn read(path: &Path, key: &str, vertex_count: usize) -> Result<Option<Vec<Vec3>>> {
-    let bytes = match std::fs::read(path) {
-        Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(Error::io(path, e)),
-    };
+    // Through the checked reader: a FIFO or device placed as an entry is refused, not hung on.
+    let Some(bytes) = crate::util::read_optional(path)? else { return Ok(None) };
     let corrupt = |m: &str| Error::Cache { path: path.to_path_buf(), message: m.to_string() };
     let header = 8 + 32 + 8;
     if bytes.len() < header + 16 || &bytes[..8] != MAGIC {

@@ -269,6 +269,29 @@ fn grid_param(nu: u32, nv: u32, n: [u32; 4], i: u32, j: u32) -> (f64, f64) {
     }
 }
 
+/// How many shading triangles [`subdivide_polygon`] makes of `pts`, by the same rule without
+/// making them (f64: the count of a polygon the budget refuses may exceed any integer type).
+/// The quad's grid, or each fan triangle's k² with k its largest edge count — the fan's
+/// diagonals included, which for a polygon of many vertices are far longer than its sides.
+pub(crate) fn triangle_count(pts: &[Vec3], max_edge: f32) -> f64 {
+    if pts.len() == 4 {
+        let n = [
+            edge_splits(pts[0], pts[1], max_edge),
+            edge_splits(pts[1], pts[2], max_edge),
+            edge_splits(pts[3], pts[2], max_edge),
+            edge_splits(pts[0], pts[3], max_edge),
+        ];
+        return 2.0 * n[0].max(n[2]) as f64 * n[1].max(n[3]) as f64;
+    }
+    (1..pts.len().saturating_sub(1))
+        .map(|f| {
+            let (a, b, c) = (pts[0], pts[f], pts[f + 1]);
+            let k = edge_splits(a, b, max_edge).max(edge_splits(b, c, max_edge)).max(edge_splits(c, a, max_edge));
+            k as f64 * k as f64
+        })
+        .sum()
+}
+
 fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
     if pts.len() == 4 {
         // A quad: a bilinear grid (exact for planar parallelograms and keeps tiles regular),

@@ -2,6 +2,13 @@
 //! write, and [`check_outputs`] refuses, before any work, an output that is one of the inputs —
 //! by file identity (device + inode: hard links, symlinks) and by canonical path (`a/../b`,
 //! files that do not exist yet). `bake --out scene.toml` used to replace the manifest.
+//!
+//! What a command reads is listed by the helpers here, one per kind of input, so every
+//! command that reads it lists the same files: [`scene_inputs`] (the manifest, its OBJ, the MTLs
+//! by the names the OBJ loader opens, the `tolerances.toml` beside it), [`pvs_inputs`] (a
+//! database and its `.json` report), [`frame_inputs`] (a frame folder's files, its `stats.json`
+//! camera included), and folders of inputs (snapshot references), inside which nothing may be
+//! written.
 
 use std::path::{Path, PathBuf};
 
@@ -12,6 +19,8 @@ use crate::error::{Error, Result};
 pub enum Output {
     /// One file, named by the flag (library name) that chose it.
     File { field: &'static str, path: PathBuf },
+    /// A report (`--json`): a file, or a stream where the user names one (`-`, a pipe).
+    Report { field: &'static str, path: PathBuf },
     /// A folder of files the command names itself (frames, views): no input may lie in it.
     Folder { field: &'static str, path: PathBuf },
 }
@@ -19,6 +28,9 @@ pub enum Output {
 impl Output {
     pub fn file(field: &'static str, path: impl Into<PathBuf>) -> Output {
         Output::File { field, path: path.into() }
+    }
+    pub fn report(field: &'static str, path: impl Into<PathBuf>) -> Output {
+        Output::Report { field, path: path.into() }
     }
     pub fn folder(field: &'static str, path: impl Into<PathBuf>) -> Output {
         Output::Folder { field, path: path.into() }
@@ -77,19 +89,42 @@ fn same_file(_: &Path, _: &Path) -> bool {
     false
 }
 
-/// Refuses any output that is (or, for a folder, contains) one of `inputs`.
+/// Refuses any output that is (or, for a folder, contains) one of `inputs`, or lies inside an
+/// input that is a folder.
 pub fn check_outputs(inputs: &[PathBuf], outputs: &[Output]) -> Result<()> {
-    let inputs: Vec<(&PathBuf, PathBuf)> = inputs.iter().map(|i| (i, canonical(i))).collect();
+    let inputs: Vec<(&PathBuf, PathBuf, bool)> = inputs.iter().map(|i| (i, canonical(i), i.is_dir())).collect();
     for o in outputs {
         let (field, path, folder) = match o {
             Output::File { field, path } => (*field, path, false),
+            Output::Report { field, path } => (*field, path, false),
             Output::Folder { field, path } => (*field, path, true),
         };
+        // What the writer would refuse at the end (a device, a directory), refused now.
+        let named = |e: Error| match e {
+            Error::Io { path, source } => Error::Param { field, message: format!("{}: {source}", path.display()) },
+            other => other,
+        };
+        match o {
+            Output::File { .. } => crate::output::write::preflight(path, crate::output::write::Stream::Refused),
+            Output::Report { .. } => crate::output::write::preflight(path, crate::output::write::Stream::Allowed),
+            Output::Folder { .. } => Ok(()),
+        }
+        .map_err(named)?;
         let c = canonical(path);
-        for (input, ci) in &inputs {
-            let clash = same_file(path, input) || *ci == c || (folder && ci.starts_with(&c));
+        if path.as_os_str() == "-" {
+            continue;
+        }
+        for (input, ci, input_folder) in &inputs {
+            let inside = *input_folder && c.starts_with(ci);
+            let clash = same_file(path, input) || *ci == c || (folder && ci.starts_with(&c)) || inside;
             if clash {
-                let what = if folder { "would write into the folder holding" } else { "would overwrite" };
+                let what = if inside {
+                    "would write inside the input folder"
+                } else if folder {
+                    "would write into the folder holding"
+                } else {
+                    "would overwrite"
+                };
                 return Err(Error::Param {
                     field,
                     message: format!(
@@ -104,10 +139,12 @@ pub fn check_outputs(inputs: &[PathBuf], outputs: &[Output]) -> Result<()> {
     Ok(())
 }
 
-/// The files a scene manifest reads: itself, its OBJ and the OBJ's MTL libraries (as far as
-/// they can be found; a manifest that does not parse fails to load later, by name).
+/// The files a scene manifest reads: itself, its OBJ and the OBJ's MTL libraries (by the names
+/// the loader opens them: a name with spaces is one name), and the `tolerances.toml` beside it
+/// (`compare --scene`, `verify` and `snapshot` read it). A manifest that does not parse fails to
+/// load later, by name.
 pub fn scene_inputs(manifest: &Path) -> Vec<PathBuf> {
-    let mut v = vec![manifest.to_path_buf()];
+    let mut v = vec![manifest.to_path_buf(), crate::compare::tolerance::Tolerances::beside(manifest)];
     if let Ok(m) = crate::scene::manifest::Manifest::read(manifest) {
         if let Some(obj) = &m.geometry.obj {
             let obj = manifest.parent().unwrap_or(Path::new(".")).join(obj);
@@ -118,15 +155,29 @@ pub fn scene_inputs(manifest: &Path) -> Vec<PathBuf> {
     v
 }
 
-/// The four files `compare` reads, and the files it writes (`--json`, `--diff`'s images).
-pub fn check_compare(reference: &Path, test: &Path, json: Option<&Path>, diff: Option<&Path>) -> Result<()> {
-    let inputs: Vec<PathBuf> =
-        [reference, test].iter().flat_map(|d| [d.join("color.exr"), d.join("ids.exr")]).collect();
-    let mut outputs: Vec<Output> = json.map(|j| Output::file("json", j)).into_iter().collect();
-    if let Some(d) = diff {
-        outputs.push(Output::file("diff", d.join("difference.png")));
-        outputs.extend((0..16).map(|k| Output::file("diff", d.join(format!("ids-difference-layer{k}.png")))));
-    }
+/// A PVS database and the bake report beside it (`DB.json`, read by `verify` and the cache).
+pub fn pvs_inputs(db: &Path) -> Vec<PathBuf> {
+    vec![db.to_path_buf(), crate::bake::run::sidecar_path(db)]
+}
+
+/// The files of a frame folder a command reads: its images and its `stats.json` (the camera).
+pub fn frame_inputs(dir: &Path) -> Vec<PathBuf> {
+    ["color.exr", "ids.exr", "color.png", "stats.json"].iter().map(|n| dir.join(n)).collect()
+}
+
+/// What `compare` reads (both frame folders; with `--scene`, the scene and its tolerances),
+/// and what it writes (`--json`, the `--diff` folder).
+pub fn check_compare(
+    reference: &Path,
+    test: &Path,
+    scene: Option<&Path>,
+    json: Option<&Path>,
+    diff: Option<&Path>,
+) -> Result<()> {
+    let mut inputs: Vec<PathBuf> = [reference, test].iter().flat_map(|d| frame_inputs(d)).collect();
+    inputs.extend(scene.map(scene_inputs).unwrap_or_default());
+    let mut outputs: Vec<Output> = json.map(|j| Output::report("json", j)).into_iter().collect();
+    outputs.extend(diff.map(|d| Output::folder("diff", d)));
     check_outputs(&inputs, &outputs)
 }
 

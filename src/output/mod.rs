@@ -3,6 +3,7 @@
 
 pub mod guard;
 pub mod sheet;
+pub mod write;
 
 use std::path::Path;
 
@@ -68,7 +69,26 @@ pub fn write_ids_exr(path: &Path, frame: &Frame) -> Result<()> {
     })
 }
 
-/// Writes the frame's image files into `dir` (created if needed).
+/// The files of a frame folder (`trace`, `render`): the images and `stats.json`.
+pub const FRAME_FILES: &[&str] = &["color.exr", "color.png", "ids.exr", "stats.json"];
+
+/// Replaces the frame folder `dir` as one unit ([`write::FolderUnit`]): the frame's images, and
+/// whatever `more` writes into the new folder (stats, difference images), swapped in together.
+pub fn replace_frame(
+    field: &'static str,
+    dir: &Path,
+    owned: &[&str],
+    frame: &Frame,
+    more: impl FnOnce(&Path) -> Result<()>,
+) -> Result<()> {
+    let unit = write::FolderUnit::begin(field, dir, owned)?;
+    write_frame(unit.path(), frame)?;
+    more(unit.path())?;
+    unit.commit()
+}
+
+/// Writes the frame's image files into `dir` (created if needed). Commands replace a frame
+/// folder through [`replace_frame`] or a [`write::FolderUnit`], which call this on the new folder.
 pub fn write_frame(dir: &Path, frame: &Frame) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_color_exr(&dir.join("color.exr"), frame)?;
@@ -105,25 +125,40 @@ impl<'a> FrameHeader<'a> {
     }
 }
 
+/// A JSON file that must be a file (a frame's `stats.json`, a sidecar, a table): replaced
+/// atomically, never written into a device or pipe ([`write::write_regular`]).
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    write_atomic(path, json_text(path, value)?.as_bytes())
+}
+
+/// A `--json` report: a file replaced atomically, or a stream where the user names one (`-` for
+/// stdout, a pipe, `/dev/stdout`) — [`write::Stream::Allowed`].
+pub fn write_json_report(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let text = json_text(path, value)?;
+    write::write_file(path, write::Stream::Allowed, |w| std::io::Write::write_all(w, text.as_bytes()))
+}
+
+fn json_text(path: &Path, value: &impl serde::Serialize) -> Result<String> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| Error::Image { path: path.to_path_buf(), message: format!("encoding JSON: {e}") })?;
-    write_atomic(path, (text + "\n").as_bytes())
+    Ok(text + "\n")
 }
 
 /// Width, height and the named channels of an EXR file.
 type Channels = (usize, usize, Vec<(String, FlatSamples)>);
 
 fn read_channels(path: &Path) -> Result<Channels> {
-    crate::util::check_input(path)?;
-    check_exr_header(path)?;
+    // Read once through the checked reader, then decoded from memory: the file checked is the
+    // file decoded.
+    let bytes = crate::util::read_input(path)?;
+    check_exr_header(path, &bytes)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .first_valid_layer()
         .all_attributes()
-        .from_file(path)
+        .from_buffered(std::io::Cursor::new(&bytes))
         .map_err(|e| exr_err(path, e))?;
     let size = image.layer_data.size;
     let chans = image.layer_data.channel_data.list.into_iter().map(|c| (c.name.to_string(), c.sample_data)).collect();
@@ -133,8 +168,9 @@ fn read_channels(path: &Path) -> Result<Channels> {
 /// Refuses an EXR whose header asks for more memory than the budget before any pixel is read:
 /// a few bytes of header can claim a 2^31 × 2^31 data window, which the decoder would try to
 /// allocate (an abort, not an error).
-fn check_exr_header(path: &Path) -> Result<()> {
-    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_err(path, e))?;
+fn check_exr_header(path: &Path, bytes: &[u8]) -> Result<()> {
+    let meta =
+        exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).map_err(|e| exr_err(path, e))?;
     for header in &meta.headers {
         let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
         let sample_bytes: u64 = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample() as u64).sum();

@@ -25,16 +25,14 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
         path: manifest_path.clone(),
         message: format!("{field}: {message}"),
     };
-    // The name becomes part of cache file names: a plain name only, never a path.
-    if m.name.is_empty()
-        || m.name.contains(['/', '\\', '\0'])
-        || m.name.contains("..")
-        || m.name.chars().any(char::is_control)
-    {
-        return Err(field_err(
-            "name",
-            format!("{:?} must be a plain, non-empty name (no '/', '\\', '..' or control characters)", m.name),
-        ));
+    // Names become parts of file names (caches, `views/NAME.png`, snapshot references): plain
+    // names only, never paths — one sanitiser for all of them.
+    crate::util::plain_name(&m.name).map_err(|e| field_err("name", e))?;
+    for name in m.views.keys() {
+        crate::util::plain_name(name).map_err(|e| field_err(&format!("views.{name:?}"), e))?;
+    }
+    for name in m.paths.keys() {
+        crate::util::plain_name(name).map_err(|e| field_err(&format!("paths.{name:?}"), e))?;
     }
     if !(m.planarity_tolerance.is_finite() && m.planarity_tolerance >= 0.0) {
         return Err(field_err(
@@ -71,6 +69,17 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     }
     if soup.polygon_count() == 0 {
         return Err(Error::scene(&m.name, "the scene is empty (no polygons)"));
+    }
+    if let Err(e) = check_precision(&soup.positions) {
+        let field = if scale != 1.0 || translate != Vec3::ZERO {
+            "geometry.scale/translate".to_string()
+        } else {
+            match &m.geometry.obj {
+                Some(obj) => format!("geometry.obj ({}'s coordinates)", obj.display()),
+                None => "geometry".to_string(),
+            }
+        };
+        return Err(field_err(&field, e));
     }
     // Mirrors given as quads become new polygons after the file's own.
     let mut selections: Vec<(String, &MirrorSpec, Vec<PolygonId>)> = Vec::new();
@@ -345,6 +354,50 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     Ok(scene)
 }
 
+/// The scene must keep this many bits of position across its extent at its farthest
+/// coordinate: extent D ≥ 2^7 × the f32 spacing (ulp) at the largest coordinate magnitude M.
+pub const PRECISION_BITS: i32 = 7;
+
+/// Precision as a checked property (docs/CONVENTIONS.md, "Float precision"). Vertices, cameras
+/// and both pipelines work in f32, whose spacing at magnitude M is ulp(M) ≈ M · 2^-23: two
+/// vertices closer than that are one point, and every vertex moves by up to ulp(M)/2 when the
+/// scene is translated there. Refused, with that reason:
+/// - D / ulp(M) < 2^[`PRECISION_BITS`] (128 steps): the scene's features — a few hundredths of
+///   its extent, as the bundled scenes' cells, patches and mirrors are — are then a handful of
+///   f32 steps, and the geometry itself changes (two-mirrors translated 1e6 from the origin
+///   keeps 78 steps and had 3.7 % unexplained pixels; a metre-sized scene at 1e7 keeps 1.7
+///   and had 54 % of its ids wrong). At 1e5 two-mirrors keeps 627 and measured 5e-5.
+/// - D⁴ below f32's smallest normal with full precision (2^-126 / 2^-23) or M⁴ beyond f32's
+///   largest: plane fitting and areas square squared lengths (a polygon's squared area is of
+///   order D⁴), which underflow to zero ("mirror has zero area") or overflow.
+fn check_precision(positions: &[Vec3]) -> Result<(), String> {
+    if positions.is_empty() {
+        return Ok(());
+    }
+    let bounds = Aabb::from_points(positions);
+    let m = bounds.min.abs().max(bounds.max.abs()).max_element();
+    let d = bounds.diagonal() as f64;
+    let ulp = (f32::from_bits(m.to_bits() + 1) - m) as f64;
+    if (m as f64).powi(4) > f32::MAX as f64 {
+        return Err(format!(
+            "float precision: coordinates reach {m:e}, whose fourth power (squared areas) overflows f32; scale the scene down"
+        ));
+    }
+    if d.powi(4) < (f32::MIN_POSITIVE / f32::EPSILON) as f64 {
+        return Err(format!(
+            "float precision: the scene's extent {d:.3e} is too small for f32 (squared areas, of order extent⁴, underflow and every polygon reads as zero area); scale the scene up"
+        ));
+    }
+    let steps = d / ulp;
+    if steps < (1u64 << PRECISION_BITS) as f64 {
+        return Err(format!(
+            "float precision: coordinates reach {m:e}, where f32 resolves only {ulp:.3e}, so the scene's extent {d:.3e} spans {steps:.0} steps (at least {} are needed): the geometry would not be traced as given; move the scene nearer the origin (translate) or scale it up",
+            1u64 << PRECISION_BITS
+        ));
+    }
+    Ok(())
+}
+
 /// A camera path's frames are computed up front and rendered one by one: bounded here.
 pub const MAX_PATH_FRAMES: u32 = 1_000_000;
 
@@ -352,18 +405,16 @@ pub const MAX_PATH_FRAMES: u32 = 1_000_000;
 /// id) on the CPU, the same uploaded, and the diffuse precompute's per-vertex state.
 const BYTES_PER_SHADING_TRIANGLE: f64 = 3.0 * 2.0 * 44.0;
 
-/// The shading mesh's triangle count by the subdivision rule (docs/CONVENTIONS.md): a polygon
-/// of n vertices and longest edge e gives about (n − 2)·k² triangles, k = ⌈e / L⌉ capped as the
-/// mesh caps it. In f64, so that a tiny L gives a large number rather than an overflow.
+/// The shading mesh's triangle count by the subdivision rule (docs/CONVENTIONS.md), counted by
+/// the mesh's own rule ([`crate::diffuse::mesh::triangle_count`]: fan diagonals included, so a
+/// polygon of many vertices is counted as the slivers it becomes).
 fn shading_triangles(scene: &Scene) -> f64 {
-    let l = scene.shading.subdivision as f64;
+    let l = scene.shading.subdivision;
     scene
         .polygon_ids()
         .map(|id| {
             let pts: Vec<Vec3> = scene.polygon_points(id).collect();
-            let longest = (0..pts.len()).map(|i| (pts[(i + 1) % pts.len()] - pts[i]).length()).fold(0.0f32, f32::max);
-            let k = (longest as f64 / l).ceil().clamp(1.0, crate::diffuse::mesh::MAX_SPLITS as f64);
-            (pts.len().saturating_sub(2)) as f64 * k * k
+            crate::diffuse::mesh::triangle_count(&pts, l)
         })
         .sum()
 }

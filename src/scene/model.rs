@@ -194,14 +194,16 @@ impl Scene {
     }
 
     /// Hash of everything that determines images and bakes (geometry, materials, mirrors,
-    /// lights, shading, view region, densities); views and paths are excluded.
+    /// lights, shading, view region, densities, the near plane — every camera of a bake uses
+    /// it); views and paths are excluded.
     pub fn content_hash(&self) -> &str {
         &self.content_hash
     }
 
     pub(crate) fn compute_content_hash(&self) -> String {
         let mut h = crate::util::ContentHasher::default();
-        h.str("mirrorvis-scene-v1");
+        // v2: `near` joined the hash (a bake's eye renders clip at it).
+        h.str("mirrorvis-scene-v2");
         h.f32s(&self.positions.iter().flat_map(|p| p.to_array()).collect::<Vec<_>>());
         h.u32s(&self.polygon_offsets).u32s(&self.polygon_vertices).u32s(&self.polygon_material);
         h.u32s(&self.polygon_hidden.iter().enumerate().filter(|(_, h)| **h).map(|(i, _)| i as u32).collect::<Vec<_>>());
@@ -225,6 +227,7 @@ impl Scene {
         }
         let b = &self.bake;
         h.u32s(&[b.cells[0], b.cells[1], b.cells[2], b.face_grid, b.mirror_grid, b.patch_grid]);
+        h.f32s(&[self.near]);
         h.finish_hex()
     }
 }

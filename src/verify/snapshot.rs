@@ -16,11 +16,16 @@ use crate::compare::tolerance::ClassifyTolerance;
 use crate::compare::{compare_and_classify, write_difference_images, FrameComparison};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, Renderer};
-use crate::output::{read_frame, write_frame};
+use crate::output::{read_frame, replace_frame};
 use crate::pvs::{BakeParams, Preset};
 use crate::tracer::{trace_frame, Frame};
 use crate::walk::{FrameMode, PvsRuntime, WalkRenderer};
 use crate::world::World;
+
+/// A reference folder's files (each case's folder is replaced as a unit).
+const REFERENCE_FILES: &[&str] = &["color.exr", "color.png", "ids.exr"];
+/// A failed case's folder: the actual frame and its difference images.
+const FAILURE_FILES: &[&str] = &["color.exr", "color.png", "ids.exr", "difference.png", "ids-difference-layer*"];
 
 /// The environment variable that allows writing missing or changed references.
 pub const UPDATE_ENV: &str = "MIRRORVIS_UPDATE_SNAPSHOTS";
@@ -73,16 +78,70 @@ impl SnapshotCase {
     }
 }
 
+/// The most cases one spec may hold (each renders a frame).
+pub const MAX_CASES: usize = 10_000;
+
 impl SnapshotSpec {
     pub fn read(path: &Path) -> Result<SnapshotSpec> {
         let s: SnapshotSpec = crate::util::read_toml(path)?;
-        if s.cases.is_empty() {
-            return Err(Error::Manifest {
-                path: path.to_path_buf(),
-                message: "cases: the snapshot list is empty".into(),
-            });
-        }
+        s.validate(path)?;
         Ok(s)
+    }
+
+    /// Every value of the spec checked before anything is rendered, each error naming the file
+    /// and the field: the classifier's tolerances, every case's size and depth (within the
+    /// frame budget and the renderer's bounce limit), its bounds (finite shares), and its view,
+    /// whose name becomes the reference's folder name (a plain name, never a path).
+    pub fn validate(&self, path: &Path) -> Result<()> {
+        let bad = |message: String| Error::Manifest { path: path.to_path_buf(), message };
+        if self.cases.is_empty() {
+            return Err(bad("cases: the snapshot list is empty".into()));
+        }
+        if self.cases.len() > MAX_CASES {
+            return Err(bad(format!("cases: {} cases, at most {MAX_CASES}", self.cases.len())));
+        }
+        self.classify.validate(path, "classify")?;
+        let mut names = std::collections::HashSet::new();
+        for (k, c) in self.cases.iter().enumerate() {
+            let f = |name: &str| format!("cases[{k}].{name}");
+            crate::util::plain_name(&c.view).map_err(|e| bad(format!("{}: {e}", f("view"))))?;
+            let [w, h] = c.size;
+            if w == 0 || h == 0 || w > 16384 || h > 16384 {
+                return Err(bad(format!("{}: {w}x{h}: each side must be in 1..=16384", f("size"))));
+            }
+            let max_depth = match c.mode {
+                SnapshotMode::Trace => crate::tracer::frame::MAX_TRACE_DEPTH,
+                _ => crate::gpu::frame::MAX_LAYERS as u32 - 1,
+            };
+            if c.depth > max_depth {
+                return Err(bad(format!(
+                    "{}: {}: at most {max_depth} bounces in {:?} mode",
+                    f("depth"),
+                    c.depth,
+                    c.mode
+                )));
+            }
+            crate::budget::check_manifest(
+                path,
+                &f("size"),
+                format!("a {w}x{h} frame with {} ID layers", c.depth + 1),
+                crate::budget::times(crate::budget::times(w as u64 * h as u64, 12 + 4 * (c.depth as u64 + 1)), 4),
+            )?;
+            for (name, v) in [
+                ("max_unexplained_id_mismatch", c.max_unexplained_id_mismatch),
+                ("max_real_rate", c.max_real_rate),
+                ("max_flip_mean", c.max_flip_mean),
+            ] {
+                crate::util::check_value(path, &f(name), v, 0.0, 1.0)?;
+            }
+            if !names.insert(c.name()) {
+                return Err(bad(format!(
+                    "cases[{k}]: a second case named '{}' (view, mode, size and depth)",
+                    c.name()
+                )));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -162,11 +221,11 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
         let failed_dir = o.failure_dir.join(&name);
         let result = match read_frame(&reference_dir) {
             Err(_) if o.update => {
-                write_frame(&reference_dir, &frame)?;
+                replace_frame("update", &reference_dir, REFERENCE_FILES, &frame, |_| Ok(()))?;
                 SnapshotResult { case: name, passed: true, outcome: "written (update)".into(), comparison: None }
             }
             Err(e) => {
-                write_frame(&failed_dir, &frame)?;
+                replace_frame("failures", &failed_dir, FAILURE_FILES, &frame, |_| Ok(()))?;
                 SnapshotResult {
                     case: name,
                     passed: false,
@@ -188,7 +247,7 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
                 if passed {
                     SnapshotResult { case: name, passed, outcome: "compared".into(), comparison: Some(c) }
                 } else if o.update {
-                    write_frame(&reference_dir, &frame)?;
+                    replace_frame("update", &reference_dir, REFERENCE_FILES, &frame, |_| Ok(()))?;
                     SnapshotResult {
                         case: name,
                         passed: true,
@@ -196,8 +255,9 @@ pub fn run_snapshots(world: &World, spec: &SnapshotSpec, o: &SnapshotOptions) ->
                         comparison: Some(c),
                     }
                 } else {
-                    write_frame(&failed_dir, &frame)?;
-                    write_difference_images(&reference, &frame, c.classes.as_ref(), &failed_dir)?;
+                    replace_frame("failures", &failed_dir, FAILURE_FILES, &frame, |d| {
+                        write_difference_images(&reference, &frame, c.classes.as_ref(), d)
+                    })?;
                     let outcome = format!("real mismatch {real:.2e} (max {:.2e}), unexplained ID mismatch {worst:.2e} (max {:.2e}), FLIP {:.4} (max {:.4}); actual and difference images in {}", case.max_real_rate, case.max_unexplained_id_mismatch, c.flip_mean, case.max_flip_mean, failed_dir.display());
                     SnapshotResult { case: name, passed, outcome, comparison: Some(c) }
                 }

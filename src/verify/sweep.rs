@@ -17,8 +17,8 @@ use crate::walk::{PvsRuntime, WalkRenderer};
 
 /// Bump when verify's measures or the renderer they time change, so cached sweep rows are
 /// recomputed (v4: the raster frame rework changed every speed-up; v7: clusters, indirect
-/// draws and the ideal frame).
-const ROW_FORMAT: &str = "verify-rows-v7";
+/// draws and the ideal frame; v8: rows keyed by the database's bytes, with a checksum).
+const ROW_FORMAT: &str = "verify-rows-v8";
 
 /// One sampling density: eye points per cell (and per back patch), pixels per face patch, face
 /// grid, mirror grid and half-box grid.
@@ -253,13 +253,20 @@ pub fn sweep(
         let baked = cached_bake(walk.world, &params, source, cache_dir, false)?;
         let bake_seconds = baked.report.as_ref().map_or(0.0, BakeReport::seconds);
         let database_bytes = std::fs::metadata(&baked.path).map_or(0, |m| m.len());
+        // Content-addressed: the database's own bytes (not its path) and every option.
         let mut key = ContentHasher::default();
-        key.str(&baked.path.display().to_string()).str(ROW_FORMAT);
+        key.str(&baked.database_xxh3).str(ROW_FORMAT);
         o.hash_into(&mut key);
         let key = key.finish_hex();
         let row_cache = cache_dir.join("sweep").join(format!("{}-{}.json", scene.name, &key[..16]));
         let cached: Option<SweepRow> = if baked.from_cache {
-            std::fs::read(&row_cache).ok().and_then(|b| serde_json::from_slice(&b).ok())
+            match read_row(&row_cache, &key) {
+                Ok(r) => r,
+                Err(e) => {
+                    log::warn!("cached sweep row unusable, verifying again: {e}");
+                    None
+                }
+            }
         } else {
             None
         };
@@ -279,7 +286,7 @@ pub fn sweep(
                     pareto_speedup: false,
                     pareto_polygons: false,
                 };
-                write_atomic(&row_cache, &serde_json::to_vec_pretty(&row).unwrap_or_default())?;
+                write_row(&row_cache, &key, &row)?;
                 row
             }
         };
@@ -289,6 +296,35 @@ pub fn sweep(
     bar.finish_and_clear();
     mark_pareto(&mut rows);
     Ok(rows)
+}
+
+/// A cached row: a first line `{"key": …, "xxh3": …}` (the full key and the checksum of the
+/// rest), then the row's JSON. Served only if both match: an edited row is verified again.
+fn write_row(path: &Path, key: &str, row: &SweepRow) -> Result<()> {
+    let body = serde_json::to_vec_pretty(row)
+        .map_err(|e| Error::Cache { path: path.to_path_buf(), message: format!("encoding: {e}") })?;
+    let head = serde_json::json!({ "key": key, "xxh3": format!("{:032x}", xxhash_rust::xxh3::xxh3_128(&body)) });
+    let mut bytes = head.to_string().into_bytes();
+    bytes.push(b'\n');
+    bytes.extend_from_slice(&body);
+    write_atomic(path, &bytes)
+}
+
+/// The row cached at `path` for `key`; `Ok(None)` if there is none. Read through the checked
+/// reader (a FIFO there is an error, not a hang).
+fn read_row(path: &Path, key: &str) -> Result<Option<SweepRow>> {
+    let Some(bytes) = crate::util::read_optional(path)? else { return Ok(None) };
+    let bad = |m: &str| Error::Cache { path: path.to_path_buf(), message: m.to_string() };
+    let nl = bytes.iter().position(|&b| b == b'\n').ok_or_else(|| bad("no header line"))?;
+    let head: serde_json::Value = serde_json::from_slice(&bytes[..nl]).map_err(|_| bad("header is not JSON"))?;
+    let body = &bytes[nl + 1..];
+    if head["key"].as_str() != Some(key) {
+        return Err(bad("another key (stale entry)"));
+    }
+    if head["xxh3"].as_str() != Some(format!("{:032x}", xxhash_rust::xxh3::xxh3_128(body)).as_str()) {
+        return Err(bad("checksum mismatch (edited or damaged)"));
+    }
+    serde_json::from_slice(body).map(Some).map_err(|e| bad(&format!("not a sweep row: {e}")))
 }
 
 pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
