@@ -69,7 +69,6 @@ fn translated_and_scaled() {
         (1.0, 1e3, true),
         (1.0, 1e4, true),
         (1.0, 1e5, true),
-        (1.0, 1e6, false),
         (1e-3, 0.0, true),
         (1e-1, 0.0, true),
         (1e2, 0.0, true),
@@ -80,6 +79,13 @@ fn translated_and_scaled() {
         rows.push((format!("two-mirrors scale {scale:e} translate {translate:e}"), measure(&w, &[cam])[0], must));
     }
     report(&rows);
+    // At 1e6 f32 resolves 0.0625 there: two-mirrors' 4.9 m extent keeps 78 steps, under the
+    // 128 the precision check asks (it measured 3.7e-2 unexplained): refused, for that reason.
+    let text = std::fs::read_to_string(common::manifest("two-mirrors")).unwrap();
+    let text = text.replacen("[geometry]\n", "[geometry]\ntranslate = [1e6, 1e6, 1e6]\n", 1);
+    let (_d, p) = common::temp_scene(&text, &[]);
+    let e = mirrorvis::World::load(&p, &common::no_cache()).err().expect("refused").to_string();
+    assert!(e.contains("float precision") && e.contains("geometry.scale/translate"), "{e}");
 }
 
 #[test]

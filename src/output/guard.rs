@@ -114,26 +114,35 @@ pub fn check_outputs(inputs: &[PathBuf], outputs: &[Output]) -> Result<()> {
         if path.as_os_str() == "-" {
             continue;
         }
+        // Every input it clashes with is named (a folder may hold several).
+        let mut clashes: Vec<String> = Vec::new();
+        let mut what = "would overwrite";
         for (input, ci, input_folder) in &inputs {
             let inside = *input_folder && c.starts_with(ci);
-            let clash = same_file(path, input) || *ci == c || (folder && ci.starts_with(&c)) || inside;
-            if clash {
-                let what = if inside {
+            if same_file(path, input) || *ci == c || (folder && ci.starts_with(&c)) || inside {
+                what = if inside {
                     "would write inside the input folder"
-                } else if folder {
+                } else if folder && *ci != c {
                     "would write into the folder holding"
                 } else {
                     "would overwrite"
                 };
-                return Err(Error::Param {
-                    field,
-                    message: format!(
-                        "{}: this output {what} the input {}; choose another path",
-                        path.display(),
-                        input.display()
-                    ),
-                });
+                let name = input.display().to_string();
+                if !clashes.contains(&name) {
+                    clashes.push(name);
+                }
             }
+        }
+        if !clashes.is_empty() {
+            let s = if clashes.len() > 1 { "s" } else { "" };
+            return Err(Error::Param {
+                field,
+                message: format!(
+                    "{}: this output {what} the input{s} {}; choose another path",
+                    path.display(),
+                    clashes.join(", ")
+                ),
+            });
         }
     }
     Ok(())

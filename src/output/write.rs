@@ -209,6 +209,7 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 /// A folder written as one unit: everything goes into [`FolderUnit::path`] (a fresh sibling of
 /// the target), and [`FolderUnit::commit`] swaps it in. Created before the command's work, so a
 /// second writer of the same folder is refused at once.
+#[derive(Debug)]
 pub struct FolderUnit {
     target: PathBuf,
     field: &'static str,

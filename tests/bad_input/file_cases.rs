@@ -9,9 +9,9 @@ use mirrorvis::pvs::PvsDatabase;
 
 use super::harness::{scene_text, Case};
 
-const OBJ_SCENE: &str = "name = \"o\"\n[geometry]\nobj = \"m.obj\"\n";
-const QUAD: &str = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nusemtl red\nf 1 2 3 4\n";
-const MTL: &str = "newmtl red\nKd 0.8 0.1 0.1\n";
+pub const OBJ_SCENE: &str = "name = \"o\"\n[geometry]\nobj = \"m.obj\"\n";
+pub const QUAD: &str = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nusemtl red\nf 1 2 3 4\n";
+pub const MTL: &str = "newmtl red\nKd 0.8 0.1 0.1\n";
 
 fn obj(name: &str, obj: &str, expect: &[&str]) -> Case {
     Case::new(name, "scene {d}/scene.toml", expect).file("scene.toml", OBJ_SCENE).file("m.obj", obj)
@@ -43,8 +43,13 @@ pub fn obj_cases() -> Vec<Case> {
 }
 
 /// A small database of the two-mirrors scene, baked once in-process (rays: no GPU needed).
-fn baked() -> &'static PvsDatabase {
-    static DB: OnceLock<PvsDatabase> = OnceLock::new();
+pub fn baked() -> &'static PvsDatabase {
+    &baked_with_report().0
+}
+
+/// [`baked`] and the report of its bake.
+pub fn baked_with_report() -> &'static (PvsDatabase, mirrorvis::bake::BakeReport) {
+    static DB: OnceLock<(PvsDatabase, mirrorvis::bake::BakeReport)> = OnceLock::new();
     DB.get_or_init(|| {
         use mirrorvis::bake::{bake_with, SourceChoice};
         use mirrorvis::pvs::{BakeParams, Preset};
@@ -57,9 +62,9 @@ fn baked() -> &'static PvsDatabase {
         p.cells = [1, 1, 2];
         p.mirror_grid = 2;
         p.patch_grid = 1;
-        let (db, _) = bake_with(&w, &p, SourceChoice::Ray, false).unwrap();
+        let (db, report) = bake_with(&w, &p, SourceChoice::Ray, false).unwrap();
         assert!(db.mirrors.iter().any(|m| m.baked), "the fixture must have map G");
-        db
+        (db, report)
     })
 }
 
@@ -279,7 +284,7 @@ pub fn database_cases() -> Vec<Case> {
     ]
 }
 
-fn frame(w: u32, h: u32, layers: usize) -> mirrorvis::tracer::Frame {
+pub fn frame(w: u32, h: u32, layers: usize) -> mirrorvis::tracer::Frame {
     let n = (w * h) as usize;
     mirrorvis::tracer::Frame {
         width: w,
@@ -290,7 +295,7 @@ fn frame(w: u32, h: u32, layers: usize) -> mirrorvis::tracer::Frame {
 }
 
 /// The files of a frame folder written by the library, as (name, bytes).
-fn frame_files(dir: &str, f: &mirrorvis::tracer::Frame) -> Vec<(String, Vec<u8>)> {
+pub fn frame_files(dir: &str, f: &mirrorvis::tracer::Frame) -> Vec<(String, Vec<u8>)> {
     let t = tempfile::tempdir().unwrap();
     mirrorvis::output::write_frame(t.path(), f).unwrap();
     ["color.exr", "ids.exr", "color.png"]
@@ -379,7 +384,7 @@ pub fn frame_cases() -> Vec<Case> {
     ]
 }
 
-fn link(d: &Path, from: &str, to: &str, hard: bool) {
+pub fn link(d: &Path, from: &str, to: &str, hard: bool) {
     if hard {
         std::fs::hard_link(d.join(to), d.join(from)).unwrap();
     } else {
@@ -530,7 +535,7 @@ pub fn output_cases() -> Vec<Case> {
     ]
 }
 
-fn fifo(d: &Path, name: &str) {
+pub fn fifo(d: &Path, name: &str) {
     let status = std::process::Command::new("mkfifo").arg(d.join(name)).status().expect("mkfifo runs");
     assert!(status.success(), "mkfifo {name}");
 }

@@ -13,6 +13,26 @@ const TIMEOUT: Duration = Duration::from_secs(90);
 /// the library's budget reads the same limit, so its refusals stay deterministic.
 const ADDRESS_SPACE_KIB: u64 = 6 * 1024 * 1024;
 
+/// What the case's stdout is.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Stdout {
+    Null,
+    /// `/dev/full`: every write fails with ENOSPC.
+    Full,
+    /// A pipe whose reader is gone: every write fails with EPIPE.
+    Closed,
+}
+
+/// How the run must end.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Exit {
+    /// 1 or 2 (141 where stdout is a closed pipe): the bad input refused.
+    Failure,
+    /// 0: the input is tolerated (a tampered cache entry re-made, a stream written through);
+    /// the case's `check` says what must hold.
+    Success,
+}
+
 /// One class of bad input.
 pub struct Case {
     pub name: String,
@@ -24,6 +44,15 @@ pub struct Case {
     pub args: Vec<String>,
     /// Every one of these must appear in stderr (the field, flag or file the message names).
     pub expect: Vec<String>,
+    pub exit: Exit,
+    pub stdout: Stdout,
+    /// Files under these names (relative to the case's folder) are outputs: they may change.
+    pub may_change: Vec<String>,
+    /// What must hold after the run (the folder, stderr).
+    pub check: Option<fn(&Path, &str) -> Result<(), String>>,
+    /// `ulimit -f` (512-byte blocks) with SIGXFSZ ignored: writes past it fail (EFBIG), as on a
+    /// full disk.
+    pub file_size_blocks: Option<u64>,
 }
 
 impl Case {
@@ -34,7 +63,34 @@ impl Case {
             setup: None,
             args: args.split_whitespace().map(str::to_string).collect(),
             expect: expect.iter().map(|s| s.to_string()).collect(),
+            exit: Exit::Failure,
+            stdout: Stdout::Null,
+            may_change: Vec::new(),
+            check: None,
+            file_size_blocks: None,
         }
+    }
+    /// The run must succeed (and `check` hold).
+    pub fn succeeds(mut self, check: fn(&Path, &str) -> Result<(), String>) -> Case {
+        self.exit = Exit::Success;
+        self.check = Some(check);
+        self
+    }
+    pub fn check(mut self, check: fn(&Path, &str) -> Result<(), String>) -> Case {
+        self.check = Some(check);
+        self
+    }
+    pub fn may_change(mut self, prefix: &str) -> Case {
+        self.may_change.push(prefix.to_string());
+        self
+    }
+    pub fn stdout(mut self, s: Stdout) -> Case {
+        self.stdout = s;
+        self
+    }
+    pub fn file_size_limit(mut self, blocks: u64) -> Case {
+        self.file_size_blocks = Some(blocks);
+        self
     }
     pub fn file(mut self, name: &str, content: impl AsRef<[u8]>) -> Case {
         self.files.push((name.to_string(), content.as_ref().to_vec()));
@@ -59,6 +115,15 @@ fn snapshot(dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
             snapshot(&p, out);
         } else if meta.is_file() {
             out.insert(p.clone(), std::fs::read(&p).unwrap());
+        } else if meta.file_type().is_symlink() {
+            // A link must stay the same link (never replaced by a file).
+            let to = std::fs::read_link(&p).unwrap();
+            out.insert(p.clone(), format!("\0link -> {}", to.display()).into_bytes());
+        } else {
+            // A FIFO, socket or device must stay one.
+            use std::os::unix::fs::FileTypeExt;
+            let t = meta.file_type();
+            out.insert(p.clone(), format!("\0special fifo={} socket={}", t.is_fifo(), t.is_socket()).into_bytes());
         }
     }
 }
@@ -78,15 +143,21 @@ pub fn run_case(case: &Case) -> Result<(), String> {
     let mut before = BTreeMap::new();
     snapshot(d, &mut before);
     let args: Vec<String> = case.args.iter().map(|a| a.replace("{d}", &d.to_string_lossy())).collect();
+    let fsize = case.file_size_blocks.map_or(String::new(), |b| format!("trap '' XFSZ; ulimit -f {b} && "));
+    let stdout = match case.stdout {
+        Stdout::Null => Stdio::null(),
+        Stdout::Full => Stdio::from(std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap()),
+        Stdout::Closed => Stdio::from(closed_pipe()),
+    };
     let mut child = Command::new("sh")
         .arg("-c")
-        .arg(format!("ulimit -v {ADDRESS_SPACE_KIB} && exec \"$0\" \"$@\""))
+        .arg(format!("{fsize}ulimit -v {ADDRESS_SPACE_KIB} && exec \"$0\" \"$@\""))
         .arg(env!("CARGO_BIN_EXE_mirrorvis"))
         .args(&args)
         .env("MIRRORVIS_CACHE_DIR", d.join(".cache"))
         .env("RUST_BACKTRACE", "0")
         .stdin(Stdio::null())
-        .stdout(Stdio::null())
+        .stdout(stdout)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -106,12 +177,14 @@ pub fn run_case(case: &Case) -> Result<(), String> {
     std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
     let err = err.replace(&*d.to_string_lossy(), "{d}");
     let mut problems = Vec::new();
-    match status.code() {
-        Some(1) | Some(2) => {}
-        Some(0) => problems.push("exit 0: the bad input was accepted".to_string()),
-        Some(101) => problems.push("exit 101: panic".to_string()),
-        Some(c) => problems.push(format!("exit {c}")),
-        None => problems.push(format!("killed by a signal ({status})")),
+    match (status.code(), case.exit) {
+        (Some(1) | Some(2), Exit::Failure) => {}
+        (Some(141), Exit::Failure) if case.stdout == Stdout::Closed => {}
+        (Some(0), Exit::Success) => {}
+        (Some(0), Exit::Failure) => problems.push("exit 0: the bad input was accepted".to_string()),
+        (Some(101), _) => problems.push("exit 101: panic".to_string()),
+        (Some(c), _) => problems.push(format!("exit {c}")),
+        (None, _) => problems.push(format!("killed by a signal ({status})")),
     }
     if err.contains("panicked") {
         problems.push("stderr says 'panicked'".into());
@@ -124,10 +197,19 @@ pub fn run_case(case: &Case) -> Result<(), String> {
     let mut after = BTreeMap::new();
     snapshot(d, &mut after);
     for (p, bytes) in &before {
+        let rel = p.strip_prefix(d).unwrap_or(p).to_string_lossy().into_owned();
+        if case.may_change.iter().any(|m| rel.starts_with(m.as_str())) {
+            continue;
+        }
         match after.get(p) {
             Some(b) if b == bytes => {}
             Some(_) => problems.push(format!("input {} was modified", p.display())),
             None => problems.push(format!("input {} was removed", p.display())),
+        }
+    }
+    if let Some(check) = case.check {
+        if let Err(e) = check(d, &err) {
+            problems.push(e);
         }
     }
     if problems.is_empty() {
@@ -155,6 +237,18 @@ pub fn run_table(family: &str, cases: Vec<Case>, at_least: usize) {
         cases.len(),
         failures.join("\n")
     );
+}
+
+/// The write end of a pipe whose read end is closed.
+fn closed_pipe() -> std::fs::File {
+    use std::os::fd::FromRawFd;
+    let mut fds = [0i32; 2];
+    // SAFETY: pipe fills two descriptors, each then owned by exactly one File.
+    assert_eq!(unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) }, 0);
+    // SAFETY: as above.
+    drop(unsafe { std::fs::File::from_raw_fd(fds[0]) });
+    // SAFETY: as above.
+    unsafe { std::fs::File::from_raw_fd(fds[1]) }
 }
 
 pub fn scene_text(name: &str) -> String {
