@@ -33,6 +33,9 @@ pub enum Exit {
     Success,
 }
 
+/// What must hold after a run: given the case's folder and its stderr.
+pub type Check = fn(&Path, &str) -> Result<(), String>;
+
 /// One class of bad input.
 pub struct Case {
     pub name: String,
@@ -49,7 +52,7 @@ pub struct Case {
     /// Files under these names (relative to the case's folder) are outputs: they may change.
     pub may_change: Vec<String>,
     /// What must hold after the run (the folder, stderr).
-    pub check: Option<fn(&Path, &str) -> Result<(), String>>,
+    pub check: Option<Check>,
     /// `ulimit -f` (512-byte blocks) with SIGXFSZ ignored: writes past it fail (EFBIG), as on a
     /// full disk.
     pub file_size_blocks: Option<u64>,
@@ -71,12 +74,12 @@ impl Case {
         }
     }
     /// The run must succeed (and `check` hold).
-    pub fn succeeds(mut self, check: fn(&Path, &str) -> Result<(), String>) -> Case {
+    pub fn succeeds(mut self, check: Check) -> Case {
         self.exit = Exit::Success;
         self.check = Some(check);
         self
     }
-    pub fn check(mut self, check: fn(&Path, &str) -> Result<(), String>) -> Case {
+    pub fn check(mut self, check: Check) -> Case {
         self.check = Some(check);
         self
     }
