@@ -17,7 +17,7 @@ seconds="${1:-20}"
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-    targets=(manifest_parse obj_load database_decode database_structured beam_patch_math)
+    targets=(manifest_parse obj_load database_decode database_structured beam_patch_math tolerances_parse snapshot_spec_parse stats_json_camera)
 fi
 export CARGO_TARGET_DIR="$PWD/../target"
 export RUSTC_WRAPPER="$PWD/instrument-rustc"

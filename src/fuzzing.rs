@@ -34,6 +34,43 @@ pub fn obj_load(data: &[u8]) {
     }
 }
 
+/// A scene's `tolerances.toml`: parsed and validated (every value finite and in range).
+pub fn tolerances_parse(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        if let Ok(t) = crate::compare::tolerance::Tolerances::parse(text, Path::new("tolerances.toml")) {
+            // What validation lets through must be usable as is.
+            assert!(t.classify.edge_delta_px.is_finite() && t.classify.tie_epsilon.is_finite());
+            for r in &t.raster_vs_tracer {
+                let _ = r.loose_bounds();
+            }
+        }
+    }
+}
+
+/// A `snapshots.toml`: parsed and validated (sizes and depths budgeted, names plain, bounds
+/// finite).
+pub fn snapshot_spec_parse(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        if let Ok(s) = crate::verify::snapshot::SnapshotSpec::parse(text, Path::new("snapshots.toml")) {
+            for c in &s.cases {
+                // A case's name is a folder name: never a path.
+                assert!(crate::util::plain_name(&c.name()).is_ok(), "{}", c.name());
+            }
+        }
+    }
+}
+
+/// A frame folder's `stats.json`: the recorded camera parsed and validated for a 64x48 frame.
+pub fn stats_json_camera(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        if let Ok(c) = crate::output::parse_recorded_camera(text, Path::new("stats.json"), (64, 48)) {
+            // A validated camera gives finite rays through every pixel.
+            let basis = c.basis();
+            assert!(basis.forward.is_finite() && basis.right.is_finite() && basis.up.is_finite());
+        }
+    }
+}
+
 /// A PVS database decoded.
 pub fn database_decode(data: &[u8]) {
     let _ = crate::pvs::PvsDatabase::decode(data, Path::new("fuzz.pvs"));

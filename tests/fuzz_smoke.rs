@@ -89,3 +89,30 @@ fn beam_patch_math_never_panics() {
     let seeds: Vec<Vec<u8>> = (0..8).map(|_| (0..160).map(|_| rng.next_u32() as u8).collect()).collect();
     run(mirrorvis::fuzzing::beam_patch_math, &seeds, 20_000, 4);
 }
+
+#[test]
+fn tolerances_parse_never_panics() {
+    let seeds: Vec<Vec<u8>> = ["two-mirrors", "paper-hall", "kitchen"]
+        .iter()
+        .map(|n| std::fs::read(common::manifest(n).with_file_name("tolerances.toml")).unwrap())
+        .collect();
+    run(mirrorvis::fuzzing::tolerances_parse, &seeds, 1000, 6);
+}
+
+#[test]
+fn snapshot_spec_parse_never_panics() {
+    let seeds = vec![
+        std::fs::read(common::manifest("paper-hall").with_file_name("snapshots.toml")).unwrap(),
+        b"[[cases]]\nview = \"front\"\nmode = \"trace\"\nsize = [8, 6]\ndepth = 1\nmax_unexplained_id_mismatch = 0.0\nmax_flip_mean = 0.0\n".to_vec(),
+    ];
+    run(mirrorvis::fuzzing::snapshot_spec_parse, &seeds, 1000, 7);
+}
+
+#[test]
+fn stats_json_camera_never_panics() {
+    let seeds = vec![
+        br#"{"camera": {"eye": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "vfov_deg": 60.0, "width": 64, "height": 48, "near": 0.001}}"#.to_vec(),
+        br#"{"camera": {"eye": [1e30, 0.0, 4.0], "target": [0.0, 0.0, 4.0], "up": [0.0, 0.0, 0.0], "vfov_deg": 179.5, "width": 64, "height": 48, "near": -1}}"#.to_vec(),
+    ];
+    run(mirrorvis::fuzzing::stats_json_camera, &seeds, 2000, 8);
+}

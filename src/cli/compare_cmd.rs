@@ -41,24 +41,9 @@ const DIFF_FILES: &[&str] = &["difference.png", "ids-difference-layer*"];
 
 /// The camera recorded in a frame folder's stats.json (the `camera` of the
 /// [`crate::output::FrameHeader`] that trace and render write at the top level).
-/// Validated like a camera given on the command line (finite, target ≠ eye, up not parallel,
-/// vfov and near in range) and of the frames' own size: a camera that cannot have made the
-/// frames would classify every mismatch against the wrong rays.
-pub(crate) fn recorded_camera(dir: &Path, frame: (u32, u32)) -> Result<Camera> {
+fn recorded_camera(dir: &Path, frame: (u32, u32)) -> Result<Camera> {
     let p = dir.join("stats.json");
-    let text = crate::util::read_input_text(&p)?;
-    let bad = |message: String| Error::Manifest { path: p.clone(), message };
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
-    let camera: Camera =
-        serde_json::from_value(v["camera"].clone()).map_err(|e| bad(format!("camera: not a usable camera ({e})")))?;
-    camera.validate().map_err(|e| bad(format!("camera: {e}")))?;
-    if (camera.width, camera.height) != frame {
-        return Err(bad(format!(
-            "camera: its image size {}x{} is not the frames' {}x{}",
-            camera.width, camera.height, frame.0, frame.1
-        )));
-    }
-    Ok(camera)
+    crate::output::parse_recorded_camera(&crate::util::read_input_text(&p)?, &p, frame)
 }
 
 pub fn run(a: CompareArgs) -> Result<()> {

@@ -91,6 +91,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let table_size = parse_size_flag("--table-size", &a.table_size)?;
     crate::budget::check_frame("size", w, h, 2)?;
     crate::budget::check_frame("table_size", table_size.0, table_size.1, 2)?;
+    if let Some(m) = &a.manifest {
+        // The tolerances every view is classified with, checked before any work.
+        crate::compare::tolerance::Tolerances::classify_beside(m)?;
+    }
     let world = load_world(&a)?;
     let scene = &world.scene;
     say!(

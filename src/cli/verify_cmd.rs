@@ -165,6 +165,8 @@ pub fn run(a: VerifyArgs) -> Result<()> {
         check_threshold(flag, v)?;
     }
     crate::budget::check_frame("size", size.0, size.1, 2)?;
+    // The tolerances every view is classified with, checked before any work.
+    crate::compare::tolerance::Tolerances::classify_beside(&a.manifest)?;
     let world = World::load(&a.manifest, &PrepareOptions::default())?;
     let pvs = PvsRuntime::load(&world.scene, &a.pvs)?;
     let bake_seconds =

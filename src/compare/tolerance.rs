@@ -136,7 +136,13 @@ impl RasterVsTracer {
 
 impl Tolerances {
     pub fn read(path: &Path) -> Result<Tolerances> {
-        let t: Tolerances = crate::util::read_toml(path)?;
+        Tolerances::parse(&crate::util::read_input_text(path)?, path)
+    }
+
+    /// [`Tolerances::read`] on text already read (`path` names it in errors).
+    pub fn parse(text: &str, path: &Path) -> Result<Tolerances> {
+        let t: Tolerances =
+            toml::from_str(text).map_err(|e| Error::Manifest { path: path.to_path_buf(), message: e.to_string() })?;
         if t.raster_vs_tracer.is_empty() {
             return Err(Error::Manifest {
                 path: path.to_path_buf(),

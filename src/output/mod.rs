@@ -144,6 +144,25 @@ fn json_text(path: &Path, value: &impl serde::Serialize) -> Result<String> {
     Ok(text + "\n")
 }
 
+/// The camera a frame folder's `stats.json` (`text`, read from `path`) records, validated like
+/// a camera given on the command line (finite, target ≠ eye, up not parallel, vfov and near in
+/// range) and of the frames' own size `frame`: a camera that cannot have made the frames would
+/// classify every mismatch against the wrong rays. Errors name the file and `camera`.
+pub fn parse_recorded_camera(text: &str, path: &Path, frame: (u32, u32)) -> Result<crate::geometry::Camera> {
+    let bad = |message: String| Error::Manifest { path: path.to_path_buf(), message };
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let camera: crate::geometry::Camera =
+        serde_json::from_value(v["camera"].clone()).map_err(|e| bad(format!("camera: not a usable camera ({e})")))?;
+    camera.validate().map_err(|e| bad(format!("camera: {e}")))?;
+    if (camera.width, camera.height) != frame {
+        return Err(bad(format!(
+            "camera: its image size {}x{} is not the frames' {}x{}",
+            camera.width, camera.height, frame.0, frame.1
+        )));
+    }
+    Ok(camera)
+}
+
 /// Width, height and the named channels of an EXR file.
 type Channels = (usize, usize, Vec<(String, FlatSamples)>);
 

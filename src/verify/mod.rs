@@ -239,7 +239,7 @@ pub fn decompose_view(
         Some(crate::walk::visible::Lookup::Sets(sets, _)) => Some(sets),
         _ => None,
     };
-    let tol = classify_tolerance(world);
+    let tol = classify_tolerance(world)?;
     let (holes, pvs_pixel_error) = Holes::of(&brute, &overlay);
     let errors = ErrorDecomposition {
         total: compare_and_classify(world, camera, 1, &truth, &overlay, sets.as_ref(), &tol)?,
@@ -252,14 +252,12 @@ pub fn decompose_view(
 }
 
 /// The classifier's tolerances beside the scene's manifest (defaults for generated scenes or
-/// a manifest without `tolerances.toml`; a malformed file is reported and the defaults used).
-fn classify_tolerance(world: &crate::world::World) -> ClassifyTolerance {
+/// a manifest without `tolerances.toml`); a malformed or invalid file is an error (the
+/// commands check it before any work), never silently replaced by the defaults.
+fn classify_tolerance(world: &crate::world::World) -> Result<ClassifyTolerance> {
     match &world.scene.source {
-        Some(m) => Tolerances::classify_beside(m).unwrap_or_else(|e| {
-            log::warn!("{e}; classifying with the default tolerances");
-            ClassifyTolerance::default()
-        }),
-        None => ClassifyTolerance::default(),
+        Some(m) => Tolerances::classify_beside(m),
+        None => Ok(ClassifyTolerance::default()),
     }
 }
 

@@ -83,7 +83,13 @@ pub const MAX_CASES: usize = 10_000;
 
 impl SnapshotSpec {
     pub fn read(path: &Path) -> Result<SnapshotSpec> {
-        let s: SnapshotSpec = crate::util::read_toml(path)?;
+        SnapshotSpec::parse(&crate::util::read_input_text(path)?, path)
+    }
+
+    /// [`SnapshotSpec::read`] on text already read (`path` names it in errors).
+    pub fn parse(text: &str, path: &Path) -> Result<SnapshotSpec> {
+        let s: SnapshotSpec =
+            toml::from_str(text).map_err(|e| Error::Manifest { path: path.to_path_buf(), message: e.to_string() })?;
         s.validate(path)?;
         Ok(s)
     }
