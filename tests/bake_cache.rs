@@ -58,3 +58,46 @@ fn auto_source_picks_rays_on_a_cpu_adapter() {
         assert_eq!(auto.db.encode(), rays.db.encode());
     }
 }
+
+/// The cache is content-addressed and self-checking (issue 24): what sits under an entry's
+/// name is served only if it is the bake of exactly this key, with its own report beside it.
+#[test]
+fn a_tampered_or_foreign_entry_is_never_served() {
+    let cache = tempfile::tempdir().unwrap();
+    let (_d, world) = world_with_ambient(0.1);
+    let params = BakeParams::for_scene(Preset::Fast, &world.scene);
+    let first = cached_bake(&world, &params, SourceChoice::Ray, cache.path(), false).unwrap();
+    let good = std::fs::read(&first.path).unwrap();
+    let sidecar = mirrorvis::bake::sidecar_path(&first.path);
+    let good_report = std::fs::read(&sidecar).unwrap();
+
+    // A valid database of the same scene with other parameters (another seed), with an honest
+    // report of its own bytes, placed under this key's name: baked again, not served.
+    let mut other = params.clone();
+    other.seed += 1;
+    let foreign_dir = tempfile::tempdir().unwrap();
+    let foreign = cached_bake(&world, &other, SourceChoice::Ray, foreign_dir.path(), false).unwrap();
+    std::fs::copy(&foreign.path, &first.path).unwrap();
+    std::fs::copy(mirrorvis::bake::sidecar_path(&foreign.path), &sidecar).unwrap();
+    let served = cached_bake(&world, &params, SourceChoice::Ray, cache.path(), false).unwrap();
+    assert!(!served.from_cache, "a database of other parameters was served");
+    assert_eq!(served.db.header.params.seed, params.seed);
+    assert_eq!(std::fs::read(&first.path).unwrap(), good, "the entry was not made again");
+
+    // The right database with a missing, edited or foreign report: baked again.
+    for report in
+        [None, Some(b"{}".to_vec()), Some(std::fs::read(mirrorvis::bake::sidecar_path(&foreign.path)).unwrap())]
+    {
+        let _ = std::fs::remove_file(&sidecar);
+        if let Some(r) = &report {
+            std::fs::write(&sidecar, r).unwrap();
+        }
+        let again = cached_bake(&world, &params, SourceChoice::Ray, cache.path(), false).unwrap();
+        assert!(!again.from_cache, "served beside the report {:?}", report.as_deref().map(String::from_utf8_lossy));
+    }
+    // Intact entry and report: served, and the report binds these bytes.
+    let intact = cached_bake(&world, &params, SourceChoice::Ray, cache.path(), false).unwrap();
+    assert!(intact.from_cache);
+    assert_eq!(intact.database_xxh3, format!("{:032x}", xxhash_rust::xxh3::xxh3_128(&good)));
+    assert_ne!(good_report, b"{}");
+}

@@ -427,6 +427,33 @@ pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, 
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_cached_row_is_served_only_with_its_key_and_checksum() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("row.json");
+        let s = scene();
+        let row = SweepRow {
+            density: Density::parse("x", &s).unwrap(),
+            params: Density::parse("x", &s).unwrap().params(&s),
+            bake_seconds: 2.5,
+            database_bytes: 0,
+            summary: Summary::default(),
+            pareto_bake_time: false,
+            pareto_speedup: false,
+            pareto_polygons: false,
+        };
+        write_row(&p, "k1", &row).unwrap();
+        assert!(read_row(&p, "k1").unwrap().is_some());
+        assert!(read_row(&p, "k2").unwrap_err().to_string().contains("another key"));
+        // An edited figure: the checksum no longer holds.
+        let text = std::fs::read_to_string(&p).unwrap();
+        let edited = text.replacen("\"bake_seconds\": ", "\"bake_seconds\": 1", 1);
+        assert_ne!(edited, text);
+        std::fs::write(&p, edited).unwrap();
+        assert!(read_row(&p, "k1").unwrap_err().to_string().contains("checksum"));
+        assert!(read_row(&d.path().join("none.json"), "k1").unwrap().is_none());
+    }
+
     fn scene() -> crate::scene::Scene {
         crate::scene::load_scene(
             &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/two-mirrors/scene.toml"),
