@@ -6,7 +6,9 @@
 //!   written into a temporary file created exclusively (`O_CREAT | O_EXCL`, so never through a
 //!   symlink planted at its name) under an unpredictable name in the target's own folder,
 //!   synced, then renamed over the target. A failure (full disk, a kill) leaves the old file.
-//! - A symlink to a regular file replaces the file it names (the link stays a link).
+//! - A symbolic link is never replaced nor written through to a file: a link to a regular file
+//!   or a folder is refused (give the file's own path); a link to a pipe or device (such as
+//!   `/proc/self/fd/1`) is a stream like the device itself.
 //! - A target that is not a regular file — `-`, a pipe, a FIFO, a character device such as
 //!   `/dev/stdout` or `/dev/null` — is written through as a stream only where the caller says a
 //!   stream is meant ([`Stream::Allowed`], the `--json` reports); otherwise it is refused,
@@ -35,7 +37,7 @@ pub enum Stream {
 
 /// What a path names, for writing.
 enum Target {
-    /// A regular file (possibly behind symlinks: the resolved path), or nothing yet.
+    /// A regular file, or nothing yet.
     File(PathBuf),
     /// Standard output.
     Stdout,
@@ -82,15 +84,18 @@ fn classify(path: &Path) -> std::io::Result<Target> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Target::Refuse("a symbolic link to nothing")),
         Err(e) => Err(e),
         Ok(m) => Ok(match kind_of(&m.file_type()) {
-            // The file the link names is replaced; the link stays.
-            Target::File(_) => Target::File(path.canonicalize()?),
+            // Neither the link nor the file it names is replaced.
+            Target::File(_) => Target::Refuse("a symbolic link to a file"),
+            Target::Refuse("a directory") => Target::Refuse("a symbolic link to a directory"),
             other => other,
         }),
     }
 }
 
 fn refused(path: &Path, what: &str, stream: Stream) -> Error {
-    let why = if stream == Stream::Allowed || what == "a directory" || what.starts_with("a symbolic") {
+    let why = if what.starts_with("a symbolic link to a") && what != "a symbolic link to nothing" {
+        format!("is {what}: refusing to replace it or to write through it (give the file's own path)")
+    } else if stream == Stream::Allowed || what == "a directory" || what.starts_with("a symbolic") {
         format!("is {what}, not a regular file: refusing to write it")
     } else {
         format!("is {what}, not a regular file: this output is only written to a file, and never replaces one that is not (choose a file name)")
@@ -228,13 +233,17 @@ impl FolderUnit {
         if target.as_os_str() == "-" {
             return Err(err("a folder of files cannot be written to standard output".into()));
         }
-        let mut target = target.to_path_buf();
+        let target = target.to_path_buf();
+        let mut mode = 0o777;
         match std::fs::symlink_metadata(&target) {
-            Ok(m) if m.file_type().is_symlink() => match std::fs::metadata(&target) {
-                Ok(t) if t.is_dir() => target = target.canonicalize().map_err(|e| Error::io(&target, e))?,
-                Ok(_) => return Err(err("is a link to something that is not a folder".into())),
-                Err(_) => return Err(err("is a symbolic link to nothing".into())),
-            },
+            // The folder a link names would be swapped for a new one (its mode, its owner):
+            // never; the link itself is not a folder either.
+            Ok(m) if m.file_type().is_symlink() => {
+                return Err(err(
+                    "is a symbolic link: an output folder is replaced as a whole, so give the folder's own path".into(),
+                ))
+            }
+            Ok(m) if m.is_dir() => mode = m.permissions().mode() & 0o7777,
             Ok(m) if !m.is_dir() => {
                 let what = match kind_of(&m.file_type()) {
                     Target::File(_) => "a file",
@@ -302,7 +311,7 @@ impl FolderUnit {
         }
         let staging = tempfile::Builder::new()
             .prefix(&format!(".{name}.new-"))
-            .permissions(std::fs::Permissions::from_mode(0o777))
+            .permissions(std::fs::Permissions::from_mode(mode))
             .tempdir_in(&parent)
             .map_err(|e| Error::io(&parent, e))?;
         Ok(FolderUnit {
@@ -446,14 +455,21 @@ mod tests {
     }
 
     #[test]
-    fn a_link_to_a_file_replaces_the_file_and_stays_a_link() {
+    fn a_link_is_neither_replaced_nor_written_through() {
         let d = tempfile::tempdir().unwrap();
         let real = d.path().join("real");
         std::fs::write(&real, "old").unwrap();
         std::os::unix::fs::symlink(&real, d.path().join("link")).unwrap();
-        write_bytes(&d.path().join("link"), b"new").unwrap();
-        assert_eq!(std::fs::read(&real).unwrap(), b"new");
+        let e = write_bytes(&d.path().join("link"), b"new").unwrap_err().to_string();
+        assert!(e.contains("symbolic link to a file"), "{e}");
+        assert_eq!(std::fs::read(&real).unwrap(), b"old");
         assert!(std::fs::symlink_metadata(d.path().join("link")).unwrap().file_type().is_symlink());
+        std::os::unix::fs::symlink(d.path(), d.path().join("dirlink")).unwrap();
+        assert!(FolderUnit::begin("out", &d.path().join("dirlink"), &[]).is_err());
+        // A link to a device is the device: a stream where allowed.
+        std::os::unix::fs::symlink("/dev/null", d.path().join("null")).unwrap();
+        write_file(&d.path().join("null"), Stream::Allowed, |w| w.write_all(b"x")).unwrap();
+        assert!(write_bytes(&d.path().join("null"), b"x").is_err());
     }
 
     #[test]

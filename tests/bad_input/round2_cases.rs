@@ -83,6 +83,9 @@ pub fn write_cases() -> Vec<Case> {
             .file("sub/keep", "x")
             .setup(|d| link(d, "db.pvs", "sub", false)),
         m45("bake-out-stdout", &format!("{BAKE} --out -"), &["--out", "standard output"]),
+        m45("bake-out-link-to-a-file", &format!("{BAKE} --out {{d}}/db.pvs"), &["db.pvs", "symbolic link to a file"])
+            .file("victim", "do not touch")
+            .setup(|d| link(d, "db.pvs", "victim", false)),
         m45("bake-sidecar-is-a-fifo", &format!("{BAKE} --out {{d}}/db.pvs"), &["db.pvs.json", "FIFO"])
             .setup(|d| fifo(d, "db.pvs.json")),
         m45("bake-full-disk-keeps-old-database", &format!("{BAKE} --out {{d}}/db.pvs"), &["db.pvs", "too large"])
@@ -136,6 +139,9 @@ pub fn write_cases() -> Vec<Case> {
                 }
             }),
         cmp("compare-json-dash-is-stdout", "--json -", &[]).succeeds(|_, _| Ok(())),
+        cmp("compare-json-link-to-a-file", "--json {d}/L", &["--json", "symbolic link to a file"])
+            .file("victim", "do not touch")
+            .setup(|d| link(d, "L", "victim", false)),
         cmp("compare-json-fifo-without-reader", "--json {d}/j", &["j", "no reader"]).setup(|d| fifo(d, "j")),
         cmp("compare-json-onto-a-folder", "--json {d}/r", &["--json", "directory"]),
         cmp("compare-json-onto-reference-stats", "--json {d}/r/stats.json", &["--json", "stats.json"])
@@ -225,6 +231,12 @@ pub fn folder_cases() -> Vec<Case> {
         ))
         .file("o/keep/x", "mine"),
         m45("trace-out-is-the-scene-folder", &format!("{TRACE} --out {{d}}"), &["--out", "scene.toml"]),
+        old_frame(m45(
+            "trace-out-is-a-link-to-a-folder",
+            &format!("{TRACE} --out {{d}}/L"),
+            &["--out", "symbolic link"],
+        ))
+        .setup(|d| link(d, "L", "o", false)),
         m45("trace-out-dotdot", &format!("{TRACE} --out {{d}}/o/.."), &["--out"]).file("o/keep", "x"),
         m45("render-out-is-the-scene-folder", "render --view front --size 8x6 --out {d}", &["--out", "scene.toml"]),
         two(
