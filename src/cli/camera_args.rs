@@ -56,6 +56,10 @@ impl CameraArgs {
         };
         let camera = Camera { eye, target, up, vfov_deg: vfov, width, height, near: scene.near };
         camera.validate().map_err(Error::Usage)?;
+        // Float precision (docs/CONVENTIONS.md): an eye as far out as f32 resolves the scene.
+        let extent = scene.bounds.diagonal();
+        crate::scene::load::check_point_precision(extent, eye.abs().max(target.abs()).max_element())
+            .map_err(|e| Error::Usage(format!("--eye/--target: {e}")))?;
         Ok((camera, name))
     }
 }

@@ -84,6 +84,9 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     // Mirrors given as quads become new polygons after the file's own.
     let mut selections: Vec<(String, &MirrorSpec, Vec<PolygonId>)> = Vec::new();
     for (k, spec) in m.mirrors.iter().enumerate() {
+        // A mirror's name becomes an object and material name of exports (`mirror:NAME`):
+        // plain, so it cannot break their lines.
+        crate::util::plain_name(&spec.name).map_err(|e| field_err(&format!("mirrors[{k}].name"), e))?;
         let field = format!("mirrors[{k}] '{}'", spec.name);
         if !(spec.reflectance > 0.0 && spec.reflectance <= 1.0) {
             return Err(field_err(&format!("{field}.reflectance"), format!("{} is outside (0, 1]", spec.reflectance)));
@@ -350,6 +353,22 @@ pub fn build_scene(m: &Manifest, dir: &Path, source: Option<&Path>) -> Result<Sc
     if !(scene.near > 0.0 && scene.near.is_finite()) {
         return Err(field_err("near", "must be positive".into()));
     }
+    // The points cameras start from are computed with in f32 as well: as far out as the
+    // geometry is resolved, no farther.
+    let extent = scene.bounds.diagonal();
+    let r = scene.view_region;
+    check_point_precision(extent, r.min.abs().max(r.max.abs()).max_element())
+        .map_err(|e| field_err("view_region", e))?;
+    for (name, v) in &scene.views {
+        check_point_precision(extent, v.eye.abs().max(v.target.abs()).max_element())
+            .map_err(|e| field_err(&format!("views.{name}"), e))?;
+    }
+    for (name, p) in &scene.paths {
+        for k in &p.keyframes {
+            check_point_precision(extent, k.eye.abs().max(k.target.abs()).max_element())
+                .map_err(|e| field_err(&format!("paths.{name}"), e))?;
+        }
+    }
     scene.content_hash = scene.compute_content_hash();
     Ok(scene)
 }
@@ -392,6 +411,20 @@ fn check_precision(positions: &[Vec3]) -> Result<(), String> {
     if steps < (1u64 << PRECISION_BITS) as f64 {
         return Err(format!(
             "float precision: coordinates reach {m:e}, where f32 resolves only {ulp:.3e}, so the scene's extent {d:.3e} spans {steps:.0} steps (at least {} are needed): the geometry would not be traced as given; move the scene nearer the origin (translate) or scale it up",
+            1u64 << PRECISION_BITS
+        ));
+    }
+    Ok(())
+}
+
+/// [`check_precision`]'s resolution rule for a point (an eye, a target, a region corner) of
+/// largest coordinate magnitude `m`, against the geometry's extent.
+pub fn check_point_precision(extent: f32, m: f32) -> Result<(), String> {
+    let ulp = (f32::from_bits(m.to_bits() + 1) - m) as f64;
+    let steps = extent as f64 / ulp;
+    if m.is_finite() && steps < (1u64 << PRECISION_BITS) as f64 {
+        return Err(format!(
+            "float precision: a coordinate of {m:e}, where f32 resolves only {ulp:.3e}, so the scene's extent {extent:.3e} spans {steps:.0} steps there (at least {} are needed): rays from there would not see the geometry as given",
             1u64 << PRECISION_BITS
         ));
     }

@@ -314,6 +314,10 @@ pub fn name_cases() -> Vec<Case> {
         view_named("view-leading-dash", "-rf"),
         view_named("view-hidden", ".x"),
         view_named("view-too-long", &"v".repeat(300)),
+        Case::new("mirror-name-with-a-newline", "scene {d}/scene.toml", &["scene.toml", "mirrors[0].name"]).file(
+            "scene.toml",
+            scene_text("mirror-45").replacen("name = \"mirror\"", "name = \"m\\nmtllib /etc/passwd\"", 1),
+        ),
         Case::new("path-parent-dirs", "scene {d}/scene.toml", &["scene.toml", "paths.", "plain name"])
             .file("scene.toml", path_named),
         Case::new(
@@ -660,6 +664,17 @@ pub fn precision_cases() -> Vec<Case> {
         moved("scale-1e-12", "mirror-45", "scale = 1e-12"),
         moved("scale-1e12", "mirror-45", "scale = 1e12"),
         moved("scale-1e-3-translate-1e4", "mirror-45", "scale = 1e-3\ntranslate = [1e4, 0, 0]"),
+        Case::new("view-eye-at-1e7", "scene {d}/scene.toml", &["scene.toml", "views.far", "float precision"]).file(
+            "scene.toml",
+            format!("{}\n[views.far]\neye = [1e7, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n", scene_text("mirror-45")),
+        ),
+        Case::new("view-region-at-1e7", "scene {d}/scene.toml", &["scene.toml", "view_region", "float precision"])
+            .file("scene.toml", scene_text("two-mirrors").replace("max = [0.8, 1.5, 3.5]", "max = [1e7, 1.5, 3.5]")),
+        m45(
+            "flag-eye-at-1e7",
+            "trace --eye 1e7,0,4 --target 0,0,0 --size 8x6 --out {d}/o",
+            &["--eye", "float precision"],
+        ),
         far_obj("obj-coordinates-at-1e8", 1e8, &["scene.toml", "geometry.obj", "float precision"]),
         Case::new("obj-coordinates-at-1e-12", "scene {d}/scene.toml", &["geometry.obj", "float precision"])
             .file("scene.toml", "name = \"o\"\n[geometry]\nobj = \"m.obj\"\n")
