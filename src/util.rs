@@ -74,6 +74,53 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// [`read_input`] of the file `name` in the already opened folder `dir` (`openat`): every file
+/// of one folder read this way comes from the same folder, even if it is swapped meanwhile (a
+/// frame folder replaced as a unit is read as the old one or the new one, never a mix).
+/// `dir_path` names it in errors.
+pub fn read_input_in(dir: &std::fs::File, dir_path: &Path, name: &str) -> Result<Vec<u8>> {
+    use std::io::Read;
+    use std::os::fd::{AsRawFd, FromRawFd};
+    let path = dir_path.join(name);
+    let c = std::ffi::CString::new(name).map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
+    // SAFETY: openat with a descriptor `dir` owns and a NUL-terminated name; the result, if
+    // valid, is owned by the File made from it.
+    let fd = unsafe {
+        libc::openat(dir.as_raw_fd(), c.as_ptr(), libc::O_RDONLY | libc::O_NONBLOCK | libc::O_NOCTTY | libc::O_CLOEXEC)
+    };
+    if fd < 0 {
+        return Err(Error::io(&path, std::io::Error::last_os_error()));
+    }
+    // SAFETY: `fd` was just opened and is owned by nobody else.
+    let mut file = unsafe { std::fs::File::from_raw_fd(fd) };
+    let meta = file.metadata().map_err(|e| Error::io(&path, e))?;
+    check_meta(&path, &meta)?;
+    // SAFETY: fcntl on the descriptor `file` owns, integer arguments only.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    // SAFETY: as above.
+    if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } < 0 {
+        return Err(Error::io(&path, std::io::Error::last_os_error()));
+    }
+    let len = meta.len();
+    let mut bytes = Vec::with_capacity(len as usize);
+    (&mut file).take(len + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&path, e))?;
+    if bytes.len() as u64 > len {
+        return Err(Error::io(&path, std::io::Error::other("the file grew while it was read")));
+    }
+    Ok(bytes)
+}
+
+/// Opens a folder for [`read_input_in`] (a FIFO or device there is refused without blocking).
+pub fn open_folder(path: &Path) -> Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_DIRECTORY | libc::O_NONBLOCK | libc::O_CLOEXEC)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(f)
+}
+
 /// Opens an input for reading: `O_NONBLOCK` (opening a FIFO never waits for a writer), then
 /// the opened file's type and size checked ([`check_input`]'s rules), then blocking again.
 pub fn open_input(path: &Path) -> Result<std::fs::File> {
@@ -318,6 +365,32 @@ mod tests {
         assert!((mean - 0.5).abs() < 0.02, "mean {mean}");
         assert!(xs.iter().all(|x| (0.0..1.0).contains(x)));
         assert_ne!(Rng::new(8).next_u32(), Rng::new(7).next_u32());
+    }
+
+    #[test]
+    fn plain_names_only() {
+        for ok in ["front", "down the corridor", "hall-2_b", "Ünïcode"] {
+            assert!(plain_name(ok).is_ok(), "{ok}");
+        }
+        for bad in ["", ".", "..", "../x", "/abs", "a/b", "a\\b", "a\0b", "a\u{7}b", "a\nb", "-rf", ".hidden", "x..y"] {
+            assert!(plain_name(bad).is_err(), "{bad:?}");
+        }
+        assert!(plain_name(&"v".repeat(201)).is_err());
+    }
+
+    #[test]
+    fn the_checked_reader_refuses_what_is_not_a_regular_file() {
+        let d = tempfile::tempdir().unwrap();
+        assert!(read_input(d.path()).unwrap_err().to_string().contains("directory"));
+        assert!(read_input(Path::new("/dev/zero")).unwrap_err().to_string().contains("device"));
+        let fifo = d.path().join("f");
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        assert!(read_input(&fifo).unwrap_err().to_string().contains("FIFO"), "a FIFO must not block");
+        assert!(read_optional(&d.path().join("none")).unwrap().is_none());
+        std::fs::write(d.path().join("a"), b"abc").unwrap();
+        let folder = open_folder(d.path()).unwrap();
+        assert_eq!(read_input_in(&folder, d.path(), "a").unwrap(), b"abc");
+        assert!(read_input_in(&folder, d.path(), "f").unwrap_err().to_string().contains("FIFO"));
     }
 
     #[test]

@@ -166,10 +166,12 @@ pub fn parse_recorded_camera(text: &str, path: &Path, frame: (u32, u32)) -> Resu
 /// Width, height and the named channels of an EXR file.
 type Channels = (usize, usize, Vec<(String, FlatSamples)>);
 
-fn read_channels(path: &Path) -> Result<Channels> {
-    // Read once through the checked reader, then decoded from memory: the file checked is the
-    // file decoded.
-    let bytes = crate::util::read_input(path)?;
+fn read_channels(dir: &std::fs::File, dir_path: &Path, name: &str) -> Result<Channels> {
+    // Read once through the checked reader, relative to the opened folder, then decoded from
+    // memory: the file checked is the file decoded, and both files of a frame come from the
+    // same folder.
+    let path = &dir_path.join(name);
+    let bytes = crate::util::read_input_in(dir, dir_path, name)?;
     check_exr_header(path, &bytes)?;
     let image = read()
         .no_deep_data()
@@ -203,7 +205,8 @@ fn check_exr_header(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Reads a frame written by [`write_frame`] (colour from `color.exr`, layers from `ids.exr`).
 pub fn read_frame(dir: &Path) -> Result<Frame> {
     let cpath = dir.join("color.exr");
-    let (w, h, chans) = read_channels(&cpath)?;
+    let folder = crate::util::open_folder(dir)?;
+    let (w, h, chans) = read_channels(&folder, dir, "color.exr")?;
     let get = |name: &str| -> Result<Vec<f32>> {
         let (_, s) =
             chans.iter().find(|(n, _)| n == name).ok_or_else(|| exr_err(&cpath, format!("no channel {name}")))?;
@@ -212,7 +215,7 @@ pub fn read_frame(dir: &Path) -> Result<Frame> {
     let (r, g, b) = (get("R")?, get("G")?, get("B")?);
     let color = (0..w * h).map(|i| Vec3::new(r[i], g[i], b[i])).collect();
     let ipath = dir.join("ids.exr");
-    let (iw, ih, mut ichans) = read_channels(&ipath)?;
+    let (iw, ih, mut ichans) = read_channels(&folder, dir, "ids.exr")?;
     if (iw, ih) != (w, h) {
         return Err(exr_err(&ipath, format!("size {iw}x{ih} differs from color.exr's {w}x{h}")));
     }

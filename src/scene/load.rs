@@ -402,16 +402,17 @@ fn check_precision(positions: &[Vec3]) -> Result<(), String> {
             "float precision: coordinates reach {m:e}, whose fourth power (squared areas) overflows f32; scale the scene down"
         ));
     }
-    if d.powi(4) < (f32::MIN_POSITIVE / f32::EPSILON) as f64 {
-        return Err(format!(
-            "float precision: the scene's extent {d:.3e} is too small for f32 (squared areas, of order extent⁴, underflow and every polygon reads as zero area); scale the scene up"
-        ));
-    }
+    // Resolution first: a scene moved far enough collapses to a point (extent 0), which is this.
     let steps = d / ulp;
     if steps < (1u64 << PRECISION_BITS) as f64 {
         return Err(format!(
             "float precision: coordinates reach {m:e}, where f32 resolves only {ulp:.3e}, so the scene's extent {d:.3e} spans {steps:.0} steps (at least {} are needed): the geometry would not be traced as given; move the scene nearer the origin (translate) or scale it up",
             1u64 << PRECISION_BITS
+        ));
+    }
+    if d.powi(4) < (f32::MIN_POSITIVE / f32::EPSILON) as f64 {
+        return Err(format!(
+            "float precision: the scene's extent {d:.3e} is too small for f32 (squared areas, of order extent⁴, underflow and every polygon reads as zero area); scale the scene up"
         ));
     }
     Ok(())
@@ -565,4 +566,32 @@ fn fit_mirror(
     }
     let rect = Rect3::new(point + lo.x * u + lo.y * v, u * (hi.x - lo.x), v * (hi.y - lo.y));
     Ok(Mirror { name: name.to_string(), reflectance, plane, rect, polygon_ids: ids, area })
+}
+
+#[cfg(test)]
+mod precision_tests {
+    use super::*;
+
+    fn cube(scale: f32, offset: f32) -> Vec<Vec3> {
+        (0..8).map(|k| Vec3::new((k & 1) as f32, (k >> 1 & 1) as f32, (k >> 2 & 1) as f32) * scale + offset).collect()
+    }
+
+    #[test]
+    fn coordinates_beyond_what_f32_resolves_at_the_scene_size_are_refused() {
+        // A metre cube: fine at the origin and at 1e5 (222 steps), refused at 1e6 (27) and 1e7 (1.7).
+        assert!(check_precision(&cube(1.0, 0.0)).is_ok());
+        assert!(check_precision(&cube(1.0, 1e5)).is_ok());
+        for offset in [1e6, 1e7, -3e7] {
+            let e = check_precision(&cube(1.0, offset)).unwrap_err();
+            assert!(e.starts_with("float precision") && e.contains("steps"), "{e}");
+        }
+        // Scale alone keeps relative precision, until squared areas underflow or overflow.
+        assert!(check_precision(&cube(1e-6, 0.0)).is_ok());
+        assert!(check_precision(&cube(1e6, 0.0)).is_ok());
+        assert!(check_precision(&cube(1e-12, 0.0)).unwrap_err().contains("too small"));
+        assert!(check_precision(&cube(1e12, 0.0)).unwrap_err().contains("overflows"));
+        // A camera point: as far out as the geometry is resolved.
+        assert!(check_point_precision(1.7, 1e5).is_ok());
+        assert!(check_point_precision(1.7, 1e7).is_err());
+    }
 }
