@@ -18,8 +18,9 @@ pub struct SnapshotArgs {
     /// Write missing or failing references (also: MIRRORVIS_UPDATE_SNAPSHOTS=1).
     #[arg(long)]
     pub update: bool,
-    /// Where actual frames and difference images of failed cases go.
-    #[arg(long, default_value = "mirrorvis-out/snapshot-failures")]
+    /// Where actual frames and difference images of failed cases go (one folder per case; not
+    /// inside `demo`'s `mirrorvis-out`, which is replaced as a whole).
+    #[arg(long, default_value = "mirrorvis-snapshot-failures")]
     pub failures: PathBuf,
     #[arg(long)]
     pub json: Option<PathBuf>,

@@ -309,18 +309,42 @@ impl FolderUnit {
                 }
             }
         }
+        let unit = |staging| FolderUnit {
+            target: target.clone(),
+            field,
+            staging: Some(staging),
+            owned: owned.iter().map(|s| s.to_string()).collect(),
+            _lock: lock,
+        };
         let staging = tempfile::Builder::new()
             .prefix(&format!(".{name}.new-"))
             .permissions(std::fs::Permissions::from_mode(mode))
             .tempdir_in(&parent)
             .map_err(|e| Error::io(&parent, e))?;
-        Ok(FolderUnit {
-            target,
-            field,
-            staging: Some(staging),
-            owned: owned.iter().map(|s| s.to_string()).collect(),
-            _lock: lock,
-        })
+        let unit = unit(staging);
+        // A folder the swap would have to refuse is refused now, before the command's work.
+        unit.foreign_folder()?;
+        Ok(unit)
+    }
+
+    /// The error for a folder inside the old target that this command does not write (it
+    /// cannot be carried over into the new folder), if there is one.
+    fn foreign_folder(&self) -> Result<()> {
+        let Ok(entries) = std::fs::read_dir(&self.target) else { return Ok(()) };
+        for e in entries.flatten() {
+            let name = e.file_name();
+            if !self.owns(&name.to_string_lossy()) && e.file_type().is_ok_and(|t| t.is_dir()) {
+                return Err(Error::Param {
+                    field: self.field,
+                    message: format!(
+                        "{}: holds the folder '{}', which this command does not write; an output folder is replaced as a whole, so move it away or choose another folder",
+                        self.target.display(),
+                        name.to_string_lossy()
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Where to write the folder's files.
@@ -358,14 +382,10 @@ impl FolderUnit {
                 }
                 let t = e.file_type().map_err(|er| Error::io(e.path(), er))?;
                 if t.is_dir() {
-                    return Err(Error::Param {
-                        field: self.field,
-                        message: format!(
-                            "{}: holds the folder '{}', which this command does not write; an output folder is replaced as a whole, so move it away or choose another folder",
-                            target.display(),
-                            name.to_string_lossy()
-                        ),
-                    });
+                    // (Its own error; a folder that vanished meanwhile is still no reason to go on.)
+                    return Err(self.foreign_folder().err().unwrap_or_else(|| {
+                        Error::io(e.path(), std::io::Error::other("a folder the command does not write"))
+                    }));
                 }
                 std::fs::hard_link(e.path(), new.join(&name)).map_err(|er| Error::io(e.path(), er))?;
             }
