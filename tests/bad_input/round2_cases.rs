@@ -339,6 +339,8 @@ pub fn name_cases() -> Vec<Case> {
             .file("snapshots.toml", SPEC.replace("\"front\"", "\"../../x\"")),
         m45("snapshot-case-view-absolute", "snapshot --failures {d}/f", &["snapshots.toml", "cases[0].view"])
             .file("snapshots.toml", SPEC.replace("\"front\"", "\"/tmp/x\"")),
+        m45("snapshot-case-view-newline", "snapshot --failures {d}/f", &["snapshots.toml", "cases[0].view"])
+            .file("snapshots.toml", SPEC.replace("\"front\"", "\"a\\nb\"")),
     ]
 }
 
@@ -458,6 +460,7 @@ pub fn budget_cases() -> Vec<Case> {
     vec![
         snap("snapshot-size-100000", spec("[100000, 100000]", "1", "trace"), &["snapshots.toml", "cases[0].size"]),
         snap("snapshot-size-zero", spec("[0, 6]", "1", "trace"), &["snapshots.toml", "cases[0].size"]),
+        snap("snapshot-size-negative", spec("[-1, 6]", "1", "trace"), &["snapshots.toml", "size"]),
         snap("snapshot-size-one-side", spec("[8]", "1", "trace"), &["snapshots.toml", "size"]),
         snap("snapshot-depth-u32-max", spec("[8, 6]", "4294967295", "trace"), &["snapshots.toml", "cases[0].depth"]),
         snap("snapshot-depth-negative", spec("[8, 6]", "-1", "trace"), &["snapshots.toml", "depth"]),
@@ -541,6 +544,13 @@ pub fn cache_cases() -> Vec<Case> {
         case("diffuse-entry-truncated", good[..good.len() - 5].to_vec(), &["size mismatch"]),
         case("diffuse-entry-of-another-key", other_key, &["key mismatch"]),
         case("diffuse-entry-empty", Vec::new(), &["bad magic"]),
+        m45("diffuse-entry-is-a-link-to-dev-zero", &format!("{TRACE} --out {{d}}/o"), &["device"])
+            .setup(|d| {
+                std::fs::create_dir_all(d.join(".cache")).unwrap();
+                std::os::unix::fs::symlink("/dev/zero", d.join(diffuse_entry())).unwrap()
+            })
+            .may_change("o/")
+            .succeeds(|_, _| still_char_device("/dev/zero")),
     ]
 }
 
@@ -591,6 +601,8 @@ pub fn value_cases() -> Vec<Case> {
         tol("tolerance-size-zero", "", ("size = [8, 8]", "size = [0, 8]"), &["raster_vs_tracer[0].size"]),
         tol("tolerance-depth-99", "", ("depths = [1]", "depths = [99]"), &["raster_vs_tracer[0].depths"]),
         tol("tolerance-no-views", "", ("views = [\"*\"]", "views = []"), &["raster_vs_tracer[0].views"]),
+        tol("tolerance-unknown-field", "edge_delta = 0.1", no, &["edge_delta"]),
+        classify("tolerance-not-toml", "", &["tolerances.toml"]).file("tolerances.toml", "[classify\n"),
         cam("camera-target-equals-eye", |c| c["target"] = serde_json::json!([0.0, 0.0, 4.0]), &["target equals eye"]),
         cam("camera-up-zero", |c| c["up"] = serde_json::json!([0.0, 0.0, 0.0]), &["up"]),
         cam("camera-up-along-view", |c| c["up"] = serde_json::json!([0.0, 0.0, 1.0]), &["up"]),
