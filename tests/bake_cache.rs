@@ -73,7 +73,7 @@ fn a_tampered_or_foreign_entry_is_never_served() {
 
     // A valid database of the same scene with other parameters (another seed), with an honest
     // report of its own bytes, placed under this key's name: baked again, not served.
-    let mut other = params.clone();
+    let mut other = params;
     other.seed += 1;
     let foreign_dir = tempfile::tempdir().unwrap();
     let foreign = cached_bake(&world, &other, SourceChoice::Ray, foreign_dir.path(), false).unwrap();
