@@ -3,6 +3,7 @@
 
 pub mod guard;
 pub mod sheet;
+pub mod write;
 
 use std::path::Path;
 
@@ -68,7 +69,26 @@ pub fn write_ids_exr(path: &Path, frame: &Frame) -> Result<()> {
     })
 }
 
-/// Writes the frame's image files into `dir` (created if needed).
+/// The files of a frame folder (`trace`, `render`): the images and `stats.json`.
+pub const FRAME_FILES: &[&str] = &["color.exr", "color.png", "ids.exr", "stats.json"];
+
+/// Replaces the frame folder `dir` as one unit ([`write::FolderUnit`]): the frame's images, and
+/// whatever `more` writes into the new folder (stats, difference images), swapped in together.
+pub fn replace_frame(
+    field: &'static str,
+    dir: &Path,
+    owned: &[&str],
+    frame: &Frame,
+    more: impl FnOnce(&Path) -> Result<()>,
+) -> Result<()> {
+    let unit = write::FolderUnit::begin(field, dir, owned)?;
+    write_frame(unit.path(), frame)?;
+    more(unit.path())?;
+    unit.commit()
+}
+
+/// Writes the frame's image files into `dir` (created if needed). Commands replace a frame
+/// folder through [`replace_frame`] or a [`write::FolderUnit`], which call this on the new folder.
 pub fn write_frame(dir: &Path, frame: &Frame) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_color_exr(&dir.join("color.exr"), frame)?;
@@ -105,25 +125,61 @@ impl<'a> FrameHeader<'a> {
     }
 }
 
+/// A JSON file that must be a file (a frame's `stats.json`, a sidecar, a table): replaced
+/// atomically, never written into a device or pipe ([`write::write_regular`]).
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    write_atomic(path, json_text(path, value)?.as_bytes())
+}
+
+/// A `--json` report: a file replaced atomically, or a stream where the user names one (`-` for
+/// stdout, a pipe, `/dev/stdout`) — [`write::Stream::Allowed`].
+pub fn write_json_report(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let text = json_text(path, value)?;
+    write::write_file(path, write::Stream::Allowed, |w| std::io::Write::write_all(w, text.as_bytes()))
+}
+
+fn json_text(path: &Path, value: &impl serde::Serialize) -> Result<String> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| Error::Image { path: path.to_path_buf(), message: format!("encoding JSON: {e}") })?;
-    write_atomic(path, (text + "\n").as_bytes())
+    Ok(text + "\n")
+}
+
+/// The camera a frame folder's `stats.json` (`text`, read from `path`) records, validated like
+/// a camera given on the command line (finite, target ≠ eye, up not parallel, vfov and near in
+/// range) and of the frames' own size `frame`: a camera that cannot have made the frames would
+/// classify every mismatch against the wrong rays. Errors name the file and `camera`.
+pub fn parse_recorded_camera(text: &str, path: &Path, frame: (u32, u32)) -> Result<crate::geometry::Camera> {
+    let bad = |message: String| Error::Manifest { path: path.to_path_buf(), message };
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let camera: crate::geometry::Camera =
+        serde_json::from_value(v["camera"].clone()).map_err(|e| bad(format!("camera: not a usable camera ({e})")))?;
+    camera.validate().map_err(|e| bad(format!("camera: {e}")))?;
+    if (camera.width, camera.height) != frame {
+        return Err(bad(format!(
+            "camera: its image size {}x{} is not the frames' {}x{}",
+            camera.width, camera.height, frame.0, frame.1
+        )));
+    }
+    Ok(camera)
 }
 
 /// Width, height and the named channels of an EXR file.
 type Channels = (usize, usize, Vec<(String, FlatSamples)>);
 
-fn read_channels(path: &Path) -> Result<Channels> {
-    crate::util::check_input(path)?;
-    check_exr_header(path)?;
+fn read_channels(dir: &std::fs::File, dir_path: &Path, name: &str) -> Result<Channels> {
+    // Read once through the checked reader, relative to the opened folder, then decoded from
+    // memory: the file checked is the file decoded, and both files of a frame come from the
+    // same folder.
+    let path = &dir_path.join(name);
+    let bytes = crate::util::read_input_in(dir, dir_path, name)?;
+    check_exr_header(path, &bytes)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .first_valid_layer()
         .all_attributes()
-        .from_file(path)
+        .from_buffered(std::io::Cursor::new(&bytes))
         .map_err(|e| exr_err(path, e))?;
     let size = image.layer_data.size;
     let chans = image.layer_data.channel_data.list.into_iter().map(|c| (c.name.to_string(), c.sample_data)).collect();
@@ -133,8 +189,9 @@ fn read_channels(path: &Path) -> Result<Channels> {
 /// Refuses an EXR whose header asks for more memory than the budget before any pixel is read:
 /// a few bytes of header can claim a 2^31 × 2^31 data window, which the decoder would try to
 /// allocate (an abort, not an error).
-fn check_exr_header(path: &Path) -> Result<()> {
-    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_err(path, e))?;
+fn check_exr_header(path: &Path, bytes: &[u8]) -> Result<()> {
+    let meta =
+        exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).map_err(|e| exr_err(path, e))?;
     for header in &meta.headers {
         let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
         let sample_bytes: u64 = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample() as u64).sum();
@@ -148,7 +205,8 @@ fn check_exr_header(path: &Path) -> Result<()> {
 /// Reads a frame written by [`write_frame`] (colour from `color.exr`, layers from `ids.exr`).
 pub fn read_frame(dir: &Path) -> Result<Frame> {
     let cpath = dir.join("color.exr");
-    let (w, h, chans) = read_channels(&cpath)?;
+    let folder = crate::util::open_folder(dir)?;
+    let (w, h, chans) = read_channels(&folder, dir, "color.exr")?;
     let get = |name: &str| -> Result<Vec<f32>> {
         let (_, s) =
             chans.iter().find(|(n, _)| n == name).ok_or_else(|| exr_err(&cpath, format!("no channel {name}")))?;
@@ -157,7 +215,7 @@ pub fn read_frame(dir: &Path) -> Result<Frame> {
     let (r, g, b) = (get("R")?, get("G")?, get("B")?);
     let color = (0..w * h).map(|i| Vec3::new(r[i], g[i], b[i])).collect();
     let ipath = dir.join("ids.exr");
-    let (iw, ih, mut ichans) = read_channels(&ipath)?;
+    let (iw, ih, mut ichans) = read_channels(&folder, dir, "ids.exr")?;
     if (iw, ih) != (w, h) {
         return Err(exr_err(&ipath, format!("size {iw}x{ih} differs from color.exr's {w}x{h}")));
     }
