@@ -72,7 +72,7 @@ fn walk(c: &mut Criterion) {
 }
 
 fn frame_cpu(c: &mut Criterion) {
-    use mirrorvis::gpu::frame::plan::{mirror_paths, path_ranges, FrameMirror, Plan};
+    use mirrorvis::gpu::frame::plan::{mirror_paths, path_work, FrameMirror, Plan};
     use mirrorvis::gpu::RasterMode;
     use mirrorvis::walk::visible::Lookup;
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/kitchen/scene.toml");
@@ -97,7 +97,10 @@ fn frame_cpu(c: &mut Criterion) {
         let Lookup::Sets(sets, _) = pvs.lookup(scene, &cam) else { panic!("{view}'s eye is in a baked cell") };
         let draw_list = |plan: Plan| {
             let paths = mirror_paths(&mirrors, &cam, 1, plan, vp).unwrap();
-            paths.iter().map(|path| path_ranges(&draws, &mirrors, path, plan, vp, (1024, 768)).0.len()).sum::<usize>()
+            paths
+                .iter()
+                .map(|path| path_work(&draws, &mirrors, path, plan, vp, (1024, 768)).ranges.len())
+                .sum::<usize>()
         };
         eprintln!(
             "{view}: {} direct clusters, overlay {} ranges, frustum {} ranges",

@@ -47,16 +47,7 @@ struct Cluster {
     _pad2: u32,
 };
 
-// The frame's per-path block (`DrawUniform`; scene.wgsl reads its head).
-struct Draw {
-    clip_from_world: mat4x4<f32>,
-    clip_plane: vec4<f32>,
-    params: vec4<u32>,
-    mirror_reflectance: array<vec4<f32>, 16>,
-    background: vec4<f32>,
-    scissor: vec4<u32>,
-    _pad: array<vec4<f32>, 8>,
-};
+// `Draw`: draw.wgsl, prepended.
 
 // Texels per axis the test reads at most (SPAN² loads): finer levels cull more.
 const SPAN: u32 = 8u;

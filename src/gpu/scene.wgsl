@@ -1,16 +1,7 @@
 // Scene pass: writes (polygon id, mirror + 1) and the interpolated diffuse component, for the
 // direct view or a view through a chain of mirrors (clip_from_world includes the reflections).
 
-struct Draw {
-    clip_from_world: mat4x4<f32>,
-    // Keep fragments with dot(clip_plane.xyz, world) + clip_plane.w >= 0 (all when xyz = 0).
-    clip_plane: vec4<f32>,
-    // x: parent path, y: mirror + 1, z: this path, w: level.
-    params: vec4<u32>,
-    // Per mirror (4 to a vec4): its reflectance where this path's eye is in front of it, else 0.
-    mirror_reflectance: array<vec4<f32>, 16>,
-    background: vec4<f32>,
-};
+// `Draw`: draw.wgsl, prepended.
 
 @group(0) @binding(0) var<uniform> draw: Draw;
 

@@ -6,6 +6,9 @@ use crate::gpu::context::GpuContext;
 use crate::gpu::uniforms::{dynamic_entry, static_entry};
 use crate::gpu::upload::GpuVertex;
 
+/// The path block's WGSL declaration (`DrawUniform`), prepended to every shader that reads it.
+pub const DRAW_WGSL: &str = include_str!("../draw.wgsl");
+
 pub struct Pipelines {
     pub direct: wgpu::RenderPipeline,
     pub reflected: wgpu::RenderPipeline,
@@ -33,10 +36,14 @@ impl Pipelines {
         let clip_distances = ctx.report.clip_distances;
         // blend.wgsl is shared with the composite; an `enable` must come first.
         let (blend, scene_wgsl) = (include_str!("../blend.wgsl"), include_str!("../scene.wgsl"));
+        let draw = DRAW_WGSL;
         let scene_source = if clip_distances {
-            format!("enable clip_distances;\n{blend}\n{scene_wgsl}\n{}", include_str!("../scene_clip_distances.wgsl"))
+            format!(
+                "enable clip_distances;\n{blend}\n{draw}\n{scene_wgsl}\n{}",
+                include_str!("../scene_clip_distances.wgsl")
+            )
         } else {
-            format!("{blend}\n{scene_wgsl}")
+            format!("{blend}\n{draw}\n{scene_wgsl}")
         };
         let scene_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("scene.wgsl"),

@@ -393,19 +393,6 @@ pub fn skip_unpaying_occlusion(
         .collect()
 }
 
-/// [`path_work`]'s ranges where nothing is occlusion-tested, and the polygons they hold.
-pub fn path_ranges(
-    draws: &crate::gpu::upload::DrawIndex,
-    mirrors: &[FrameMirror],
-    path: &MirrorPath,
-    plan: Plan,
-    view_proj: DMat4,
-    size: (u32, u32),
-) -> (Vec<crate::gpu::chunks::IndexRun>, u64) {
-    let work = path_work(draws, mirrors, path, plan, view_proj, size);
-    (work.ranges, work.polygons)
-}
-
 /// `ranges` grouped by the stencil value the direct view draws them with — ordinary polygons,
 /// then each mirror's — each group in index order (a stable sort: work per range only).
 pub fn in_stencil_order(mut ranges: Vec<crate::gpu::chunks::IndexRun>) -> Vec<crate::gpu::chunks::IndexRun> {
@@ -413,7 +400,7 @@ pub fn in_stencil_order(mut ranges: Vec<crate::gpu::chunks::IndexRun>) -> Vec<cr
     ranges
 }
 
-/// One path's uniform block (`Draw` in scene.wgsl), one dynamic-offset block per path.
+/// One path's uniform block (`Draw` in draw.wgsl), one dynamic-offset block per path.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct DrawUniform {

@@ -212,7 +212,9 @@ impl Occlusion {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("occlusion.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../occlusion.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(
+                format!("{}\n{}", super::pipelines::DRAW_WGSL, include_str!("../../occlusion.wgsl")).into(),
+            ),
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("occlusion"),
