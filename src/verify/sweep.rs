@@ -328,13 +328,13 @@ fn read_row(path: &Path, key: &str) -> Result<Option<SweepRow>> {
 }
 
 pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
-    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, pc = per-patch convergence, g = global sampling, l = line-sample rays per set, d = patch-border dilation, gs = eye points per back patch of G, b = eye points of the whole F bake, gb = of the whole G bake.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum | ÷ ideal (time) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut md = format!("# sweep — {scene}\n\n`*t` / `*s` / `*p`: on the Pareto front of bake time / speed-up / polygons drawn against the PVS pixel error. Options: c = polygons per cluster, r = refinement rays per texel side, j = texel jitter, pc = per-patch convergence, g = global sampling, l = line-sample rays per set, d = patch-border dilation, gs = eye points per back patch of G, b = eye points of the whole F bake, gb = of the whole G bake.\n\n| density | samples | px/patch | face | mirror | patch | options | bake s | DB MB | PVS px error | worst view | F miss | G miss | unexplained | FLIP | polygons drawn | × brute | × frustum | ÷ ideal (time) | + occlusion × frustum | occlusion error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         let d = &r.density;
         let s = &r.summary;
         let _ = writeln!(
             md,
-            "| {}{}{}{} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.4} | {:.0} | {:.2} | {:.2} | {:.2} |",
+            "| {}{}{}{} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.4} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1e} |",
             d.name,
             if r.pareto_bake_time { " *t" } else { "" },
             if r.pareto_speedup { " *s" } else { "" },
@@ -356,7 +356,9 @@ pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
             s.polygons_drawn,
             s.speedup_vs_brute,
             s.speedup_vs_frustum,
-            s.overlay_over_ideal_seconds
+            s.overlay_over_ideal_seconds,
+            s.overlay_occlusion_vs_frustum,
+            s.occlusion_error
         );
     }
     md
