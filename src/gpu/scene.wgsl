@@ -148,6 +148,20 @@ fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
     return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 
+// Occlusion frames, reflected levels: the pixels no path of the level draws (stencil 0) get the
+// nearest depth before the level's first scene pass, so its depth pyramid holds them as
+// occluders (a path cannot draw there anyway). Nothing is written but depth.
+@vertex
+fn vs_fullscreen_near(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let uv = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(uv * 2.0 - 1.0, 1.0, 1.0);
+}
+
+@fragment
+fn fs_depth_only() -> FsOut {
+    return FsOut(vec2<u32>(0u), vec4<u32>(0u));
+}
+
 // Mark pass: the pixels of layer k-1 that show mirror `draw.params.y - 1` under path
 // `draw.params.x` get this path's id (colour) and its stencil reference.
 @group(1) @binding(0) var prev_ids: texture_2d<u32>;

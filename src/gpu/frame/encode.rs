@@ -10,8 +10,8 @@ use glam::DMat4;
 
 use super::occlusion::{self, Occlusion};
 use super::plan::{
-    draw_uniforms, mirror_paths, path_work, skip_unpaying_occlusion, DrawUniform, LevelPlan, MirrorPath, PathWork,
-    Plan, Scissor, MAX_LAYERS,
+    bounding_scissor, draw_uniforms, mirror_paths, path_work, skip_unpaying_occlusion, DrawUniform, LevelPlan,
+    MirrorPath, PathWork, Plan, Scissor, MAX_LAYERS,
 };
 use super::{FrameMode, OcclusionStats, PathFigures, RasterMode, RasterStats, Renderer, SetUnit, TIMESTAMPS};
 use crate::error::{Error, Result};
@@ -544,6 +544,19 @@ impl Renderer {
                 pass.forget_lifetime()
             };
             let mut pass = scene_pass(&mut enc, true, last_pass_of_frame && occluded.is_none());
+            if let (true, Some(_)) = (level > 0, occluded) {
+                // The pixels no path of this level draws become occluders for its pyramid.
+                let (x, y, w, h) = bounding_scissor(level_paths.iter().map(|&p| paths[p].scissor));
+                if w > 0 && h > 0 {
+                    pass.set_pipeline(&self.pipelines.near_fill);
+                    pass.set_bind_group(0, draw_group, &[0]);
+                    pass.set_scissor_rect(x, y, w, h);
+                    pass.set_stencil_reference(0);
+                    pass.draw(0..3, 0..1);
+                    stats.draw_calls += 1;
+                    pass.set_pipeline(self.pipelines.scene(level, in_place, self.fault_skip_stencil_clip));
+                }
+            }
             for &p in &level_paths {
                 let PathDraw { work, first_arg } = &ranges[p];
                 let path_ranges = &work.ranges;

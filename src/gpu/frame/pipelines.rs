@@ -19,6 +19,8 @@ pub struct Pipelines {
     pub in_place: wgpu::RenderPipeline,
     pub unclipped_in_place: wgpu::RenderPipeline,
     pub mark: wgpu::RenderPipeline,
+    /// Occlusion frames: the nearest depth where a reflected level's stencil is 0.
+    pub near_fill: wgpu::RenderPipeline,
     pub draw_layout: wgpu::BindGroupLayout,
     pub mark_layout: wgpu::BindGroupLayout,
     pub composite_bind_layout: wgpu::BindGroupLayout,
@@ -228,7 +230,35 @@ impl Pipelines {
             multiview_mask: None,
             cache: None,
         });
+        let masked = |format| wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::empty() };
+        let near_fill = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("near fill"),
+            layout: Some(&scene_layout),
+            vertex: wgpu::VertexState {
+                module: &scene_shader,
+                entry_point: Some("vs_fullscreen_near"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: Some(depth_state(
+                true,
+                wgpu::CompareFunction::Always,
+                wgpu::CompareFunction::Equal,
+                wgpu::StencilOperation::Keep,
+            )),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &scene_shader,
+                entry_point: Some("fs_depth_only"),
+                compilation_options: Default::default(),
+                targets: &[Some(masked(wgpu::TextureFormat::Rg32Uint)), Some(masked(wgpu::TextureFormat::Rgba32Uint))],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
         Pipelines {
+            near_fill,
             direct: direct_pipeline,
             reflected: reflected_pipeline,
             unclipped: unclipped_pipeline,
