@@ -50,7 +50,9 @@ pub fn judge_occlusion(
         let shown = at(reference, layer, px);
         // The mirror the layer is seen through (the layer below's polygon); the direct view's
         // mirrors are drawn without the test (they mark the stencil).
-        let mirror = if layer == 0 { None } else { scene.mirror_of(PolygonId(at(reference, layer - 1, px))) };
+        let below = if layer == 0 { 0 } else { at(reference, layer - 1, px) };
+        // (A faulty frame can show a reflection where the layer below shows nothing.)
+        let mirror = if below == 0 { None } else { scene.mirror_of(PolygonId(below)) };
         let untested = shown != 0 && layer == 0 && scene.mirror_of(PolygonId(shown)).is_some();
         let was_drawn = shown != 0
             && (untested
