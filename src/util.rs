@@ -95,12 +95,7 @@ pub fn read_input_in(dir: &std::fs::File, dir_path: &Path, name: &str) -> Result
     let mut file = unsafe { std::fs::File::from_raw_fd(fd) };
     let meta = file.metadata().map_err(|e| Error::io(&path, e))?;
     check_meta(&path, &meta)?;
-    // SAFETY: fcntl on the descriptor `file` owns, integer arguments only.
-    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
-    // SAFETY: as above.
-    if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } < 0 {
-        return Err(Error::io(&path, std::io::Error::last_os_error()));
-    }
+    set_blocking(&file).map_err(|e| Error::io(&path, e))?;
     let len = meta.len();
     let mut bytes = Vec::with_capacity(len as usize);
     (&mut file).take(len + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&path, e))?;
@@ -110,38 +105,41 @@ pub fn read_input_in(dir: &std::fs::File, dir_path: &Path, name: &str) -> Result
     Ok(bytes)
 }
 
+/// Clears `O_NONBLOCK` on `f`, opened without blocking so that a FIFO could not hang the open.
+pub fn set_blocking(f: &std::fs::File) -> std::io::Result<()> {
+    use std::os::fd::AsRawFd;
+    let fd = f.as_raw_fd();
+    // SAFETY: fcntl on a descriptor `f` owns, integer arguments only.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    // SAFETY: as above.
+    if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } < 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// `path` opened read-only and without blocking (a FIFO never waits for a writer), with `flags`.
+fn open_nonblocking(path: &Path, flags: i32) -> Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(flags | libc::O_NONBLOCK | libc::O_CLOEXEC)
+        .open(path)
+        .map_err(|e| Error::io(path, e))
+}
+
 /// Opens a folder for [`read_input_in`] (a FIFO or device there is refused without blocking).
 pub fn open_folder(path: &Path) -> Result<std::fs::File> {
-    use std::os::unix::fs::OpenOptionsExt;
-    let f = std::fs::OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_DIRECTORY | libc::O_NONBLOCK | libc::O_CLOEXEC)
-        .open(path)
-        .map_err(|e| Error::io(path, e))?;
-    Ok(f)
+    open_nonblocking(path, libc::O_DIRECTORY)
 }
 
 /// Opens an input for reading: `O_NONBLOCK` (opening a FIFO never waits for a writer), then
 /// the opened file's type and size checked ([`check_input`]'s rules), then blocking again.
 pub fn open_input(path: &Path) -> Result<std::fs::File> {
-    use std::os::unix::fs::OpenOptionsExt;
-    let file = std::fs::OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY | libc::O_CLOEXEC)
-        .open(path)
-        .map_err(|e| Error::io(path, e))?;
+    let file = open_nonblocking(path, libc::O_NOCTTY)?;
     let meta = file.metadata().map_err(|e| Error::io(path, e))?;
     check_meta(path, &meta)?;
-    {
-        use std::os::fd::AsRawFd;
-        let fd = file.as_raw_fd();
-        // SAFETY: fcntl on the descriptor `file` owns, integer arguments only.
-        let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
-        // SAFETY: as above.
-        if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } < 0 {
-            return Err(Error::io(path, std::io::Error::last_os_error()));
-        }
-    }
+    set_blocking(&file).map_err(|e| Error::io(path, e))?;
     Ok(file)
 }
 

@@ -44,14 +44,10 @@ fn kitchen_bakes_and_draws_overlay_frames_at_a_million_triangles() {
     // (the third frame at the camera), no visible cluster dropped, and fewer triangles drawn —
     // most of the kitchen's cover no pixel centre at this size and are left out.
     walk.renderer.occlusion_min_triangles_per_pixel = 0.0;
-    for (mode, reference, plain) in
-        [(FrameMode::OverlayOcclusion, &overlay, &stats), (FrameMode::Occlusion, &brute, &brute_stats)]
+    for (mode, without) in
+        [(FrameMode::OverlayOcclusion, FrameMode::Overlay), (FrameMode::Occlusion, FrameMode::Frustum)]
     {
-        let reference = if mode == FrameMode::Occlusion {
-            walk.render(&camera, 1, FrameMode::Frustum).unwrap().0
-        } else {
-            reference.clone()
-        };
+        let (reference, plain) = walk.render(&camera, 1, without).unwrap();
         walk.render(&camera, 1, mode).unwrap();
         walk.render(&camera, 1, mode).unwrap();
         let (occluded, s) = walk.render(&camera, 1, mode).unwrap();

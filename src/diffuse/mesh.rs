@@ -275,13 +275,8 @@ fn grid_param(nu: u32, nv: u32, n: [u32; 4], i: u32, j: u32) -> (f64, f64) {
 /// diagonals included, which for a polygon of many vertices are far longer than its sides.
 pub(crate) fn triangle_count(pts: &[Vec3], max_edge: f32) -> f64 {
     if pts.len() == 4 {
-        let n = [
-            edge_splits(pts[0], pts[1], max_edge),
-            edge_splits(pts[1], pts[2], max_edge),
-            edge_splits(pts[3], pts[2], max_edge),
-            edge_splits(pts[0], pts[3], max_edge),
-        ];
-        return 2.0 * n[0].max(n[2]) as f64 * n[1].max(n[3]) as f64;
+        let (_, nu, nv) = quad_grid(pts, max_edge);
+        return 2.0 * nu as f64 * nv as f64;
     }
     (1..pts.len().saturating_sub(1))
         .map(|f| {
@@ -292,18 +287,24 @@ pub(crate) fn triangle_count(pts: &[Vec3], max_edge: f32) -> f64 {
         .sum()
 }
 
+/// A quad's split counts per side (0→1, 1→2, 3→2, 0→3) and its bilinear grid (nu, nv): each
+/// at least both opposite sides' counts.
+fn quad_grid(pts: &[Vec3], max_edge: f32) -> ([u32; 4], u32, u32) {
+    let n = [
+        edge_splits(pts[0], pts[1], max_edge),
+        edge_splits(pts[1], pts[2], max_edge),
+        edge_splits(pts[3], pts[2], max_edge),
+        edge_splits(pts[0], pts[3], max_edge),
+    ];
+    (n, n[0].max(n[2]), n[1].max(n[3]))
+}
+
 fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
     if pts.len() == 4 {
         // A quad: a bilinear grid (exact for planar parallelograms and keeps tiles regular),
         // each side's vertices those of the side alone ([`edge_splits`]); nu, nv ≥ both
         // opposite sides' counts.
-        let n = [
-            edge_splits(pts[0], pts[1], max_edge),
-            edge_splits(pts[1], pts[2], max_edge),
-            edge_splits(pts[3], pts[2], max_edge),
-            edge_splits(pts[0], pts[3], max_edge),
-        ];
-        let (nu, nv) = (n[0].max(n[2]), n[1].max(n[3]));
+        let (n, nu, nv) = quad_grid(pts, max_edge);
         let mut positions = Vec::with_capacity(((nu + 1) * (nv + 1)) as usize);
         for j in 0..=nv {
             let t = j as f32 / nv as f32;

@@ -16,5 +16,5 @@ pub mod uniforms;
 pub mod upload;
 
 pub use context::{AdapterReport, DeviceKind, GpuContext};
-pub use frame::{FrameMode, OcclusionDrawn, OcclusionStats, RasterMode, RasterStats, Renderer, SetUnit, VisibleSet};
+pub use frame::{FrameMode, OcclusionStats, RasterMode, RasterStats, Renderer, SetUnit, VisibleSet};
 pub use id_pass::IdPass;

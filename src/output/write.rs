@@ -168,23 +168,8 @@ fn write_through(path: &Path) -> std::io::Result<File> {
                 e
             }
         })?;
-    set_blocking(&f)?;
+    crate::util::set_blocking(&f)?;
     Ok(f)
-}
-
-fn set_blocking(f: &File) -> std::io::Result<()> {
-    use std::os::fd::AsRawFd;
-    let fd = f.as_raw_fd();
-    // SAFETY: fcntl on a file descriptor this function's caller owns, with integer arguments.
-    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
-    if flags < 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    // SAFETY: as above.
-    if unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } < 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok(())
 }
 
 /// The atomic replacement of a regular file (or of nothing) at `path`.

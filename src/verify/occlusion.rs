@@ -34,12 +34,7 @@ pub fn judge_occlusion(
 ) -> Result<OcclusionJudgement> {
     let scene = &world.scene;
     let clusters = scene.clusters();
-    let report = renderer.occlusion_drawn()?;
-    let drawn: Vec<std::collections::BTreeSet<(Option<usize>, u32)>> = report
-        .levels
-        .iter()
-        .map(|level| level.iter().map(|&(path, c)| (report.path_mirrors.get(path).copied().flatten(), c)).collect())
-        .collect();
+    let drawn = renderer.occlusion_drawn()?;
     let pixels = reference.ids.first().map_or(0, |l| l.len());
     let (mut false_culls, mut ties) = (0usize, 0usize);
     let mut first = None;
@@ -56,16 +51,7 @@ pub fn judge_occlusion(
         let untested = shown != 0 && layer == 0 && scene.mirror_of(PolygonId(shown)).is_some();
         let was_drawn = shown != 0
             && (untested
-                || drawn.get(layer).is_some_and(|set| {
-                    let cluster = clusters.cluster_of(PolygonId(shown));
-                    if layer == 0 {
-                        set.contains(&(None, cluster))
-                    } else {
-                        // Deeper levels: a path through this pixel's mirror (its parents are
-                        // not told apart).
-                        set.iter().any(|&(m, c)| c == cluster && m == mirror)
-                    }
-                }));
+                || drawn.get(layer).is_some_and(|set| set.contains(&(mirror, clusters.cluster_of(PolygonId(shown))))));
         if was_drawn {
             ties += 1;
         } else {

@@ -67,7 +67,7 @@ pub(super) struct Targets {
 /// A new buffer (writable by the queue) for `bytes`, sized to a power of two of at least `min`,
 /// where `current` is missing or too small; `None` where it holds them. Per-frame buffers grow
 /// and are never shrunk, so a frame writes into them instead of creating one.
-fn grown(
+pub(super) fn grown(
     device: &wgpu::Device,
     current: Option<&wgpu::Buffer>,
     bytes: u64,
@@ -316,13 +316,12 @@ impl Renderer {
             self.pipelines.composite(device, format, levels - 2, false);
         }
         self.drawn_levels = levels;
-        self.last_path_mirrors = paths.iter().map(|p| p.mirror).collect();
         let (ranges, arg_bytes, skipped) = self.plan_draws(&paths, plan, view_proj, size, levels);
         let draws = draw_uniforms(&self.mirrors, self.clip_epsilon, self.background, &paths, view_proj);
         self.write_draw_blocks(&draws);
         let occlusion_bytes = match (occludes, self.occlusion.as_mut()) {
             (true, Some(o)) => {
-                let works: Vec<PathWork> = ranges.iter().map(|d| d.work.clone()).collect();
+                let works: Vec<&PathWork> = ranges.iter().map(|d| &d.work).collect();
                 o.prepare(&self.ctx, &paths, &works, levels, size, self.fault_occlusion_culls_all)?
             }
             _ => 0,

@@ -215,16 +215,6 @@ pub struct PathFigures {
     pub triangles: u64,
 }
 
-/// The clusters an occlusion frame drew through its occlusion test (clusters drawn without the
-/// test, such as the direct view's mirrors, are not listed).
-#[derive(Clone, Debug, Default)]
-pub struct OcclusionDrawn {
-    /// Per level, the (path, cluster) pairs drawn, ascending.
-    pub levels: Vec<Vec<(usize, u32)>>,
-    /// Each path's mirror (`None`: the direct view), by path index.
-    pub path_mirrors: Vec<Option<usize>>,
-}
-
 /// What occlusion culling did in a frame: per level, the clusters tested and what both phases
 /// drew, and where phase 1's history came from.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -276,8 +266,6 @@ pub struct Renderer {
     occlusion: Option<occlusion::Occlusion>,
     /// Whether the occlusion history holds a frame.
     occlusion_warm: bool,
-    /// The last frame's paths' mirrors (`None`: the direct view), by path index.
-    last_path_mirrors: Vec<Option<usize>>,
 }
 
 impl Renderer {
@@ -337,7 +325,6 @@ impl Renderer {
             drawn_levels: 0,
             occlusion: None,
             occlusion_warm: false,
-            last_path_mirrors: Vec::new(),
             ctx,
         })
     }
@@ -391,10 +378,12 @@ impl Renderer {
         self.draw_plan(camera, depth, plan::Plan::OccludedSets(sets))
     }
 
-    /// What the last occlusion frame drew through its occlusion test.
-    pub fn occlusion_drawn(&self) -> Result<OcclusionDrawn> {
+    /// Per level, the (last mirror of the path, cluster) pairs the last occlusion frame drew
+    /// through its occlusion test (`None`: the direct view; clusters drawn without the test,
+    /// such as the direct view's mirrors, are not listed).
+    pub fn occlusion_drawn(&self) -> Result<Vec<occlusion::DrawnClusters>> {
         let o = self.occlusion.as_ref().ok_or_else(|| Error::Gpu("no occlusion frame drawn yet".into()))?;
-        Ok(OcclusionDrawn { levels: o.read_drawn(&self.ctx)?, path_mirrors: self.last_path_mirrors.clone() })
+        o.read_drawn(&self.ctx)
     }
 
     /// The last occlusion frame's depth pyramid (of the last level it was built for), level by

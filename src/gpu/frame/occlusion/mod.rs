@@ -10,8 +10,11 @@
 
 mod report;
 
+pub use report::DrawnClusters;
+
 use bytemuck::{Pod, Zeroable};
 
+use super::encode::grown;
 use super::plan::{MirrorPath, PathWork, MAX_LAYERS, MAX_MIRRORS};
 use crate::error::{Error, Result};
 use crate::gpu::chunks::Chunk;
@@ -94,6 +97,8 @@ struct LevelWork {
     candidates: Vec<u32>,
     /// Per segment (one per path with candidates): start, end, path, history slot.
     segments: Vec<[u32; 4]>,
+    /// Per segment, its path's last mirror (`None`: the direct view).
+    segment_mirrors: Vec<Option<usize>>,
     /// Indices the candidates hold (the most either phase can draw).
     indices: u64,
     /// u32 offsets into the work buffer.
@@ -174,7 +179,8 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-/// A buffer of at least `bytes` (a power of two of at least 4 KiB) where `current` is too small.
+/// `current` grown to hold `bytes` where it is missing or too small ([`grown`]: the frame's one
+/// rule for per-frame buffers, which grow and are never shrunk).
 fn ensure(
     device: &wgpu::Device,
     current: &mut Option<wgpu::Buffer>,
@@ -182,13 +188,8 @@ fn ensure(
     usage: wgpu::BufferUsages,
     label: &str,
 ) {
-    if current.as_ref().is_none_or(|b| b.size() < bytes) {
-        *current = Some(device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(label),
-            size: bytes.next_power_of_two().max(1 << 12),
-            usage,
-            mapped_at_creation: false,
-        }));
+    if let Some(buffer) = grown(device, current.as_ref(), bytes, 1 << 12, usage, label) {
+        *current = Some(buffer);
     }
 }
 
@@ -331,7 +332,7 @@ impl Occlusion {
         &mut self,
         ctx: &GpuContext,
         paths: &[MirrorPath],
-        works: &[PathWork],
+        works: &[&PathWork],
         levels: usize,
         size: (u32, u32),
         fault: bool,
@@ -348,13 +349,9 @@ impl Occlusion {
                 let start = lw.candidates.len() as u32;
                 lw.candidates.extend(work.occluded.iter().map(|&c| c | (segment << 24)));
                 lw.segments.push([start, lw.candidates.len() as u32, p as u32, slot(path)]);
+                lw.segment_mirrors.push(path.mirror);
+                lw.indices += work.occluded_indices;
             }
-            lw.indices = paths
-                .iter()
-                .zip(works)
-                .filter(|(path, _)| path.level == level)
-                .map(|(_, work)| work.occluded_indices)
-                .sum();
             // Candidates and segments are uploaded; the offsets are the GPU's own.
             let n = lw.candidates.len() as u32;
             lw.candidates_at = at;

@@ -2,6 +2,8 @@
 //! (for `verify`'s judgement of false culls) and its depth pyramid (for probes).
 
 use super::{pyramid_levels, pyramid_texels, Occlusion, OcclusionCounts, RECORD_BYTES, RECORD_WORDS};
+use std::collections::BTreeSet;
+
 use crate::error::{Error, Result};
 use crate::gpu::context::GpuContext;
 
@@ -19,6 +21,10 @@ fn copy_back(ctx: &GpuContext, source: &wgpu::Buffer, bytes: u64) -> Result<Vec<
     ctx.queue.submit([enc.finish()]);
     crate::gpu::readback::read_buffer(ctx, &read, bytes)
 }
+
+/// One level's clusters drawn through the occlusion test: (last mirror of the path, cluster),
+/// `None` for the direct view.
+pub type DrawnClusters = BTreeSet<(Option<usize>, u32)>;
 
 /// (path, polygons, triangles) one path drew through the occlusion test.
 pub type PathDrawn = (usize, u64, u64);
@@ -39,10 +45,11 @@ impl Occlusion {
         Ok(levels)
     }
 
-    /// Per level, the (path, cluster) pairs the last frame's two phases drew, ascending: what a
-    /// check needs to tell a false cull (a visible cluster not drawn) from a tie between
-    /// coplanar polygons drawn in another order. Reads the frame's work buffer back.
-    pub fn read_drawn(&self, ctx: &GpuContext) -> Result<Vec<Vec<(usize, u32)>>> {
+    /// Per level, the (last mirror of the path, cluster) pairs the last frame's two phases drew
+    /// (`None`: the direct view): what a check needs to tell a false cull (a visible cluster not
+    /// drawn) from a tie between coplanar polygons drawn in another order. Reads the frame's
+    /// work buffer back.
+    pub fn read_drawn(&self, ctx: &GpuContext) -> Result<Vec<DrawnClusters>> {
         let Some(work) = self.work.as_ref() else { return Ok(Vec::new()) };
         let end = self.frame.levels.iter().map(|l| l.offsets_at[1] + l.candidates.len() as u32 + 1).max().unwrap_or(0);
         let data = copy_back(ctx, work, end as u64 * 4)?;
@@ -52,16 +59,14 @@ impl Occlusion {
             .levels
             .iter()
             .map(|lw| {
-                let mut drawn: Vec<(usize, u32)> = Vec::new();
-                for (i, &packed) in lw.candidates.iter().enumerate() {
-                    let kept = lw.offsets_at.iter().any(|&at| words[at as usize + i + 1] > words[at as usize + i]);
-                    if kept {
-                        let path = lw.segments[(packed >> 24) as usize][2] as usize;
-                        drawn.push((path, packed & 0xff_ffff));
-                    }
-                }
-                drawn.sort_unstable();
-                drawn
+                let kept =
+                    |i: usize| lw.offsets_at.iter().any(|&at| words[at as usize + i + 1] > words[at as usize + i]);
+                lw.candidates
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| kept(i))
+                    .map(|(_, &packed)| (lw.segment_mirrors[(packed >> 24) as usize], packed & 0xff_ffff))
+                    .collect()
             })
             .collect())
     }
