@@ -111,6 +111,10 @@ impl SnapshotSpec {
         for (k, c) in self.cases.iter().enumerate() {
             let f = |name: &str| format!("cases[{k}].{name}");
             crate::util::plain_name(&c.view).map_err(|e| bad(format!("{}: {e}", f("view"))))?;
+            // The folder is named by view, mode, size and depth: a view within the limit can
+            // still make a name past it.
+            crate::util::plain_name(&c.name())
+                .map_err(|e| bad(format!("{}: the case's folder name {e}", f("view"))))?;
             let [w, h] = c.size;
             if w == 0 || h == 0 || w > 16384 || h > 16384 {
                 return Err(bad(format!("{}: {w}x{h}: each side must be in 1..=16384", f("size"))));

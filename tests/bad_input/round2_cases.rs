@@ -341,6 +341,9 @@ pub fn name_cases() -> Vec<Case> {
             .file("snapshots.toml", SPEC.replace("\"front\"", "\"/tmp/x\"")),
         m45("snapshot-case-view-newline", "snapshot --failures {d}/f", &["snapshots.toml", "cases[0].view"])
             .file("snapshots.toml", SPEC.replace("\"front\"", "\"a\\nb\"")),
+        // A view name within the 200-byte limit whose case folder (view-mode-size-depth) is past it.
+        m45("snapshot-case-folder-name-too-long", "snapshot --failures {d}/f", &["snapshots.toml", "folder name"])
+            .file("snapshots.toml", SPEC.replace("\"front\"", &format!("\"{}\"", "v".repeat(195)))),
     ]
 }
 
