@@ -206,6 +206,7 @@ pub fn database_structured(data: &[u8]) {
         region,
         source: SourceName::Ray,
         renders: d.below(1000) as u64,
+        ids: crate::pvs::SetIds::Polygons,
     };
     let n_cells = params.cells.iter().product::<u32>() as usize;
     let n_patches = params.patches_per_cell();
@@ -244,7 +245,22 @@ pub fn database_structured(data: &[u8]) {
     assert_eq!(back, db, "decode(encode(db)) differs from db");
     let verdict = back.validate_for(scene, path);
     assert!(!clean || verdict.is_ok(), "an in-range database was refused: {verdict:?}");
-    if verdict.is_ok() {
+    if let Ok(()) = verdict {
+        let mut back = back;
+        // Half the accepted ones are served in draw clusters, as `bake` writes them: the
+        // conversion keeps a valid database valid, and a cluster count that is not the scene's
+        // is refused.
+        if d.chance(2) {
+            back = back.in_clusters(scene);
+            let again = PvsDatabase::decode(&back.encode(), path).expect("a converted database decodes");
+            assert_eq!(again, back, "decode(encode(db)) differs from db in clusters");
+            again.validate_for(scene, path).expect("a converted database validates");
+            let mut stale = again.clone();
+            if let crate::pvs::SetIds::Clusters { clusters, .. } = &mut stale.header.ids {
+                *clusters += 1;
+            }
+            assert!(stale.validate_for(scene, path).is_err(), "another cluster count was accepted");
+        }
         let runtime = crate::walk::PvsRuntime::new(scene, back).expect("a validated database loads");
         for k in 0..4 {
             let r = scene.view_region;

@@ -89,6 +89,21 @@ fn same_seed_same_file_and_a_different_seed_differs() {
     let path = dir.path().join("t.pvs");
     a.write(&path).unwrap();
     assert_eq!(PvsDatabase::read(&path, w.scene.content_hash()).unwrap(), a);
+    // So do the draw-cluster sets `bake` writes: same bytes from the same seed, read back
+    // whole, and a set per patch that is the drawn clusters of the sampled one.
+    let in_clusters = |d: &PvsDatabase| d.clone().in_clusters(&w.scene);
+    assert_eq!(in_clusters(&a).encode(), in_clusters(&b).encode());
+    in_clusters(&a).write(&path).unwrap();
+    let back = PvsDatabase::read(&path, w.scene.content_hash()).unwrap();
+    back.validate_for(&w.scene, &path).unwrap();
+    assert_eq!(back, in_clusters(&a));
+    let table = w.scene.clusters();
+    for (sampled, drawn) in a.cells.iter().zip(&back.cells) {
+        for (s, d) in sampled.patches.iter().zip(&drawn.patches) {
+            let polygons = s.iter().filter(|&id| (id as usize) <= w.scene.polygon_count());
+            assert!(polygons.map(|id| table.cluster_of(mirrorvis::ids::PolygonId(id))).all(|k| d.contains(k)));
+        }
+    }
 }
 
 #[test]

@@ -65,7 +65,7 @@ pub fn cached_bake(
     }
     let (db, mut report) = bake_with(world, params, choice, progress)?;
     report.cache_key = key;
-    write_database(&path, &db, &mut report)?;
+    let db = write_database(&path, db, scene, &mut report)?;
     let database_xxh3 = report.database_xxh3.clone();
     Ok(CachedBake { db, path, report: Some(report), from_cache: false, database_xxh3 })
 }

@@ -131,13 +131,22 @@ pub fn sidecar_path(db: &std::path::Path) -> std::path::PathBuf {
     p.into()
 }
 
-/// Encodes `db` once, writes it and its report (with the encoded size) atomically.
-pub fn write_database(path: &std::path::Path, db: &PvsDatabase, report: &mut BakeReport) -> Result<()> {
+/// Writes `db` in the draw clusters of `scene` (what the walkthrough reads, a fraction of the
+/// polygon sets' size) and its report, with the encoded size and hash, atomically; returns the
+/// database as written.
+pub fn write_database(
+    path: &std::path::Path,
+    db: PvsDatabase,
+    scene: &crate::scene::Scene,
+    report: &mut BakeReport,
+) -> Result<PvsDatabase> {
+    let db = db.in_clusters(scene);
     let bytes = db.encode();
     report.database_bytes = bytes.len();
     report.database_xxh3 = database_hash(&bytes);
     crate::util::write_atomic(path, &bytes)?;
-    crate::output::write_json(&sidecar_path(path), report)
+    crate::output::write_json(&sidecar_path(path), report)?;
+    Ok(db)
 }
 
 /// [`bake`] with the ID source `choice` names (a GPU context is opened only if it is used).
@@ -270,6 +279,7 @@ pub fn bake(
             region: scene.view_region,
             source: source.name(),
             renders: renders + mirror_renders,
+            ids: crate::pvs::SetIds::Polygons,
         },
         cells,
         mirrors,

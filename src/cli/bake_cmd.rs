@@ -167,7 +167,7 @@ pub fn run(a: BakeArgs) -> Result<()> {
     params.validate_budget(s.mirrors.len())?;
     let world = World::prepare(scene, &PrepareOptions::default())?;
     let (db, mut report) = bake_with(&world, &params, a.source, true)?;
-    write_database(&a.out, &db, &mut report)?;
+    write_database(&a.out, db, &world.scene, &mut report)?;
     say!(
         "baked {} cells ({} samples, {} renders) in {:.2} s and {} mirrors ({} renders) in {:.2} s with the {} source ({:.0} renders/s, {:.3} s per cell); {} bytes -> {}",
         report.cells,
@@ -215,6 +215,12 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         h.source
     );
     outln!("params {}", serde_json::to_string(&h.params).unwrap_or_default());
+    match h.ids {
+        crate::pvs::SetIds::Polygons => outln!("sets of polygon ids and mirror-cell ids"),
+        crate::pvs::SetIds::Clusters { clusters, triangles } => {
+            outln!("sets of draw clusters ({clusters} clusters of at most {triangles} triangles)")
+        }
+    }
     outln!("cell  samples  renders  |union|  largest patch  empty patches  beams");
     for (i, c) in db.cells.iter().enumerate() {
         let largest = c.patches.iter().map(|p| p.len()).max().unwrap_or(0);

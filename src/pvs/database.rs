@@ -4,18 +4,19 @@
 //! Layout (little endian): magic `MIRRORVS`, format version (u32), then four sections, each
 //! `tag (u32) · length (u64) · payload · xxh3-128 of the payload (u128)`:
 //! - `HEAD`: JSON [`DatabaseHeader`]: scene name and content hash, every bake parameter, the view
-//!   region, the ID source and the renders made;
+//!   region, the ID source, the renders made and the unit of the sets;
 //! - `FMAP` (map F): cell count (u32), then per cell `samples u32 · renders u32` and per face
-//!   patch a set of polygon ids and mirror-cell ids;
+//!   patch a set (of draw clusters in what `bake` writes; of polygon ids and mirror-cell ids
+//!   where the header says `polygons`, see [`SetIds`]);
 //! - `BEAM`: per cell, per patch a set of incident-beam codes (none for a scene without
 //!   mirrors);
 //! - `GMAP` (map G): mirror count (u32), then per mirror a baked flag (u8), the sample count
-//!   per back patch, and per (back patch, mirror cell) the reflected set.
+//!   per back patch, and per (back patch, mirror cell) the reflected set (same unit as F).
 //!
-//! A set is a length-prefixed serialized roaring bitmap: PVS sets are sets of small integers
-//! with long runs (ids are file order, and neighbouring polygons are seen together); roaring
-//! compresses runs and sparse sets alike, unions fast at runtime and has a stable, documented
-//! serialization. Written atomically. Loading checks the magic, the version, every checksum,
+//! A set is stored as its runs of consecutive ids (varints, `put_sets`): PVS sets are sets of
+//! small integers in runs (ids follow the file's order, and neighbouring polygons are seen
+//! together); in memory it is a roaring bitmap, which unions fast at runtime. Written
+//! atomically. Loading checks the magic, the version, every checksum,
 //! every count against the header; [`PvsDatabase::validate_for`] checks every code against the
 //! scene, and [`PvsDatabase::read`] the scene hash: a truncated, corrupted, stale or foreign file
 //! is an error, never a wrong PVS.
@@ -34,7 +35,8 @@ use crate::geometry::Aabb;
 use crate::util::write_atomic;
 
 pub const MAGIC: &[u8; 8] = b"MIRRORVS";
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: sets in draw clusters ([`SetIds`]).
+pub const FORMAT_VERSION: u32 = 2;
 const TAG_HEAD: u32 = u32::from_le_bytes(*b"HEAD");
 const TAG_FMAP: u32 = u32::from_le_bytes(*b"FMAP");
 const TAG_BEAM: u32 = u32::from_le_bytes(*b"BEAM");
@@ -50,6 +52,22 @@ pub struct DatabaseHeader {
     /// so the same inputs give the same file byte for byte.
     pub source: super::params::SourceName,
     pub renders: u64,
+    /// What the F and G sets' integers are.
+    pub ids: SetIds,
+}
+
+/// The unit of a database's F and G sets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "unit", rename_all = "snake_case")]
+pub enum SetIds {
+    /// Polygon ids (1..=n) and mirror-cell ids, as the bake samples them: the bake's own
+    /// result in memory, before [`PvsDatabase::in_clusters`].
+    #[default]
+    Polygons,
+    /// Clusters (0..`clusters`) of the scene's cluster table of at most `triangles` fan
+    /// triangles each (`super::draw_sets`): what the walkthrough draws, and what `bake` writes.
+    /// A build whose table differs (another scene, another cluster size) refuses the file.
+    Clusters { clusters: u32, triangles: u32 },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -121,6 +139,7 @@ impl PvsDatabase {
         if !(region.min.is_finite() && region.max.is_finite() && (region.max - region.min).min_element() > 0.0) {
             return Err(err(format!("section HEAD: view region {region:?} is not a finite box with volume")));
         }
+        let mut ids_left = MAX_IDS_PER_FILE;
         let fmap = r.section(TAG_FMAP, "FMAP").map_err(err)?;
         let mut f = Reader { bytes: fmap, pos: 0 };
         let fe = |m: &str| err(format!("section FMAP: {m}"));
@@ -134,8 +153,8 @@ impl PvsDatabase {
         for c in 0..n {
             let samples = f.u32().map_err(|_| fe("truncated"))?;
             let renders = f.u32().map_err(|_| fe("truncated"))?;
-            let patches =
-                get_sets(&mut f, Some(header.params.patches_per_cell())).map_err(|m| fe(&format!("cell {c}: {m}")))?;
+            let patches = get_sets(&mut f, Some(header.params.patches_per_cell()), &mut ids_left)
+                .map_err(|m| fe(&format!("cell {c}: {m}")))?;
             cells.push(CellPvs { samples, renders, patches, beams: Vec::new() });
         }
         if f.pos != fmap.len() {
@@ -144,7 +163,8 @@ impl PvsDatabase {
         let beam = r.section(TAG_BEAM, "BEAM").map_err(err)?;
         let mut b = Reader { bytes: beam, pos: 0 };
         for (c, cell) in cells.iter_mut().enumerate() {
-            cell.beams = get_sets(&mut b, None).map_err(|m| err(format!("section BEAM: cell {c}: {m}")))?;
+            cell.beams =
+                get_sets(&mut b, None, &mut ids_left).map_err(|m| err(format!("section BEAM: cell {c}: {m}")))?;
             if !cell.beams.is_empty() && cell.beams.len() != cell.patches.len() {
                 return Err(err(format!(
                     "section BEAM: cell {c} has {} beam lists for {} patches",
@@ -178,7 +198,7 @@ impl PvsDatabase {
                 .map(|_| g.u32())
                 .collect::<std::result::Result<Vec<_>, _>>()
                 .map_err(|_| ge("truncated".into()))?;
-            let sets = get_sets(&mut g, None).map_err(|e| ge(format!("mirror {m}: {e}")))?;
+            let sets = get_sets(&mut g, None, &mut ids_left).map_err(|e| ge(format!("mirror {m}: {e}")))?;
             let want = (5 * header.params.patch_grid * header.params.patch_grid) as usize;
             if baked
                 && (samples.len() != want
@@ -226,10 +246,26 @@ impl PvsDatabase {
         // Ids a set may hold: polygons 1..=n, then every mirror cell (u64: no wrap-around).
         let id_end = layout.base_id as u64 + layout.mirrors as u64 * layout.cells_per_mirror() as u64;
         let beam_end = layout.mirrors as u64 * layout.cells_per_mirror() as u64 * layout.patches_per_half_box() as u64;
-        let out_of = |set: &RoaringBitmap, end: u64| set.min() == Some(0) || set.max().is_some_and(|m| m as u64 >= end);
+        let (id_start, id_end) = match self.header.ids {
+            SetIds::Polygons => (1, id_end),
+            SetIds::Clusters { clusters, triangles } => {
+                let table = scene.clusters().count();
+                if triangles != crate::scene::CLUSTER_TRIANGLES || clusters as usize != table {
+                    return err(format!(
+                        "section HEAD: sets in {clusters} clusters of at most {triangles} triangles; this build cuts scene '{}' into {table} clusters of at most {}: re-bake",
+                        scene.name,
+                        crate::scene::CLUSTER_TRIANGLES
+                    ));
+                }
+                (0, clusters as u64)
+            }
+        };
+        let out_of = |set: &RoaringBitmap, end: u64| {
+            set.min().is_some_and(|m| m < id_start) || set.max().is_some_and(|m| m as u64 >= end)
+        };
         for (c, cell) in self.cells.iter().enumerate() {
             if let Some(k) = cell.patches.iter().position(|s| out_of(s, id_end)) {
-                return err(format!("section FMAP: cell {c} patch {k} holds an id outside 1..{id_end}"));
+                return err(format!("section FMAP: cell {c} patch {k} holds an id outside {id_start}..{id_end}"));
             }
             if scene.mirrors.is_empty() && !cell.beams.is_empty() {
                 return err(format!("section BEAM: cell {c} has beams, scene '{}' has no mirrors", scene.name));
@@ -261,7 +297,7 @@ impl PvsDatabase {
                 ));
             }
             if let Some(k) = g.sets.iter().position(|s| out_of(s, id_end)) {
-                return err(format!("section GMAP: mirror {m} set {k} holds an id outside 1..{id_end}"));
+                return err(format!("section GMAP: mirror {m} set {k} holds an id outside {id_start}..{id_end}"));
             }
         }
         Ok(())
@@ -284,34 +320,92 @@ impl PvsDatabase {
     }
 }
 
-/// A count, then length-prefixed serialized roaring bitmaps.
+/// The most ids one file may decode to: a run is a few bytes however long it is, so without a
+/// cap a corrupt or hostile file of a few kilobytes could ask for gigabytes of bitmaps. 2^30 ids
+/// take at most 128 MiB as bitmaps; the kitchen's database holds 22 million.
+pub const MAX_IDS_PER_FILE: u64 = 1 << 30;
+
+/// A count, then per set its runs of consecutive ids: the run count, then per run the gap from
+/// the previous run's end (the first run: its start) and its length − 1, all LEB128 varints.
+/// The sets are sets of cluster ids in runs (neighbouring clusters are seen together and ids
+/// follow the file's order): on the kitchen, 4.4 million runs hold 22 million ids, and the
+/// runs take 9 MB where roaring's serialization (no run containers in the version used) takes
+/// 40 MB.
 fn put_sets(out: &mut Vec<u8>, sets: &[RoaringBitmap]) {
     out.extend_from_slice(&(sets.len() as u32).to_le_bytes());
-    for p in sets {
-        let mut b = Vec::with_capacity(p.serialized_size());
-        p.serialize_into(&mut b).expect("writing to a Vec cannot fail");
-        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
-        out.extend_from_slice(&b);
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    for set in sets {
+        runs.clear();
+        for id in set {
+            match runs.last_mut() {
+                Some((_, end)) if *end + 1 == id => *end = id,
+                _ => runs.push((id, id)),
+            }
+        }
+        put_varint(out, runs.len() as u32);
+        let mut next = 0u32;
+        for &(start, end) in &runs {
+            put_varint(out, start - next);
+            put_varint(out, end - start);
+            next = end.wrapping_add(1);
+        }
     }
 }
 
-fn get_sets(r: &mut Reader, expected: Option<usize>) -> std::result::Result<Vec<RoaringBitmap>, String> {
+/// Reads [`put_sets`]'s sets, counting the ids decoded against `ids_left` (the file's share of
+/// [`MAX_IDS_PER_FILE`]).
+fn get_sets(
+    r: &mut Reader,
+    expected: Option<usize>,
+    ids_left: &mut u64,
+) -> std::result::Result<Vec<RoaringBitmap>, String> {
     let n = r.u32().map_err(|_| "truncated".to_string())? as usize;
     if let Some(e) = expected {
         if n != e {
             return Err(format!("{n} sets, expected {e}"));
         }
     }
-    if n > r.bytes.len() {
+    // Every set takes one byte at least.
+    if n > r.bytes.len() - r.pos {
         return Err(format!("{n} sets cannot fit in the section"));
     }
     let mut sets = Vec::with_capacity(n);
     for p in 0..n {
-        let len = r.u32().map_err(|_| "truncated".to_string())? as usize;
-        let b = r.take(len).map_err(|_| "truncated".to_string())?;
-        sets.push(RoaringBitmap::deserialize_from(b).map_err(|e| format!("set {p}: {e}"))?);
+        let bad = |m: &str| format!("set {p}: {m}");
+        let runs = r.varint().map_err(|_| bad("truncated"))?;
+        // Every run takes two bytes at least.
+        if runs as usize > (r.bytes.len() - r.pos) / 2 {
+            return Err(bad(&format!("{runs} runs cannot fit in the section")));
+        }
+        let mut set = RoaringBitmap::new();
+        let mut next = 0u64;
+        for k in 0..runs {
+            let gap = r.varint().map_err(|_| bad("truncated"))? as u64;
+            let length = r.varint().map_err(|_| bad("truncated"))? as u64 + 1;
+            if k > 0 && gap == 0 {
+                return Err(bad(&format!("run {k} touches the one before (not written by mirrorvis)")));
+            }
+            let (start, end) = (next + gap, next + gap + length - 1);
+            if end > u32::MAX as u64 {
+                return Err(bad(&format!("run {k} ends past 2^32 − 1")));
+            }
+            *ids_left = ids_left.checked_sub(length).ok_or_else(|| {
+                bad(&format!("the file holds more than {MAX_IDS_PER_FILE} ids (corrupt or hostile runs)"))
+            })?;
+            set.insert_range(start as u32..=end as u32);
+            next = end + 1;
+        }
+        sets.push(set);
     }
     Ok(sets)
+}
+
+fn put_varint(out: &mut Vec<u8>, mut v: u32) {
+    while v >= 0x80 {
+        out.push(v as u8 | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
 }
 
 fn section(out: &mut Vec<u8>, tag: u32, payload: &[u8]) {
@@ -335,6 +429,18 @@ impl<'a> Reader<'a> {
     }
     fn u32(&mut self) -> std::result::Result<u32, ()> {
         Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    /// A LEB128 varint of at most five bytes that fits a u32.
+    fn varint(&mut self) -> std::result::Result<u32, ()> {
+        let mut v = 0u64;
+        for k in 0..5 {
+            let b = self.take(1)?[0];
+            v |= ((b & 0x7f) as u64) << (7 * k);
+            if b & 0x80 == 0 {
+                return u32::try_from(v).map_err(|_| ());
+            }
+        }
+        Err(())
     }
     fn section(&mut self, tag: u32, name: &str) -> std::result::Result<&'a [u8], String> {
         let t = self.u32().map_err(|_| format!("truncated before section {name}"))?;
@@ -375,6 +481,7 @@ mod tests {
             region: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE),
             source: crate::pvs::SourceName::Ray,
             renders: 12,
+            ids: crate::pvs::SetIds::Polygons,
         };
         let cells = (0..cells as usize)
             .map(|c| {
@@ -422,6 +529,46 @@ mod tests {
             let cut = cut % bytes.len();
             prop_assert!(PvsDatabase::decode(&bytes[..cut], Path::new("x.pvs")).is_err());
         }
+    }
+
+    #[test]
+    fn sets_round_trip_as_runs_including_the_extreme_ids() {
+        let sets: Vec<RoaringBitmap> = vec![
+            RoaringBitmap::new(),
+            [0u32].into_iter().collect(),
+            [u32::MAX].into_iter().collect(),
+            (0..70_000).chain(70_002..70_003).chain([u32::MAX - 1, u32::MAX]).collect(),
+            (5..9).chain(11..12).chain(1 << 20..(1 << 20) + 3).collect(),
+        ];
+        let mut out = Vec::new();
+        put_sets(&mut out, &sets);
+        // The run encoding: 4 runs of `sets[3]` take a few bytes, not 70,000 ids' worth.
+        assert!(out.len() < 4 + 5 * 11, "{} bytes", out.len());
+        let mut ids = MAX_IDS_PER_FILE;
+        let back = get_sets(&mut Reader { bytes: &out, pos: 0 }, Some(sets.len()), &mut ids).unwrap();
+        assert_eq!(back, sets);
+        assert_eq!(MAX_IDS_PER_FILE - ids, sets.iter().map(|s| s.len()).sum::<u64>());
+    }
+
+    #[test]
+    fn runs_past_the_id_cap_or_touching_or_past_u32_are_refused_before_allocating() {
+        let read = |body: &[u8], cap: u64| {
+            let bytes = [&1u32.to_le_bytes()[..], body].concat();
+            let mut ids = cap;
+            get_sets(&mut Reader { bytes: &bytes, pos: 0 }, None, &mut ids).map(|_| ids)
+        };
+        // One run of 2^32 - 1 ids: seven bytes.
+        let huge = [1, 0, 0xfe, 0xff, 0xff, 0xff, 0x0f];
+        assert!(read(&huge, MAX_IDS_PER_FILE).unwrap_err().contains("more than"));
+        // The cap is the whole file's: ten ids against a cap of nine.
+        assert!(read(&[1, 0, 9], 9).unwrap_err().contains("more than"));
+        assert_eq!(read(&[1, 0, 9], 10).unwrap(), 0);
+        assert!(read(&[2, 0, 0, 0, 0], 10).unwrap_err().contains("touches"));
+        assert!(read(&[2, 0, 0, 0xfe, 0xff, 0xff, 0xff, 0x0f, 3], 10).unwrap_err().contains("past 2^32"));
+        // A varint of six bytes, or one past u32, is not a count.
+        assert!(read(&[0xff, 0xff, 0xff, 0xff, 0xff, 0x01], 10).unwrap_err().contains("truncated"));
+        assert!(read(&[0x80, 0x80, 0x80, 0x80, 0x10], 10).is_err());
+        assert!(read(&[200, 1], 10).unwrap_err().contains("cannot fit"));
     }
 
     #[test]

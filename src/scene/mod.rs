@@ -11,6 +11,6 @@ pub mod model;
 pub mod obj;
 pub mod summary;
 
-pub use clusters::ClusterTable;
+pub use clusters::{ClusterTable, CLUSTER_TRIANGLES};
 pub use load::{build_scene, load_scene};
 pub use model::*;

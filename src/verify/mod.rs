@@ -340,29 +340,22 @@ fn verify_view(
     Ok((result, frames))
 }
 
-/// Compares a baked set with the first hits of dense rays through the same beam. Mirror
-/// polygons count as in the set when one of their mirror's cells is.
+/// Compares a baked set, in the draw clusters the walkthrough draws for it, with the first hits
+/// of dense rays through the same beam: a hit polygon is in the set when its cluster is.
 fn set_sample(
     beam: String,
     hits: &BTreeMap<crate::ids::PolygonId, u32>,
-    set: &roaring::RoaringBitmap,
-    layout: &MirrorLayout,
+    clusters: &roaring::RoaringBitmap,
     scene: &crate::scene::Scene,
 ) -> SetSample {
-    let in_set = |id: u32| {
-        set.contains(id)
-            || scene.mirror_of(crate::ids::PolygonId(id)).is_some_and(|m| {
-                let first = layout.base_id + m as u32 * layout.cells_per_mirror();
-                set.range(first..first + layout.cells_per_mirror()).next().is_some()
-            })
-    };
+    let table = scene.clusters();
+    let in_set = |id: crate::ids::PolygonId| clusters.contains(table.cluster_of(id));
     let total: u32 = hits.values().sum();
-    let mut missed: Vec<(u32, u32)> = hits.iter().filter(|(id, _)| !in_set(id.0)).map(|(id, n)| (id.0, *n)).collect();
+    let mut missed: Vec<(u32, u32)> = hits.iter().filter(|(id, _)| !in_set(**id)).map(|(id, n)| (id.0, *n)).collect();
     missed.sort_by_key(|m| std::cmp::Reverse(m.1));
     let missed_rays: u32 = missed.iter().map(|m| m.1).sum();
-    let polygons_in_set = set.range(..layout.base_id).len();
-    let seen_in_set =
-        set.range(..layout.base_id).filter(|id| hits.contains_key(&crate::ids::PolygonId(*id))).count() as u64;
+    let polygons_in_set: u64 = clusters.iter().map(|k| table.members(k).len() as u64).sum();
+    let seen_in_set = hits.keys().filter(|id| in_set(**id)).count() as u64;
     missed.truncate(8);
     SetSample {
         beam,
@@ -412,8 +405,7 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         direct_sets.push(set_sample(
             format!("cell {cell} patch {patch}"),
             &vis.hits,
-            &runtime.widened(runtime.patch_set(cell, patch as usize)),
-            &layout,
+            runtime.patch_set(cell, patch as usize),
             scene,
         ));
     }
@@ -443,8 +435,7 @@ pub fn verify(walk: &mut WalkRenderer, o: &VerifyOptions, bake_seconds: f64) -> 
         mirror_sets.push(set_sample(
             format!("mirror {} cell ({i}, {j}) back patch {p}", mirror.name),
             &vis.hits,
-            &runtime.widened(runtime.mirror_set(m, p, i, j)),
-            &layout,
+            runtime.mirror_set(m, p, i, j),
             scene,
         ));
     }

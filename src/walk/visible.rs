@@ -1,10 +1,10 @@
 //! The runtime PVS lookup (docs/METHOD.md §5, steps 1–2 and the reflected sets of step 4): the
 //! eye's view cell, its face patches culled against the frustum by the per-face quadtrees, the
 //! union of their F sets and incident beams, and per mirror with beams the reflected set
-//! ∪ F_m[q, mirror(p')] — all in clusters of the scene's `ClusterTable`. Every stored set is
-//! turned into clusters once, when the database is loaded (mirror cells become their mirror's
-//! clusters, widened where the database asks for it), so a frame's work is in proportion to the
-//! patches kept and the clusters they hold, never to polygons.
+//! ∪ F_m[q, mirror(p')] — all in clusters of the scene's `ClusterTable`. The database stores
+//! its sets in those clusters (`pvs::draw_sets`; a database in polygons, as a bake leaves it in
+//! memory, is converted once at load), so a frame's work is in proportion to the patches kept
+//! and the clusters they hold, never to polygons.
 
 use std::time::Instant;
 
@@ -19,9 +19,8 @@ use crate::ids::MirrorId;
 use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::quadtree::visible_patches;
-use crate::pvs::Clusters;
 use crate::pvs::PvsDatabase;
-use crate::scene::{ClusterTable, Scene};
+use crate::scene::Scene;
 
 /// What the PVS lookup found for one eye and frustum (the paper's Table 1 columns among them).
 #[derive(Clone, Debug, Default, Serialize)]
@@ -91,17 +90,10 @@ struct ClusterList {
 
 /// A loaded database ready for per-frame lookups.
 pub struct PvsRuntime {
+    /// The database, its sets in draw clusters.
     pub db: PvsDatabase,
     grid: CellGrid,
     layout: MirrorLayout,
-    /// Per mirror, its polygon ids (drawn whole when any of its cells is in a set).
-    mirror_polygons: Vec<Vec<u32>>,
-    /// The clusters looked-up sets are widened to (`cluster_polygons` > 0).
-    clusters: Option<Clusters>,
-    /// Every stored set in draw clusters (widened first where asked): per cell, per patch;
-    /// per mirror, per G set. Empty for an unbaked cell or mirror.
-    patch_clusters: Vec<Vec<RoaringBitmap>>,
-    mirror_clusters: Vec<Vec<RoaringBitmap>>,
     /// Per cell, per mirror: the union of the reflected cluster sets of every beam the cell's
     /// patches hold (`None`: no beam on that mirror).
     cell_reflected: Vec<Vec<Option<ClusterList>>>,
@@ -136,19 +128,11 @@ impl PvsRuntime {
         let mut runtime = PvsRuntime {
             grid: db.grid(),
             layout,
-            mirror_polygons: scene.mirrors.iter().map(|m| m.polygon_ids.iter().map(|id| id.0).collect()).collect(),
-            clusters: (p.cluster_polygons > 0).then(|| Clusters::of(scene, p.cluster_polygons)),
-            patch_clusters: Vec::new(),
-            mirror_clusters: Vec::new(),
             cell_reflected: Vec::new(),
             cluster_sizes: (0..table.count() as u32).map(|k| table.members(k).len() as u32).collect(),
-            db,
+            db: db.in_clusters(scene),
             fault: None,
         };
-        runtime.patch_clusters =
-            runtime.db.cells.par_iter().map(|c| runtime.sets_in_clusters(&c.patches, table)).collect();
-        runtime.mirror_clusters =
-            runtime.db.mirrors.par_iter().map(|m| runtime.sets_in_clusters(&m.sets, table)).collect();
         runtime.cell_reflected =
             (0..runtime.db.cells.len()).into_par_iter().map(|c| runtime.reflected_of_cell(c)).collect();
         Ok(runtime)
@@ -161,7 +145,7 @@ impl PvsRuntime {
         for code in &beams {
             let (c, front) = self.layout.decode_beam(code);
             if self.db.mirrors[c.mirror as usize].baked {
-                sets[c.mirror as usize].push(self.mirror_clusters(c.mirror as usize, front, c.i, c.j));
+                sets[c.mirror as usize].push(self.mirror_set(c.mirror as usize, front, c.i, c.j));
             }
         }
         sets.into_iter().map(|s| (!s.is_empty()).then(|| self.listed(&s.union()))).collect()
@@ -177,17 +161,6 @@ impl PvsRuntime {
             polygons += self.cluster_sizes[k as usize] as u64;
         }
         ClusterList { ids, polygons }
-    }
-
-    /// `sets` (polygon ids and mirror cells) as the draw clusters the walkthrough draws for them.
-    fn sets_in_clusters(&self, sets: &[RoaringBitmap], table: &ClusterTable) -> Vec<RoaringBitmap> {
-        sets.iter()
-            .map(|set| {
-                let mut polygons = RoaringBitmap::new();
-                self.add_ids(set, &mut polygons);
-                table.clusters_of(&self.widened(&polygons), self.layout.base_id)
-            })
-            .collect()
     }
 
     /// Injects `fault` (tests only): the sets derived at load are derived again through it.
@@ -219,15 +192,6 @@ impl PvsRuntime {
         }
     }
 
-    /// `set` as the walkthrough draws it: widened to the clusters near its polygons where the
-    /// database asks for clusters (`cluster_polygons`), else as stored.
-    pub fn widened<'s>(&self, set: &'s RoaringBitmap) -> std::borrow::Cow<'s, RoaringBitmap> {
-        match &self.clusters {
-            Some(c) => std::borrow::Cow::Owned(c.widen(set, self.layout.base_id)),
-            None => std::borrow::Cow::Borrowed(set),
-        }
-    }
-
     /// Reads the database at `path`, checking it against `scene` (magic, version, checksums,
     /// scene hash).
     pub fn load(scene: &Scene, path: &std::path::Path) -> Result<PvsRuntime> {
@@ -240,42 +204,16 @@ impl PvsRuntime {
         &self.grid
     }
 
-    /// F(V, M) of face patch `patch` of `cell`, as the runtime reads it.
+    /// F(V, M) of face patch `patch` of `cell` in draw clusters, as the runtime reads it.
     pub fn patch_set(&self, cell: usize, patch: usize) -> &RoaringBitmap {
         &self.db.cells[cell].patches[self.patch_index(cell, patch)]
     }
 
     /// G(B_in(q, p')) = F_m[q, mirror(p')] for mirror cell (i, j) of `mirror` and front patch
-    /// `front` (back patch p is stored under its front twin's index), as the runtime reads it.
+    /// `front` (back patch p is stored under its front twin's index), in draw clusters, as the
+    /// runtime reads it.
     pub fn mirror_set(&self, mirror: usize, front: u32, i: u32, j: u32) -> &RoaringBitmap {
         self.db.mirrors[mirror].set(&self.layout, self.mirror_front(front), i, j)
-    }
-
-    /// The draw clusters of [`PvsRuntime::patch_set`].
-    fn patch_clusters(&self, cell: usize, patch: usize) -> &RoaringBitmap {
-        &self.patch_clusters[cell][self.patch_index(cell, patch)]
-    }
-
-    /// The draw clusters of [`PvsRuntime::mirror_set`].
-    fn mirror_clusters(&self, mirror: usize, front: u32, i: u32, j: u32) -> &RoaringBitmap {
-        &self.mirror_clusters[mirror][self.layout.g_set_index(self.mirror_front(front), i, j)]
-    }
-
-    /// Adds `ids` to `out`: polygon ids as they are, mirror-cell ids as their mirror's polygons.
-    fn add_ids(&self, ids: &RoaringBitmap, out: &mut RoaringBitmap) {
-        let polygons = ids.range(..self.layout.base_id);
-        out.extend(polygons);
-        let mut mirrors_seen = vec![false; self.mirror_polygons.len()];
-        for id in ids.range(self.layout.base_id..) {
-            if let Some(c) = self.layout.decode(id) {
-                mirrors_seen[c.mirror as usize] = true;
-            }
-        }
-        for (m, seen) in mirrors_seen.iter().enumerate() {
-            if *seen {
-                out.extend(self.mirror_polygons[m].iter().copied());
-            }
-        }
     }
 
     pub fn lookup(&self, scene: &Scene, camera: &Camera) -> Lookup {
@@ -300,7 +238,7 @@ impl PvsRuntime {
             visible_patches(camera.eye, &face.rect(&vbox), g, &planes, &mut kept);
             for &k in &kept {
                 let patch = f * (g * g) as usize + k as usize;
-                direct_sets.push(self.patch_clusters(cell, patch));
+                direct_sets.push(self.patch_set(cell, patch));
                 beam_sets.extend(pvs.beams.get(patch));
             }
         }
@@ -356,7 +294,7 @@ mod tests {
     use crate::pvs::database::DatabaseHeader;
     use crate::pvs::mirrors::MirrorCell;
     use crate::pvs::sets::{CellPvs, MirrorPvs};
-    use crate::pvs::{BakeParams, Preset};
+    use crate::pvs::{BakeParams, Clusters, Preset};
 
     fn scene(name: &str) -> Scene {
         let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}/scene.toml"));
@@ -423,6 +361,7 @@ mod tests {
                     region: self.scene.view_region,
                     source: crate::pvs::params::SourceName::Ray,
                     renders: 0,
+                    ids: crate::pvs::SetIds::Polygons,
                 },
                 cells: (0..grid.cell_count()).map(cell).collect(),
                 mirrors: vec![mirror(), mirror()],
@@ -552,7 +491,7 @@ mod tests {
     #[test]
     fn widened_lookup_is_the_stored_set_grown_by_its_clusters() {
         // Paper-hall: two-mirrors' wall strips are lone clusters with no neighbours.
-        let (k, mut rt) = known_in("paper-hall", Preset::Accurate);
+        let (k, rt) = known_in("paper-hall", Preset::Accurate);
         let cam = camera(&k.scene);
         let (_, _, _, reflected) = expected(&k, &rt, &cam);
         let clusters = Clusters::of(&k.scene, rt.db.header.params.cluster_polygons);
@@ -565,10 +504,12 @@ mod tests {
             .iter()
             .find(|&&id| grow(&BTreeSet::from([id])).len() > whole_clusters(&k.scene, &BTreeSet::from([id])).len())
             .expect("a clustered polygon");
-        for cell in &mut rt.db.cells {
+        // The runtime holds its database in clusters: the polygon sets are edited in a fresh one.
+        let mut db = k.database(rt.db.header.params);
+        for cell in &mut db.cells {
             cell.patches.iter_mut().for_each(|s| *s = [one].into_iter().collect());
         }
-        let rt = PvsRuntime::new(&k.scene, rt.db).unwrap();
+        let rt = PvsRuntime::new(&k.scene, db).unwrap();
         let direct = BTreeSet::from([one]);
         let (sets, stats) = sets(&k.scene, rt.lookup(&k.scene, &cam));
         let wide = grow(&direct);
@@ -578,12 +519,13 @@ mod tests {
         let wide_reflected: usize = reflected.iter().map(|r| grow(r).len()).sum();
         assert_eq!(stats.polygons_reflected as usize, wide_reflected);
         // Without widening (the paper preset) the sets are drawn as stored, in whole clusters.
-        let (k, mut rt) = known_in("paper-hall", Preset::Paper);
+        let (k, rt) = known_in("paper-hall", Preset::Paper);
         assert_eq!(rt.db.header.params.cluster_polygons, 0);
-        for cell in &mut rt.db.cells {
+        let mut db = k.database(rt.db.header.params);
+        for cell in &mut db.cells {
             cell.patches.iter_mut().for_each(|s| *s = [one].into_iter().collect());
         }
-        let rt = PvsRuntime::new(&k.scene, rt.db).unwrap();
+        let rt = PvsRuntime::new(&k.scene, db).unwrap();
         let (stored, stored_stats) = super::tests::sets(&k.scene, rt.lookup(&k.scene, &camera(&k.scene)));
         let own = whole_clusters(&k.scene, &BTreeSet::from([one]));
         assert_eq!(stored.direct, own.iter().copied().collect::<Vec<_>>());

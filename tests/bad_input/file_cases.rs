@@ -5,7 +5,8 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use mirrorvis::pvs::PvsDatabase;
+use mirrorvis::pvs::database::FORMAT_VERSION;
+use mirrorvis::pvs::{PvsDatabase, SetIds};
 
 use super::harness::{scene_text, Case};
 
@@ -75,6 +76,17 @@ fn edited(f: impl FnOnce(&mut PvsDatabase)) -> Vec<u8> {
     db.encode()
 }
 
+/// [`baked`] in draw clusters, as `bake` writes it, edited, then encoded again.
+fn clustered(f: impl FnOnce(&mut PvsDatabase)) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("scene.toml");
+    std::fs::write(&m, scene_text("two-mirrors")).unwrap();
+    let scene = mirrorvis::scene::load_scene(&m).unwrap();
+    let mut db = baked().clone().in_clusters(&scene);
+    f(&mut db);
+    db.encode()
+}
+
 /// The sections of an encoded database: (tag, payload).
 fn sections(bytes: &[u8]) -> Vec<([u8; 4], Vec<u8>)> {
     let mut out = Vec::new();
@@ -105,7 +117,7 @@ fn assemble(version: u32, sections: &[([u8; 4], Vec<u8>)]) -> Vec<u8> {
 fn with_section(tag: &[u8; 4], f: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
     let mut s = sections(&baked().encode());
     f(&mut s.iter_mut().find(|(t, _)| t == tag).unwrap().1);
-    assemble(1, &s)
+    assemble(FORMAT_VERSION, &s)
 }
 
 /// The header's JSON edited as a value (checksums recomputed).
@@ -144,7 +156,7 @@ pub fn database_cases() -> Vec<Case> {
     vec![
         db("empty", Vec::new(), &["truncated"]),
         db("wrong-magic", [b"NOTAPVS!".as_slice(), &good[8..]].concat(), &["magic"]),
-        db("future-version", assemble(2, &sections(&good)), &["version"]),
+        db("future-version", assemble(FORMAT_VERSION + 1, &sections(&good)), &["version"]),
         db("truncated-half", good[..n / 2].to_vec(), &["truncated"]),
         db("truncated-last-byte", good[..n - 1].to_vec(), &["truncated"]),
         db(
@@ -157,13 +169,13 @@ pub fn database_cases() -> Vec<Case> {
             &[],
         ),
         db("trailing-bytes", [good.as_slice(), b"xx"].concat(), &["trailing"]),
-        db("section-missing", assemble(1, &sections(&good)[..3]), &["GMAP"]),
+        db("section-missing", assemble(FORMAT_VERSION, &sections(&good)[..3]), &["GMAP"]),
         db(
             "sections-swapped",
             {
                 let mut s = sections(&good);
                 s.swap(1, 2);
-                assemble(1, &s)
+                assemble(FORMAT_VERSION, &s)
             },
             &["FMAP"],
         ),
@@ -185,7 +197,7 @@ pub fn database_cases() -> Vec<Case> {
             &["GMAP"],
         ),
         db(
-            "roaring-garbage",
+            "set-runs-garbage",
             with_section(b"FMAP", |p| {
                 let k = 4 + 8 + 4 + 4;
                 for b in &mut p[k..k + 8] {
@@ -247,6 +259,70 @@ pub fn database_cases() -> Vec<Case> {
             &["FMAP"],
         ),
         db("samples-above-max", edited(|d| d.cells[0].samples = u32::MAX), &["FMAP", "samples"]),
+        // Sets in draw clusters: a table this build does not cut, ids past it, runs that ask for
+        // more ids than a file may hold or touch each other.
+        db(
+            "clusters-of-another-count",
+            clustered(|d| {
+                if let SetIds::Clusters { clusters, .. } = &mut d.header.ids {
+                    *clusters += 1;
+                }
+            }),
+            &["HEAD", "clusters", "re-bake"],
+        ),
+        db(
+            "clusters-of-another-size",
+            clustered(|d| {
+                if let SetIds::Clusters { triangles, .. } = &mut d.header.ids {
+                    *triangles /= 2;
+                }
+            }),
+            &["HEAD", "triangles", "re-bake"],
+        ),
+        db(
+            "cluster-id-past-the-table",
+            clustered(|d| {
+                let SetIds::Clusters { clusters, .. } = d.header.ids else { unreachable!() };
+                d.cells[0].patches[0] = set(&[clusters]);
+            }),
+            &["FMAP", "outside"],
+        ),
+        db(
+            "g-cluster-id-past-the-table",
+            clustered(|d| {
+                let SetIds::Clusters { clusters, .. } = d.header.ids else { unreachable!() };
+                d.mirrors.iter_mut().find(|m| m.baked).unwrap().sets[1] = set(&[clusters + 7]);
+            }),
+            &["GMAP", "outside"],
+        ),
+        db(
+            "set-run-of-four-billion-ids",
+            // Cell count, samples, renders and set count kept; the first set one run of 2^32 - 1.
+            with_section(b"FMAP", |p| {
+                p.truncate(16);
+                p.extend_from_slice(&[1, 0, 0xfe, 0xff, 0xff, 0xff, 0x0f]);
+                p.resize(p.len() + 4096, 0); // the other sets, empty
+            }),
+            &["FMAP", "cell 0", "set 0", "more than"],
+        ),
+        db(
+            "set-runs-touching",
+            with_section(b"FMAP", |p| {
+                p.truncate(16);
+                p.extend_from_slice(&[2, 0, 0, 0, 0]);
+                p.resize(p.len() + 4096, 0); // the other sets, empty
+            }),
+            &["FMAP", "set 0", "touches"],
+        ),
+        db(
+            "set-run-past-u32",
+            with_section(b"FMAP", |p| {
+                p.truncate(16);
+                p.extend_from_slice(&[2, 0, 0, 0xfe, 0xff, 0xff, 0xff, 0x0f, 3]);
+                p.resize(p.len() + 4096, 0); // the other sets, empty
+            }),
+            &["FMAP", "set 0", "past 2^32"],
+        ),
         db(
             "another-scene",
             {
