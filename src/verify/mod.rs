@@ -9,6 +9,7 @@
 //! inside a wall they would see its inner faces, which no eye point sees.
 
 pub mod occlusion;
+pub mod plot;
 pub mod snapshot;
 pub mod sweep;
 

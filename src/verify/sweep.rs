@@ -364,67 +364,6 @@ pub fn markdown(scene: &str, rows: &[SweepRow]) -> String {
     md
 }
 
-/// A scatter plot as SVG: points labelled, the Pareto front joined, axes with ticks.
-pub fn plot_svg(title: &str, x_label: &str, y_label: &str, points: &[(f64, f64, String, bool)]) -> String {
-    let (w, h, m) = (640.0, 420.0, 60.0);
-    let xs: Vec<f64> = points.iter().map(|p| p.0).collect();
-    let (x0, x1) = {
-        let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-        let (lo, hi) = if !lo.is_finite() {
-            (0.0, 1.0)
-        } else if hi - lo < 1e-12 {
-            (lo - 0.5 * lo.abs().max(1e-6), hi + 0.5 * hi.abs().max(1e-6))
-        } else {
-            (lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo))
-        };
-        // Non-negative measures keep a non-negative axis.
-        (if xs.iter().all(|&x| x >= 0.0) { lo.max(0.0) } else { lo }, hi)
-    };
-    // The y axis (an error rate) is logarithmic: errors span orders of magnitude. Zero, which
-    // has no logarithm, sits on a floor a decade below the smallest positive value, labelled 0.
-    let positive = points.iter().map(|p| p.1).filter(|&y| y > 0.0);
-    let (lo, hi) = positive.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
-    let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (1e-3, 1e-3) };
-    let floor_decade = lo.log10().floor() - 1.0;
-    let (y0, y1) = (floor_decade, hi.log10().ceil().max(floor_decade + 1.0));
-    let ly = |y: f64| if y > 0.0 { y.log10().max(y0) } else { y0 };
-    let px = |x: f64| m + (x - x0) / (x1 - x0) * (w - 2.0 * m);
-    let py = |y: f64| h - m - (ly(y) - y0) / (y1 - y0) * (h - 2.0 * m);
-    let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{title}</text>\n", w / 2.0);
-    let _ = writeln!(s, "<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/><line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>", h - m, w - m, h - m, h - m);
-    for k in 0..=4 {
-        let tx = x0 + (x1 - x0) * k as f64 / 4.0;
-        // Whole numbers where the axis spans hundreds (polygon counts, seconds), else 3 decimals.
-        let digits = if x1 - x0 >= 100.0 { 0 } else { 3 };
-        let _ =
-            writeln!(s, "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{tx:.digits$}</text>", px(tx), h - m + 18.0);
-    }
-    for decade in (y0 as i32)..=(y1 as i32) {
-        let y = 10f64.powi(decade);
-        let label = if decade == y0 as i32 { "0".to_string() } else { format!("1e{decade}") };
-        let _ = writeln!(s, "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{label}</text>", m - 6.0, py(y) + 4.0);
-    }
-    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{x_label}</text><text x=\"16\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {})\">{y_label}</text>", w / 2.0, h - 16.0, h / 2.0, h / 2.0);
-    let mut front: Vec<&(f64, f64, String, bool)> = points.iter().filter(|p| p.3).collect();
-    front.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let poly: Vec<String> = front.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
-    let _ =
-        writeln!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"#d62728\" stroke-width=\"2\"/>", poly.join(" "));
-    for (x, y, label, on_front) in points {
-        let _ = writeln!(
-            s,
-            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"{}\"/><text x=\"{:.1}\" y=\"{:.1}\">{label}</text>",
-            px(*x),
-            py(*y),
-            if *on_front { "#d62728" } else { "#1f77b4" },
-            px(*x) + 7.0,
-            py(*y) - 7.0
-        );
-    }
-    s += "</svg>\n";
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -510,7 +449,7 @@ mod tests {
         // Polygons drawn: all 0 here, so the least error wins (b and d tie).
         let p: Vec<bool> = rows.iter().map(|r| r.pareto_polygons).collect();
         assert_eq!(p, [false, true, false, true]);
-        let svg = plot_svg(
+        let svg = crate::verify::plot::plot_svg(
             "t",
             "x",
             "y",
@@ -521,20 +460,5 @@ mod tests {
         );
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert_eq!(svg.matches("<circle").count(), 4);
-    }
-
-    #[test]
-    fn error_axis_is_logarithmic_with_zero_on_a_floor() {
-        let point = |y: f64| (1.0, y, String::new(), false);
-        let svg = plot_svg("t", "x", "y", &[point(1e-3), point(2e-3), point(1e-1), point(0.0)]);
-        let cy = |k: usize| -> f64 {
-            let at = svg.match_indices("cy=\"").nth(k).unwrap().0 + 4;
-            svg[at..].split('"').next().unwrap().parse().unwrap()
-        };
-        // Decades from the floor 1e-4 to 1e-1 over the 300 px plot height: 100 px each, so
-        // 1e-3 and 2e-3 stand log10(2) · 100 ≈ 30 px apart instead of being squeezed together.
-        assert!((cy(0) - cy(1) - 30.1).abs() < 1.0, "{} {}", cy(0), cy(1));
-        // Zero sits on the floor (the axis at y = 360), labelled 0; decades are labelled 1e-k.
-        assert!((cy(3) - 360.0).abs() < 0.1 && svg.contains(">0</text>") && svg.contains(">1e-3</text>"), "{svg}");
     }
 }
