@@ -1,11 +1,11 @@
 //! The bake's ID buffer on the GPU (docs/METHOD.md §2–§4): the scene's own polygons (not the
-//! shading mesh) uploaded once, indexed (one vertex per polygon corner), in small Morton-ordered
-//! culling chunks; a batch of off-axis renders goes into one atlas in one pass (a viewport
-//! each) with one readback. `bake::IdSource` wraps it; the ray source computes the same
+//! shading mesh) uploaded once, indexed (one vertex per polygon corner), culled per face frustum
+//! in the scene's clusters (`scene::ClusterTable`, the unit the walkthrough culls and draws); a
+//! batch of off-axis renders goes into one atlas in one pass (a viewport each) with one
+//! readback. `bake::IdSource` wraps it; the ray source computes the same
 //! function.
 
 use bytemuck::{Pod, Zeroable};
-use glam::Vec3;
 use wgpu::util::DeviceExt;
 
 use super::chunks::{runs_inside, Chunk};
@@ -18,10 +18,6 @@ use crate::geometry::{frustum_planes, OffAxisFrustum};
 use crate::ids::PolygonId;
 use crate::pvs::MirrorLayout;
 use crate::world::World;
-
-/// Triangles per culling chunk of the ID pass's index buffer: 32 was fastest in repeated runs
-/// of `cargo bench --bench bake` (460–505 renders/s; 16, 64 and 128 gave 370–415, 512 gave 471).
-const CHUNK_TRIANGLES: usize = 32;
 
 /// Renders per submission (a batch larger than this is split).
 pub const GPU_BATCH: usize = 24;
@@ -66,7 +62,8 @@ pub struct IdPass {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     mirror_table: wgpu::Buffer,
-    /// Spatially sorted triangle chunks, for culling each face's frustum.
+    /// The scene's clusters as index ranges of this pass's buffer, for culling each face's
+    /// frustum.
     chunks: Vec<Chunk>,
     /// The atlas (ids, depth), reused while the batch shape stays the same.
     target: Option<(wgpu::Texture, wgpu::Texture)>,
@@ -74,17 +71,6 @@ pub struct IdPass {
     skip: u32,
     /// Triangles submitted so far (what a CPU driver's render costs).
     triangles_drawn: u64,
-}
-
-fn morton3(x: u32, y: u32, z: u32) -> u32 {
-    fn spread(mut v: u32) -> u32 {
-        v &= 0x3ff;
-        v = (v | (v << 16)) & 0x0300_00ff;
-        v = (v | (v << 8)) & 0x0300_f00f;
-        v = (v | (v << 4)) & 0x030c_30c3;
-        (v | (v << 2)) & 0x0924_9249
-    }
-    spread(x) | (spread(y) << 1) | (spread(z) << 2)
 }
 
 impl IdPass {
@@ -99,29 +85,29 @@ impl IdPass {
         }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        // Polygons in Morton order of their centroids, so that chunks are compact in space and
-        // a face frustum keeps only the chunks it can see. (Draw order only matters for exact
-        // depth ties between coplanar duplicates.) Indexed, one vertex per polygon corner: the
-        // vertex stage shades a quad's shared corners once.
-        let b = scene.bounds;
-        let extent = b.size().max(Vec3::splat(1e-30));
-        let key = |id: PolygonId| {
-            let p = scene.polygon(id);
-            let c = p.iter().map(|&v| scene.positions[v as usize]).sum::<Vec3>() / p.len() as f32;
-            let q = ((c - b.min) / extent * 1023.0).clamp(Vec3::ZERO, Vec3::splat(1023.0));
-            morton3(q.x as u32, q.y as u32, q.z as u32)
-        };
-        let mut polygons: Vec<PolygonId> = scene.drawn_polygon_ids().collect();
-        polygons.sort_by_cached_key(|&id| key(id));
+        // Polygons in id order, cluster by cluster: a cluster is an id run, so each is one index
+        // range, culled by its box like the walkthrough culls it. (Draw order only matters for
+        // exact depth ties between coplanar duplicates: the lower id, drawn first, wins.)
+        // Indexed, one vertex per polygon corner: the vertex stage shades a quad's shared corners
+        // once.
+        let clusters = scene.clusters();
         let (mut verts, mut indices): (Vec<IdVertex>, Vec<u32>) = (Vec::new(), Vec::new());
-        for &id in &polygons {
-            let p = scene.polygon(id);
-            let base = verts.len() as u32;
-            let ids = [id.0, scene.mirror_of(id).map_or(0, |m| m as u32 + 1)];
-            verts.extend(p.iter().map(|&v| IdVertex { position: scene.positions[v as usize].to_array(), id: ids }));
-            for k in 1..p.len() as u32 - 1 {
-                indices.extend([base, base + k, base + k + 1]);
+        let mut chunks = Vec::with_capacity(clusters.count());
+        for k in 0..clusters.count() as u32 {
+            let first = indices.len() as u32;
+            for id in clusters.members(k).map(PolygonId).filter(|id| !scene.polygon_hidden[id.index()]) {
+                let p = scene.polygon(id);
+                let base = verts.len() as u32;
+                let ids = [id.0, scene.mirror_of(id).map_or(0, |m| m as u32 + 1)];
+                verts.extend(p.iter().map(|&v| IdVertex { position: scene.positions[v as usize].to_array(), id: ids }));
+                for k in 1..p.len() as u32 - 1 {
+                    indices.extend([base, base + k, base + k + 1]);
+                }
             }
+            let count = indices.len() as u32 - first;
+            // The cluster's box holds its hidden polygons too: conservative.
+            let bounds = clusters.bounds[k as usize];
+            chunks.push(Chunk { first_index: first, index_count: count, bounds, polygons: 0, mirror: None });
         }
         let mut table = MirrorCellTable {
             params: [mirrors.base_id, mirrors.mirror_grid, 0, 0],
@@ -139,14 +125,6 @@ impl IdPass {
             contents: bytemuck::bytes_of(&table),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let chunk_indices = 3 * CHUNK_TRIANGLES as u32;
-        let chunks = (0..indices.len() as u32)
-            .step_by(chunk_indices as usize)
-            .map(|first| {
-                let count = chunk_indices.min(indices.len() as u32 - first);
-                Chunk::over(&indices, first, count, |i| Vec3::from_array(verts[i as usize].position))
-            })
-            .collect();
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("id pass vertices"),
             contents: bytemuck::cast_slice(&verts),
