@@ -73,6 +73,17 @@ pub struct IdPass {
     triangles_drawn: u64,
 }
 
+fn morton3(x: u32, y: u32, z: u32) -> u32 {
+    fn spread(mut v: u32) -> u32 {
+        v &= 0x3ff;
+        v = (v | (v << 16)) & 0x0300_00ff;
+        v = (v | (v << 8)) & 0x0300_f00f;
+        v = (v | (v << 4)) & 0x030c_30c3;
+        (v | (v << 2)) & 0x0924_9249
+    }
+    spread(x) | (spread(y) << 1) | (spread(z) << 2)
+}
+
 impl IdPass {
     pub fn new(ctx: GpuContext, world: &World, mirrors: &MirrorLayout) -> Result<IdPass> {
         let scene = &world.scene;
@@ -85,15 +96,24 @@ impl IdPass {
         }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        // Polygons in id order, cluster by cluster: a cluster is an id run, so each is one index
-        // range, culled by its box like the walkthrough culls it. (Draw order only matters for
-        // exact depth ties between coplanar duplicates: the lower id, drawn first, wins.)
-        // Indexed, one vertex per polygon corner: the vertex stage shades a quad's shared corners
-        // once.
+        // The scene's clusters, each one index range culled by its box like the walkthrough
+        // culls it, laid out in Morton order of their boxes' centres: the clusters a face
+        // frustum keeps then lie next to each other in the buffer and merge into few draws (in
+        // id order they scatter, and paper-hall's renders took 1.4-1.8x as long). Draw order
+        // only matters for exact depth ties between coplanar duplicates. Indexed, one vertex
+        // per polygon corner: the vertex stage shades a quad's shared corners once.
         let clusters = scene.clusters();
+        let b = scene.bounds;
+        let extent = b.size().max(glam::Vec3::splat(1e-30));
+        let mut order: Vec<u32> = (0..clusters.count() as u32).collect();
+        order.sort_by_cached_key(|&k| {
+            let c = clusters.bounds[k as usize].center();
+            let q = ((c - b.min) / extent * 1023.0).clamp(glam::Vec3::ZERO, glam::Vec3::splat(1023.0));
+            (morton3(q.x as u32, q.y as u32, q.z as u32), k)
+        });
         let (mut verts, mut indices): (Vec<IdVertex>, Vec<u32>) = (Vec::new(), Vec::new());
         let mut chunks = Vec::with_capacity(clusters.count());
-        for k in 0..clusters.count() as u32 {
+        for k in order {
             let first = indices.len() as u32;
             for id in clusters.members(k).map(PolygonId).filter(|id| !scene.polygon_hidden[id.index()]) {
                 let p = scene.polygon(id);
