@@ -108,11 +108,10 @@ fn contributions(
             return;
         };
         out.push((cell as u32, patch as u32, s.id, false));
-        if let Some(c) = layout.decode(s.id) {
-            let mirror = &world.scene.mirrors[c.mirror as usize];
-            if let Some(front) = layout.exit_patch(mirror, s.ray.origin + s.ray.dir * t_hit, p) {
-                out.push((cell as u32, patch as u32, layout.beam_code(c, front), true));
-            }
+        // The beam rule of the cell's own samples, from the point in this cell (the ray's origin
+        // names the same patch but for rounding at a border: this keeps the bytes as they were).
+        if let Some(code) = crate::pvs::sets::incident_beam(&world.scene, layout, s.id, &s.ray, p) {
+            out.push((cell as u32, patch as u32, code, true));
         }
     });
 }

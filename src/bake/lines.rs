@@ -212,10 +212,17 @@ pub fn sample_cell(
 
 /// Line samples of mirror `m`'s map G: `params.line_rays` rays per (back patch, mirror cell)
 /// from random points of the back patch through random points of the mirror cell, counted
-/// beyond the mirror plane with the mirror left out, then their mutations.
-pub fn sample_mirror(world: &World, layout: &MirrorLayout, m: u32, params: &BakeParams, out: &mut MirrorPvs) {
+/// beyond the mirror plane with the mirror left out, then their mutations. Returns the rays that
+/// added an entry, with the index of its set in `out.sets` (so that each can be checked).
+pub fn sample_mirror(
+    world: &World,
+    layout: &MirrorLayout,
+    m: u32,
+    params: &BakeParams,
+    out: &mut MirrorPvs,
+) -> Vec<(usize, RaySample)> {
     if params.line_rays == 0 {
-        return;
+        return Vec::new();
     }
     let mirror = &world.scene.mirrors[m as usize];
     let nq = layout.mirror_grid;
@@ -247,7 +254,68 @@ pub fn sample_mirror(world: &World, layout: &MirrorLayout, m: u32, params: &Bake
         let set = layout.g_set_index(l.group as u32, c.i, c.j);
         (id != 0).then_some(Found { set, id, ray, tmin })
     };
-    let insert = |f: &Found, _key: u64| out.sets[f.set].insert(f.id);
+    let mut found = Vec::new();
+    let insert = |f: &Found, _key: u64| {
+        let new = out.sets[f.set].insert(f.id);
+        if new {
+            found.push((f.set, RaySample { ray: f.ray, tmin: f.tmin, id: f.id }));
+        }
+        new
+    };
     let reach = REACH * mirror.rect.u.length().max(mirror.rect.v.length()) / nq as f32;
     sample(lines, reach, params.seed ^ (m as u64) << 20 ^ 0x6d75_746d, trace, insert);
+    found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mutation rounds of `sample`, with a stand-in tracer: round 0 traces the lines given;
+    /// each later round holds MUTATIONS lines per line of the round before that found something
+    /// new (the first cap / MUTATIONS + 1 of them, in order), each from its parent's origin and
+    /// group with the target moved by at most `reach` per axis; no more than ROUNDS rounds of
+    /// mutations.
+    #[test]
+    fn mutations_follow_each_new_find_within_reach() {
+        let lines: Vec<Line> = (0..64)
+            .map(|k| Line {
+                origin: Vec3::new(k as f32, 0.0, 0.0),
+                target: Vec3::new((k as f32 - 31.5) * 0.1, 1.0, 2.0),
+                group: k,
+            })
+            .collect();
+        let reach = 0.05;
+        // The tracer hands the line back through its "ray"; a hit is new where the target's x > 0.
+        let trace =
+            |l: &Line| Some(Found { set: l.group, id: 1, ray: Ray { origin: l.origin, dir: l.target }, tmin: 0.0 });
+        let mut rounds: Vec<Vec<(Line, bool)>> = Vec::new();
+        let insert = |f: &Found, key: u64| {
+            let (round, k) = ((key >> 40) as usize, (key & 0xff_ffff) as usize);
+            if rounds.len() <= round {
+                rounds.push(Vec::new());
+            }
+            assert_eq!(rounds[round].len(), k, "handed over in order");
+            let new = f.ray.dir.x > 0.0;
+            rounds[round].push((Line { origin: f.ray.origin, target: f.ray.dir, group: f.set }, new));
+            new
+        };
+        sample(lines.clone(), reach, 7, trace, insert);
+        assert_eq!(rounds.len(), ROUNDS as usize + 1, "new finds in every round: every round of mutations runs");
+        assert!(rounds[0].iter().map(|(l, _)| l.target).eq(lines.iter().map(|l| l.target)));
+        let mut moved = 0;
+        for r in 1..rounds.len() {
+            let parents: Vec<Line> =
+                rounds[r - 1].iter().filter(|(_, new)| *new).map(|(l, _)| *l).take(64 / 8 + 1).collect();
+            assert_eq!(rounds[r].len(), parents.len() * MUTATIONS as usize, "round {r}");
+            for (k, (child, _)) in rounds[r].iter().enumerate() {
+                let parent = parents[k / MUTATIONS as usize];
+                assert_eq!((child.origin, child.group), (parent.origin, parent.group), "round {r} line {k}");
+                let d = (child.target - parent.target).abs().max_element();
+                assert!(d <= reach * 1.0001, "round {r} line {k}: moved {d}");
+                moved += (d > 0.0) as u32;
+            }
+        }
+        assert!(moved > 0, "the mutations move their targets");
+    }
 }

@@ -8,10 +8,11 @@ use roaring::RoaringBitmap;
 
 use super::source::IdSource;
 use crate::error::Result;
-use crate::geometry::OffAxisFrustum;
+use crate::geometry::{OffAxisFrustum, Rect3};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::params::BakeParams;
 use crate::pvs::MirrorPvs;
+use crate::scene::Mirror;
 use crate::util::Rng;
 use crate::world::World;
 
@@ -19,6 +20,28 @@ use crate::world::World;
 fn halton2(k: u32, shift: Vec2) -> Vec2 {
     use super::direct::halton;
     (Vec2::new(halton(k + 1, 2), halton(k + 1, 3)) + shift).fract()
+}
+
+/// The eye points of back patch `p` of mirror `m`, in the order map G samples them: a Halton
+/// (2, 3) sequence with a seeded shift, kept 0.1 % inside the patch (public so that tests can
+/// re-render what the bake rendered, as [`super::EyePoints`] for cells).
+pub struct BackPatchEyes {
+    rect: Rect3,
+    shift: Vec2,
+}
+
+impl BackPatchEyes {
+    pub fn new(params: &BakeParams, layout: &MirrorLayout, mirror: &Mirror, m: u32, p: u32) -> Self {
+        let mut rng = Rng::for_stream(params.seed ^ 0x6d69_7272_6f72, (m as u64) << 32 | p as u64);
+        let shift = Vec2::new(rng.next_f32(), rng.next_f32());
+        BackPatchEyes { rect: layout.back_patch_rect(mirror, p), shift }
+    }
+
+    /// Eye point `k` (from 0).
+    pub fn point(&self, k: u32) -> Vec3 {
+        let st = halton2(k, self.shift) * 0.998 + 0.001;
+        self.rect.point_at(st.x, st.y)
+    }
 }
 
 /// Map G of mirror `m`, each back patch sampled by at most `max_samples` eye points (the
@@ -46,17 +69,14 @@ pub fn bake_mirror(
     source.set_skip_mirror(Some(m));
     let batch = super::source::RENDERS_PER_CALL as u32;
     for p in 0..patches {
-        let rect = layout.back_patch_rect(mirror, p);
-        let mut rng = Rng::for_stream(params.seed ^ 0x6d69_7272_6f72, (m as u64) << 32 | p as u64);
-        let shift = Vec2::new(rng.next_f32(), rng.next_f32());
+        let eyes = BackPatchEyes::new(params, layout, mirror, m, p);
         let mut conv = super::convergence::Convergence::new(params);
         let mut k = 0;
         while k < max_samples && (k < params.min_samples || !conv.converged()) {
             let n = batch.min(max_samples - k);
             let frusta: Vec<OffAxisFrustum> = (0..n)
                 .map(|i| {
-                    let st = halton2(k + i, shift) * 0.998 + 0.001;
-                    let eye: Vec3 = rect.point_at(st.x, st.y);
+                    let eye = eyes.point(k + i);
                     let jitter = super::direct::texel_jitter(params, 1 << 40 | (m as u64) << 32 | p as u64, k + i);
                     let mut f = OffAxisFrustum { eye, rect: mirror.rect, width: res, height: res, near: 0.0, jitter };
                     // Only what lies beyond the mirror plane counts.
