@@ -81,10 +81,7 @@ mod tests {
     use super::*;
     use crate::ids::PolygonId;
 
-    fn scene(name: &str) -> Scene {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}/scene.toml"));
-        crate::scene::load_scene(&p).unwrap()
-    }
+    use crate::scene::bundled as scene;
 
     #[test]
     fn a_polygon_becomes_its_cluster_and_a_mirror_cell_its_mirrors_clusters() {

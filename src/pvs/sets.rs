@@ -112,13 +112,10 @@ mod tests {
 
     use super::*;
     use crate::geometry::Ray;
-    use crate::scene::{Mirror, Scene};
+    use crate::scene::Mirror;
     use crate::util::Rng;
 
-    fn scene(name: &str) -> Scene {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name).join("scene.toml");
-        crate::scene::load_scene(&p).unwrap()
-    }
+    use crate::scene::bundled as scene;
 
     /// Within this share of a patch or mirror-cell side from its border, rounding may pick the
     /// neighbour: such rays are not judged.

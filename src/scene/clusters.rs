@@ -134,10 +134,7 @@ impl ClusterTable {
 mod tests {
     use super::*;
 
-    fn scene(name: &str) -> Scene {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}/scene.toml"));
-        crate::scene::load_scene(&p).unwrap()
-    }
+    use crate::scene::bundled as scene;
 
     #[test]
     fn clusters_tile_the_ids_in_bounded_runs_of_one_mirror_or_none() {

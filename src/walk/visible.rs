@@ -296,10 +296,7 @@ mod tests {
     use crate::pvs::sets::{CellPvs, MirrorPvs};
     use crate::pvs::{BakeParams, Clusters, Preset};
 
-    fn scene(name: &str) -> Scene {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}/scene.toml"));
-        crate::scene::load_scene(&p).unwrap()
-    }
+    use crate::scene::bundled as scene;
 
     /// The ordinary (non-mirror) polygons of the scene, ascending.
     fn ordinary(scene: &Scene) -> Vec<u32> {
