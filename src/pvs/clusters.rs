@@ -1,14 +1,14 @@
 //! PVS granularity (docs/METHOD.md §8, sub-texel meshes): polygons grouped into small,
-//! spatially compact clusters — runs of consecutive polygons of one object — and a looked-up set
+//! spatially compact clusters — runs of consecutive polygons of one object — and a sampled set
 //! widened to every cluster near one it holds (same object, adjacent cells of a fine grid). A
 //! bake texel then needs to hit one polygon of a neighbourhood, not every one: a mesh whose
 //! triangles are all smaller than a texel is drawn where any of it is seen, and the silhouette
 //! polygons that no sampled eye saw come with their neighbours. The price is drawing unseen
 //! neighbours (`verify` measures both: PVS pixel error, and overestimation / polygons drawn).
 //!
-//! The database stores the sampled sets; the walkthrough widens what it looks up (the clusters
-//! follow from the scene and `cluster_polygons` alone), so the file stays as small as the
-//! paper's.
+//! The widening is done once, when the bake turns its sampled sets into the draw clusters the
+//! database stores (`super::draw_sets`); the neighbourhoods follow from the scene and
+//! `cluster_polygons` alone.
 
 use std::collections::HashMap;
 
