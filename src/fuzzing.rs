@@ -241,12 +241,11 @@ pub fn database_structured(data: &[u8]) {
         .collect();
     let db = PvsDatabase { header, cells, mirrors };
     let path = Path::new("fuzz.pvs");
-    let back = PvsDatabase::decode(&db.encode(), path).expect("a database built to the format decodes");
+    let mut back = PvsDatabase::decode(&db.encode(), path).expect("a database built to the format decodes");
     assert_eq!(back, db, "decode(encode(db)) differs from db");
     let verdict = back.validate_for(scene, path);
     assert!(!clean || verdict.is_ok(), "an in-range database was refused: {verdict:?}");
-    if let Ok(()) = verdict {
-        let mut back = back;
+    if verdict.is_ok() {
         // Half the accepted ones are served in draw clusters, as `bake` writes them: the
         // conversion keeps a valid database valid, and a cluster count that is not the scene's
         // is refused.

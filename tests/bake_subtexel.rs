@@ -8,18 +8,15 @@
 
 mod common;
 
-use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::compare::id_differing_share;
 use mirrorvis::gpu::{GpuContext, Renderer};
-use mirrorvis::pvs::{BakeParams, Preset};
-use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
+use mirrorvis::pvs::Preset;
+use mirrorvis::walk::{FrameMode, WalkRenderer};
 
 /// PVS pixel error (overlay against brute force, depth 1, 320×240) per named view.
 fn pvs_pixel_errors(preset: Preset) -> Vec<(String, f64)> {
     let world = common::world("dense-sphere");
-    let params = BakeParams::for_scene(preset, &world.scene);
-    let (db, _) = bake_with(&world, &params, SourceChoice::Ray, false).unwrap();
-    let runtime = PvsRuntime::new(&world.scene, db).unwrap();
+    let runtime = common::baked_runtime(&world, preset);
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new().unwrap(), &world).unwrap(), Some(runtime));
     let mut out = Vec::new();
     for (name, view) in &world.scene.views {

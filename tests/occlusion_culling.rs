@@ -9,14 +9,13 @@
 
 mod common;
 
-use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
-use mirrorvis::pvs::{BakeParams, Preset};
+use mirrorvis::pvs::Preset;
 use mirrorvis::tracer::Frame;
 use mirrorvis::verify::occlusion::judge_occlusion;
 use mirrorvis::walk::path::path_views;
-use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
+use mirrorvis::walk::{FrameMode, WalkRenderer};
 use mirrorvis::World;
 
 /// Checks `occluded` (just drawn by `renderer` with occlusion culling) against `reference` (the
@@ -94,9 +93,7 @@ fn occlusion_culling_drops_no_visible_cluster_in_any_named_view_or_camera_path()
 #[test]
 fn the_overlay_with_occlusion_culling_drops_no_visible_cluster_of_its_sets() {
     let world = common::world("paper-hall");
-    let params = BakeParams::for_scene(Preset::Fast, &world.scene);
-    let (db, _) = bake_with(&world, &params, SourceChoice::Ray, false).unwrap();
-    let runtime = PvsRuntime::new(&world.scene, db).unwrap();
+    let runtime = common::baked_runtime(&world, Preset::Fast);
     let mut walk = WalkRenderer::new(&world, renderer(&world), Some(runtime));
     let mut culled = 0;
     for (name, view) in &world.scene.views {

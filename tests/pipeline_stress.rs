@@ -7,21 +7,18 @@
 mod common;
 
 use glam::Vec3;
-use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::compare::{compare_frames, id_differing_share};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, Renderer};
-use mirrorvis::pvs::{BakeParams, Preset};
+use mirrorvis::pvs::Preset;
 use mirrorvis::tracer::trace_frame;
-use mirrorvis::walk::{FrameMode, PvsRuntime, WalkRenderer};
+use mirrorvis::walk::{FrameMode, WalkRenderer};
 use mirrorvis::World;
 
 /// (PVS pixel error, total worst unexplained rate, fallback?) for each camera; every camera
 /// must see a reflection (else the case would test nothing).
 fn measure(world: &World, cameras: &[Camera]) -> Vec<(f64, f64, bool)> {
-    let p = BakeParams::for_scene(Preset::Fast, &world.scene);
-    let (db, _) = bake_with(world, &p, SourceChoice::Ray, false).unwrap();
-    let pvs = PvsRuntime::new(&world.scene, db).unwrap();
+    let pvs = common::baked_runtime(world, Preset::Fast);
     let mut walk = WalkRenderer::new(world, Renderer::new(GpuContext::new().unwrap(), world).unwrap(), Some(pvs));
     cameras
         .iter()

@@ -7,14 +7,13 @@
 
 mod common;
 
-use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::compare::tolerance::ClassifyTolerance;
 use mirrorvis::compare::{classify_mismatches, ClassCounts};
 use mirrorvis::gpu::{GpuContext, Renderer};
-use mirrorvis::pvs::{BakeParams, Preset};
+use mirrorvis::pvs::Preset;
 use mirrorvis::tracer::trace_frame;
 use mirrorvis::verify::{verify, Summary, VerifyOptions};
-use mirrorvis::walk::{Fault, PvsRuntime, WalkRenderer};
+use mirrorvis::walk::{Fault, WalkRenderer};
 
 /// Thresholds a CI would set from the fault-free run: twice its error, and at least these.
 fn exceeds(s: &Summary, base: &Summary) -> Vec<&'static str> {
@@ -40,9 +39,7 @@ fn exceeds(s: &Summary, base: &Summary) -> Vec<&'static str> {
 #[test]
 fn verify_flags_every_injected_fault() {
     let world = common::world("paper-hall");
-    let p = BakeParams::for_scene(Preset::Fast, &world.scene);
-    let (db, _) = bake_with(&world, &p, SourceChoice::Ray, false).unwrap();
-    let pvs = PvsRuntime::new(&world.scene, db).unwrap();
+    let pvs = common::baked_runtime(&world, Preset::Fast);
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new().unwrap(), &world).unwrap(), Some(pvs));
     let o =
         VerifyOptions { random_views: 2, seed: 5, size: (160, 120), set_samples: 32, rays_per_beam: 1024, repeats: 1 };

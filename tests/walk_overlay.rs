@@ -5,19 +5,12 @@
 mod common;
 
 use glam::Vec3;
-use mirrorvis::bake::{bake_with, SourceChoice};
 use mirrorvis::geometry::Camera;
 use mirrorvis::gpu::{GpuContext, Renderer};
 use mirrorvis::ids::PolygonId;
-use mirrorvis::pvs::{BakeParams, Preset};
-use mirrorvis::walk::{Fallback, FrameMode, Lookup, PvsRuntime, WalkRenderer};
+use mirrorvis::pvs::Preset;
+use mirrorvis::walk::{Fallback, FrameMode, Lookup, WalkRenderer};
 use mirrorvis::World;
-
-fn baked(world: &World, preset: Preset) -> PvsRuntime {
-    let p = BakeParams::for_scene(preset, &world.scene);
-    let (db, _) = bake_with(world, &p, SourceChoice::Ray, false).unwrap();
-    PvsRuntime::new(&world.scene, db).unwrap()
-}
 
 /// Compares an overlay frame with a brute frame (depth 1) and attributes every differing
 /// pixel: the brute polygon there must be missing from the set the overlay drew for that
@@ -81,7 +74,7 @@ fn walk_renderer(world: &World, preset: Preset) -> WalkRenderer<'_> {
     WalkRenderer::new(
         world,
         Renderer::new(GpuContext::new().expect("a GPU adapter (lavapipe in CI)"), world).unwrap(),
-        Some(baked(world, preset)),
+        Some(common::baked_runtime(world, preset)),
     )
 }
 
@@ -132,6 +125,10 @@ fn the_overlay_never_draws_more_than_frustum_culling_and_small_frames_cost_no_tr
         assert!(ranges > 0 && overlay.upload_bytes < 20 * ranges + 8192, "{name}: {overlay:?}");
         assert!(overlay.upload_bytes < 12 * overlay.triangles_submitted, "{name}: {overlay:?}");
         assert!(overlay.cpu_seconds > 0.0 && overlay.cpu_seconds <= overlay.frame_seconds, "{name}");
+        // Planning is a part of the raster's CPU time, which is a part of the frame's.
+        let raster = &overlay.raster;
+        assert!(raster.plan_seconds > 0.0 && raster.plan_seconds <= raster.cpu_seconds, "{name}: {raster:?}");
+        assert!(raster.cpu_seconds <= overlay.cpu_seconds, "{name}: {overlay:?}");
     }
 }
 

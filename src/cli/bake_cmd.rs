@@ -221,6 +221,8 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
             outln!("sets of draw clusters ({clusters} clusters of at most {triangles} triangles)")
         }
     }
+    let f = db.set_figures();
+    outln!("F and G: {} sets, {} ids in {} runs; {} bytes as roaring bitmaps", f.sets, f.ids, f.runs, f.roaring_bytes);
     outln!("cell  samples  renders  |union|  largest patch  empty patches  beams");
     for (i, c) in db.cells.iter().enumerate() {
         let largest = c.patches.iter().map(|p| p.len()).max().unwrap_or(0);

@@ -116,8 +116,8 @@ impl Clusters {
         self.offsets.len() - 1
     }
 
-    /// The ids of cluster `k`.
-    fn members(&self, k: u32) -> std::ops::Range<u32> {
+    /// The polygon ids of cluster `k` (a run).
+    pub fn members(&self, k: u32) -> std::ops::Range<u32> {
         self.offsets[k as usize] + 1..self.offsets[k as usize + 1] + 1
     }
 
@@ -125,9 +125,9 @@ impl Clusters {
         &self.near[self.near_offsets[k as usize] as usize..self.near_offsets[k as usize + 1] as usize]
     }
 
-    /// `set` with every polygon id widened to every cluster of its cluster's neighbourhood; ids
-    /// at or above `first_other` (mirror cells) are kept as they are.
-    pub fn widen(&self, set: &RoaringBitmap, first_other: u32) -> RoaringBitmap {
+    /// The clusters a set's polygon ids (below `first_other`) widen to: each id's cluster and
+    /// that cluster's neighbourhood.
+    pub fn widened_clusters(&self, set: &RoaringBitmap, first_other: u32) -> RoaringBitmap {
         let mut hit = RoaringBitmap::new();
         for id in set.range(1..first_other) {
             hit.insert(self.cluster_of[PolygonId(id).index()]);
@@ -136,8 +136,14 @@ impl Clusters {
         for k in &hit {
             grown.extend(self.neighbourhood(k).iter().copied());
         }
+        grown
+    }
+
+    /// `set` with every polygon id widened to every cluster of its cluster's neighbourhood; ids
+    /// at or above `first_other` (mirror cells) are kept as they are.
+    pub fn widen(&self, set: &RoaringBitmap, first_other: u32) -> RoaringBitmap {
         let mut out = set.clone();
-        for k in &grown {
+        for k in &self.widened_clusters(set, first_other) {
             // A cluster is a run of ids: one range insert.
             out.insert_range(self.members(k));
         }
@@ -150,8 +156,7 @@ mod tests {
     use super::*;
 
     fn paper_hall() -> Scene {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-hall/scene.toml");
-        crate::scene::load_scene(&p).unwrap()
+        crate::scene::bundled("paper-hall")
     }
 
     #[test]

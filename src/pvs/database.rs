@@ -328,20 +328,15 @@ pub const MAX_IDS_PER_FILE: u64 = 1 << 30;
 /// A count, then per set its runs of consecutive ids: the run count, then per run the gap from
 /// the previous run's end (the first run: its start) and its length − 1, all LEB128 varints.
 /// The sets are sets of cluster ids in runs (neighbouring clusters are seen together and ids
-/// follow the file's order): on the kitchen, 4.4 million runs hold 22 million ids, and the
-/// runs take 9 MB where roaring's serialization (no run containers in the version used) takes
-/// 40 MB.
+/// follow the file's order): on the kitchen, 4.0 million runs hold the F and G sets' 21.9
+/// million ids, and the file takes 9.2 MB where roaring's serialization (no run containers in
+/// the version used) would take 38 MB (`mirrorvis inspect DB` prints both).
 fn put_sets(out: &mut Vec<u8>, sets: &[RoaringBitmap]) {
     out.extend_from_slice(&(sets.len() as u32).to_le_bytes());
     let mut runs: Vec<(u32, u32)> = Vec::new();
     for set in sets {
         runs.clear();
-        for id in set {
-            match runs.last_mut() {
-                Some((_, end)) if *end + 1 == id => *end = id,
-                _ => runs.push((id, id)),
-            }
-        }
+        runs.extend(runs_of(set));
         put_varint(out, runs.len() as u32);
         let mut next = 0u32;
         for &(start, end) in &runs {
@@ -349,6 +344,46 @@ fn put_sets(out: &mut Vec<u8>, sets: &[RoaringBitmap]) {
             put_varint(out, end - start);
             next = end.wrapping_add(1);
         }
+    }
+}
+
+/// `set`'s maximal runs of consecutive ids, as (first, last), ascending.
+fn runs_of(set: &RoaringBitmap) -> impl Iterator<Item = (u32, u32)> + '_ {
+    let mut ids = set.iter().peekable();
+    std::iter::from_fn(move || {
+        let first = ids.next()?;
+        let mut last = first;
+        while ids.next_if(|&id| last.checked_add(1) == Some(id)).is_some() {
+            last += 1;
+        }
+        Some((first, last))
+    })
+}
+
+/// What a database's F and G sets hold, and what they take as stored and as roaring bitmaps
+/// (`mirrorvis inspect`: the figures behind the file format's choice of runs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SetFigures {
+    pub sets: u64,
+    pub ids: u64,
+    pub runs: u64,
+    /// What the same sets would take in roaring's own serialization.
+    pub roaring_bytes: u64,
+}
+
+impl PvsDatabase {
+    /// [`SetFigures`] over every F and G set (beams excluded).
+    pub fn set_figures(&self) -> SetFigures {
+        let f = self.cells.iter().flat_map(|c| c.patches.iter());
+        let g = self.mirrors.iter().flat_map(|m| m.sets.iter());
+        let mut figures = SetFigures::default();
+        for set in f.chain(g) {
+            figures.sets += 1;
+            figures.ids += set.len();
+            figures.runs += runs_of(set).count() as u64;
+            figures.roaring_bytes += set.serialized_size() as u64;
+        }
+        figures
     }
 }
 
@@ -548,6 +583,20 @@ mod tests {
         let back = get_sets(&mut Reader { bytes: &out, pos: 0 }, Some(sets.len()), &mut ids).unwrap();
         assert_eq!(back, sets);
         assert_eq!(MAX_IDS_PER_FILE - ids, sets.iter().map(|s| s.len()).sum::<u64>());
+    }
+
+    #[test]
+    fn runs_are_maximal_and_set_figures_count_them() {
+        let set: RoaringBitmap = [1u32, 2, 3, 7, 9, 10, u32::MAX - 1, u32::MAX].into_iter().collect();
+        assert_eq!(runs_of(&set).collect::<Vec<_>>(), vec![(1, 3), (7, 7), (9, 10), (u32::MAX - 1, u32::MAX)]);
+        assert_eq!(runs_of(&RoaringBitmap::new()).count(), 0);
+        let mut d = db(vec![vec![]], 1);
+        d.cells[0].patches = [vec![1u32, 2, 3, 8], vec![], vec![70_000]].map(|v| v.into_iter().collect()).to_vec();
+        d.mirrors[1].sets = vec![[4u32, 5].into_iter().collect()];
+        let f = d.set_figures();
+        assert_eq!((f.sets, f.ids, f.runs), (4, 7, 4));
+        let roaring: usize = d.cells[0].patches.iter().chain(&d.mirrors[1].sets).map(|s| s.serialized_size()).sum();
+        assert_eq!(f.roaring_bytes, roaring as u64);
     }
 
     #[test]

@@ -12,6 +12,7 @@ use roaring::RoaringBitmap;
 use super::clusters::Clusters;
 use super::database::{PvsDatabase, SetIds};
 use super::mirrors::MirrorLayout;
+use crate::ids::PolygonId;
 use crate::scene::{ClusterTable, Scene, CLUSTER_TRIANGLES};
 
 /// What turns one scene's sampled sets (polygon and mirror-cell ids) into draw clusters.
@@ -47,10 +48,17 @@ impl<'s> DrawSets<'s> {
         for (m, _) in mirrors_seen.iter().enumerate().filter(|(_, seen)| **seen) {
             polygons.extend(self.mirror_polygons[m].iter().copied());
         }
-        if let Some(w) = &self.widening {
-            polygons = w.widen(&polygons, base);
+        let Some(w) = &self.widening else { return self.table.clusters_of(&polygons, base) };
+        // Widened, the set is whole widening clusters (its own polygons' among them). Each is an
+        // id run, and so covers the run of draw clusters from its first polygon's to its last's:
+        // work per cluster, where expanding to polygons cost work per polygon of every set.
+        let mut out = RoaringBitmap::new();
+        for k in &w.widened_clusters(&polygons, base) {
+            let ids = w.members(k);
+            let (first, last) = (PolygonId(ids.start), PolygonId(ids.end - 1));
+            out.insert_range(self.table.cluster_of(first)..=self.table.cluster_of(last));
         }
-        self.table.clusters_of(&polygons, base)
+        out
     }
 
     /// The unit of the sets [`DrawSets::of`] makes, as a database header records it.
@@ -79,7 +87,6 @@ impl PvsDatabase {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ids::PolygonId;
 
     use crate::scene::bundled as scene;
 
@@ -109,9 +116,23 @@ mod tests {
         let params = crate::pvs::BakeParams::for_scene(crate::pvs::Preset::Accurate, &s);
         assert!(params.cluster_polygons > 0);
         let convert = DrawSets::new(&s, &params);
+        let widening = Clusters::of(&s, params.cluster_polygons);
+        // The draw clusters of the widened polygon set, computed polygon by polygon.
+        let by_polygons = |set: &RoaringBitmap| {
+            let base = convert.layout.base_id;
+            s.clusters().clusters_of(&widening.widen(set, base), base)
+        };
         let set: RoaringBitmap = [1u32, 5000, 40_000].into_iter().collect();
-        let widened = Clusters::of(&s, params.cluster_polygons).widen(&set, convert.layout.base_id);
-        assert_eq!(convert.of(&set), s.clusters().clusters_of(&widened, convert.layout.base_id));
+        assert_eq!(convert.of(&set), by_polygons(&set));
         assert!(convert.of(&set).len() >= 3);
+        // Seeded sets of every size, the scene's first and last polygon among them.
+        let n = s.polygon_count() as u32;
+        let mut rng = crate::util::Rng::for_stream(3, 0);
+        for size in [1u32, 2, 10, 100, 1000, 20_000] {
+            let mut set: RoaringBitmap = (0..size).map(|_| 1 + rng.below(n)).collect();
+            set.insert(1);
+            set.insert(n);
+            assert_eq!(convert.of(&set), by_polygons(&set), "{size} ids");
+        }
     }
 }

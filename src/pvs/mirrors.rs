@@ -165,8 +165,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn scene() -> Scene {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mirror-45/scene.toml");
-        crate::scene::load_scene(&p).unwrap()
+        crate::scene::bundled("mirror-45")
     }
 
     #[test]

@@ -396,10 +396,7 @@ mod tests {
     }
 
     fn scene() -> crate::scene::Scene {
-        crate::scene::load_scene(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/two-mirrors/scene.toml"),
-        )
-        .unwrap()
+        crate::scene::bundled("two-mirrors")
     }
 
     #[test]

@@ -41,6 +41,14 @@ pub fn world(name: &str) -> World {
     World::load(&manifest(name), &no_cache()).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// `world` baked with `preset` by the ray source (no GPU needed), ready for lookups.
+pub fn baked_runtime(world: &World, preset: mirrorvis::pvs::Preset) -> mirrorvis::walk::PvsRuntime {
+    use mirrorvis::bake::{bake_with, SourceChoice};
+    let params = mirrorvis::pvs::BakeParams::for_scene(preset, &world.scene);
+    let (db, _) = bake_with(world, &params, SourceChoice::Ray, false).unwrap();
+    mirrorvis::walk::PvsRuntime::new(&world.scene, db).unwrap()
+}
+
 /// Writes `files` (name, content) and `scene.toml` into a temporary folder.
 pub fn temp_scene(manifest: &str, files: &[(&str, &str)]) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();

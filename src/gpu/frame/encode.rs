@@ -316,7 +316,9 @@ impl Renderer {
             self.pipelines.composite(device, format, levels - 2, false);
         }
         self.drawn_levels = levels;
+        let plan_start = Instant::now();
         let (ranges, arg_bytes, skipped) = self.plan_draws(&paths, plan, view_proj, size, levels);
+        let plan_seconds = plan_start.elapsed().as_secs_f64();
         let draws = draw_uniforms(&self.mirrors, self.clip_epsilon, self.background, &paths, view_proj);
         self.write_draw_blocks(&draws);
         let occlusion_bytes = match (occludes, self.occlusion.as_mut()) {
@@ -349,6 +351,7 @@ impl Renderer {
             height: size.1,
             depth,
             mirror_paths: paths.len() - 1,
+            plan_seconds,
             upload_bytes: arg_bytes + occlusion_bytes + (draws.len() * std::mem::size_of::<DrawUniform>()) as u64,
             occlusion: occlusion.map(|o| OcclusionStats {
                 history: if self.occlusion_warm { "previous frame" } else { "empty" },

@@ -192,6 +192,10 @@ pub struct RasterStats {
     /// CPU time from the camera to the recorded commands: culling, draw lists, encoding (a GL
     /// queue replays them at submission, which on a CPU driver is the drawing itself).
     pub cpu_seconds: f64,
+    /// The part of `cpu_seconds` spent planning the paths' draws: each path's clusters culled
+    /// against its planes (a set's, or the scene's), the occlusion candidates gathered, and the
+    /// indirect arguments written.
+    pub plan_seconds: f64,
     /// Bytes written to the GPU for this frame: indirect arguments and uniform blocks.
     pub upload_bytes: u64,
     /// Submission to completion, without the readback.

@@ -204,59 +204,58 @@ impl Pipelines {
             wgpu::StencilOperation::Keep,
             in_place_entries,
         );
-        let mark_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mark"),
-            layout: Some(&mark_pl),
-            vertex: wgpu::VertexState {
-                module: &scene_shader,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: Some(depth_state(
+        // A full-screen triangle of the scene shader: the stencil marks and the near-depth fill.
+        let fullscreen =
+            |label, layout, vs, fs, depth: wgpu::DepthStencilState, targets: &[Option<wgpu::ColorTargetState>]| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(layout),
+                    vertex: wgpu::VertexState {
+                        module: &scene_shader,
+                        entry_point: Some(vs),
+                        compilation_options: Default::default(),
+                        buffers: &[],
+                    },
+                    primitive: Default::default(),
+                    depth_stencil: Some(depth),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &scene_shader,
+                        entry_point: Some(fs),
+                        compilation_options: Default::default(),
+                        targets,
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+        let mark_pipeline = fullscreen(
+            "mark",
+            &mark_pl,
+            "vs_fullscreen",
+            "fs_mark",
+            depth_state(
                 false,
                 wgpu::CompareFunction::Always,
                 wgpu::CompareFunction::Always,
                 wgpu::StencilOperation::Replace,
-            )),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &scene_shader,
-                entry_point: Some("fs_mark"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::R32Uint))],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+            ),
+            &[Some(wgpu::ColorTargetState::from(wgpu::TextureFormat::R32Uint))],
+        );
         let masked = |format| wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::empty() };
-        let near_fill = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("near fill"),
-            layout: Some(&scene_layout),
-            vertex: wgpu::VertexState {
-                module: &scene_shader,
-                entry_point: Some("vs_fullscreen_near"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: Some(depth_state(
+        let near_fill = fullscreen(
+            "near fill",
+            &scene_layout,
+            "vs_fullscreen_near",
+            "fs_depth_only",
+            depth_state(
                 true,
                 wgpu::CompareFunction::Always,
                 wgpu::CompareFunction::Equal,
                 wgpu::StencilOperation::Keep,
-            )),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &scene_shader,
-                entry_point: Some("fs_depth_only"),
-                compilation_options: Default::default(),
-                targets: &[Some(masked(wgpu::TextureFormat::Rg32Uint)), Some(masked(wgpu::TextureFormat::Rgba32Uint))],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+            ),
+            &[Some(masked(wgpu::TextureFormat::Rg32Uint)), Some(masked(wgpu::TextureFormat::Rgba32Uint))],
+        );
         Pipelines {
             near_fill,
             direct: direct_pipeline,
