@@ -34,6 +34,73 @@ fn mtl_paths_in(obj: &Path, bytes: &[u8]) -> Vec<std::path::PathBuf> {
     String::from_utf8_lossy(bytes).lines().filter_map(mtllib_name).map(|n| dir.join(n)).collect()
 }
 
+/// Every index on every `f` and `l` line resolved as tobj resolves it (1-based, negative counting
+/// back from the elements defined so far) and checked against the file's `v`, `vt` and `vn`
+/// counts. tobj multiplies an unchecked texture or normal index by 2 or 3 and overflows on a
+/// resolved index below zero or near `usize::MAX`, so no such face may reach it. Texture and
+/// normal indices are checked only where the file has such elements, since tobj ignores them
+/// otherwise.
+fn check_face_indices(bytes: &[u8]) -> std::result::Result<(), String> {
+    const KINDS: [(&str, &str); 3] = [("v", "vertex"), ("vt", "texture-coordinate"), ("vn", "normal")];
+    let text = String::from_utf8_lossy(bytes);
+    let mut total = [0usize; 3];
+    for line in text.lines() {
+        if let Some(k) = KINDS.iter().position(|(key, _)| line.split_whitespace().next() == Some(key)) {
+            total[k] += 1;
+        }
+    }
+    let mut so_far = [0usize; 3];
+    for (line_no, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let keyword = words.next();
+        if let Some(k) = KINDS.iter().position(|(key, _)| keyword == Some(key)) {
+            so_far[k] += 1;
+            continue;
+        }
+        if !matches!(keyword, Some("f" | "l")) {
+            continue;
+        }
+        for (corner, word) in words.enumerate() {
+            for (k, part) in word.split('/').enumerate().take(3) {
+                let Ok(x) = part.parse::<i64>() else { continue };
+                if k > 0 && total[k] == 0 {
+                    continue;
+                }
+                let (key, kind) = KINDS[k];
+                let resolved = if x < 0 { so_far[k] as i64 + x } else { x - 1 };
+                if resolved < 0 || resolved >= total[k] as i64 {
+                    return Err(format!(
+                        "line {}: corner {} of the face has {kind} index {x}, but the file defines {} `{key}` line(s) ({} before this line); indices start at 1 and a negative one counts back from the last defined",
+                        line_no + 1,
+                        corner + 1,
+                        total[k],
+                        so_far[k]
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Every colour line of an MTL (`Ka`, `Kd`, `Ks`, `Ke`) holds three values: tobj unwraps a
+/// shorter one and panics, so the line is refused here, by number.
+fn check_mtl_colours(bytes: &[u8]) -> std::result::Result<(), String> {
+    for (line_no, line) in String::from_utf8_lossy(bytes).lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next() {
+            let values = words.count();
+            if values < 3 {
+                return Err(format!(
+                    "line {}: `{key}` has {values} value(s), a colour needs three (r g b)",
+                    line_no + 1
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Loads `path` as a polygon soup: faces in file order (tobj keeps models and their faces in
 /// file order; faces are not triangulated), one object per `o`/`g` name, materials from the MTL.
 pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
@@ -44,6 +111,7 @@ pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
     // The OBJ and every MTL are read through the checked reader, the MTLs by the names tobj
     // resolves (a name with a space included): a FIFO or device is refused, never opened by tobj.
     let bytes = crate::util::read_input(path)?;
+    check_face_indices(&bytes).map_err(err)?;
     let mtl_error: std::cell::RefCell<Option<Error>> = std::cell::RefCell::new(None);
     let dir = path.parent().unwrap_or(Path::new("."));
     let options = tobj::LoadOptions { triangulate: false, single_index: false, ..Default::default() };
@@ -53,7 +121,13 @@ pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
             return Err(tobj::LoadError::OpenFileFailed);
         }
         match crate::util::read_input(&p) {
-            Ok(b) => tobj::load_mtl_buf(&mut std::io::Cursor::new(b)),
+            Ok(b) => match check_mtl_colours(&b) {
+                Ok(()) => tobj::load_mtl_buf(&mut std::io::Cursor::new(b)),
+                Err(message) => {
+                    mtl_error.borrow_mut().get_or_insert(Error::Obj { path: p.clone(), message });
+                    Err(tobj::LoadError::MaterialParseError)
+                }
+            },
             Err(e) => {
                 mtl_error.borrow_mut().get_or_insert(e);
                 Err(tobj::LoadError::OpenFileFailed)
@@ -134,4 +208,33 @@ pub fn load_obj(path: &Path) -> Result<PolygonSoup> {
         return Err(err("contains no faces".into()));
     }
     Ok(soup)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{check_face_indices, check_mtl_colours};
+
+    #[test]
+    fn short_mtl_colours_are_refused_before_tobj_sees_them() {
+        let e = check_mtl_colours(b"newmtl red\nKd 0.5 0.1 0.1\nnewmtl blue\nKs 0.5\n").unwrap_err();
+        assert!(e.contains("line 4") && e.contains("`Ks` has 1 value"), "{e}");
+        assert_eq!(check_mtl_colours(b"newmtl red\nKd 0.5 0.1 0.1\nKa 0 0 0\n"), Ok(()));
+    }
+
+    #[test]
+    fn face_indices_are_checked_before_tobj_sees_them() {
+        // Found by fuzzing: a texture index counting back past the first `vt` made tobj overflow.
+        let fuzzed = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/-3 3\n";
+        let e = check_face_indices(fuzzed).unwrap_err();
+        assert!(e.contains("line 6") && e.contains("texture-coordinate index -3"), "{e}");
+        let huge = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//9223372036854775807 2//1 3//1\n";
+        assert!(check_face_indices(huge).unwrap_err().contains("normal index 9223372036854775807"));
+        assert!(check_face_indices(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n").unwrap_err().contains("vertex index 0"));
+        // Relative indices count back from the elements defined so far; texture indices are
+        // ignored (as tobj ignores them) where the file has no `vt` at all.
+        let relative = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/-1 -2/-1 -1/-1\nv 0 0 1\nf 1/7 2/7 4/7\n";
+        assert!(check_face_indices(relative).is_err(), "vt 7 does not exist");
+        let fine = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/-1 -2/-1 -1/-1\nv 0 0 1\nf 1//5 2 4\n";
+        assert_eq!(check_face_indices(fine), Ok(()));
+    }
 }

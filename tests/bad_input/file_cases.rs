@@ -32,9 +32,20 @@ pub fn obj_cases() -> Vec<Case> {
         obj("garbage-face", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf a b c\n", &["m.obj"]),
         obj("short-vertex", "v 1 2\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", &["m.obj"]),
         obj("texcoord-out-of-range", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/9 2/9 3/9\n", &["m.obj"]),
+        obj(
+            "texcoord-negative-index-before-the-first",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/-3 3/1\n",
+            &["m.obj", "line 5", "texture-coordinate index -3"],
+        ),
+        obj(
+            "normal-index-near-usize-max",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//9223372036854775807 2//1 3//1\n",
+            &["m.obj", "line 5", "normal index"],
+        ),
         obj("missing-mtl", QUAD, &["m.mtl"]),
         obj("mtl-kd-nan", QUAD, &["red", "albedo"]).file("m.mtl", "newmtl red\nKd nan 0.1 0.1\n"),
         obj("mtl-kd-negative", QUAD, &["red", "albedo"]).file("m.mtl", "newmtl red\nKd -1 0.1 0.1\n"),
+        obj("mtl-kd-one-value", QUAD, &["m.mtl", "line 2", "`Kd` has 1 value"]).file("m.mtl", "newmtl red\nKd 0.5\n"),
         obj("binary-garbage", "\u{0}\u{1}\u{2}\u{ff}f 1 2 3\n", &["m.obj"]),
         Case::new("obj-missing", "scene {d}/scene.toml", &["m.obj"]).file("scene.toml", OBJ_SCENE),
         Case::new("obj-is-a-folder", "scene {d}/scene.toml", &["m.obj"])
