@@ -89,7 +89,12 @@ fn frame_cpu(c: &mut Criterion) {
     let (_, _, draws) = mirrorvis::gpu::upload::mesh_buffers(&world);
     let mirrors = FrameMirror::of_scene(&world.scene);
     let scene = &world.scene;
-    eprintln!("kitchen: {} triangles in {} clusters", world.mesh.triangles.len(), draws.chunks.len());
+    eprintln!(
+        "kitchen: {} triangles in {} clusters; the F sets' runs take {} bytes",
+        world.mesh.triangles.len(),
+        draws.chunks.len(),
+        pvs.patch_runs_bytes()
+    );
     let mut g = c.benchmark_group("frame_cpu");
     for view in ["default", "floor-mirror"] {
         let cam = scene.views[view].camera(1024, 768, scene.near);

@@ -55,51 +55,107 @@ pub const CHUNK_GROUP: usize = 32;
 pub struct ChunkGroups {
     /// Each group's box, over its chunks that draw something.
     pub bounds: Vec<Aabb>,
+    /// Each group's chunks already merged into runs (`runs[run_ends[g - 1]..run_ends[g]]`), and
+    /// the polygons they hold: a group wholly inside and wholly in the set is appended as these,
+    /// with no work per chunk.
+    runs: Vec<IndexRun>,
+    run_ends: Vec<u32>,
+    polygons: Vec<u64>,
 }
 
 impl ChunkGroups {
     pub fn of(chunks: &[Chunk]) -> ChunkGroups {
-        let bounds = chunks
-            .chunks(CHUNK_GROUP)
-            .map(|group| {
-                let mut b = Aabb::EMPTY;
-                for c in group.iter().filter(|c| c.index_count > 0) {
-                    b.grow(c.bounds.min);
-                    b.grow(c.bounds.max);
-                }
-                b
-            })
-            .collect();
-        ChunkGroups { bounds }
+        let mut groups = ChunkGroups::default();
+        for group in chunks.chunks(CHUNK_GROUP) {
+            let mut b = Aabb::EMPTY;
+            let mut polygons = 0;
+            let mut runs = Vec::new();
+            for c in group.iter().filter(|c| c.index_count > 0) {
+                b.grow(c.bounds.min);
+                b.grow(c.bounds.max);
+                polygons += c.polygons as u64;
+                push_merged(&mut runs, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
+            }
+            groups.bounds.push(b);
+            groups.polygons.push(polygons);
+            groups.runs.append(&mut runs);
+            groups.run_ends.push(groups.runs.len() as u32);
+        }
+        groups
+    }
+
+    /// Group `g`'s merged runs.
+    fn runs_of(&self, g: usize) -> &[IndexRun] {
+        let start = if g == 0 { 0 } else { self.run_ends[g - 1] as usize };
+        &self.runs[start..self.run_ends[g] as usize]
+    }
+
+    /// Appends group `g`'s runs to `out` (the first merged into `out`'s last); its polygons.
+    fn append_whole(&self, g: usize, out: &mut Vec<IndexRun>) -> u64 {
+        let runs = self.runs_of(g);
+        if let Some((&first, rest)) = runs.split_first() {
+            push_merged(out, first);
+            out.extend_from_slice(rest);
+        }
+        self.polygons[g]
     }
 }
 
-/// Where a box lies against a set of planes.
+/// Where a box lies against a set of planes; where it straddles, which planes it crosses (bit
+/// i for plane i): a box inside it is inside every other plane, so its test skips them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Side {
     Outside,
     Inside,
-    Straddles,
+    Straddles(u32),
 }
 
 fn side(planes: &[[f64; 4]], b: &Aabb) -> Side {
-    if b.is_empty() || box_outside(planes, b) {
+    debug_assert!(planes.len() <= 32, "a plane mask holds 32 planes");
+    if b.is_empty() {
         return Side::Outside;
     }
-    let inside = planes.iter().all(|p| {
-        // The box corner least far along the plane normal.
-        let c = Vec3::new(
-            if p[0] >= 0.0 { b.min.x } else { b.max.x },
-            if p[1] >= 0.0 { b.min.y } else { b.max.y },
-            if p[2] >= 0.0 { b.min.z } else { b.max.z },
-        );
-        p[0] * c.x as f64 + p[1] * c.y as f64 + p[2] * c.z as f64 + p[3] >= 0.0
-    });
-    if inside {
+    let mut crossed = 0u32;
+    for (i, p) in planes.iter().enumerate() {
+        let corner = |far: bool| {
+            // The box corner furthest along the plane normal (`far`), or least far.
+            let pick = |n: f64, lo: f32, hi: f32| if (n >= 0.0) == far { hi } else { lo } as f64;
+            p[0] * pick(p[0], b.min.x, b.max.x)
+                + p[1] * pick(p[1], b.min.y, b.max.y)
+                + p[2] * pick(p[2], b.min.z, b.max.z)
+                + p[3]
+        };
+        if corner(true) < 0.0 {
+            return Side::Outside;
+        }
+        if corner(false) < 0.0 {
+            crossed |= 1 << i;
+        }
+    }
+    if crossed == 0 {
         Side::Inside
     } else {
-        Side::Straddles
+        Side::Straddles(crossed)
     }
+}
+
+/// Whether `b` is wholly outside one of the planes in `mask` (see [`Side::Straddles`]).
+fn outside_of(planes: &[[f64; 4]], mask: u32, b: &Aabb) -> bool {
+    let mut bits = mask;
+    while bits != 0 {
+        let p = planes[bits.trailing_zeros() as usize];
+        bits &= bits - 1;
+        let pick = |n: f64, lo: f32, hi: f32| if n >= 0.0 { hi } else { lo } as f64;
+        if p[0] * pick(p[0], b.min.x, b.max.x)
+            + p[1] * pick(p[1], b.min.y, b.max.y)
+            + p[2] * pick(p[2], b.min.z, b.max.z)
+            + p[3]
+            < 0.0
+        {
+            return true;
+        }
+    }
+    false
 }
 
 /// Calls `keep(id, chunk)` for each of the chunks `ids` (ascending; all of them where `None`)
@@ -121,7 +177,7 @@ pub fn chunks_inside_grouped(
         let inside = match *sides[g].get_or_insert_with(|| side(planes, &groups.bounds[g])) {
             Side::Outside => false,
             Side::Inside => true,
-            Side::Straddles => !box_outside(planes, &c.bounds),
+            Side::Straddles(mask) => !outside_of(planes, mask, &c.bounds),
         };
         if inside {
             keep(id, c);
@@ -133,20 +189,72 @@ pub fn chunks_inside_grouped(
     }
 }
 
-/// [`runs_inside`] for the chunks [`chunks_inside_grouped`] keeps.
+/// [`runs_inside`] for the chunks [`chunks_inside_grouped`] keeps, appended to `out`; the
+/// polygons they hold. A group wholly inside whose chunks are all given (every group, for
+/// `None`) is appended as its merged runs: the work is per group there, per chunk only where a
+/// group straddles a plane or the set holds part of it. `ids` ascending.
 pub fn runs_inside_grouped(
     chunks: &[Chunk],
     groups: &ChunkGroups,
     ids: Option<&[u32]>,
     planes: &[[f64; 4]],
-) -> (Vec<IndexRun>, u64) {
-    let mut out: Vec<IndexRun> = Vec::new();
+    out: &mut Vec<IndexRun>,
+) -> u64 {
     let mut polygons = 0u64;
-    chunks_inside_grouped(chunks, groups, ids, planes, |_, c| {
-        polygons += c.polygons as u64;
-        push_merged(&mut out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
-    });
-    (out, polygons)
+    let push = |c: &Chunk, out: &mut Vec<IndexRun>, polygons: &mut u64| {
+        *polygons += c.polygons as u64;
+        push_merged(out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
+    };
+    let members = |g: usize| g * CHUNK_GROUP..((g + 1) * CHUNK_GROUP).min(chunks.len());
+    match ids {
+        None => {
+            for g in 0..groups.bounds.len() {
+                match side(planes, &groups.bounds[g]) {
+                    Side::Outside => {}
+                    Side::Inside => polygons += groups.append_whole(g, out),
+                    Side::Straddles(mask) => {
+                        for c in &chunks[members(g)] {
+                            if c.index_count > 0 && !outside_of(planes, mask, &c.bounds) {
+                                push(c, out, &mut polygons);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Some(ids) => {
+            debug_assert!(ids.windows(2).all(|w| w[0] < w[1]), "ids ascending");
+            let mut rest = ids;
+            while let Some(&first) = rest.first() {
+                let g = first as usize / CHUNK_GROUP;
+                let n = rest.iter().take(CHUNK_GROUP).take_while(|&&id| id as usize / CHUNK_GROUP == g).count();
+                let (in_group, after) = rest.split_at(n);
+                rest = after;
+                let Some(bounds) = groups.bounds.get(g) else { break };
+                let side = side(planes, bounds);
+                if side == Side::Outside {
+                    continue;
+                }
+                // Ascending and distinct: as many ids as members, ending at the last one, are all of them.
+                let whole = in_group.len() == members(g).len()
+                    && in_group.last().is_some_and(|&last| last as usize + 1 == members(g).end);
+                if side == Side::Inside && whole {
+                    polygons += groups.append_whole(g, out);
+                    continue;
+                }
+                for c in in_group.iter().filter_map(|&id| chunks.get(id as usize)) {
+                    let inside = match side {
+                        Side::Straddles(mask) => !outside_of(planes, mask, &c.bounds),
+                        _ => true,
+                    };
+                    if c.index_count > 0 && inside {
+                        push(c, out, &mut polygons);
+                    }
+                }
+            }
+        }
+    }
+    polygons
 }
 
 /// The chunks not wholly outside `planes` (a box test per chunk), merged into runs of
@@ -222,13 +330,36 @@ mod tests {
             let b = groups.bounds[k / CHUNK_GROUP];
             assert!(b.min.cmple(c.bounds.min).all() && b.max.cmpge(c.bounds.max).all(), "chunk {k} inside its group");
         }
+        let grouped = |ids: Option<&[u32]>| {
+            let mut runs = vec![IndexRun { first: 9999, count: 3, mirror: None }];
+            let polygons = runs_inside_grouped(&chunks, &groups, ids, &planes, &mut runs);
+            assert_eq!(runs.remove(0), IndexRun { first: 9999, count: 3, mirror: None }, "appended after");
+            (runs, polygons)
+        };
         let plain = runs_inside(&chunks, &planes);
-        assert_eq!(runs_inside_grouped(&chunks, &groups, None, &planes), plain);
+        assert_eq!(grouped(None), plain);
         assert!(!plain.0.is_empty() && plain.1 < 200 - 200 / 37, "the frustum keeps some, not all: {plain:?}");
-        // A subset, as a visible set gives it.
-        let subset: Vec<u32> = (0..200).filter(|k| k % 3 != 0).collect();
-        let expected = runs_inside(subset.iter().map(|&k| &chunks[k as usize]), &planes);
-        assert_eq!(runs_inside_grouped(&chunks, &groups, Some(&subset), &planes), expected);
+        let sides: Vec<Side> = groups.bounds.iter().map(|b| side(&planes, b)).collect();
+        assert!(sides.contains(&Side::Inside) && sides.contains(&Side::Outside));
+        assert!(sides.iter().any(|s| matches!(s, Side::Straddles(_))));
+        // Subsets, as a visible set gives them: every group partly held; whole groups (the
+        // per-group path) beside partial ones; and ids past the table.
+        let partial: Vec<u32> = (0..200).filter(|k| k % 3 != 0).collect();
+        let whole_and_partial: Vec<u32> = (0..200).filter(|k| (k / 32) % 2 == 0 || k % 5 == 1).collect();
+        let past_the_table: Vec<u32> = (150..260).collect();
+        for subset in [partial, whole_and_partial, past_the_table] {
+            let expected = runs_inside(subset.iter().filter_map(|&k| chunks.get(k as usize)), &planes);
+            assert_eq!(grouped(Some(&subset)), expected);
+        }
+        // A short last group wholly inside, given as many ids as it has members but shifted
+        // past the table: only those in it are drawn.
+        let near: Vec<Chunk> = (0..40u32).map(|k| chunk(3 * k, (k as f32 - 20.0) * 0.01, None)).collect();
+        let near_groups = ChunkGroups::of(&near);
+        assert_eq!(side(&planes, &near_groups.bounds[1]), Side::Inside);
+        let shifted: Vec<u32> = (36..44).collect();
+        let mut runs = Vec::new();
+        let polygons = runs_inside_grouped(&near, &near_groups, Some(&shifted), &planes, &mut runs);
+        assert_eq!((runs, polygons), runs_inside(&near[36..], &planes));
     }
 
     #[test]

@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use super::cells::CellGrid;
 use super::params::BakeParams;
+use super::runs::runs_of;
 use super::sets::CellPvs;
 use super::sets::MirrorPvs;
 use crate::error::{Error, Result};
@@ -347,19 +348,6 @@ fn put_sets(out: &mut Vec<u8>, sets: &[RoaringBitmap]) {
     }
 }
 
-/// `set`'s maximal runs of consecutive ids, as (first, last), ascending.
-fn runs_of(set: &RoaringBitmap) -> impl Iterator<Item = (u32, u32)> + '_ {
-    let mut ids = set.iter().peekable();
-    std::iter::from_fn(move || {
-        let first = ids.next()?;
-        let mut last = first;
-        while ids.next_if(|&id| last.checked_add(1) == Some(id)).is_some() {
-            last += 1;
-        }
-        Some((first, last))
-    })
-}
-
 /// What a database's F and G sets hold, and what they take as stored and as roaring bitmaps
 /// (`mirrorvis inspect`: the figures behind the file format's choice of runs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -586,10 +574,7 @@ mod tests {
     }
 
     #[test]
-    fn runs_are_maximal_and_set_figures_count_them() {
-        let set: RoaringBitmap = [1u32, 2, 3, 7, 9, 10, u32::MAX - 1, u32::MAX].into_iter().collect();
-        assert_eq!(runs_of(&set).collect::<Vec<_>>(), vec![(1, 3), (7, 7), (9, 10), (u32::MAX - 1, u32::MAX)]);
-        assert_eq!(runs_of(&RoaringBitmap::new()).count(), 0);
+    fn set_figures_count_maximal_runs() {
         let mut d = db(vec![vec![]], 1);
         d.cells[0].patches = [vec![1u32, 2, 3, 8], vec![], vec![70_000]].map(|v| v.into_iter().collect()).to_vec();
         d.mirrors[1].sets = vec![[4u32, 5].into_iter().collect()];

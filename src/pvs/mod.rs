@@ -13,6 +13,7 @@ pub mod draw_sets;
 pub mod mirrors;
 pub mod params;
 pub mod quadtree;
+pub mod runs;
 pub mod sets;
 
 pub use cells::{CellGrid, Face, FACES};

@@ -19,6 +19,7 @@ use crate::ids::MirrorId;
 use crate::pvs::cells::{CellGrid, FACES};
 use crate::pvs::mirrors::MirrorLayout;
 use crate::pvs::quadtree::visible_patches;
+use crate::pvs::runs::{DenseIds, SetRuns};
 use crate::pvs::PvsDatabase;
 use crate::scene::Scene;
 
@@ -97,6 +98,10 @@ pub struct PvsRuntime {
     /// Per cell, per mirror: the union of the reflected cluster sets of every beam the cell's
     /// patches hold (`None`: no beam on that mirror).
     cell_reflected: Vec<Vec<Option<ClusterList>>>,
+    /// Every F set as runs of clusters (cell c's patch k is set `cell_first[c] + k`): what a
+    /// frame unions, word by word (`pvs::runs`).
+    patch_runs: SetRuns,
+    cell_first: Vec<usize>,
     /// Polygons per draw cluster (for the statistics, without touching a polygon per frame).
     cluster_sizes: Vec<u32>,
     /// Test-only fault injection (see [`Fault`]; set through `set_fault`, which re-derives
@@ -125,12 +130,17 @@ impl PvsRuntime {
         let p = db.header.params;
         let layout = MirrorLayout::new(scene, p.mirror_grid, p.patch_grid);
         let table = scene.clusters();
+        let db = db.in_clusters(scene);
+        let cell_first =
+            db.cells.iter().scan(0, |next, c| Some(std::mem::replace(next, *next + c.patches.len()))).collect();
         let mut runtime = PvsRuntime {
             grid: db.grid(),
             layout,
             cell_reflected: Vec::new(),
+            patch_runs: SetRuns::of(db.cells.iter().flat_map(|c| &c.patches)),
+            cell_first,
             cluster_sizes: (0..table.count() as u32).map(|k| table.members(k).len() as u32).collect(),
-            db: db.in_clusters(scene),
+            db,
             fault: None,
         };
         runtime.cell_reflected =
@@ -200,6 +210,11 @@ impl PvsRuntime {
         PvsRuntime::checked(scene, db)
     }
 
+    /// Bytes the F sets' runs take beside the database (what the frame's union reads).
+    pub fn patch_runs_bytes(&self) -> usize {
+        self.patch_runs.heap_bytes()
+    }
+
     pub fn grid(&self) -> &CellGrid {
         &self.grid
     }
@@ -229,24 +244,29 @@ impl PvsRuntime {
         let g = params.face_grid;
         let vbox = self.grid.view_box(cell, params.box_scale);
         let planes = frustum_planes(&camera.view_projection_f64());
-        // Sets are gathered first and unioned at once (`MultiOps`): one pass per container
-        // instead of a reallocation per `|=`.
-        let (mut direct_sets, mut beam_sets) = (Vec::new(), Vec::new());
+        // Each kept patch's runs are added to one dense set over the cluster table; its beams
+        // are gathered and unioned at once (`MultiOps`: one pass per container).
+        let mut direct = DenseIds::new(self.cluster_sizes.len() as u32);
+        let mut beam_sets = Vec::new();
+        let mut patches_kept = 0;
         let mut kept = Vec::new();
         for (f, face) in FACES.iter().enumerate() {
             kept.clear();
             visible_patches(camera.eye, &face.rect(&vbox), g, &planes, &mut kept);
             for &k in &kept {
                 let patch = f * (g * g) as usize + k as usize;
-                direct_sets.push(self.patch_set(cell, patch));
+                for &(first, last) in self.patch_runs.get(self.cell_first[cell] + self.patch_index(cell, patch)) {
+                    direct.insert_run(first, last);
+                }
                 beam_sets.extend(pvs.beams.get(patch));
+                patches_kept += 1;
             }
         }
-        let patches_kept = direct_sets.len() as u32;
-        let (mut direct, beams) = (direct_sets.union(), beam_sets.union());
+        let beams = beam_sets.union();
+        let mut direct_ids: Vec<u32> = direct.iter().collect();
         if let Some(Fault::DropEntries(share)) = self.fault {
             let keep = |k: &u32| (k.wrapping_mul(0x9e37_79b9) >> 16) as f32 / 65536.0 >= share;
-            direct = direct.iter().filter(keep).collect();
+            direct_ids.retain(keep);
         }
         // Reflected sets: G(B_in(q, p')) = F_m[q, mirror(p')] over the beams of the cell, per
         // mirror that a kept patch's beam reaches (only those get a reflection pass). The union
@@ -258,7 +278,8 @@ impl PvsRuntime {
             let (c, _) = self.layout.decode_beam(code);
             reached[c.mirror as usize] |= self.db.mirrors[c.mirror as usize].baked;
         }
-        let direct = self.listed(&direct);
+        let polygons = direct_ids.iter().map(|&k| self.cluster_sizes[k as usize] as u64).sum();
+        let direct = ClusterList { ids: direct_ids, polygons };
         let mut stats = PvsStats {
             cell,
             patches_kept,

@@ -305,7 +305,7 @@ pub fn path_work(
     view_proj: DMat4,
     size: (u32, u32),
 ) -> PathWork {
-    use crate::gpu::chunks::{chunks_inside_grouped, push_merged, IndexRun};
+    use crate::gpu::chunks::{chunks_inside_grouped, push_merged, runs_inside_grouped, IndexRun};
     let (chunks, groups) = (&draws.chunks, &draws.groups);
     let planes = || culling_planes(path, mirrors, view_proj, size);
     let set = match plan.sets() {
@@ -321,11 +321,14 @@ pub fn path_work(
         (_, Some((super::SetUnit::Polygons, ids))) => {
             (work.ranges, work.polygons) = draws.polygon_ranges(ids.iter().copied());
         }
+        (_, set) if !plan.occludes() => {
+            let ids = set.map(|(_, ids)| ids);
+            work.polygons = runs_inside_grouped(chunks, groups, ids, &planes(), &mut work.ranges);
+        }
         (_, set) => {
             let ids = set.map(|(_, ids)| ids);
-            let occludes = plan.occludes();
             chunks_inside_grouped(chunks, groups, ids, &planes(), |id, c| {
-                if occludes && (path.level > 0 || c.mirror.is_none()) {
+                if path.level > 0 || c.mirror.is_none() {
                     work.occluded.push(id);
                     work.occluded_indices += c.index_count as u64;
                 } else {
