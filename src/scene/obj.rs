@@ -39,7 +39,8 @@ fn mtl_paths_in(obj: &Path, bytes: &[u8]) -> Vec<std::path::PathBuf> {
 /// counts. tobj multiplies an unchecked texture or normal index by 2 or 3 and overflows on a
 /// resolved index below zero or near `usize::MAX`, so no such face may reach it. Texture and
 /// normal indices are checked only where the file has such elements, since tobj ignores them
-/// otherwise.
+/// otherwise. A `v`, `vt` or `vn` line whose numbers do not parse is named by its line (tobj
+/// would say only "PositionParseError").
 fn check_face_indices(bytes: &[u8]) -> std::result::Result<(), String> {
     const KINDS: [(&str, &str); 3] = [("v", "vertex"), ("vt", "texture-coordinate"), ("vn", "normal")];
     let text = String::from_utf8_lossy(bytes);
@@ -54,6 +55,17 @@ fn check_face_indices(bytes: &[u8]) -> std::result::Result<(), String> {
         let mut words = line.split_whitespace();
         let keyword = words.next();
         if let Some(k) = KINDS.iter().position(|(key, _)| keyword == Some(key)) {
+            // As tobj reads them: the first 3 (2 for `vt`) words are numbers.
+            let needed = if k == 1 { 2 } else { 3 };
+            let numbers = words.take(needed).filter(|w| w.parse::<f32>().is_ok()).count();
+            if numbers < needed {
+                return Err(format!(
+                    "malformed OBJ: line {}: a `{}` line needs {needed} numbers, found `{}`",
+                    line_no + 1,
+                    KINDS[k].0,
+                    line.trim()
+                ));
+            }
             so_far[k] += 1;
             continue;
         }
@@ -70,7 +82,7 @@ fn check_face_indices(bytes: &[u8]) -> std::result::Result<(), String> {
                 let resolved = if x < 0 { so_far[k] as i64 + x } else { x - 1 };
                 if resolved < 0 || resolved >= total[k] as i64 {
                     return Err(format!(
-                        "line {}: corner {} of the face has {kind} index {x}, but the file defines {} `{key}` line(s) ({} before this line); indices start at 1 and a negative one counts back from the last defined",
+                        "malformed OBJ: line {}: corner {} of the face has {kind} index {x}, but the file defines {} `{key}` line(s) ({} before this line); indices start at 1 and a negative one counts back from the last defined",
                         line_no + 1,
                         corner + 1,
                         total[k],
@@ -230,6 +242,10 @@ mod tests {
         let huge = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//9223372036854775807 2//1 3//1\n";
         assert!(check_face_indices(huge).unwrap_err().contains("normal index 9223372036854775807"));
         assert!(check_face_indices(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n").unwrap_err().contains("vertex index 0"));
+        // A vertex line that is not three numbers is named by its line, before its faces.
+        let e = check_face_indices(b"v 0 0 0\nv 1 0 zz\nv 0 1 0\nf 1 2 3\n").unwrap_err();
+        assert!(e.contains("line 2") && e.contains("`v` line needs 3 numbers"), "{e}");
+        assert!(check_face_indices(b"v 0 0 0\nvt 1\n").unwrap_err().contains("`vt` line needs 2 numbers"));
         // Relative indices count back from the elements defined so far; texture indices are
         // ignored (as tobj ignores them) where the file has no `vt` at all.
         let relative = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/-1 -2/-1 -1/-1\nv 0 0 1\nf 1/7 2/7 4/7\n";
