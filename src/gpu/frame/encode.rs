@@ -26,6 +26,20 @@ struct CompositeUniform {
     background: [f32; 4],
 }
 
+/// The composite pass's uniform block: the scene's background, fixed for a renderer, so it is
+/// made once with it (a frame creates no buffer).
+pub(super) fn composite_uniform(device: &wgpu::Device, background: glam::Vec3) -> wgpu::Buffer {
+    let cu = CompositeUniform { background: background.extend(1.0).to_array() };
+    wgpu::util::DeviceExt::create_buffer_init(
+        device,
+        &wgpu::util::BufferInitDescriptor {
+            label: Some("composite"),
+            contents: bytemuck::bytes_of(&cu),
+            usage: wgpu::BufferUsages::UNIFORM,
+        },
+    )
+}
+
 /// What one mirror path draws — ranges of the scene's index buffer (in stencil order for the
 /// direct view) and the clusters for the occlusion test — and the first of its ranges' indirect
 /// draws in the frame's argument list.
@@ -229,22 +243,14 @@ impl Renderer {
         let device = &self.ctx.device;
         let t = self.targets.as_ref().expect("targets exist once a frame is drawn");
         let (x, y, w, h) = bounds;
-        let cu = CompositeUniform { background: self.background.extend(1.0).to_array() };
-        let comp_buffer = wgpu::util::DeviceExt::create_buffer_init(
-            device,
-            &wgpu::util::BufferInitDescriptor {
-                label: Some("composite"),
-                contents: bytemuck::bytes_of(&cu),
-                usage: wgpu::BufferUsages::UNIFORM,
-            },
-        );
         let layer_views: Vec<[&wgpu::TextureView; 2]> = (0..MAX_LAYERS)
             .map(|k| {
                 let l = &t.layers[k.min(levels - 1)];
                 [&l.ids_view, if k == 0 { &t.layer0_copy_view } else { &l.diffuse_view }]
             })
             .collect();
-        let mut entries = vec![wgpu::BindGroupEntry { binding: 0, resource: comp_buffer.as_entire_binding() }];
+        let mut entries =
+            vec![wgpu::BindGroupEntry { binding: 0, resource: self.composite_uniform.as_entire_binding() }];
         for (k, v) in layer_views.iter().enumerate() {
             let k = k as u32;
             entries.push(wgpu::BindGroupEntry { binding: 1 + k, resource: wgpu::BindingResource::TextureView(v[0]) });

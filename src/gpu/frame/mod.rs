@@ -258,6 +258,8 @@ pub struct Renderer {
     targets: Option<Targets>,
     mirrors: Vec<FrameMirror>,
     background: Vec3,
+    /// The composite pass's uniform block (the background).
+    composite_uniform: wgpu::Buffer,
     clip_epsilon: f32,
     timestamps: Option<(wgpu::QuerySet, wgpu::Buffer, wgpu::Buffer)>,
     /// The frame's indirect draw arguments (grown as needed, never shrunk).
@@ -322,6 +324,7 @@ impl Renderer {
             targets: None,
             mirrors: FrameMirror::of_scene(scene),
             background: scene.shading.background,
+            composite_uniform: encode::composite_uniform(&ctx.device, scene.shading.background),
             clip_epsilon: scene.mirror_clip_epsilon(),
             timestamps,
             indirect_args: None,
