@@ -110,6 +110,7 @@ enum Side {
     Straddles(u32),
 }
 
+#[inline]
 fn side(planes: &[[f64; 4]], b: &Aabb) -> Side {
     debug_assert!(planes.len() <= 32, "a plane mask holds 32 planes");
     if b.is_empty() {
@@ -158,6 +159,91 @@ fn outside_of(planes: &[[f64; 4]], mask: u32, b: &Aabb) -> bool {
     false
 }
 
+/// The chunks of one culling group that a walk is given: all of them, or the set's ids in it.
+#[derive(Clone)]
+enum Given<'a> {
+    All(std::ops::Range<u32>),
+    Ids(&'a [u32]),
+}
+
+impl Given<'_> {
+    /// `f(id, chunk)` for each given chunk that exists (one tight loop per kind).
+    #[inline]
+    fn for_each<'c>(self, chunks: &'c [Chunk], mut f: impl FnMut(u32, &'c Chunk)) {
+        match self {
+            Given::All(range) => {
+                for (c, id) in chunks[range.start as usize..range.end as usize].iter().zip(range) {
+                    f(id, c);
+                }
+            }
+            Given::Ids(ids) => {
+                for &id in ids {
+                    if let Some(c) = chunks.get(id as usize) {
+                        f(id, c);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `ids` (ascending) cut into the runs that fall in one culling group each, with the group.
+fn group_slices(ids: &[u32]) -> impl Iterator<Item = (usize, &[u32])> {
+    debug_assert!(ids.windows(2).all(|w| w[0] < w[1]), "ids ascending");
+    let mut rest = ids;
+    std::iter::from_fn(move || {
+        let g = *rest.first()? as usize / CHUNK_GROUP;
+        let n = rest.iter().take(CHUNK_GROUP).take_while(|&&id| id as usize / CHUNK_GROUP == g).count();
+        let (in_group, after) = rest.split_at(n);
+        rest = after;
+        Some((g, in_group))
+    })
+}
+
+/// Walks `ids` (ascending; every chunk where `None`) group by group: `visit(side, given)` for
+/// each group holding one of them and not wholly outside `planes`, with the group's side
+/// (tested once).
+#[inline(always)]
+fn walk_groups<'a>(
+    chunks: &[Chunk],
+    groups: &ChunkGroups,
+    ids: Option<&'a [u32]>,
+    planes: &[[f64; 4]],
+    mut visit: impl FnMut(Side, Given<'a>),
+) {
+    let members = |g: usize| (g * CHUNK_GROUP) as u32..((g + 1) * CHUNK_GROUP).min(chunks.len()) as u32;
+    match ids {
+        None => {
+            for (g, bounds) in groups.bounds.iter().enumerate() {
+                let side = side(planes, bounds);
+                if side != Side::Outside {
+                    visit(side, Given::All(members(g)));
+                }
+            }
+        }
+        Some(ids) => {
+            for (g, in_group) in group_slices(ids) {
+                let Some(bounds) = groups.bounds.get(g) else { break };
+                let side = side(planes, bounds);
+                if side != Side::Outside {
+                    visit(side, Given::Ids(in_group));
+                }
+            }
+        }
+    }
+}
+
+/// Whether chunk `c` of a group on `side` is drawn: it holds triangles and, where its group
+/// straddles, is not outside the planes the group crosses.
+#[inline]
+fn kept(planes: &[[f64; 4]], side: Side, c: &Chunk) -> bool {
+    c.index_count > 0
+        && match side {
+            Side::Straddles(mask) => !outside_of(planes, mask, &c.bounds),
+            _ => true,
+        }
+}
+
 /// Calls `keep(id, chunk)` for each of the chunks `ids` (ascending; all of them where `None`)
 /// of `chunks` that is not wholly outside `planes`, with their culling `groups`: a chunk of a
 /// group wholly inside is kept and one of a group wholly outside dropped without a test of its
@@ -170,23 +256,13 @@ pub fn chunks_inside_grouped(
     planes: &[[f64; 4]],
     mut keep: impl FnMut(u32, &Chunk),
 ) {
-    let mut sides: Vec<Option<Side>> = vec![None; groups.bounds.len()];
-    let mut visit = |id: u32| {
-        let Some(c) = chunks.get(id as usize).filter(|c| c.index_count > 0) else { return };
-        let g = id as usize / CHUNK_GROUP;
-        let inside = match *sides[g].get_or_insert_with(|| side(planes, &groups.bounds[g])) {
-            Side::Outside => false,
-            Side::Inside => true,
-            Side::Straddles(mask) => !outside_of(planes, mask, &c.bounds),
-        };
-        if inside {
-            keep(id, c);
-        }
-    };
-    match ids {
-        Some(ids) => ids.iter().for_each(|&id| visit(id)),
-        None => (0..chunks.len() as u32).for_each(visit),
-    }
+    walk_groups(chunks, groups, ids, planes, |side, given| {
+        given.for_each(chunks, |id, c| {
+            if kept(planes, side, c) {
+                keep(id, c);
+            }
+        })
+    });
 }
 
 /// [`runs_inside`] for the chunks [`chunks_inside_grouped`] keeps, appended to `out`; the
@@ -223,13 +299,7 @@ pub fn runs_inside_grouped(
             }
         }
         Some(ids) => {
-            debug_assert!(ids.windows(2).all(|w| w[0] < w[1]), "ids ascending");
-            let mut rest = ids;
-            while let Some(&first) = rest.first() {
-                let g = first as usize / CHUNK_GROUP;
-                let n = rest.iter().take(CHUNK_GROUP).take_while(|&&id| id as usize / CHUNK_GROUP == g).count();
-                let (in_group, after) = rest.split_at(n);
-                rest = after;
+            for (g, in_group) in group_slices(ids) {
                 let Some(bounds) = groups.bounds.get(g) else { break };
                 let side = side(planes, bounds);
                 if side == Side::Outside {
@@ -347,9 +417,25 @@ mod tests {
         let partial: Vec<u32> = (0..200).filter(|k| k % 3 != 0).collect();
         let whole_and_partial: Vec<u32> = (0..200).filter(|k| (k / 32) % 2 == 0 || k % 5 == 1).collect();
         let past_the_table: Vec<u32> = (150..260).collect();
+        let kept_plainly = |ids: &mut dyn Iterator<Item = u32>| -> Vec<u32> {
+            ids.filter(|&k| {
+                chunks.get(k as usize).is_some_and(|c| c.index_count > 0 && !box_outside(&planes, &c.bounds))
+            })
+            .collect()
+        };
+        let kept_grouped = |ids: Option<&[u32]>| {
+            let mut kept = Vec::new();
+            chunks_inside_grouped(&chunks, &groups, ids, &planes, |id, c| {
+                assert!(std::ptr::eq(c, &chunks[id as usize]));
+                kept.push(id);
+            });
+            kept
+        };
+        assert_eq!(kept_grouped(None), kept_plainly(&mut (0..200)));
         for subset in [partial, whole_and_partial, past_the_table] {
             let expected = runs_inside(subset.iter().filter_map(|&k| chunks.get(k as usize)), &planes);
             assert_eq!(grouped(Some(&subset)), expected);
+            assert_eq!(kept_grouped(Some(&subset)), kept_plainly(&mut subset.iter().copied()));
         }
         // A short last group wholly inside, given as many ids as it has members but shifted
         // past the table: only those in it are drawn.
