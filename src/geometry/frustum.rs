@@ -95,17 +95,21 @@ impl OffAxisFrustum {
     }
 }
 
+/// Plane `p`'s value (`n·x + d`) at the corner of `b` furthest along its normal (`far`), or least
+/// far: the box is wholly outside where the far corner's is negative, wholly inside where the
+/// near corner's is not (the one corner rule of every box-against-plane test).
+#[inline]
+pub fn box_corner_distance(p: &[f64; 4], b: &Aabb, far: bool) -> f64 {
+    let pick = |n: f64, lo: f32, hi: f32| if (n >= 0.0) == far { hi } else { lo } as f64;
+    p[0] * pick(p[0], b.min.x, b.max.x)
+        + p[1] * pick(p[1], b.min.y, b.max.y)
+        + p[2] * pick(p[2], b.min.z, b.max.z)
+        + p[3]
+}
+
 /// Is the box entirely on the negative side of one of the planes (`n·x + d < 0`)?
 pub fn box_outside(planes: &[[f64; 4]], b: &Aabb) -> bool {
-    planes.iter().any(|p| {
-        // The box corner furthest along the plane normal.
-        let c = Vec3::new(
-            if p[0] >= 0.0 { b.max.x } else { b.min.x },
-            if p[1] >= 0.0 { b.max.y } else { b.min.y },
-            if p[2] >= 0.0 { b.max.z } else { b.min.z },
-        );
-        p[0] * c.x as f64 + p[1] * c.y as f64 + p[2] * c.z as f64 + p[3] < 0.0
-    })
+    planes.iter().any(|p| box_corner_distance(p, b, true) < 0.0)
 }
 
 /// Frustum planes (n·x + d ≥ 0 inside) of a reversed-Z infinite clip matrix: left, right,

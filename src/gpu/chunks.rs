@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use crate::geometry::{box_outside, Aabb};
+use crate::geometry::{box_corner_distance, box_outside, Aabb};
 
 /// A run of consecutive triangles (of consecutive polygons) with its bounds.
 #[derive(Clone, Copy, Debug)]
@@ -118,18 +118,10 @@ fn side(planes: &[[f64; 4]], b: &Aabb) -> Side {
     }
     let mut crossed = 0u32;
     for (i, p) in planes.iter().enumerate() {
-        let corner = |far: bool| {
-            // The box corner furthest along the plane normal (`far`), or least far.
-            let pick = |n: f64, lo: f32, hi: f32| if (n >= 0.0) == far { hi } else { lo } as f64;
-            p[0] * pick(p[0], b.min.x, b.max.x)
-                + p[1] * pick(p[1], b.min.y, b.max.y)
-                + p[2] * pick(p[2], b.min.z, b.max.z)
-                + p[3]
-        };
-        if corner(true) < 0.0 {
+        if box_corner_distance(p, b, true) < 0.0 {
             return Side::Outside;
         }
-        if corner(false) < 0.0 {
+        if box_corner_distance(p, b, false) < 0.0 {
             crossed |= 1 << i;
         }
     }
@@ -144,15 +136,9 @@ fn side(planes: &[[f64; 4]], b: &Aabb) -> Side {
 fn outside_of(planes: &[[f64; 4]], mask: u32, b: &Aabb) -> bool {
     let mut bits = mask;
     while bits != 0 {
-        let p = planes[bits.trailing_zeros() as usize];
+        let p = &planes[bits.trailing_zeros() as usize];
         bits &= bits - 1;
-        let pick = |n: f64, lo: f32, hi: f32| if n >= 0.0 { hi } else { lo } as f64;
-        if p[0] * pick(p[0], b.min.x, b.max.x)
-            + p[1] * pick(p[1], b.min.y, b.max.y)
-            + p[2] * pick(p[2], b.min.z, b.max.z)
-            + p[3]
-            < 0.0
-        {
+        if box_corner_distance(p, b, true) < 0.0 {
             return true;
         }
     }
