@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use crate::geometry::{box_corner_distance, box_outside, Aabb};
+use crate::geometry::{box_corner_distance, Aabb};
 
 /// A run of consecutive triangles (of consecutive polygons) with its bounds.
 #[derive(Clone, Copy, Debug)]
@@ -251,8 +251,8 @@ pub fn chunks_inside_grouped(
     });
 }
 
-/// [`runs_inside`] for the chunks [`chunks_inside_grouped`] keeps, appended to `out`; the
-/// polygons they hold. A group wholly inside whose chunks are all given (every group, for
+/// The chunks [`chunks_inside_grouped`] keeps, merged into runs of consecutive indices of one
+/// mirror or none ([`push_merged`]) and appended to `out`; the polygons they hold. A group wholly inside whose chunks are all given (every group, for
 /// `None`) is appended as its merged runs: the work is per group there, per chunk only where a
 /// group straddles a plane or the set holds part of it. `ids` ascending.
 pub fn runs_inside_grouped(
@@ -313,26 +313,25 @@ pub fn runs_inside_grouped(
     polygons
 }
 
-/// The chunks not wholly outside `planes` (a box test per chunk), merged into runs of
-/// consecutive indices of one mirror or none; and the polygons they hold. Work in proportion to
-/// the chunks given, never to their triangles.
-pub fn runs_inside<'c>(chunks: impl IntoIterator<Item = &'c Chunk>, planes: &[[f64; 4]]) -> (Vec<IndexRun>, u64) {
-    let mut out: Vec<IndexRun> = Vec::new();
-    let mut polygons = 0u64;
-    for c in chunks {
-        if c.index_count == 0 || box_outside(planes, &c.bounds) {
-            continue;
-        }
-        polygons += c.polygons as u64;
-        push_merged(&mut out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
-    }
-    (out, polygons)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{frustum_planes, Camera};
+    use crate::geometry::{box_outside, frustum_planes, Camera};
+
+    /// The reference the grouped walks must match: the chunks not wholly outside `planes` by a
+    /// box test per chunk, merged into runs of one mirror or none; and the polygons they hold.
+    fn runs_inside<'c>(chunks: impl IntoIterator<Item = &'c Chunk>, planes: &[[f64; 4]]) -> (Vec<IndexRun>, u64) {
+        let mut out: Vec<IndexRun> = Vec::new();
+        let mut polygons = 0u64;
+        for c in chunks {
+            if c.index_count == 0 || box_outside(planes, &c.bounds) {
+                continue;
+            }
+            polygons += c.polygons as u64;
+            push_merged(&mut out, IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror });
+        }
+        (out, polygons)
+    }
 
     fn chunk(first: u32, x: f32, mirror: Option<usize>) -> Chunk {
         let bounds = Aabb::from_points(&[Vec3::new(x, -0.1, -2.1), Vec3::new(x + 0.1, 0.1, -1.9)]);

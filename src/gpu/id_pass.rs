@@ -8,7 +8,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::chunks::{runs_inside, Chunk};
+use super::chunks::{runs_inside_grouped, Chunk, ChunkGroups};
 use super::context::GpuContext;
 use super::readback::PendingReadback;
 use super::texture::{texture, view};
@@ -65,6 +65,8 @@ pub struct IdPass {
     /// The scene's clusters as index ranges of this pass's buffer, for culling each face's
     /// frustum.
     chunks: Vec<Chunk>,
+    /// Their culling groups (the frame's mechanism: a group's box is tested before its chunks).
+    groups: ChunkGroups,
     /// The atlas (ids, depth), reused while the batch shape stays the same.
     target: Option<(wgpu::Texture, wgpu::Texture)>,
     /// Mirror index + 1 whose polygons are discarded (0: none).
@@ -213,6 +215,7 @@ impl IdPass {
             vertices,
             indices,
             mirror_table,
+            groups: ChunkGroups::of(&chunks),
             chunks,
             target: None,
             skip: 0,
@@ -317,13 +320,16 @@ impl IdPass {
             pass.set_pipeline(&self.pipeline);
             pass.set_vertex_buffer(0, self.vertices.slice(..));
             pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+            let mut runs = Vec::new();
             for (k, f) in batch.iter().enumerate() {
                 let (cx, cy) = ((k as u32 % cols) * w, (k as u32 / cols) * h);
                 pass.set_viewport(cx as f32, cy as f32, w as f32, h as f32, 0.0, 1.0);
                 pass.set_scissor_rect(cx, cy, w, h);
                 pass.set_bind_group(0, &group, &[block_offset::<IdDraw>(k)]);
-                let (runs, _) = runs_inside(&self.chunks, &frustum_planes(&f.clip_from_world().as_dmat4()));
-                for r in runs {
+                runs.clear();
+                let planes = frustum_planes(&f.clip_from_world().as_dmat4());
+                runs_inside_grouped(&self.chunks, &self.groups, None, &planes, &mut runs);
+                for r in &runs {
                     pass.draw_indexed(r.first..r.first + r.count, 0, 0..1);
                     self.triangles_drawn += r.count as u64 / 3;
                 }
