@@ -41,10 +41,11 @@ struct Cluster {
     first_index: u32,
     hi: vec3<f32>,
     index_count: u32,
+    // A corner word q stands for lo + q * step, true to within radius per axis.
+    step: vec3<f32>,
     polygons: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    radius: vec3<f32>,
+    _pad: u32,
 };
 
 // `Draw`: draw.wgsl, prepended.
@@ -69,8 +70,16 @@ const RECORD_WORDS: u32 = 8u;
 @group(0) @binding(7) var<storage, read_write> records: array<atomic<u32>>;
 @group(0) @binding(8) var<storage, read> indices: array<u32>;
 @group(0) @binding(9) var<storage, read_write> out_indices: array<u32>;
-// The scene's vertices (`GpuVertex`: position, diffuse, ids; 8 words each).
-@group(0) @binding(10) var<storage, read> vertices: array<f32>;
+// One texel per index: its corner quantised in the cluster's box (11, 11, 10 bits; `corners.rs`),
+// entry i at (i % CORNER_ROW, i / CORNER_ROW). A CPU driver loads a storage buffer lane by lane
+// but fetches texels with one gather, so the per-triangle check reads 3 texels a triangle, not 3
+// indices and 9 coordinates.
+@group(0) @binding(10) var corners: texture_2d<u32>;
+const CORNER_ROW_BITS: u32 = 12u;
+
+fn corner(at: u32) -> u32 {
+    return textureLoad(corners, vec2<u32>(at & ((1u << CORNER_ROW_BITS) - 1u), at >> CORNER_ROW_BITS), 0).x;
+}
 
 fn level_size(k: u32) -> vec2<u32> {
     let round = (1u << k) - 1u;
@@ -254,21 +263,32 @@ fn scan(@builtin(local_invocation_index) t: u32) {
     }
 }
 
-// Whether the triangle of clip-space corners a, b, c may cover a pixel centre inside `scissor`
-// (rasterisation samples pixel centres: a triangle whose box holds none makes no fragment). A
-// corner at or behind the eye plane keeps it (it is clipped, not projected). SAMPLE_GUARD covers
-// the rasteriser's vertex snapping (sub-pixel precision of 8 bits or finer).
-fn may_cover_a_sample(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, scissor: vec4<u32>) -> bool {
-    if (min(a.w, min(b.w, c.w)) <= 1e-6) {
+// The box in pixels (min x, min y, max x, max y) of every point whose clip-space x, y and w lie
+// within `spread` of `c`'s (w above zero throughout): x / w is extreme at the interval ends.
+fn pixel_box(c: vec4<f32>, spread: vec3<f32>) -> vec4<f32> {
+    let x = vec2<f32>(c.x - spread.x, c.x + spread.x);
+    let y = vec2<f32>(c.y - spread.y, c.y + spread.y);
+    let w = vec2<f32>(c.w - spread.z, c.w + spread.z);
+    let nx = vec2<f32>(x.x / select(w.x, w.y, x.x >= 0.0), x.y / select(w.y, w.x, x.y >= 0.0));
+    let ny = vec2<f32>(y.x / select(w.x, w.y, y.x >= 0.0), y.y / select(w.y, w.x, y.y >= 0.0));
+    let size = vec2<f32>(f32(step.width), f32(step.height));
+    return vec4<f32>((nx.x * 0.5 + 0.5) * size.x, (0.5 - ny.y * 0.5) * size.y, (nx.y * 0.5 + 0.5) * size.x, (0.5 - ny.x * 0.5) * size.y);
+}
+
+// Whether a triangle whose corners lie within `spread` (clip space) of a, b, c may cover a pixel
+// centre inside `scissor` (rasterisation samples pixel centres: a triangle whose box holds none
+// makes no fragment). A corner that may reach the eye plane keeps it (it is clipped, not
+// projected). SAMPLE_GUARD covers the rasteriser's vertex snapping (sub-pixel precision of 8
+// bits or finer).
+fn may_cover_a_sample(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, spread: vec3<f32>, scissor: vec4<u32>) -> bool {
+    if (min(a.w, min(b.w, c.w)) - spread.z <= 1e-6) {
         return true;
     }
-    let size = vec2<f32>(f32(step.width), f32(step.height));
-    let to_pixels = vec2<f32>(0.5, -0.5);
-    let pa = (a.xy / a.w * to_pixels + 0.5) * size;
-    let pb = (b.xy / b.w * to_pixels + 0.5) * size;
-    let pc = (c.xy / c.w * to_pixels + 0.5) * size;
-    let lo = min(pa, min(pb, pc)) - SAMPLE_GUARD;
-    let hi = max(pa, max(pb, pc)) + SAMPLE_GUARD;
+    let pa = pixel_box(a, spread);
+    let pb = pixel_box(b, spread);
+    let pc = pixel_box(c, spread);
+    let lo = min(pa.xy, min(pb.xy, pc.xy)) - SAMPLE_GUARD;
+    let hi = max(pa.zw, max(pb.zw, pc.zw)) + SAMPLE_GUARD;
     // The first and last pixel whose centre (i + 0.5) lies in [lo, hi], clamped to the scissor.
     let s = vec4<f32>(scissor);
     let first = max(ceil(lo - 0.5), s.xy);
@@ -278,9 +298,10 @@ fn may_cover_a_sample(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, scissor: vec4<u3
 
 const SAMPLE_GUARD: f32 = 0.015625;
 
-fn clip_of(vertex: u32, clip_from_world: mat4x4<f32>) -> vec4<f32> {
-    let v = 8u * vertex;
-    return clip_from_world * vec4<f32>(vertices[v], vertices[v + 1u], vertices[v + 2u], 1.0);
+// The clip-space position of the corner a word names.
+fn clip_of(word: u32, c: Cluster, clip_from_world: mat4x4<f32>) -> vec4<f32> {
+    let q = vec3<f32>(f32(word & 0x7ffu), f32((word >> 11u) & 0x7ffu), f32(word >> 22u));
+    return clip_from_world * vec4<f32>(c.lo + q * c.step, 1.0);
 }
 
 // Triangles a candidate's mask records (a cluster holds at most 128 fan triangles; a lone larger
@@ -295,12 +316,17 @@ fn covering_triangles(c: Cluster, d: Draw, mask: u32) -> u32 {
         return triangles;
     }
     let m = d.clip_from_world;
+    // A corner's clip-space x, y and w move at most this far within its radius (linear).
+    let spread = abs(m[0].xyw) * c.radius.x + abs(m[1].xyw) * c.radius.y + abs(m[2].xyw) * c.radius.z;
     var n = 0u;
     for (var w = 0u; w < MASK_WORDS; w++) {
         var bits = 0u;
         for (var b = 0u; b < 32u && 32u * w + b < triangles; b++) {
             let at = c.first_index + 3u * (32u * w + b);
-            if (may_cover_a_sample(clip_of(indices[at], m), clip_of(indices[at + 1u], m), clip_of(indices[at + 2u], m), d.scissor)) {
+            let ca = clip_of(corner(at), c, m);
+            let cb = clip_of(corner(at + 1u), c, m);
+            let cc = clip_of(corner(at + 2u), c, m);
+            if (may_cover_a_sample(ca, cb, cc, spread, d.scissor)) {
                 bits |= 1u << b;
                 n++;
             }
@@ -334,8 +360,12 @@ fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) g
         return;
     }
     var kept = 0u;
+    var bits = 0u;
     for (var t = 0u; t < triangles; t++) {
-        if ((work[step.masks_at + MASK_WORDS * i + t / 32u] & (1u << (t % 32u))) != 0u) {
+        if (t % 32u == 0u) {
+            bits = work[step.masks_at + MASK_WORDS * i + t / 32u];
+        }
+        if ((bits & (1u << (t % 32u))) != 0u) {
             let at = cluster.first_index + 3u * t;
             out_indices[out + kept] = indices[at];
             out_indices[out + kept + 1u] = indices[at + 1u];

@@ -3,9 +3,11 @@
 //! last, grouped by mirror, so the direct pass can draw each mirror with its own stencil value.
 
 use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
 use wgpu::util::DeviceExt;
 
 use super::chunks::{Chunk, IndexRun};
+use crate::error::{Error, Result};
 use crate::geometry::Aabb;
 use crate::world::World;
 
@@ -41,6 +43,9 @@ pub struct GpuScene {
     pub index_count: u32,
     pub triangle_count: u32,
     pub draws: DrawIndex,
+    /// The occlusion test's quantised corners, one word per index
+    /// (`frame::occlusion::corners`); only where compute passes read the scene.
+    pub corners: Option<wgpu::TextureView>,
 }
 
 /// The shading mesh as the GPU draws it: vertices, the static index buffer, and its draw index.
@@ -88,19 +93,15 @@ pub fn mesh_buffers(world: &World) -> (Vec<GpuVertex>, Vec<u32>, DrawIndex) {
 }
 
 impl GpuScene {
-    /// The scene's buffers; `storage` also lets compute passes read the index list and the
-    /// vertices (the occlusion test copies visible clusters' triangles from them).
-    pub fn upload(device: &wgpu::Device, world: &World, storage: bool) -> GpuScene {
+    /// The scene's buffers; `storage` also lets compute passes read the index list (the
+    /// occlusion test copies visible clusters' triangles from it) and uploads the corners its
+    /// per-triangle check reads.
+    pub fn upload(device: &wgpu::Device, queue: &wgpu::Queue, world: &World, storage: bool) -> Result<GpuScene> {
         let (verts, indices, draws) = mesh_buffers(world);
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene vertices"),
             contents: bytemuck::cast_slice(&verts),
-            // The occlusion test reads positions to leave out triangles that cover no pixel.
-            usage: if storage {
-                wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::STORAGE
-            } else {
-                wgpu::BufferUsages::VERTEX
-            },
+            usage: wgpu::BufferUsages::VERTEX,
         });
         let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene indices"),
@@ -111,13 +112,48 @@ impl GpuScene {
                 wgpu::BufferUsages::INDEX
             },
         });
-        GpuScene {
+        let corners = if storage {
+            let words = super::frame::occlusion::corners::corner_words(&draws.chunks, &indices, |v| {
+                Vec3::from_array(verts[v as usize].position)
+            });
+            let row = super::frame::occlusion::corners::ROW;
+            let rows = super::frame::occlusion::corners::rows(words.len(), device.limits().max_texture_dimension_2d)
+                .ok_or_else(|| {
+                    Error::Gpu(format!(
+                        "{} triangles: the occlusion test's corner texture would exceed the adapter's {} texels a side",
+                        indices.len() / 3,
+                        device.limits().max_texture_dimension_2d
+                    ))
+                })?;
+            let mut texels = words;
+            texels.resize((row * rows) as usize, 0);
+            let texture = device.create_texture_with_data(
+                queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("occlusion corners"),
+                    size: wgpu::Extent3d { width: row, height: rows, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::R32Uint,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                bytemuck::cast_slice(&texels),
+            );
+            Some(texture.create_view(&wgpu::TextureViewDescriptor::default()))
+        } else {
+            None
+        };
+        Ok(GpuScene {
+            corners,
             vertices,
             indices: index_buffer,
             index_count: indices.len() as u32,
             triangle_count: world.mesh.triangles.len() as u32,
             draws,
-        }
+        })
     }
 }
 

@@ -340,7 +340,8 @@ impl Renderer {
         let occlusion = self.occlusion.as_ref().filter(|_| occludes);
         let occlusion_group = occlusion.map(|o| {
             let depth = t.depth_sample_view.as_ref().expect("the occlusion test runs only where depth is sampled");
-            o.bind_group(device, depth, draw_buffer, &self.scene.indices, &self.scene.vertices)
+            let corners = self.scene.corners.as_ref().expect("uploaded where the occlusion test runs");
+            o.bind_group(device, depth, draw_buffer, &self.scene.indices, corners)
         });
 
         let mode_name = match plan {

@@ -8,6 +8,7 @@
 //! more); false culls are impossible by construction — box corners, the pyramid's farthest
 //! depth, a pixel of guard band — and the suite checks it against frames without occlusion.
 
+pub mod corners;
 mod report;
 
 pub use report::DrawnClusters;
@@ -53,8 +54,11 @@ struct GpuCluster {
     first_index: u32,
     hi: [f32; 3],
     index_count: u32,
+    /// The corners' quantisation (`corners::Quantization`; its `lo` is the box's).
+    step: [f32; 3],
     polygons: u32,
-    _pad: [u32; 3],
+    radius: [f32; 3],
+    _pad: u32,
 }
 
 /// Words of one draw record: `DrawIndexedIndirectArgs`, then the polygons, clusters and
@@ -158,7 +162,7 @@ pub(super) struct Occlusion {
 }
 
 /// Storage buffers the occlusion test binds.
-pub const STORAGE_BUFFERS: u32 = 9;
+pub const STORAGE_BUFFERS: u32 = 8;
 
 /// Whether `ctx`'s adapter can run the occlusion test: compute shaders and
 /// [`STORAGE_BUFFERS`] storage buffers per stage.
@@ -241,7 +245,16 @@ impl Occlusion {
                 storage_entry(7, false),
                 storage_entry(8, true),
                 storage_entry(9, false),
-                storage_entry(10, true),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 10,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Uint,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -261,13 +274,19 @@ impl Occlusion {
         };
         let mut table: Vec<GpuCluster> = chunks
             .iter()
-            .map(|c| GpuCluster {
-                lo: c.bounds.min.to_array(),
-                first_index: c.first_index,
-                hi: c.bounds.max.to_array(),
-                index_count: c.index_count,
-                polygons: c.polygons,
-                _pad: [0; 3],
+            .map(|c| {
+                let q = corners::Quantization::of(c);
+                debug_assert!(q.lo == c.bounds.min || c.index_count == 0);
+                GpuCluster {
+                    lo: c.bounds.min.to_array(),
+                    first_index: c.first_index,
+                    hi: c.bounds.max.to_array(),
+                    index_count: c.index_count,
+                    step: q.step.to_array(),
+                    polygons: c.polygons,
+                    radius: q.radius.to_array(),
+                    _pad: 0,
+                }
             })
             .collect();
         if table.is_empty() {
@@ -467,7 +486,7 @@ impl Occlusion {
         depth: &wgpu::TextureView,
         draws: &wgpu::Buffer,
         indices: &wgpu::Buffer,
-        vertices: &wgpu::Buffer,
+        corners: &wgpu::TextureView,
     ) -> wgpu::BindGroup {
         fn whole(b: &Option<wgpu::Buffer>) -> wgpu::BindingResource<'_> {
             b.as_ref().expect("prepared").as_entire_binding()
@@ -489,7 +508,7 @@ impl Occlusion {
                 wgpu::BindGroupEntry { binding: 7, resource: whole(&self.records) },
                 wgpu::BindGroupEntry { binding: 8, resource: indices.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 9, resource: whole(&self.out_indices) },
-                wgpu::BindGroupEntry { binding: 10, resource: vertices.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 10, resource: wgpu::BindingResource::TextureView(corners) },
             ],
         })
     }

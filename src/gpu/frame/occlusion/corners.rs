@@ -1,0 +1,147 @@
+//! The positions the occlusion test's per-triangle check reads: every corner of every triangle
+//! quantised to one word in its cluster's box (11, 11 and 10 bits), parallel to the index buffer.
+//!
+//! Why: a CPU driver loads a storage buffer lane by lane, about 20 cycles a word, and the check
+//! used to read 12 words a triangle (3 indices, 9 coordinates): most of the selection's time on
+//! a million triangles. One word a corner makes it 3, and the words are texels of an `R32Uint`
+//! texture ([`ROW`] wide), which llvmpipe fetches with one vector gather for all lanes. The check stays conservative: each corner
+//! is known to within `radius` of its dequantised position, and the shader widens the corner's
+//! clip-space position by that box (linear, so exactly) before it projects it.
+
+use glam::Vec3;
+
+use crate::gpu::chunks::Chunk;
+
+/// Steps per axis of a cluster's box: x and y get 11 bits, z 10.
+const LEVELS: [u32; 3] = [(1 << 11) - 1, (1 << 11) - 1, (1 << 10) - 1];
+const SHIFTS: [u32; 3] = [0, 11, 22];
+
+/// How a cluster's corners are quantised: `lo + q * step`, true to within `radius` per axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quantization {
+    pub lo: Vec3,
+    pub step: Vec3,
+    pub radius: Vec3,
+}
+
+impl Quantization {
+    pub fn of(chunk: &Chunk) -> Quantization {
+        let (lo, hi) = (chunk.bounds.min, chunk.bounds.max);
+        if !(lo.cmple(hi).all()) {
+            // An empty cluster: nothing is read.
+            return Quantization { lo: Vec3::ZERO, step: Vec3::ZERO, radius: Vec3::ZERO };
+        }
+        let levels = Vec3::new(LEVELS[0] as f32, LEVELS[1] as f32, LEVELS[2] as f32);
+        let step = (hi - lo) / levels;
+        // Half a step from rounding to the nearest level, and the f32 rounding of `lo + q *
+        // step` in the shader (fused or not): under one ulp of the product and one of the sum,
+        // each at most 2^-24 of its magnitude; 2^-22 leaves a factor of two over both.
+        let magnitude = lo.abs().max(hi.abs()) + (hi - lo);
+        let radius = step * 0.5 + magnitude * f32::powi(2.0, -22) + Vec3::splat(f32::MIN_POSITIVE);
+        Quantization { lo, step, radius }
+    }
+
+    /// The word of `p` (inside the box).
+    pub fn word(&self, p: Vec3) -> u32 {
+        let mut word = 0;
+        for axis in 0..3 {
+            let q = if self.step[axis] > 0.0 {
+                ((f64::from(p[axis]) - f64::from(self.lo[axis])) / f64::from(self.step[axis])).round()
+            } else {
+                0.0
+            };
+            word |= (q.clamp(0.0, f64::from(LEVELS[axis])) as u32) << SHIFTS[axis];
+        }
+        word
+    }
+
+    /// The point a word stands for, computed as the shader does.
+    pub fn point(&self, word: u32) -> Vec3 {
+        let q =
+            Vec3::new((word & LEVELS[0]) as f32, ((word >> SHIFTS[1]) & LEVELS[1]) as f32, (word >> SHIFTS[2]) as f32);
+        self.lo + q * self.step
+    }
+}
+
+/// Texels per row of the corner texture (`corners` in occlusion.wgsl): entry `i` is texel
+/// (i % ROW, i / ROW).
+pub const ROW: u32 = 1 << 12; // CORNER_ROW_BITS in occlusion.wgsl
+
+/// The corner texture's rows for `entries` words, if the adapter can hold them.
+pub fn rows(entries: usize, max_dimension: u32) -> Option<u32> {
+    let rows = u32::try_from(entries.div_ceil(ROW as usize).max(1)).ok()?;
+    (rows <= max_dimension && ROW <= max_dimension).then_some(rows)
+}
+
+/// One word per entry of `indices`: its corner in the box of the chunk holding it (0 outside
+/// every chunk). O(indices), once per renderer.
+pub fn corner_words(chunks: &[Chunk], indices: &[u32], position: impl Fn(u32) -> Vec3) -> Vec<u32> {
+    let mut words = vec![0; indices.len()];
+    for chunk in chunks {
+        let q = Quantization::of(chunk);
+        let range = chunk.first_index as usize..(chunk.first_index + chunk.index_count) as usize;
+        for (word, &index) in words[range.clone()].iter_mut().zip(&indices[range]) {
+            *word = q.word(position(index));
+        }
+    }
+    words
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chunk(lo: Vec3, hi: Vec3) -> Chunk {
+        Chunk {
+            first_index: 0,
+            index_count: 0,
+            bounds: crate::geometry::Aabb { min: lo, max: hi },
+            polygons: 0,
+            mirror: None,
+        }
+    }
+
+    #[test]
+    fn every_corner_lies_within_its_radius() {
+        // Far from the origin, thin on one axis and flat on another: the rounding terms matter.
+        let boxes = [
+            (Vec3::new(-3.0, 0.5, 2.0), Vec3::new(7.0, 0.6, 2.0)),
+            (Vec3::new(1.0e4, -2.0e4, 3.0e4), Vec3::new(1.0e4 + 0.37, -2.0e4 + 5.0, 3.0e4 + 0.001)),
+            (Vec3::splat(-1.0e-3), Vec3::splat(1.0e-3)),
+        ];
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for (lo, hi) in boxes {
+            let q = Quantization::of(&chunk(lo, hi));
+            for _ in 0..20_000 {
+                let t = Vec3::new(unit(), unit(), unit());
+                let p = (lo + (hi - lo) * t).clamp(lo, hi);
+                let back = q.point(q.word(p));
+                let error = (back - p).abs();
+                assert!(error.cmple(q.radius).all(), "{p} -> {back}: error {error} over radius {}", q.radius);
+            }
+            // The radius is not slack: at most a step over half a step.
+            assert!((q.radius - q.step * 0.5).cmple(q.step.max(Vec3::splat(1e-2))).all());
+        }
+    }
+
+    #[test]
+    fn words_follow_the_index_buffer() {
+        let positions = [Vec3::ZERO, Vec3::ONE, Vec3::new(0.5, 0.25, 1.0)];
+        let chunks = [Chunk { first_index: 3, index_count: 3, ..chunk(Vec3::ZERO, Vec3::ONE) }];
+        let words = corner_words(&chunks, &[0, 1, 2, 2, 1, 0], |v| positions[v as usize]);
+        assert_eq!(&words[..3], &[0, 0, 0], "outside every chunk");
+        let q = Quantization::of(&chunks[0]);
+        // 0.5 and 0.25 of 2047 steps round to 1024 and 512; 1 of 1023 is the last z level.
+        assert_eq!(words[3], 1024 | 512 << 11 | 1023 << 22);
+        for (word, index) in words[3..].iter().zip([2, 1, 0]) {
+            assert!((q.point(*word) - positions[index]).abs().cmple(q.radius).all());
+        }
+        assert_eq!(words[5], 0);
+    }
+}
