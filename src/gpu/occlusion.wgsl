@@ -70,15 +70,15 @@ const RECORD_WORDS: u32 = 8u;
 @group(0) @binding(7) var<storage, read_write> records: array<atomic<u32>>;
 @group(0) @binding(8) var<storage, read> indices: array<u32>;
 @group(0) @binding(9) var<storage, read_write> out_indices: array<u32>;
-// One texel per index: its corner quantised in the cluster's box (11, 11, 10 bits; `corners.rs`),
-// entry i at (i % CORNER_ROW, i / CORNER_ROW). A CPU driver loads a storage buffer lane by lane
-// but fetches texels with one gather, so the per-triangle check reads 3 texels a triangle, not 3
-// indices and 9 coordinates.
+// One texel per triangle: its corners quantised in the cluster's box (11, 11, 10 bits a word;
+// `corners.rs`), triangle t (at index 3t) at (t % CORNER_ROW, t / CORNER_ROW). A CPU driver loads
+// a storage buffer lane by lane but fetches texels with one gather, so the per-triangle check
+// reads one texel, not 3 indices and 9 coordinates.
 @group(0) @binding(10) var corners: texture_2d<u32>;
 const CORNER_ROW_BITS: u32 = 12u;
 
-fn corner(at: u32) -> u32 {
-    return textureLoad(corners, vec2<u32>(at & ((1u << CORNER_ROW_BITS) - 1u), at >> CORNER_ROW_BITS), 0).x;
+fn corners_of(triangle: u32) -> vec4<u32> {
+    return textureLoad(corners, vec2<u32>(triangle & ((1u << CORNER_ROW_BITS) - 1u), triangle >> CORNER_ROW_BITS), 0);
 }
 
 fn level_size(k: u32) -> vec2<u32> {
@@ -323,9 +323,10 @@ fn covering_triangles(c: Cluster, d: Draw, mask: u32) -> u32 {
         var bits = 0u;
         for (var b = 0u; b < 32u && 32u * w + b < triangles; b++) {
             let at = c.first_index + 3u * (32u * w + b);
-            let ca = clip_of(corner(at), c, m);
-            let cb = clip_of(corner(at + 1u), c, m);
-            let cc = clip_of(corner(at + 2u), c, m);
+            let t = corners_of(at / 3u);
+            let ca = clip_of(t.x, c, m);
+            let cb = clip_of(t.y, c, m);
+            let cc = clip_of(t.z, c, m);
             if (may_cover_a_sample(ca, cb, cc, spread, d.scissor)) {
                 bits |= 1u << b;
                 n++;

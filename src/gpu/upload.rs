@@ -113,20 +113,19 @@ impl GpuScene {
             },
         });
         let corners = if storage {
-            let words = super::frame::occlusion::corners::corner_words(&draws.chunks, &indices, |v| {
+            let mut texels = super::frame::occlusion::corners::corner_texels(&draws.chunks, &indices, |v| {
                 Vec3::from_array(verts[v as usize].position)
             });
             let row = super::frame::occlusion::corners::ROW;
-            let rows = super::frame::occlusion::corners::rows(words.len(), device.limits().max_texture_dimension_2d)
+            let rows = super::frame::occlusion::corners::rows(texels.len(), device.limits().max_texture_dimension_2d)
                 .ok_or_else(|| {
-                    Error::Gpu(format!(
-                        "{} triangles: the occlusion test's corner texture would exceed the adapter's {} texels a side",
-                        indices.len() / 3,
-                        device.limits().max_texture_dimension_2d
-                    ))
-                })?;
-            let mut texels = words;
-            texels.resize((row * rows) as usize, 0);
+                Error::Gpu(format!(
+                    "{} triangles: the occlusion test's corner texture would exceed the adapter's {} texels a side",
+                    indices.len() / 3,
+                    device.limits().max_texture_dimension_2d
+                ))
+            })?;
+            texels.resize((row * rows) as usize, [0; 4]);
             let texture = device.create_texture_with_data(
                 queue,
                 &wgpu::TextureDescriptor {
@@ -135,7 +134,7 @@ impl GpuScene {
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::R32Uint,
+                    format: wgpu::TextureFormat::Rgba32Uint,
                     usage: wgpu::TextureUsages::TEXTURE_BINDING,
                     view_formats: &[],
                 },

@@ -1,10 +1,11 @@
 //! The positions the occlusion test's per-triangle check reads: every corner of every triangle
-//! quantised to one word in its cluster's box (11, 11 and 10 bits), parallel to the index buffer.
+//! quantised to one word in its cluster's box (11, 11 and 10 bits), a triangle's three words one
+//! `Rgba32Uint` texel, in index-buffer order (texel `t` is the triangle at index `3t`).
 //!
 //! Why: a CPU driver loads a storage buffer lane by lane, about 20 cycles a word, and the check
 //! used to read 12 words a triangle (3 indices, 9 coordinates): most of the selection's time on
-//! a million triangles. One word a corner makes it 3, and the words are texels of an `R32Uint`
-//! texture ([`ROW`] wide), which llvmpipe fetches with one vector gather for all lanes. The check stays conservative: each corner
+//! a million triangles. A texel fetch is one vector gather for all lanes, and one fetch a
+//! triangle costs less than one a corner (benches/README.md, "quantised corners"). The check stays conservative: each corner
 //! is known to within `radius` of its dequantised position, and the shader widens the corner's
 //! clip-space position by that box (linear, so exactly) before it projects it.
 
@@ -63,8 +64,8 @@ impl Quantization {
     }
 }
 
-/// Texels per row of the corner texture (`corners` in occlusion.wgsl): entry `i` is texel
-/// (i % ROW, i / ROW).
+/// Texels per row of the corner texture (`corners` in occlusion.wgsl): triangle `t` is texel
+/// (t % ROW, t / ROW).
 pub const ROW: u32 = 1 << 12; // CORNER_ROW_BITS in occlusion.wgsl
 
 /// The corner texture's rows for `entries` words, if the adapter can hold them.
@@ -73,18 +74,23 @@ pub fn rows(entries: usize, max_dimension: u32) -> Option<u32> {
     (rows <= max_dimension && ROW <= max_dimension).then_some(rows)
 }
 
-/// One word per entry of `indices`: its corner in the box of the chunk holding it (0 outside
-/// every chunk). O(indices), once per renderer.
-pub fn corner_words(chunks: &[Chunk], indices: &[u32], position: impl Fn(u32) -> Vec3) -> Vec<u32> {
-    let mut words = vec![0; indices.len()];
+/// One texel per triangle of `indices`: its corners' words in the box of the chunk holding it
+/// (zeros outside every chunk; the fourth word is unused). O(indices), once per renderer.
+pub fn corner_texels(chunks: &[Chunk], indices: &[u32], position: impl Fn(u32) -> Vec3) -> Vec<[u32; 4]> {
+    let mut texels = vec![[0; 4]; indices.len() / 3];
     for chunk in chunks {
         let q = Quantization::of(chunk);
-        let range = chunk.first_index as usize..(chunk.first_index + chunk.index_count) as usize;
-        for (word, &index) in words[range.clone()].iter_mut().zip(&indices[range]) {
-            *word = q.word(position(index));
+        let first = chunk.first_index as usize;
+        let range = first / 3..(first + chunk.index_count as usize) / 3;
+        for (texel, corners) in
+            texels[range.clone()].iter_mut().zip(indices[3 * range.start..3 * range.end].chunks_exact(3))
+        {
+            for (word, &index) in texel.iter_mut().zip(corners) {
+                *word = q.word(position(index));
+            }
         }
     }
-    words
+    texels
 }
 
 #[cfg(test)]
@@ -134,14 +140,14 @@ mod tests {
     fn words_follow_the_index_buffer() {
         let positions = [Vec3::ZERO, Vec3::ONE, Vec3::new(0.5, 0.25, 1.0)];
         let chunks = [Chunk { first_index: 3, index_count: 3, ..chunk(Vec3::ZERO, Vec3::ONE) }];
-        let words = corner_words(&chunks, &[0, 1, 2, 2, 1, 0], |v| positions[v as usize]);
-        assert_eq!(&words[..3], &[0, 0, 0], "outside every chunk");
+        let texels = corner_texels(&chunks, &[0, 1, 2, 2, 1, 0], |v| positions[v as usize]);
+        assert_eq!(texels[0], [0; 4], "outside every chunk");
         let q = Quantization::of(&chunks[0]);
         // 0.5 and 0.25 of 2047 steps round to 1024 and 512; 1 of 1023 is the last z level.
-        assert_eq!(words[3], 1024 | 512 << 11 | 1023 << 22);
-        for (word, index) in words[3..].iter().zip([2, 1, 0]) {
+        assert_eq!(texels[1][0], 1024 | 512 << 11 | 1023 << 22);
+        for (word, index) in texels[1].iter().zip([2, 1, 0]) {
             assert!((q.point(*word) - positions[index]).abs().cmple(q.radius).all());
         }
-        assert_eq!(words[5], 0);
+        assert_eq!(texels[1][2..], [0, 0]);
     }
 }
