@@ -263,6 +263,14 @@ fn bake_then_overlay_render_walk_and_table1() {
     }
     let csv = std::fs::read_to_string(w.join("stats.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
+    // Every frame's CPU is reported apart from its GPU time, and is positive.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let cpu = header.iter().position(|&c| c == "cpu_ms").expect("a cpu_ms column");
+    assert!(header.contains(&"gpu_ms") && header.contains(&"upload_bytes"), "{csv}");
+    for line in csv.lines().skip(1) {
+        let ms: f64 = line.split(',').nth(cpu).unwrap().parse().unwrap();
+        assert!(ms > 0.0 && ms.is_finite(), "{line}");
+    }
     let out = mirrorvis()
         .args(["walk", "--path", "nowhere", "--pvs"])
         .arg(&db)

@@ -111,17 +111,22 @@ pub fn run(a: WalkArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let mut csv = String::from("frame,mode,polygons_direct,polygons_reflected,polygons_drawn,triangles_submitted,cpu_cull_ms,gpu_wall_ms,frame_ms,fallback\n");
+    // CPU and GPU apart: the frame's whole CPU work, its lookup alone, the GPU's timestamped
+    // passes (empty where the adapter has no timestamps) and the wall time to completion.
+    let mut csv = String::from("frame,mode,polygons_direct,polygons_reflected,polygons_drawn,triangles_submitted,cpu_ms,cpu_cull_ms,upload_bytes,gpu_ms,gpu_wall_ms,frame_ms,fallback\n");
     for (i, s) in stats.iter().enumerate() {
         let _ = writeln!(
             csv,
-            "{i},{},{},{},{},{},{:.3},{:.3},{:.3},{}",
+            "{i},{},{},{},{},{},{:.3},{:.3},{},{},{:.3},{:.3},{}",
             s.mode,
             s.polygons_direct,
             s.polygons_reflected,
             s.polygons_drawn,
             s.triangles_submitted,
+            s.cpu_seconds * 1e3,
             s.cpu_cull_seconds * 1e3,
+            s.upload_bytes,
+            s.gpu_seconds.map_or(String::new(), |g| format!("{:.3}", g * 1e3)),
             s.gpu_wall_seconds * 1e3,
             s.frame_seconds * 1e3,
             s.fallback.map_or(String::new(), |f| f.to_string()).replace(',', ";")
