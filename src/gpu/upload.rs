@@ -7,7 +7,6 @@ use glam::Vec3;
 use wgpu::util::DeviceExt;
 
 use super::chunks::{Chunk, IndexRun};
-use crate::error::{Error, Result};
 use crate::geometry::Aabb;
 use crate::world::World;
 
@@ -43,8 +42,9 @@ pub struct GpuScene {
     pub index_count: u32,
     pub triangle_count: u32,
     pub draws: DrawIndex,
-    /// The occlusion test's quantised corners, one word per index
-    /// (`frame::occlusion::corners`); only where compute passes read the scene.
+    /// The occlusion test's quantised corners, one texel per triangle
+    /// (`frame::occlusion::corners`); only where compute passes read the scene and the texture
+    /// fits the adapter.
     pub corners: Option<wgpu::TextureView>,
 }
 
@@ -96,7 +96,7 @@ impl GpuScene {
     /// The scene's buffers; `storage` also lets compute passes read the index list (the
     /// occlusion test copies visible clusters' triangles from it) and uploads the corners its
     /// per-triangle check reads.
-    pub fn upload(device: &wgpu::Device, queue: &wgpu::Queue, world: &World, storage: bool) -> Result<GpuScene> {
+    pub fn upload(device: &wgpu::Device, queue: &wgpu::Queue, world: &World, storage: bool) -> GpuScene {
         let (verts, indices, draws) = mesh_buffers(world);
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("scene vertices"),
@@ -112,19 +112,13 @@ impl GpuScene {
                 wgpu::BufferUsages::INDEX
             },
         });
-        let corners = if storage {
+        // A scene too large for the texture simply has no occlusion test (it says so when asked).
+        let row = super::frame::occlusion::corners::ROW;
+        let rows = super::frame::occlusion::corners::rows(indices.len() / 3, device.limits().max_texture_dimension_2d);
+        let corners = if let (true, Some(rows)) = (storage, rows) {
             let mut texels = super::frame::occlusion::corners::corner_texels(&draws.chunks, &indices, |v| {
                 Vec3::from_array(verts[v as usize].position)
             });
-            let row = super::frame::occlusion::corners::ROW;
-            let rows = super::frame::occlusion::corners::rows(texels.len(), device.limits().max_texture_dimension_2d)
-                .ok_or_else(|| {
-                Error::Gpu(format!(
-                    "{} triangles: the occlusion test's corner texture would exceed the adapter's {} texels a side",
-                    indices.len() / 3,
-                    device.limits().max_texture_dimension_2d
-                ))
-            })?;
             texels.resize((row * rows) as usize, [0; 4]);
             let texture = device.create_texture_with_data(
                 queue,
@@ -145,14 +139,14 @@ impl GpuScene {
         } else {
             None
         };
-        Ok(GpuScene {
+        GpuScene {
             corners,
             vertices,
             indices: index_buffer,
             index_count: indices.len() as u32,
             triangle_count: world.mesh.triangles.len() as u32,
             draws,
-        })
+        }
     }
 }
 

@@ -306,7 +306,17 @@ impl Renderer {
         let size = (camera.width, camera.height);
         let occludes = plan.occludes();
         if occludes && self.occlusion.is_none() {
-            self.occlusion = Some(Occlusion::new(&self.ctx, &self.scene.draws.chunks)?);
+            let occlusion = Occlusion::new(&self.ctx, &self.scene.draws.chunks)?;
+            if self.scene.corners.is_none() {
+                return Err(Error::Gpu(format!(
+                    "{} triangles: the occlusion test's corner texture ({} triangles a row) would exceed '{}''s {} texels a side",
+                    self.scene.triangle_count,
+                    super::occlusion::corners::ROW,
+                    self.ctx.report.name,
+                    self.ctx.device.limits().max_texture_dimension_2d
+                )));
+            }
+            self.occlusion = Some(occlusion);
         }
         let scope = self.ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.ensure_targets(size);
@@ -340,7 +350,7 @@ impl Renderer {
         let occlusion = self.occlusion.as_ref().filter(|_| occludes);
         let occlusion_group = occlusion.map(|o| {
             let depth = t.depth_sample_view.as_ref().expect("the occlusion test runs only where depth is sampled");
-            let corners = self.scene.corners.as_ref().expect("uploaded where the occlusion test runs");
+            let corners = self.scene.corners.as_ref().expect("checked when the occlusion test was made");
             o.bind_group(device, depth, draw_buffer, &self.scene.indices, corners)
         });
 

@@ -287,7 +287,7 @@ impl Renderer {
         }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let gpu_scene = GpuScene::upload(device, &ctx.queue, world, occlusion::supported(&ctx))?;
+        let gpu_scene = GpuScene::upload(device, &ctx.queue, world, occlusion::supported(&ctx));
         let pipelines = Pipelines::new(&ctx);
         let timestamps = ctx.report.timestamps.then(|| {
             let qs = device.create_query_set(&wgpu::QuerySetDescriptor {
