@@ -333,6 +333,24 @@ mod tests {
         (out, polygons)
     }
 
+    #[test]
+    fn a_box_touching_a_plane_is_kept_as_box_outside_keeps_it() {
+        // Keep x >= 0 and x <= 1: boxes whose far corner lies exactly on a plane are on it, not
+        // beyond it (a conservative cull keeps them), and a box on the inner side of both is in.
+        let planes = [[1.0, 0.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 1.0]];
+        let touching_low = Aabb { min: Vec3::new(-1.0, 0.0, 0.0), max: Vec3::new(0.0, 1.0, 1.0) };
+        let touching_high = Aabb { min: Vec3::new(1.0, 0.0, 0.0), max: Vec3::new(2.0, 1.0, 1.0) };
+        let beyond = Aabb { min: Vec3::new(-2.0, 0.0, 0.0), max: Vec3::new(-0.5, 1.0, 1.0) };
+        let inside = Aabb { min: Vec3::new(0.0, 0.0, 0.0), max: Vec3::new(1.0, 1.0, 1.0) };
+        assert_eq!(side(&planes, &touching_low), Side::Straddles(0b01));
+        assert_eq!(side(&planes, &touching_high), Side::Straddles(0b10));
+        assert_eq!(side(&planes, &beyond), Side::Outside);
+        assert_eq!(side(&planes, &inside), Side::Inside, "a box reaching a plane from inside is inside");
+        for b in [touching_low, touching_high, beyond, inside] {
+            assert_eq!(side(&planes, &b) == Side::Outside, box_outside(&planes, &b), "{b:?}");
+        }
+    }
+
     fn chunk(first: u32, x: f32, mirror: Option<usize>) -> Chunk {
         let bounds = Aabb::from_points(&[Vec3::new(x, -0.1, -2.1), Vec3::new(x + 0.1, 0.1, -1.9)]);
         Chunk { first_index: first, index_count: 3, bounds, polygons: 1, mirror }
