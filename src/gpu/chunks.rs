@@ -348,7 +348,10 @@ mod tests {
         assert_eq!(side(&planes, &inside), Side::Inside, "a box reaching a plane from inside is inside");
         for b in [touching_low, touching_high, beyond, inside] {
             assert_eq!(side(&planes, &b) == Side::Outside, box_outside(&planes, &b), "{b:?}");
+            // The masked test agrees over both planes, and skips the planes its mask leaves out.
+            assert_eq!(outside_of(&planes, 0b11, &b), box_outside(&planes, &b), "{b:?}");
         }
+        assert!(!outside_of(&planes, 0b10, &beyond), "plane 0, which it is beyond, is not in the mask");
     }
 
     fn chunk(first: u32, x: f32, mirror: Option<usize>) -> Chunk {
