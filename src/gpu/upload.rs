@@ -112,33 +112,13 @@ impl GpuScene {
                 wgpu::BufferUsages::INDEX
             },
         });
-        // A scene too large for the texture simply has no occlusion test (it says so when asked).
-        let row = super::frame::occlusion::corners::ROW;
-        let rows = super::frame::occlusion::corners::rows(indices.len() / 3, device.limits().max_texture_dimension_2d);
-        let corners = if let (true, Some(rows)) = (storage, rows) {
-            let mut texels = super::frame::occlusion::corners::corner_texels(&draws.chunks, &indices, |v| {
-                Vec3::from_array(verts[v as usize].position)
-            });
-            texels.resize((row * rows) as usize, [0; 4]);
-            let texture = device.create_texture_with_data(
-                queue,
-                &wgpu::TextureDescriptor {
-                    label: Some("occlusion corners"),
-                    size: wgpu::Extent3d { width: row, height: rows, depth_or_array_layers: 1 },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba32Uint,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                },
-                wgpu::util::TextureDataOrder::LayerMajor,
-                bytemuck::cast_slice(&texels),
-            );
-            Some(texture.create_view(&wgpu::TextureViewDescriptor::default()))
-        } else {
-            None
-        };
+        let corners = storage
+            .then(|| {
+                super::frame::occlusion::corners::upload(device, queue, &draws.chunks, &indices, |v| {
+                    Vec3::from_array(verts[v as usize].position)
+                })
+            })
+            .flatten();
         GpuScene {
             corners,
             vertices,

@@ -308,13 +308,7 @@ impl Renderer {
         if occludes && self.occlusion.is_none() {
             let occlusion = Occlusion::new(&self.ctx, &self.scene.draws.chunks)?;
             if self.scene.corners.is_none() {
-                return Err(Error::Gpu(format!(
-                    "{} triangles: the occlusion test's corner texture ({} triangles a row) would exceed '{}''s {} texels a side",
-                    self.scene.triangle_count,
-                    super::occlusion::corners::ROW,
-                    self.ctx.report.name,
-                    self.ctx.device.limits().max_texture_dimension_2d
-                )));
+                return Err(super::occlusion::corners::too_large(self.scene.triangle_count, &self.ctx));
             }
             self.occlusion = Some(occlusion);
         }

@@ -5,13 +5,18 @@
 //! Why: a CPU driver loads a storage buffer lane by lane, about 20 cycles a word, and the check
 //! used to read 12 words a triangle (3 indices, 9 coordinates): most of the selection's time on
 //! a million triangles. A texel fetch is one vector gather for all lanes, and one fetch a
-//! triangle costs less than one a corner (benches/README.md, "quantised corners"). The check stays conservative: each corner
-//! is known to within `radius` of its dequantised position, and the shader widens the corner's
-//! clip-space position by that box (linear, so exactly) before it projects it.
+//! triangle costs less than one a corner (benches/README.md, "quantised corners").
+//!
+//! The check stays conservative: each corner is known to within `radius` of its dequantised
+//! position, and the shader widens the corner's clip-space position by that box (linear, so
+//! exactly) before it projects it.
 
 use glam::Vec3;
+use wgpu::util::DeviceExt;
 
+use crate::error::Error;
 use crate::gpu::chunks::Chunk;
+use crate::gpu::context::GpuContext;
 
 /// Steps per axis of a cluster's box: x and y get 11 bits, z 10.
 const LEVELS: [u32; 3] = [(1 << 11) - 1, (1 << 11) - 1, (1 << 10) - 1];
@@ -66,12 +71,51 @@ impl Quantization {
 
 /// Texels per row of the corner texture (`corners` in occlusion.wgsl): triangle `t` is texel
 /// (t % ROW, t / ROW).
-pub const ROW: u32 = 1 << 12; // CORNER_ROW_BITS in occlusion.wgsl
+const ROW: u32 = 1 << 12; // CORNER_ROW_BITS in occlusion.wgsl
 
-/// The corner texture's rows for `entries` words, if the adapter can hold them.
-pub fn rows(entries: usize, max_dimension: u32) -> Option<u32> {
-    let rows = u32::try_from(entries.div_ceil(ROW as usize).max(1)).ok()?;
+/// The corner texture's rows for `triangles`, if the adapter can hold them.
+fn rows(triangles: usize, max_dimension: u32) -> Option<u32> {
+    let rows = u32::try_from(triangles.div_ceil(ROW as usize).max(1)).ok()?;
     (rows <= max_dimension && ROW <= max_dimension).then_some(rows)
+}
+
+/// The corner texture of the scene whose clusters are `chunks` over `indices`; `None` where it
+/// would not fit the adapter (the frame then has no occlusion test: [`too_large`] says why).
+pub fn upload(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    chunks: &[Chunk],
+    indices: &[u32],
+    position: impl Fn(u32) -> Vec3,
+) -> Option<wgpu::TextureView> {
+    let rows = rows(indices.len() / 3, device.limits().max_texture_dimension_2d)?;
+    let mut texels = corner_texels(chunks, indices, position);
+    texels.resize((ROW * rows) as usize, [0; 4]);
+    let texture = device.create_texture_with_data(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: Some("occlusion corners"),
+            size: wgpu::Extent3d { width: ROW, height: rows, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Uint,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(&texels),
+    );
+    Some(texture.create_view(&wgpu::TextureViewDescriptor::default()))
+}
+
+/// Why a scene of `triangles` has no corner texture on `ctx`'s adapter.
+pub fn too_large(triangles: u32, ctx: &GpuContext) -> Error {
+    Error::Gpu(format!(
+        "{triangles} triangles: the occlusion test's corner texture ({ROW} triangles a row) would exceed '{}''s {} texels a side",
+        ctx.report.name,
+        ctx.device.limits().max_texture_dimension_2d
+    ))
 }
 
 /// One texel per triangle of `indices`: its corners' words in the box of the chunk holding it
@@ -134,6 +178,16 @@ mod tests {
             // The radius is not slack: at most a step over half a step.
             assert!((q.radius - q.step * 0.5).cmple(q.step.max(Vec3::splat(1e-2))).all());
         }
+    }
+
+    #[test]
+    fn the_texture_holds_every_triangle_or_is_refused() {
+        assert_eq!(rows(0, 16_384), Some(1));
+        assert_eq!(rows(4096, 16_384), Some(1));
+        assert_eq!(rows(4097, 16_384), Some(2));
+        assert_eq!(rows(4096 * 16_384, 16_384), Some(16_384));
+        assert_eq!(rows(4096 * 16_384 + 1, 16_384), None);
+        assert_eq!(rows(1, 2048), None, "a row is 4096 texels wide");
     }
 
     #[test]

@@ -276,7 +276,6 @@ impl Occlusion {
             .iter()
             .map(|c| {
                 let q = corners::Quantization::of(c);
-                debug_assert!(q.lo == c.bounds.min || c.index_count == 0);
                 GpuCluster {
                     lo: c.bounds.min.to_array(),
                     first_index: c.first_index,
