@@ -44,6 +44,8 @@ fn exr_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Image { path: path.to_path_buf(), message: e.to_string() }
 }
 
+// Both EXR writers compress in file order (`non_parallel`): the parallel writer stores chunks in
+// the order its threads finish them, so the same frame gave different bytes from run to run.
 pub fn write_color_exr(path: &Path, frame: &Frame) -> Result<()> {
     let (w, h) = (frame.width as usize, frame.height as usize);
     let channel =
@@ -51,7 +53,7 @@ pub fn write_color_exr(path: &Path, frame: &Frame) -> Result<()> {
     let channels = AnyChannels::sort(vec![channel("R", 0), channel("G", 1), channel("B", 2)].into_iter().collect());
     let image = Image::from_channels((w, h), channels);
     write_atomic_with(path, |file| {
-        image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other)
+        image.write().non_parallel().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other)
     })
 }
 
@@ -65,7 +67,7 @@ pub fn write_ids_exr(path: &Path, frame: &Frame) -> Result<()> {
         .collect();
     let image = Image::from_channels((w, h), AnyChannels::sort(channels));
     write_atomic_with(path, |file| {
-        image.write().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other)
+        image.write().non_parallel().to_buffered(std::io::BufWriter::new(file)).map_err(std::io::Error::other)
     })
 }
 
@@ -253,6 +255,29 @@ mod tests {
         let back = read_frame(dir.path()).unwrap();
         assert_eq!(back, frame);
         assert!(dir.path().join("color.png").is_file());
+    }
+
+    #[test]
+    fn the_same_frame_gives_the_same_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let (width, height) = (256u32, 256u32);
+        let n = (width * height) as usize;
+        let mut rng = crate::util::Rng::new(3);
+        let frame = Frame {
+            width,
+            height,
+            color: (0..n).map(|_| Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32())).collect(),
+            ids: vec![(0..n).map(|_| rng.next_u32() % 1000).collect()],
+        };
+        let bytes = |k: usize| {
+            let d = dir.path().join(k.to_string());
+            write_frame(&d, &frame).unwrap();
+            ["color.exr", "ids.exr"].map(|f| std::fs::read(d.join(f)).unwrap())
+        };
+        let first = bytes(0);
+        for k in 1..4 {
+            assert!(bytes(k) == first, "write {k} differs from the first");
+        }
     }
 
     #[test]
