@@ -74,6 +74,9 @@ pub struct Table1Row {
     /// culling's alone.
     pub overlay_occlusion_vs_frustum: f64,
     pub occlusion_vs_frustum: f64,
+    /// Frustum culling's frame time over ideal's: the most any culling method can gain over
+    /// frustum culling in this view on this adapter.
+    pub ideal_vs_frustum: f64,
     /// How far each overlay is from the limit: its frame time and polygons drawn over ideal's.
     pub overlay_over_ideal_seconds: f64,
     pub overlay_over_ideal_polygons: f64,
@@ -103,6 +106,7 @@ impl Table1Row {
             speedup_vs_frustum: time_ratio(&frustum, &overlay),
             overlay_occlusion_vs_frustum: time_ratio(&frustum, &overlay_occlusion),
             occlusion_vs_frustum: time_ratio(&frustum, &occlusion),
+            ideal_vs_frustum: time_ratio(&frustum, &ideal),
             overlay_over_ideal_seconds: time_ratio(&overlay, &ideal),
             overlay_over_ideal_polygons: polygon_ratio(&overlay, &ideal),
             overlay_occlusion_over_ideal_seconds: time_ratio(&overlay_occlusion, &ideal),
@@ -233,11 +237,12 @@ impl Table1 {
         let (b, f) = self.speedups();
         let mean = |v: fn(&Table1Row) -> f64| geometric_mean(self.rows.iter().map(v));
         s += &format!(
-            "\nGeometric means: overlay {b:.2}× vs brute, {f:.2}× vs frustum, {:.2}× ideal's frame time; overlay + occlusion {:.2}× vs frustum, {:.2}× ideal's frame time; occlusion alone {:.2}× vs frustum.\n\nThe paper's Table 1 (SGI Octane, 23,872 quadrilaterals, one bounce):\n\n| direct | through mirrors | drawn | s |\n|---|---|---|---|\n",
+            "\nGeometric means: overlay {b:.2}× vs brute, {f:.2}× vs frustum, {:.2}× ideal's frame time; overlay + occlusion {:.2}× vs frustum, {:.2}× ideal's frame time; occlusion alone {:.2}× vs frustum; ideal {:.2}× vs frustum (the most any culling can gain here).\n\nThe paper's Table 1 (SGI Octane, 23,872 quadrilaterals, one bounce):\n\n| direct | through mirrors | drawn | s |\n|---|---|---|---|\n",
             mean(|r| r.overlay_over_ideal_seconds),
             mean(|r| r.overlay_occlusion_vs_frustum),
             mean(|r| r.overlay_occlusion_over_ideal_seconds),
             mean(|r| r.occlusion_vs_frustum),
+            mean(|r| r.ideal_vs_frustum),
         );
         for (d, m, t, sec) in PAPER_TABLE1 {
             s += &format!("| {d} | {m} | {t} | {sec:.2} |\n");
@@ -281,7 +286,7 @@ mod tests {
             (6, 4.0, 1.5)
         );
         assert_eq!((r.overlay_occlusion.polygons_direct, r.occlusion.polygons_direct), (8, 30));
-        assert_eq!((r.overlay_occlusion_vs_frustum, r.occlusion_vs_frustum), (5.0, 2.0));
+        assert_eq!((r.overlay_occlusion_vs_frustum, r.occlusion_vs_frustum, r.ideal_vs_frustum), (5.0, 2.0, 10.0));
         assert_eq!((r.overlay_occlusion_over_ideal_seconds, r.overlay_occlusion_over_ideal_polygons), (2.0, 1.25));
         let mut rows = vec![
             row("most-reflected", figures(5, 30, 0.001), 0.002, 0.002),
@@ -319,7 +324,7 @@ mod tests {
         );
         // √(4 · 2) ≈ 2.83; overlay + occlusion 3×, occlusion 1.2× frustum's 3 ms.
         assert!(
-            md.contains("Geometric means: overlay 4.00× vs brute, 2.12× vs frustum, 2.83× ideal's frame time; overlay + occlusion 3.00× vs frustum, 2.00× ideal's frame time; occlusion alone 1.20× vs frustum."),
+            md.contains("Geometric means: overlay 4.00× vs brute, 2.12× vs frustum, 2.83× ideal's frame time; overlay + occlusion 3.00× vs frustum, 2.00× ideal's frame time; occlusion alone 1.20× vs frustum; ideal 6.00× vs frustum (the most any culling can gain here)."),
             "{md}"
         );
         assert!(md.contains("| 7701 | 3038 | 10739 | 0.15 |"), "{md}");
