@@ -115,6 +115,9 @@ fn frame_cpu(c: &mut Criterion) {
         );
         g.bench_function(format!("kitchen/{view}/lookup"), |b| b.iter(|| pvs.lookup(scene, &cam)));
         g.bench_function(format!("kitchen/{view}/overlay-draw-list"), |b| b.iter(|| draw_list(Plan::Sets(&sets))));
+        g.bench_function(format!("kitchen/{view}/overlay-occlusion-candidates"), |b| {
+            b.iter(|| draw_list(Plan::OccludedSets(&sets)))
+        });
         g.bench_function(format!("kitchen/{view}/frustum-draw-list"), |b| {
             b.iter(|| draw_list(Plan::Whole(RasterMode::Frustum)))
         });

@@ -112,6 +112,9 @@ pub fn box_outside(planes: &[[f64; 4]], b: &Aabb) -> bool {
     planes.iter().any(|p| box_corner_distance(p, b, true) < 0.0)
 }
 
+/// The index of the near plane (w − z ≥ 0) among [`frustum_planes`]'.
+pub const NEAR_PLANE: usize = 4;
+
 /// Frustum planes (n·x + d ≥ 0 inside) of a reversed-Z infinite clip matrix: left, right,
 /// bottom, top, near.
 pub fn frustum_planes(clip: &glam::DMat4) -> Vec<[f64; 4]> {

@@ -10,6 +10,6 @@ pub mod rect;
 
 pub use aabb::Aabb;
 pub use camera::{pixel_center_ndc, Camera, Ray};
-pub use frustum::{box_corner_distance, box_outside, frustum_planes, OffAxisFrustum};
+pub use frustum::{box_corner_distance, box_outside, frustum_planes, OffAxisFrustum, NEAR_PLANE};
 pub use plane::Plane;
 pub use rect::Rect3;

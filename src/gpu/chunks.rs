@@ -152,27 +152,6 @@ enum Given<'a> {
     Ids(&'a [u32]),
 }
 
-impl Given<'_> {
-    /// `f(id, chunk)` for each given chunk that exists (one tight loop per kind).
-    #[inline]
-    fn for_each<'c>(self, chunks: &'c [Chunk], mut f: impl FnMut(u32, &'c Chunk)) {
-        match self {
-            Given::All(range) => {
-                for (c, id) in chunks[range.start as usize..range.end as usize].iter().zip(range) {
-                    f(id, c);
-                }
-            }
-            Given::Ids(ids) => {
-                for &id in ids {
-                    if let Some(c) = chunks.get(id as usize) {
-                        f(id, c);
-                    }
-                }
-            }
-        }
-    }
-}
-
 /// `ids` (ascending) cut into the runs that fall in one culling group each, with the group.
 fn group_slices(ids: &[u32]) -> impl Iterator<Item = (usize, &[u32])> {
     debug_assert!(ids.windows(2).all(|w| w[0] < w[1]), "ids ascending");
@@ -230,28 +209,43 @@ fn kept(planes: &[[f64; 4]], side: Side, c: &Chunk) -> bool {
         }
 }
 
-/// Calls `keep(id, chunk)` for each of the chunks `ids` (ascending; all of them where `None`)
-/// of `chunks` that is not wholly outside `planes`, with their culling `groups`: a chunk of a
-/// group wholly inside is kept and one of a group wholly outside dropped without a test of its
-/// own — the same chunks a box test per chunk keeps, as a chunk lies inside its group's box.
-/// Work per chunk given is a table look-up where its group decides it.
-pub fn chunks_inside_grouped(
+/// Appends to `out` the ids of the chunks `ids` (ascending; all of them where `None`) of
+/// `chunks` that hold triangles and are not wholly outside `planes`, with their culling
+/// `groups`; returns the indices they hold. A chunk of a group wholly inside is kept and one of a
+/// group wholly outside dropped without a test of its own — the same chunks a box test per chunk
+/// keeps, as a chunk lies inside its group's box. Work per chunk given is a table look-up where
+/// its group decides it; one loop per group, no call per chunk (a callback per chunk took half
+/// as long again: benches/walk.rs, `overlay-occlusion-candidates`).
+pub fn chunk_ids_inside_grouped(
     chunks: &[Chunk],
     groups: &ChunkGroups,
     ids: Option<&[u32]>,
     planes: &[[f64; 4]],
-    mut keep: impl FnMut(u32, &Chunk),
-) {
-    walk_groups(chunks, groups, ids, planes, |side, given| {
-        given.for_each(chunks, |id, c| {
-            if kept(planes, side, c) {
-                keep(id, c);
+    out: &mut Vec<u32>,
+) -> u64 {
+    let mut indices = 0u64;
+    walk_groups(chunks, groups, ids, planes, |side, given| match given {
+        Given::All(range) => {
+            for (c, id) in chunks[range.start as usize..range.end as usize].iter().zip(range) {
+                if kept(planes, side, c) {
+                    out.push(id);
+                    indices += c.index_count as u64;
+                }
             }
-        })
+        }
+        Given::Ids(given) => {
+            for &id in given {
+                if let Some(c) = chunks.get(id as usize).filter(|c| kept(planes, side, c)) {
+                    out.push(id);
+                    indices += c.index_count as u64;
+                }
+            }
+        }
     });
+    indices
 }
 
-/// The chunks [`chunks_inside_grouped`] keeps, merged into runs of consecutive indices of one
+/// The chunks [`chunk_ids_inside_grouped`] keeps, merged into runs of consecutive indices of one
 /// mirror or none ([`push_merged`]) and appended to `out`; the polygons they hold. A group wholly inside whose chunks are all given (every group, for
 /// `None`) is appended as its merged runs: the work is per group there, per chunk only where a
 /// group straddles a plane or the set holds part of it. `ids` ascending.
@@ -429,19 +423,18 @@ mod tests {
             })
             .collect()
         };
-        let kept_grouped = |ids: Option<&[u32]>| {
-            let mut kept = Vec::new();
-            chunks_inside_grouped(&chunks, &groups, ids, &planes, |id, c| {
-                assert!(std::ptr::eq(c, &chunks[id as usize]));
-                kept.push(id);
-            });
-            kept
+        let kept_ids = |ids: Option<&[u32]>| {
+            let mut out = vec![9999];
+            let indices = chunk_ids_inside_grouped(&chunks, &groups, ids, &planes, &mut out);
+            assert_eq!(out.remove(0), 9999, "appended after");
+            assert_eq!(indices, out.iter().map(|&k| chunks[k as usize].index_count as u64).sum::<u64>());
+            out
         };
-        assert_eq!(kept_grouped(None), kept_plainly(&mut (0..200)));
+        assert_eq!(kept_ids(None), kept_plainly(&mut (0..200)));
         for subset in [partial, whole_and_partial, past_the_table] {
             let expected = runs_inside(subset.iter().filter_map(|&k| chunks.get(k as usize)), &planes);
             assert_eq!(grouped(Some(&subset)), expected);
-            assert_eq!(kept_grouped(Some(&subset)), kept_plainly(&mut subset.iter().copied()));
+            assert_eq!(kept_ids(Some(&subset)), kept_plainly(&mut subset.iter().copied()));
         }
         // A short last group wholly inside, given as many ids as it has members but shifted
         // past the table: only those in it are drawn.

@@ -28,6 +28,8 @@ pub struct DrawIndex {
     pub chunks: Vec<Chunk>,
     /// The chunks' culling groups.
     pub groups: super::chunks::ChunkGroups,
+    /// The chunks that hold a mirror's polygons, ascending.
+    pub mirror_chunks: Vec<u32>,
     /// The whole index buffer as runs: ordinary polygons, then one run per mirror.
     pub runs: Vec<IndexRun>,
     /// Per polygon index, its run `(first index, index count)` in the index buffer (triangles
@@ -89,7 +91,8 @@ pub fn mesh_buffers(world: &World) -> (Vec<GpuVertex>, Vec<u32>, DrawIndex) {
     let chunks = cluster_chunks(scene, &polygon_runs, &indices, |v| mesh.positions[v as usize]);
     let drawn_polygons = polygon_runs.iter().filter(|r| r.1 > 0).count() as u32;
     let groups = super::chunks::ChunkGroups::of(&chunks);
-    (verts, indices, DrawIndex { chunks, groups, runs, polygon_runs, drawn_polygons })
+    let mirror_chunks = (0..chunks.len() as u32).filter(|&k| chunks[k as usize].mirror.is_some()).collect();
+    (verts, indices, DrawIndex { chunks, groups, mirror_chunks, runs, polygon_runs, drawn_polygons })
 }
 
 impl GpuScene {

@@ -8,7 +8,7 @@ use glam::{DMat4, DVec2, DVec3, Vec3};
 
 use super::VisibleSet;
 use crate::error::{Error, Result};
-use crate::geometry::{box_outside, frustum_planes, Aabb, Camera, Plane, Rect3};
+use crate::geometry::{box_outside, frustum_planes, Aabb, Camera, Plane, Rect3, NEAR_PLANE};
 
 /// Most ID layers (direct + bounces) the raster core draws.
 pub const MAX_LAYERS: usize = 5;
@@ -254,15 +254,21 @@ impl LevelPlan {
 /// The planes (n·x + d ≥ 0 inside) that bound what path `path` can show: its (virtual)
 /// frustum, for a reflection also what lies beyond its mirror's plane and inside its scissor
 /// (the mirror's projected rectangle). A box wholly outside one of them cannot reach a pixel the
-/// path draws, so culling by them never removes a visible surface.
+/// path draws, so culling by them never removes a visible surface. A reflection leaves out the
+/// frustum's four side planes: in front of the near plane w ≥ near > 0 (clip z is the near
+/// distance), and there the scissor's planes, inside the frame, imply them — four plane tests
+/// less for each cluster its scissor cuts.
 pub fn culling_planes(path: &MirrorPath, mirrors: &[FrameMirror], view_proj: DMat4, size: (u32, u32)) -> Vec<[f64; 4]> {
     let clip = view_proj * path.unfold;
-    let mut planes = frustum_planes(&clip);
-    if let Some(m) = path.mirror {
-        planes.push(mirrors[m].plane.equation_f64());
-        planes.extend(scissor_planes(&clip, path.scissor, size));
+    let frustum = frustum_planes(&clip);
+    match path.mirror {
+        None => frustum,
+        Some(m) => {
+            let mut planes = vec![frustum[NEAR_PLANE], mirrors[m].plane.equation_f64()];
+            planes.extend(scissor_planes(&clip, path.scissor, size));
+            planes
+        }
     }
-    planes
 }
 
 /// The four clip-space planes of the pixel rectangle `scissor` of a `size` frame under `clip`:
@@ -305,7 +311,7 @@ pub fn path_work(
     view_proj: DMat4,
     size: (u32, u32),
 ) -> PathWork {
-    use crate::gpu::chunks::{chunks_inside_grouped, push_merged, runs_inside_grouped, IndexRun};
+    use crate::gpu::chunks::{chunk_ids_inside_grouped, push_merged, runs_inside_grouped, IndexRun};
     let (chunks, groups) = (&draws.chunks, &draws.groups);
     let planes = || culling_planes(path, mirrors, view_proj, size);
     let set = match plan.sets() {
@@ -327,18 +333,26 @@ pub fn path_work(
         }
         (_, set) => {
             let ids = set.map(|(_, ids)| ids);
-            chunks_inside_grouped(chunks, groups, ids, &planes(), |id, c| {
-                if path.level > 0 || c.mirror.is_none() {
-                    work.occluded.push(id);
-                    work.occluded_indices += c.index_count as u64;
-                } else {
-                    work.polygons += c.polygons as u64;
-                    push_merged(
-                        &mut work.ranges,
-                        IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror },
-                    );
+            work.occluded_indices = chunk_ids_inside_grouped(chunks, groups, ids, &planes(), &mut work.occluded);
+            if path.level == 0 {
+                // The direct view's mirrors mark the stencil: drawn as ranges, in index order.
+                let mut found = Vec::new();
+                for &k in &draws.mirror_chunks {
+                    if let Ok(at) = work.occluded.binary_search(&k) {
+                        found.push(at);
+                        let c = &chunks[k as usize];
+                        work.occluded_indices -= c.index_count as u64;
+                        work.polygons += c.polygons as u64;
+                        push_merged(
+                            &mut work.ranges,
+                            IndexRun { first: c.first_index, count: c.index_count, mirror: c.mirror },
+                        );
+                    }
                 }
-            });
+                for &at in found.iter().rev() {
+                    work.occluded.remove(at);
+                }
+            }
         }
     }
     if path.level == 0 {
@@ -595,7 +609,8 @@ mod tests {
         let size = (cam.width, cam.height);
         let direct = culling_planes(&paths[0], &mirrors, vp, size);
         let reflected = culling_planes(&paths[1], &mirrors, vp, size);
-        assert_eq!((direct.len(), reflected.len()), (5, 10));
+        assert_eq!((direct.len(), reflected.len()), (5, 6));
+        assert_eq!(reflected[0], frustum_planes(&(vp * paths[1].unfold))[NEAR_PLANE]);
         let small = |c: Vec3| Aabb::new(c - 0.01, c + 0.01);
         // Mirror 0 (z = -1, facing +z, ±0.5 wide): the virtual eye is at z = -2 and sees what
         // lies in front of the mirror, through the mirror's rectangle.
@@ -607,6 +622,20 @@ mod tests {
         assert!(box_outside(&reflected, &beside), "outside the scissor");
         // Behind the mirror's plane.
         assert!(box_outside(&reflected, &small(Vec3::new(0.0, 0.0, -1.5))));
+        // Every point the reflection's planes keep is inside the frustum's side planes too (which
+        // it leaves out): random points, some of them kept.
+        let frustum = frustum_planes(&(vp * paths[1].unfold));
+        let mut rng = crate::util::Rng::new(5);
+        let mut kept = 0;
+        for _ in 0..20_000 {
+            let p = Vec3::new(rng.next_f32() * 8.0 - 4.0, rng.next_f32() * 8.0 - 4.0, rng.next_f32() * 8.0 - 4.0);
+            let point = Aabb::new(p, p);
+            if !box_outside(&reflected, &point) {
+                kept += 1;
+                assert!(!box_outside(&frustum, &point), "{p} kept outside the frustum");
+            }
+        }
+        assert!(kept > 100, "{kept}");
         // The scissor's planes keep every point whose pixel is inside it.
         let (x, y, w, h) = paths[1].scissor;
         let planes = scissor_planes(&(vp * paths[1].unfold), paths[1].scissor, size);
