@@ -27,7 +27,8 @@ pub struct Table1Args {
     /// Mirror bounces (the paper draws one).
     #[arg(long, default_value_t = 1)]
     pub depth: u32,
-    /// Timed frames per view and mode (the median is reported), after one warm-up frame.
+    /// Timed rounds per view at least (one frame of every mode each, interleaved; the median is
+    /// reported), after a warm-up frame of each; short frames get more, up to 0.5 s a view.
     #[arg(long, default_value_t = 5)]
     pub repeats: u32,
     /// Write table1.json and table1.md into this folder.

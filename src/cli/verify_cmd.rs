@@ -33,7 +33,7 @@ pub struct VerifyArgs {
     pub set_samples: u32,
     #[arg(long, default_value_t = 4096)]
     pub rays_per_beam: u32,
-    /// Timed frames per view and mode (median).
+    /// Timed rounds per view at least (one frame of every mode each, interleaved; median).
     #[arg(long, default_value_t = 3)]
     pub repeats: u32,
     #[arg(long)]

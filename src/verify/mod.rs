@@ -301,20 +301,30 @@ fn verify_view(
 ) -> Result<(ViewResult, ViewFrames)> {
     let camera = view.camera(o.size.0, o.size.1, walk.world.scene.near);
     let (errors, frames, stats) = decompose_view(walk, &camera)?;
-    let overlay = walk.timed_draw(&camera, 1, FrameMode::Overlay, o.repeats)?;
-    let frustum = walk.timed_draw(&camera, 1, FrameMode::Frustum, o.repeats)?;
-    // Occlusion frames, timed and then judged with the history their timing left (the same
-    // camera's) against the frames without occlusion culling.
-    let overlay_occlusion = walk.timed_draw(&camera, 1, FrameMode::OverlayOcclusion, o.repeats)?;
-    let (occluded, _) = walk.render(&camera, 1, FrameMode::OverlayOcclusion)?;
-    let overlay_occlusion_judgement = judge_occlusion(walk.world, &walk.renderer, &frames.overlay, &occluded)?;
-    let occlusion = walk.timed_draw(&camera, 1, FrameMode::Occlusion, o.repeats)?;
-    let (culled, _) = walk.render(&camera, 1, FrameMode::Frustum)?;
-    let (occluded, _) = walk.render(&camera, 1, FrameMode::Occlusion)?;
-    let occlusion_judgement = judge_occlusion(walk.world, &walk.renderer, &culled, &occluded)?;
-    let brute = walk.timed_draw(&camera, 1, FrameMode::Brute, o.repeats)?;
     walk.use_traced(&camera, &frames.truth);
-    let ideal = walk.timed_draw(&camera, 1, FrameMode::Ideal, o.repeats)?;
+    let modes = [
+        FrameMode::Overlay,
+        FrameMode::Frustum,
+        FrameMode::OverlayOcclusion,
+        FrameMode::Occlusion,
+        FrameMode::Brute,
+        FrameMode::Ideal,
+    ];
+    let (timed, _) = walk.timed_draws(&camera, 1, &modes, o.repeats)?;
+    let [overlay, frustum, overlay_occlusion, occlusion, brute, ideal]: [crate::walk::FrameStats; 6] =
+        timed.try_into().expect("one per mode");
+    // Occlusion frames judged against the frames without occlusion culling, each with the
+    // history of two frames before it at the same camera (the timing's).
+    let steady = |walk: &mut WalkRenderer, mode: FrameMode| -> Result<crate::tracer::Frame> {
+        walk.draw(&camera, 1, mode)?;
+        walk.draw(&camera, 1, mode)?;
+        Ok(walk.render(&camera, 1, mode)?.0)
+    };
+    let occluded = steady(walk, FrameMode::OverlayOcclusion)?;
+    let overlay_occlusion_judgement = judge_occlusion(walk.world, &walk.renderer, &frames.overlay, &occluded)?;
+    let (culled, _) = walk.render(&camera, 1, FrameMode::Frustum)?;
+    let occluded = steady(walk, FrameMode::Occlusion)?;
+    let occlusion_judgement = judge_occlusion(walk.world, &walk.renderer, &culled, &occluded)?;
     let result = ViewResult {
         view: name.to_string(),
         eye: view.eye,

@@ -83,6 +83,18 @@ impl FrameStats {
     }
 }
 
+/// The timed frames per mode [`WalkRenderer::timed_draws`] aims at (at rest, in a round of
+/// every mode, these many seconds at least), and the most rounds it draws.
+pub const MIN_TIMED_SECONDS: f64 = 0.5;
+pub const MAX_ROUNDS: u32 = 31;
+
+/// Rounds of `round_seconds` each: `repeats` at least, enough for [`MIN_TIMED_SECONDS`], at
+/// most [`MAX_ROUNDS`] (and `repeats` where that is more).
+fn rounds_for(repeats: u32, round_seconds: f64) -> u32 {
+    let wanted = (MIN_TIMED_SECONDS / round_seconds.max(1e-6)).ceil().min(MAX_ROUNDS as f64) as u32;
+    repeats.max(1).max(wanted)
+}
+
 /// The polygons the tracer's `frame` shows: layer 0's ids as the direct set, and per mirror the
 /// layer-1 ids of the pixels whose layer 0 shows that mirror (every mirror seen gets a set, so
 /// it gets its reflection pass).
@@ -202,6 +214,35 @@ impl<'w> WalkRenderer<'w> {
         Ok(FrameStats::median_by_frame_time(runs))
     }
 
+    /// Times `modes` at one camera in interleaved rounds, so that a slow spell of the machine
+    /// falls on every mode alike: a warm-up frame of each, then rounds of one frame per mode, at
+    /// least `repeats` and as many as make [`MIN_TIMED_SECONDS`] (at most [`MAX_ROUNDS`]: short
+    /// frames are the noisiest); each mode's median by frame time, and the rounds. An occlusion
+    /// mode draws two untimed frames before its timed one, so its history is the frame before at
+    /// the same camera, steady (the modes share one history).
+    pub fn timed_draws(
+        &mut self,
+        camera: &Camera,
+        depth: u32,
+        modes: &[FrameMode],
+        repeats: u32,
+    ) -> Result<(Vec<FrameStats>, u32)> {
+        let warm: Vec<FrameStats> = modes.iter().map(|&m| self.draw(camera, depth, m)).collect::<Result<_>>()?;
+        let round_seconds: f64 = warm.iter().map(|s| s.frame_seconds).sum();
+        let rounds = rounds_for(repeats, round_seconds);
+        let mut runs: Vec<Vec<FrameStats>> = vec![Vec::new(); modes.len()];
+        for _ in 0..rounds {
+            for (k, &mode) in modes.iter().enumerate() {
+                if mode.occludes() {
+                    self.draw(camera, depth, mode)?;
+                    self.draw(camera, depth, mode)?;
+                }
+                runs[k].push(self.draw(camera, depth, mode)?);
+            }
+        }
+        Ok((runs.into_iter().map(FrameStats::median_by_frame_time).collect(), rounds))
+    }
+
     /// Draws one frame and reads it back.
     pub fn render(&mut self, camera: &Camera, depth: u32, mode: FrameMode) -> Result<(Frame, FrameStats)> {
         let mut stats = self.draw(camera, depth, mode)?;
@@ -244,6 +285,16 @@ mod tests {
         assert_eq!(s.pvs.map(|p| p.polygons_direct), Some(9));
         let brute = FrameStats::of_raster(FrameMode::Brute, raster(3, 0, (4, 0)), None, None, 0.5);
         assert_eq!((brute.polygons_drawn, brute.triangles_submitted, brute.cpu_cull_seconds), (3, 4, 0.0));
+    }
+
+    #[test]
+    fn short_frames_get_more_rounds_up_to_a_cap() {
+        // A 0.6 s round needs no more than asked; a 0.1 s one five; a 10 ms one the cap.
+        assert_eq!(rounds_for(5, 0.6), 5);
+        assert_eq!(rounds_for(3, 0.1), 5);
+        assert_eq!(rounds_for(5, 0.01), MAX_ROUNDS);
+        assert_eq!(rounds_for(40, 0.01), 40, "never fewer than asked");
+        assert_eq!(rounds_for(0, 1.0), 1);
     }
 
     #[test]

@@ -134,7 +134,9 @@ pub struct Table1 {
     pub width: u32,
     pub height: u32,
     pub depth: u32,
+    /// Rounds asked for, and the fewest and most a view got (short frames get more).
     pub repeats: u32,
+    pub rounds: (u32, u32),
     pub scene_polygons: usize,
     pub rows: Vec<Table1Row>,
 }
@@ -149,9 +151,9 @@ pub const TABLE1_MODES: [FrameMode; 6] = [
     FrameMode::Ideal,
 ];
 
-/// Measures every view in every mode: one warm-up frame, then the median of `repeats`. The
-/// occlusion modes' history is the frame before at the same camera (a camera at rest; `walk`
-/// measures a moving one).
+/// Measures every view in every mode: a warm-up frame each, then the median of interleaved
+/// rounds (at least `repeats`; [`WalkRenderer::timed_draws`]). The occlusion modes' history is
+/// the frame before at the same camera (a camera at rest; `walk` measures a moving one).
 pub fn measure(
     walk: &mut WalkRenderer,
     views: &[(String, ViewSpec)],
@@ -161,12 +163,12 @@ pub fn measure(
 ) -> Result<Table1> {
     let near = walk.world.scene.near;
     let mut rows = Vec::new();
+    let mut rounds = (u32::MAX, 0);
     for (name, view) in views {
         let camera = view.camera(size.0, size.1, near);
-        let mut figures = Vec::new();
-        for mode in TABLE1_MODES {
-            figures.push(ModeFigures::from_stats(walk.timed_draw(&camera, depth, mode, repeats)?));
-        }
+        let (timed, view_rounds) = walk.timed_draws(&camera, depth, &TABLE1_MODES, repeats)?;
+        rounds = (rounds.0.min(view_rounds), rounds.1.max(view_rounds));
+        let figures: Vec<ModeFigures> = timed.into_iter().map(ModeFigures::from_stats).collect();
         let figures: [ModeFigures; 6] = figures.try_into().expect("one per mode");
         rows.push(Table1Row::new(name.clone(), figures));
     }
@@ -178,6 +180,7 @@ pub fn measure(
         height: size.1,
         depth,
         repeats,
+        rounds: if rows.is_empty() { (0, 0) } else { rounds },
         scene_polygons: walk.world.scene.polygon_count(),
         rows,
     })
@@ -194,8 +197,17 @@ impl Table1 {
 
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "Table 1 — {} ({} polygons), {}×{}, depth {}, {} (median of {}; the occlusion modes' history: the frame before, same camera)\n\n",
-            self.scene, self.scene_polygons, self.width, self.height, self.depth, self.adapter, self.repeats
+            "Table 1 — {} ({} polygons), {}×{}, depth {}, {} (median of {} interleaved rounds; the occlusion modes' history: the frame before, same camera)\n\n",
+            self.scene,
+            self.scene_polygons,
+            self.width,
+            self.height,
+            self.depth,
+            self.adapter,
+            match self.rounds {
+                (a, b) if a == b => a.to_string(),
+                (a, b) => format!("{a}–{b}"),
+            }
         );
         s += "Polygons drawn:\n\n| view | overlay direct | through mirrors | overlay | overlay + occlusion | occlusion | frustum | brute | ideal |\n|---|---|---|---|---|---|---|---|---|\n";
         for r in &self.rows {
@@ -308,6 +320,7 @@ mod tests {
             height: 240,
             depth: 1,
             repeats: 3,
+            rounds: (3, 9),
             scene_polygons: 1400,
             rows: vec![row("a", figures(120, 34, 0.002), 0.004, 0.003), row("b", figures(56, 7, 0.001), 0.008, 0.003)],
         };
@@ -315,7 +328,7 @@ mod tests {
         // √(2 · 8) = 4 and √(1.5 · 3) ≈ 2.1213.
         assert!((b - 4.0).abs() < 1e-12 && (f - 4.5f64.sqrt()).abs() < 1e-12, "{b} {f}");
         let md = t.markdown();
-        assert!(md.starts_with("Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3;"), "{md}");
+        assert!(md.starts_with("Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3–9 interleaved rounds;"), "{md}");
         assert!(md.contains("| a | 120 | 34 | 154 | 10 | 40 | 1200 | 1400 | 8 |"), "{md}");
         assert!(md.contains("| b | 56 | 7 | 63 | 10 | 40 | 1200 | 1400 | 8 |"), "{md}");
         assert!(
