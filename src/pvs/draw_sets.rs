@@ -111,6 +111,16 @@ mod tests {
     }
 
     #[test]
+    fn the_sets_unit_is_the_scenes_cluster_table() {
+        // What a converted database's header records, which a build with another table refuses.
+        let s = scene("two-mirrors");
+        let convert = DrawSets::new(&s, &crate::pvs::BakeParams::for_scene(crate::pvs::Preset::Accurate, &s));
+        let clusters = s.clusters().count() as u32;
+        assert!(clusters > 1);
+        assert_eq!(convert.unit(), SetIds::Clusters { clusters, triangles: CLUSTER_TRIANGLES });
+    }
+
+    #[test]
     fn widening_comes_before_the_clusters() {
         let s = scene("paper-hall");
         let params = crate::pvs::BakeParams::for_scene(crate::pvs::Preset::Accurate, &s);
