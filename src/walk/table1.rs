@@ -328,7 +328,12 @@ mod tests {
         // √(2 · 8) = 4 and √(1.5 · 3) ≈ 2.1213.
         assert!((b - 4.0).abs() < 1e-12 && (f - 4.5f64.sqrt()).abs() < 1e-12, "{b} {f}");
         let md = t.markdown();
-        assert!(md.starts_with("Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3–9 interleaved rounds;"), "{md}");
+        assert!(
+            md.starts_with(
+                "Table 1 — hall (1400 polygons), 320×240, depth 1, llvmpipe (median of 3–9 interleaved rounds;"
+            ),
+            "{md}"
+        );
         assert!(md.contains("| a | 120 | 34 | 154 | 10 | 40 | 1200 | 1400 | 8 |"), "{md}");
         assert!(md.contains("| b | 56 | 7 | 63 | 10 | 40 | 1200 | 1400 | 8 |"), "{md}");
         assert!(
