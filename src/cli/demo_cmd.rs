@@ -119,7 +119,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let database = baked.path.display().to_string();
     let pvs = PvsRuntime::new(scene, baked.db)?;
     let mut walk = WalkRenderer::new(&world, Renderer::new(GpuContext::new()?, &world)?, Some(pvs));
-    let adapter = walk.renderer.ctx.report.name.clone();
+    let adapter = walk.renderer.ctx.report.label();
 
     let views_dir = out.join("views");
     let mut accuracy = Vec::new();

@@ -87,12 +87,11 @@ pub fn run(a: RenderArgs) -> Result<()> {
     write_json(&unit.path().join("stats.json"), &report)?;
     unit.commit()?;
     say!(
-        "rendered {}x{} {} on {} ({}): {} polygons direct + {} through mirrors, {} triangles, {:.1} ms -> {}",
+        "rendered {}x{} {} on {}: {} polygons direct + {} through mirrors, {} triangles, {:.1} ms -> {}",
         camera.width,
         camera.height,
         stats.mode,
-        renderer.ctx.report.name,
-        renderer.ctx.report.backend,
+        renderer.ctx.report.label(),
         stats.polygons_direct,
         stats.polygons_reflected,
         stats.triangles_submitted,

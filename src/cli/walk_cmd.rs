@@ -144,7 +144,7 @@ pub fn run(a: WalkArgs) -> Result<()> {
             tool: "mirrorvis walk",
             scene: &scene.name,
             path: &a.path,
-            adapter: &walk.renderer.ctx.report.name,
+            adapter: &walk.renderer.ctx.report.label(),
             width: w,
             height: h,
             depth: a.depth,

@@ -58,6 +58,12 @@ impl From<wgpu::DeviceType> for DeviceKind {
 }
 
 impl AdapterReport {
+    /// The adapter as reports name it: its name and backend (llvmpipe runs both GL and Vulkan,
+    /// and their timings differ).
+    pub fn label(&self) -> String {
+        format!("{} ({})", self.name, self.backend)
+    }
+
     /// A CPU implementation (Mesa's lavapipe or llvmpipe), where per-pixel work dominates and
     /// the ray ID source beats the GPU one. Mesa's GL driver reports its type as `Other`, hence
     /// the name test.

@@ -175,7 +175,7 @@ pub fn measure(
     in_paper_order(&mut rows);
     Ok(Table1 {
         scene: walk.world.scene.name.clone(),
-        adapter: format!("{} ({})", walk.renderer.ctx.report.name, walk.renderer.ctx.report.backend),
+        adapter: walk.renderer.ctx.report.label(),
         width: size.0,
         height: size.1,
         depth,
