@@ -41,6 +41,9 @@ impl Default for PrepareOptions {
 #[derive(Clone, Debug, Serialize)]
 pub struct PrepareReport {
     pub mesh_triangles: usize,
+    /// The source's T-junction stretches and the shading mesh's triangles closing them.
+    pub t_junctions: usize,
+    pub filler_triangles: usize,
     pub mesh_vertices: usize,
     pub mesh_seconds: f64,
     pub bvh_kind: BvhKind,
@@ -89,6 +92,8 @@ impl World {
         let orientation_seconds = t2.elapsed().as_secs_f64();
         let prepare = PrepareReport {
             mesh_triangles: mesh.triangles.len(),
+            t_junctions: mesh.t_junctions,
+            filler_triangles: mesh.filler_triangles,
             mesh_vertices: mesh.positions.len(),
             mesh_seconds,
             bvh_kind: options.bvh,

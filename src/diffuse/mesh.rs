@@ -6,6 +6,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::ids::PolygonId;
+use crate::scene::t_junctions::{edge_overlaps, polygon_edge, EdgeOverlap};
 use crate::scene::{vector_area, Scene};
 
 /// Most subdivisions along one polygon edge (a guard against absurd subdivision lengths).
@@ -24,6 +25,10 @@ pub struct ShadingMesh {
     layouts: Vec<Layout>,
     /// Fan-triangle blocks of polygons that are not quads.
     fan_blocks: Vec<FanBlock>,
+    /// The source's T-junction stretches ([`crate::scene::t_junctions`]) and the triangles
+    /// that close them ([`fill_t_junction`]).
+    pub t_junctions: usize,
+    pub filler_triangles: usize,
 }
 
 /// One fan triangle's grid: its first vertex, k (splits per direction) and its edges' own
@@ -54,10 +59,17 @@ struct Piece {
     /// (nu, nv, side counts) for a quad grid, or the fan triangles' blocks (local vertices).
     grid: Option<(u32, u32, [u32; 4])>,
     fans: Vec<FanBlock>,
+    /// Triangles appended by [`fill_t_junction`] (after the grid's or the fans' own).
+    filler: usize,
 }
 
 impl ShadingMesh {
     pub fn build(scene: &Scene, max_edge: f32) -> ShadingMesh {
+        Self::build_closing(scene, max_edge, &edge_overlaps(scene))
+    }
+
+    /// [`ShadingMesh::build`] closing the given T-junction stretches (sorted) only.
+    pub fn build_closing(scene: &Scene, max_edge: f32, overlaps: &[EdgeOverlap]) -> ShadingMesh {
         let pieces: Vec<(PolygonId, Vec3, Piece)> = scene
             .drawn_polygon_ids()
             .collect::<Vec<_>>()
@@ -65,11 +77,22 @@ impl ShadingMesh {
             .map(|&id| {
                 let pts: Vec<Vec3> = scene.polygon_points(id).collect();
                 let n = vector_area(&pts).normalize_or_zero();
-                (id, n, subdivide_polygon(&pts, max_edge))
+                let mut piece = subdivide_polygon(&pts, max_edge);
+                let first = overlaps.partition_point(|o| o.host < id);
+                for o in overlaps[first..].iter().take_while(|o| o.host == id) {
+                    let host = polygon_edge(scene, id, o.host_edge);
+                    fill_t_junction(&mut piece, host, polygon_edge(scene, o.guest, o.guest_edge), max_edge);
+                }
+                (id, n, piece)
             })
             .collect();
-        let mut mesh = ShadingMesh { layouts: vec![Layout::None; scene.polygon_count()], ..Default::default() };
+        let mut mesh = ShadingMesh {
+            layouts: vec![Layout::None; scene.polygon_count()],
+            t_junctions: overlaps.len(),
+            ..Default::default()
+        };
         for (id, n, piece) in pieces {
+            mesh.filler_triangles += piece.filler;
             let base = mesh.positions.len() as u32;
             mesh.layouts[id.index()] = match piece.grid {
                 Some((nu, nv, n)) => Layout::Grid { base, nu, nv, n },
@@ -332,7 +355,7 @@ fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
                 triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
             }
         }
-        return Piece { positions, triangles, grid: Some((nu, nv, n)), fans: Vec::new() };
+        return Piece { positions, triangles, grid: Some((nu, nv, n)), fans: Vec::new(), filler: 0 };
     }
     // Otherwise: fan triangulation, each triangle split uniformly into k² triangles, k the
     // largest of its edges' counts, its boundary vertices those of each edge alone (the fan's
@@ -376,7 +399,71 @@ fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {
             }
         }
     }
-    Piece { positions, triangles, grid: None, fans }
+    Piece { positions, triangles, grid: None, fans, filler: 0 }
+}
+
+/// Closes a T-junction stretch: the host edge (a, b) carries its own shading vertices
+/// ([`edge_point`]), the guest edge running along it carries others, and rasterised the two
+/// chains of vertices, each snapped on its own, leave slivers between them that cover a pixel
+/// centre now and then (the background shows through). The strip of triangles between the two
+/// chains over the shared stretch (each rung joining a vertex of one chain to the next vertex
+/// of either, in order along the edge) covers every such sliver; in exact arithmetic it has no
+/// area. It is the host's (its id, normal and lighting), so it stays in the host's index range
+/// and cluster. The rasteriser draws both windings (no culling), so the slivers' orientation,
+/// which depends on the view, does not matter.
+fn fill_t_junction(piece: &mut Piece, host: (Vec3, Vec3), guest: (Vec3, Vec3), max_edge: f32) {
+    let chain = |(a, b): (Vec3, Vec3)| -> Vec<Vec3> {
+        let n = edge_splits(a, b, max_edge);
+        (0..=n).map(|j| edge_point(a, b, j, n)).collect()
+    };
+    let (a, d) = (host.0.as_dvec3(), (host.1 - host.0).as_dvec3());
+    let along = |p: Vec3| (p.as_dvec3() - a).dot(d) / d.length_squared();
+    let p_chain = chain(host);
+    let mut q_chain = chain(guest);
+    if along(guest.0) > along(guest.1) {
+        q_chain.reverse();
+    }
+    let (tp, tq): (Vec<f64>, Vec<f64>) =
+        (p_chain.iter().map(|&p| along(p)).collect(), q_chain.iter().map(|&p| along(p)).collect());
+    let (t0, t1) = (tq[0].max(0.0), tq[tq.len() - 1].min(1.0));
+    if t0 >= t1 {
+        return;
+    }
+    // Each chain from its last vertex at or before the stretch to its first at or after it.
+    let span = |t: &[f64]| {
+        let start = t.iter().rposition(|&x| x <= t0).unwrap_or(0);
+        let end = t.iter().position(|&x| x >= t1).unwrap_or(t.len() - 1).max(start);
+        (start, end)
+    };
+    let ((mut i, i_end), (mut j, j_end)) = (span(&tp), span(&tq));
+    let (i_start, j_start, base) = (i, j, piece.positions.len() as u32);
+    let p_at = |i: usize| base + (i - i_start) as u32;
+    let q_at = |j: usize| base + (i_end - i_start + 1 + j - j_start) as u32;
+    let same = |x: Vec3, y: Vec3| {
+        (x + Vec3::ZERO).to_array().map(f32::to_bits) == (y + Vec3::ZERO).to_array().map(f32::to_bits)
+    };
+    let push = |piece: &mut Piece, tri: [u32; 3], pts: [Vec3; 3]| {
+        if !(same(pts[0], pts[1]) || same(pts[1], pts[2]) || same(pts[0], pts[2])) {
+            piece.triangles.push(tri);
+            piece.filler += 1;
+        }
+    };
+    let triangles_before = piece.triangles.len();
+    piece.positions.extend_from_slice(&p_chain[i_start..=i_end]);
+    piece.positions.extend_from_slice(&q_chain[j_start..=j_end]);
+    while i < i_end || j < j_end {
+        if i < i_end && (j >= j_end || tp[i + 1] <= tq[j + 1]) {
+            push(piece, [p_at(i), q_at(j), p_at(i + 1)], [p_chain[i], q_chain[j], p_chain[i + 1]]);
+            i += 1;
+        } else {
+            push(piece, [p_at(i), q_at(j), q_at(j + 1)], [p_chain[i], q_chain[j], q_chain[j + 1]]);
+            j += 1;
+        }
+    }
+    if piece.triangles.len() == triangles_before {
+        // The two chains coincide vertex for vertex: nothing to close.
+        piece.positions.truncate(base as usize);
+    }
 }
 
 /// Bilinear parameters (s, t) of a point of quad `polygon` given in fan-triangle barycentrics.

@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::scene::builder::PolygonSoup;
+use crate::scene::t_junctions::edge_overlaps;
 use crate::util::Rng;
 
 /// Interpolating the vertex positions must give back the point itself: the lookup finds the
@@ -25,16 +26,7 @@ fn interpolate_positions_reconstructs_points() {
         })
         .collect();
     soup.push_polygon(&pent, m, o);
-    let text = "name = \"t\"\n[geometry]\ngenerator = \"box-door\"\n";
-    let manifest = crate::scene::manifest::Manifest::from_str(text, std::path::Path::new("t.toml")).unwrap();
-    let mut scene = crate::scene::build_scene(&manifest, std::path::Path::new("."), None).unwrap();
-    scene.positions = soup.positions.clone();
-    scene.polygon_offsets = soup.offsets.clone();
-    scene.polygon_vertices = soup.vertices.clone();
-    scene.polygon_material = soup.material.clone();
-    scene.polygon_object = soup.object.clone();
-    scene.polygon_mirror = vec![crate::scene::NO_MIRROR; 4];
-    scene.polygon_hidden = vec![false; 4];
+    let scene = crate::scene::from_soup(&soup);
     let mesh = ShadingMesh::build(&scene, 0.37);
     let mut rng = Rng::new(3);
     for id in scene.polygon_ids() {
@@ -213,4 +205,64 @@ fn shared_edges_carry_the_same_vertices_on_both_sides() {
     // The old rule (the long triangle's own k on every side) put 35 points on the quad's side.
     let k_old = splits((long[1] - long[0]).length(), max_edge);
     assert!(k_old + 1 > on_segment(&pl, long[2], long[0]).len() as u32);
+}
+
+/// Issue 22's crack at a source T-junction. A rasteriser snaps every vertex on its own, the same
+/// position always to the same point: modelled here by moving each distinct position by its
+/// own random offset, far larger than a real snap so that the slivers are wide enough to hit.
+/// A wide quad whose top edge two narrow quads split at x = 0.37 (each side with its own
+/// shading vertices along the edge): points along the edge fall between the two sides' chains
+/// without the filler, and never with it.
+#[test]
+fn t_junctions_stay_closed_when_every_vertex_snaps_on_its_own() {
+    let v = |x: f32, y: f32| Vec3::new(x, y, 0.0);
+    let mut soup = PolygonSoup::new();
+    let (m, o) = (soup.material("m", Vec3::ONE), soup.object("o"));
+    soup.push_polygon(&[v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)], m, o);
+    soup.push_polygon(&[v(0.0, 1.0), v(0.37, 1.0), v(0.37, 2.0), v(0.0, 2.0)], m, o);
+    // A triangle and its fan: the filler's guest chain from a fan-split edge.
+    soup.push_polygon(&[v(0.37, 1.0), v(1.0, 1.0), v(0.37, 2.0)], m, o);
+    let scene = crate::scene::from_soup(&soup);
+    let overlaps = edge_overlaps(&scene);
+    assert_eq!(overlaps.len(), 2, "{overlaps:?}");
+    let uncovered = |mesh: &ShadingMesh| {
+        let mut rng = Rng::new(11);
+        let eps = 2e-3;
+        let mut offsets: std::collections::HashMap<[u32; 3], glam::Vec2> = Default::default();
+        let snapped: Vec<glam::Vec2> = mesh
+            .positions
+            .iter()
+            .map(|p| {
+                let jitter = *offsets
+                    .entry(p.to_array().map(f32::to_bits))
+                    .or_insert_with(|| glam::Vec2::new(rng.next_f32() - 0.5, rng.next_f32() - 0.5) * 2.0 * eps);
+                p.truncate() + jitter
+            })
+            .collect();
+        let inside = |q: glam::Vec2, [a, b, c]: [glam::Vec2; 3]| {
+            let (d1, d2, d3) = ((b - a).perp_dot(q - a), (c - b).perp_dot(q - b), (a - c).perp_dot(q - c));
+            (d1 >= 0.0 && d2 >= 0.0 && d3 >= 0.0) || (d1 <= 0.0 && d2 <= 0.0 && d3 <= 0.0)
+        };
+        let mut missed = 0;
+        for i in 10..=990 {
+            for k in -8..=8 {
+                let q = glam::Vec2::new(i as f32 * 1e-3, 1.0 + k as f32 * eps / 4.0);
+                if !mesh.triangles.iter().any(|t| inside(q, t.map(|i| snapped[i as usize]))) {
+                    missed += 1;
+                }
+            }
+        }
+        missed
+    };
+    let open = ShadingMesh::build_closing(&scene, 0.3, &[]);
+    let closed = ShadingMesh::build(&scene, 0.3);
+    assert_eq!((open.t_junctions, open.filler_triangles), (0, 0));
+    assert_eq!(closed.t_junctions, 2);
+    assert!(closed.filler_triangles > 0);
+    // Same triangles apart from the filler, which is its host's.
+    assert_eq!(closed.triangles.len(), open.triangles.len() + closed.filler_triangles);
+    assert!(closed.triangle_polygon.windows(2).all(|w| w[0] <= w[1]));
+    let (missed_open, missed_closed) = (uncovered(&open), uncovered(&closed));
+    assert!(missed_open > 100, "the model must show the crack: {missed_open} points missed");
+    assert_eq!(missed_closed, 0, "{missed_closed} points fell into a crack ({missed_open} without the filler)");
 }

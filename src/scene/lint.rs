@@ -2,8 +2,8 @@
 //! the scene's, not theirs — coplanar overlapping polygons (z-fighting: either answer is right,
 //! so the classifier calls them `tie`), zero-area and non-planar polygons, geometry lying on a
 //! mirror's plane (clipped from the reflection by `mirror_clip_epsilon`, z-fighting the mirror),
-//! inconsistent winding across shared edges — and, as warnings, unreferenced or duplicate
-//! vertices. Each finding carries the manifest fix it suggests.
+//! inconsistent winding across shared edges — and, as warnings, T-junctions (closed by the
+//! shading mesh, `scene::t_junctions`) and unreferenced or duplicate vertices. Each finding carries the manifest fix it suggests.
 //!
 //! Coplanar pairs are found by bucketing polygons by their quantised plane (normal to 1e-3,
 //! offset to the distance tolerance, each bucket paired with its offset neighbour), then a sweep
@@ -25,6 +25,7 @@ pub enum LintKind {
     NonPlanar,
     OnMirrorPlane,
     InconsistentWinding,
+    TJunctions,
     UnreferencedVertices,
     DuplicateVertices,
 }
@@ -35,6 +36,7 @@ crate::util::named_enum!(LintKind {
     NonPlanar => "non-planar",
     OnMirrorPlane => "on-mirror-plane",
     InconsistentWinding => "inconsistent-winding",
+    TJunctions => "t-junctions",
     UnreferencedVertices => "unreferenced-vertices",
     DuplicateVertices => "duplicate-vertices",
 });
@@ -158,6 +160,25 @@ pub fn lint(scene: &Scene) -> LintReport {
             );
         }
     }
+    let stretches = super::t_junctions::edge_overlaps(scene);
+    if !stretches.is_empty() {
+        let sample: Vec<String> = stretches
+            .iter()
+            .take(4)
+            .map(|o| format!("{}:{}/{}:{}", o.host.0, o.host_edge, o.guest.0, o.guest_edge))
+            .collect();
+        findings.push(Finding {
+            kind: LintKind::TJunctions,
+            polygons: stretches.iter().take(16).flat_map(|o| [o.host.0, o.guest.0]).collect(),
+            area: None,
+            detail: format!(
+                "{} stretches where an edge runs along another polygon's edge without sharing its endpoints \
+                 (polygon:edge, e.g. {}); the shading mesh closes each with filler triangles",
+                stretches.len(),
+                sample.join(", ")
+            ),
+        });
+    }
     let (unreferenced, duplicates) = vertex_counts(scene);
     if unreferenced > 0 {
         findings.push(Finding {
@@ -186,7 +207,7 @@ pub fn lint(scene: &Scene) -> LintReport {
     let problems = findings
         .iter()
         .filter(|f| match f.kind {
-            LintKind::UnreferencedVertices | LintKind::DuplicateVertices => false,
+            LintKind::UnreferencedVertices | LintKind::DuplicateVertices | LintKind::TJunctions => false,
             LintKind::InconsistentWinding => !scene.shading.two_sided,
             _ => true,
         })
