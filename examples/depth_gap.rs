@@ -4,6 +4,7 @@
 //! surfaces a frame swapped are, against what a depth buffer resolves.
 //!
 //! `cargo run --release --example depth_gap -- scenes/staircase2/scene.toml default 320x240 54 72 28239 21075`
+//! (a view not in the manifest as `EYE@TARGET`, e.g. `-9.92,1.27,-1.03@-10.86,1.15,-1.35`)
 use glam::{DVec2, DVec3};
 use mirrorvis::geometry::camera::{ndc_to_pixel_point_f64, pixel_point_ndc_f64};
 use mirrorvis::{PrepareOptions, World};
@@ -12,7 +13,17 @@ fn main() {
     let manifest = std::path::Path::new(&a[1]);
     let world = World::load(manifest, &PrepareOptions { cache_dir: None, ..Default::default() }).unwrap();
     let (w, h) = mirrorvis::cli::parse::parse_size(&a[3]).unwrap();
-    let cam = world.scene.views.get(&a[2]).expect("view").camera(w, h, world.scene.near);
+    // A named view, or `EYE@TARGET` (x,y,z each; up +y, 60°) for one that is not in the manifest.
+    let view = match a[2].split_once('@') {
+        Some((eye, target)) => mirrorvis::scene::ViewSpec {
+            eye: mirrorvis::cli::parse::parse_vec3("EYE", eye).unwrap(),
+            target: mirrorvis::cli::parse::parse_vec3("TARGET", target).unwrap(),
+            up: glam::Vec3::Y,
+            vfov_deg: 60.0,
+        },
+        None => *world.scene.views.get(&a[2]).expect("view"),
+    };
+    let cam = view.camera(w, h, world.scene.near);
     let (x, y): (f64, f64) = (a[4].parse().unwrap(), a[5].parse().unwrap());
     let ndc = pixel_point_ndc_f64(DVec2::new(x + 0.5, y + 0.5), w, h);
     let (o, d) = cam.ray_through_ndc_f64(ndc);

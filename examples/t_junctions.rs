@@ -33,7 +33,7 @@ fn main() {
     hosts.dedup();
     println!(
         "{}: {} polygons, {} T-junction stretches on {} host polygons, found in {:.3} s; shading mesh {} triangles \
-         / {} vertices in {:.3} s without the filler, {} triangles ({} filler) / {} vertices in {:.3} s with it",
+         / {} vertices in {:.3} s without the filler, {} triangles ({} filler) / {} vertices in {:.3} s with it; {} polygons without area left out",
         scene.name,
         scene.polygon_count(),
         overlaps.len(),
@@ -45,7 +45,8 @@ fn main() {
         closed.triangles.len(),
         closed.filler_triangles,
         closed.positions.len(),
-        closed_seconds
+        closed_seconds,
+        closed.polygons_without_area
     );
     let Some(size) = a.get(2) else { return };
     let (w, h) = mirrorvis::cli::parse::parse_size(size).expect("WxH");
@@ -94,6 +95,20 @@ fn main() {
             gpu_ms[k].push(gpu[1] * 1e3);
             let c = classify_mismatches(world, &cam, depth, &reference, &frame, None, &tol).expect("classified");
             let real: Vec<usize> = c.layers.iter().map(|l| l.counts.real).collect();
+            for g in &c.worst_real {
+                println!(
+                    "  {name} {}: {} real pixel(s) at layer {} near {:?}: the tracer sees polygon {}, the raster {} \
+                     (eye {:?}, target {:?})",
+                    ["open", "closed"][k],
+                    g.pixels,
+                    g.layer,
+                    g.at,
+                    g.reference,
+                    g.test,
+                    view.eye,
+                    view.target
+                );
+            }
             for (t, r) in totals[k].iter_mut().zip(&real) {
                 *t += r;
             }

@@ -44,6 +44,8 @@ pub struct PrepareReport {
     /// The source's T-junction stretches and the shading mesh's triangles closing them.
     pub t_junctions: usize,
     pub filler_triangles: usize,
+    /// Polygons without area, not drawn.
+    pub polygons_without_area: usize,
     pub mesh_vertices: usize,
     pub mesh_seconds: f64,
     pub bvh_kind: BvhKind,
@@ -94,6 +96,7 @@ impl World {
             mesh_triangles: mesh.triangles.len(),
             t_junctions: mesh.t_junctions,
             filler_triangles: mesh.filler_triangles,
+            polygons_without_area: mesh.polygons_without_area,
             mesh_vertices: mesh.positions.len(),
             mesh_seconds,
             bvh_kind: options.bvh,

@@ -31,7 +31,7 @@ pub fn diffuse_key(scene_hash: &str, vertex_count: usize) -> String {
     // v2: shading-mesh boundary vertices moved to their edge's own points (issue 13's cracks);
     // the vertex count did not change, so without the version a v1 entry would be served.
     // v3: T-junction filler vertices appended to their host polygon's (issue 22's crack).
-    h.str("diffuse-v3").str(scene_hash).u32s(&[vertex_count as u32]);
+    h.str("diffuse-v4").str(scene_hash).u32s(&[vertex_count as u32]);
     h.finish_hex()
 }
 

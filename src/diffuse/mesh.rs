@@ -29,6 +29,8 @@ pub struct ShadingMesh {
     /// that close them ([`fill_t_junction`]).
     pub t_junctions: usize,
     pub filler_triangles: usize,
+    /// Polygons without area, left out (no ray hits them).
+    pub polygons_without_area: usize,
 }
 
 /// One fan triangle's grid: its first vertex, k (splits per direction) and its edges' own
@@ -53,6 +55,7 @@ enum Layout {
     Fan { first: u32 },
 }
 
+#[derive(Default)]
 struct Piece {
     positions: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
@@ -77,6 +80,11 @@ impl ShadingMesh {
             .map(|&id| {
                 let pts: Vec<Vec3> = scene.polygon_points(id).collect();
                 let n = vector_area(&pts).normalize_or_zero();
+                if has_no_area(&pts) {
+                    // No ray hits it, but a rasteriser clipping it at the frustum's sides may
+                    // make a sliver with a fragment: it is not drawn.
+                    return (id, n, Piece::default());
+                }
                 let mut piece = subdivide_polygon(&pts, max_edge);
                 let first = overlaps.partition_point(|o| o.host < id);
                 for o in overlaps[first..].iter().take_while(|o| o.host == id) {
@@ -93,9 +101,11 @@ impl ShadingMesh {
         };
         for (id, n, piece) in pieces {
             mesh.filler_triangles += piece.filler;
+            mesh.polygons_without_area += piece.triangles.is_empty() as usize;
             let base = mesh.positions.len() as u32;
             mesh.layouts[id.index()] = match piece.grid {
                 Some((nu, nv, n)) => Layout::Grid { base, nu, nv, n },
+                None if piece.fans.is_empty() => Layout::None,
                 None => {
                     let first = mesh.fan_blocks.len() as u32;
                     mesh.fan_blocks.extend(piece.fans.iter().map(|f| FanBlock { first: base + f.first, ..*f }));
@@ -320,6 +330,13 @@ fn quad_grid(pts: &[Vec3], max_edge: f32) -> ([u32; 4], u32, u32) {
         edge_splits(pts[0], pts[3], max_edge),
     ];
     (n, n[0].max(n[2]), n[1].max(n[3]))
+}
+
+/// Whether every fan triangle of the polygon is degenerate, its corners on one line (tested
+/// exactly: differences of f32 points at a scene's scale, and their products, fit f64).
+fn has_no_area(pts: &[Vec3]) -> bool {
+    let o = pts[0].as_dvec3();
+    pts.windows(2).skip(1).all(|e| (e[0].as_dvec3() - o).cross(e[1].as_dvec3() - o) == glam::DVec3::ZERO)
 }
 
 fn subdivide_polygon(pts: &[Vec3], max_edge: f32) -> Piece {

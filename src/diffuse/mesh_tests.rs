@@ -266,3 +266,26 @@ fn t_junctions_stay_closed_when_every_vertex_snaps_on_its_own() {
     assert!(missed_open > 100, "the model must show the crack: {missed_open} points missed");
     assert_eq!(missed_closed, 0, "{missed_closed} points fell into a crack ({missed_open} without the filler)");
 }
+
+/// A polygon without area (a repeated corner, or every corner on one line) gets no triangles,
+/// as no ray hits it: a rasteriser clipping one may make a sliver with a fragment (staircase2,
+/// polygon 30246 at 1024×768). A thin polygon with area keeps its triangles.
+#[test]
+fn polygons_without_area_are_not_drawn() {
+    let v = |x: f32, y: f32| Vec3::new(x, y, 0.0);
+    let mut soup = PolygonSoup::new();
+    let (m, o) = (soup.material("m", Vec3::ONE), soup.object("o"));
+    soup.push_polygon(&[v(0.0, 0.0), v(3.0, 0.0), v(0.0, 0.0)], m, o);
+    soup.push_polygon(&[v(0.0, 1.0), v(1.0, 1.0), v(2.5, 1.0), v(1.5, 1.0)], m, o);
+    soup.push_polygon(&[v(0.0, 2.0), v(3.0, 2.0), v(3.0, 2.0 + 1e-6)], m, o);
+    soup.push_polygon(&[v(0.0, 3.0), v(3.0, 3.0), v(3.0, 4.0), v(0.0, 4.0)], m, o);
+    let scene = crate::scene::from_soup(&soup);
+    let mesh = ShadingMesh::build(&scene, 0.5);
+    // Ids are 1-based (0 is the background).
+    let triangles = |id: u32| mesh.triangle_polygon.iter().filter(|p| p.0 == id).count();
+    assert_eq!((triangles(1), triangles(2)), (0, 0));
+    assert!(triangles(3) > 0 && triangles(4) > 0);
+    let layout = |id: u32| &mesh.layouts[crate::ids::PolygonId(id).index()];
+    assert!(matches!(layout(1), Layout::None) && matches!(layout(2), Layout::None));
+    assert!(mesh.vertex_polygon.iter().all(|p| p.0 >= 3), "no vertices for the polygons without area");
+}

@@ -89,7 +89,7 @@ pub fn lint(scene: &Scene) -> LintReport {
                 kind: LintKind::ZeroArea,
                 polygons: vec![p.id],
                 area: None,
-                detail: format!("area {:.2e}", p.area),
+                detail: format!("polygon {}: area {:.2e}", p.id, p.area),
             });
             hide.push(p.id);
         } else if p.off_plane > 1e-4 * p.extent {
@@ -97,7 +97,10 @@ pub fn lint(scene: &Scene) -> LintReport {
                 kind: LintKind::NonPlanar,
                 polygons: vec![p.id],
                 area: None,
-                detail: format!("a vertex {:.2e} off the polygon's plane (extent {:.2e})", p.off_plane, p.extent),
+                detail: format!(
+                    "polygon {}: a vertex {:.2e} off the polygon's plane (extent {:.2e})",
+                    p.id, p.off_plane, p.extent
+                ),
             });
         }
     }
