@@ -1,7 +1,7 @@
 //! The occlusion test's GPU cost at rest: FRAMES `occlusion` frames at each of the kitchen's
-//! `default` and `cabinets` views (the history of the frame before), with the median selection
-//! time (`select_seconds`: classify, scan and copy) and GPU time, and the triangles submitted
-//! (benches/README.md, "quantised corners").
+//! `default` and `cabinets` views (the history of the frames before), without and with the
+//! per-triangle depth test in turn, with the median selection time (`select_seconds`: classify,
+//! scan and copy) and GPU time, and the triangles submitted (benches/README.md).
 //! `cargo run --release --example occlusion_selection -- SCENE.toml [FRAMES] [WxH]`
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
 use mirrorvis::{PrepareOptions, World};
@@ -22,17 +22,29 @@ fn main() {
     };
     for (name, view) in world.scene.views.iter().filter(|(n, _)| ["default", "cabinets"].contains(&n.as_str())) {
         let cam = view.camera(w, h, world.scene.near);
-        let (mut select, mut gpu, mut triangles) = (Vec::new(), Vec::new(), 0);
+        // Without and with the per-triangle depth test, frame by frame (each with its own
+        // history: two frames of warm-up after each switch).
+        let mut figures = [(Vec::new(), Vec::new(), 0), (Vec::new(), Vec::new(), 0)];
         for _ in 0..frames.max(1) {
-            let f = r.draw(&cam, 1, RasterMode::Occlusion).expect("frame");
-            select.push(f.occlusion.as_ref().and_then(|o| o.select_seconds).unwrap_or(0.0) * 1e3);
-            gpu.push(f.gpu_seconds.unwrap_or(0.0) * 1e3);
-            triangles = f.triangles_direct + f.triangles_reflected;
+            for (depth, (select, gpu, triangles)) in figures.iter_mut().enumerate() {
+                r.occlusion_triangle_depth = depth == 1;
+                r.reset_occlusion_history();
+                let mut f = r.draw(&cam, 1, RasterMode::Occlusion).expect("frame");
+                for _ in 0..2 {
+                    f = r.draw(&cam, 1, RasterMode::Occlusion).expect("frame");
+                }
+                select.push(f.occlusion.as_ref().and_then(|o| o.select_seconds).unwrap_or(0.0) * 1e3);
+                gpu.push(f.gpu_seconds.unwrap_or(0.0) * 1e3);
+                *triangles = f.triangles_direct + f.triangles_reflected;
+            }
         }
-        println!(
-            "{name}: selection median {:.1} ms, GPU median {:.1} ms, {triangles} triangles",
-            median(select),
-            median(gpu)
-        );
+        for (depth, (select, gpu, triangles)) in figures.into_iter().enumerate() {
+            println!(
+                "{name} ({}): selection median {:.1} ms, GPU median {:.1} ms, {triangles} triangles",
+                ["coverage", "coverage + triangle depth"][depth],
+                median(select),
+                median(gpu)
+            );
+        }
     }
 }

@@ -3,9 +3,9 @@
 //! view left (another camera: stale), then the view's own — along every camera path (the history
 //! the previous frame of the path left), and inside the overlay (PVS ∩ frustum ∩ occlusion
 //! against PVS ∩ frustum). Every pixel where the two frames differ must show, in the frame
-//! without occlusion, a polygon whose cluster the occlusion frame drew too — a tie between
-//! coplanar polygons drawn in another order — never one the occlusion test dropped (a false
-//! cull). Ties are counted and bounded.
+//! without occlusion, a polygon the occlusion frame drew too (a triangle of it or more) — a tie
+//! between coplanar polygons drawn in another order — never one the occlusion test dropped (a
+//! false cull). Ties are counted and bounded.
 
 mod common;
 
@@ -24,7 +24,7 @@ fn false_culls(world: &World, renderer: &Renderer, reference: &Frame, occluded: 
     let j = judge_occlusion(world, renderer, reference, occluded).unwrap();
     assert_eq!(
         j.false_cull_rate, 0.0,
-        "{what}: a visible cluster was culled: (layer, pixel, polygon) {:?}",
+        "{what}: a visible polygon was culled: (layer, pixel, polygon) {:?}",
         j.first_false_cull
     );
     // Ties are pixels where coplanar polygons meet: rare, or the test is broken.
@@ -142,4 +142,29 @@ fn a_level_too_light_to_pay_is_drawn_without_the_test_and_says_so() {
         (stats.triangles_direct, stats.triangles_reflected),
         (plain.triangles_direct, plain.triangles_reflected)
     );
+}
+
+/// The per-triangle depth test culls triangles of clusters whose boxes pass, and false culls none,
+/// on and off: the kitchen's dense views, where most triangles lie inside visible clusters.
+#[test]
+fn the_per_triangle_depth_test_culls_inside_visible_clusters_and_drops_nothing_visible() {
+    let world = common::world("kitchen");
+    let mut renderer = renderer(&world);
+    for (name, view) in &world.scene.views {
+        let camera = view.camera(160, 120, world.scene.near);
+        let mut triangles = [0u64; 2];
+        for (depth, submitted) in triangles.iter_mut().enumerate() {
+            renderer.occlusion_triangle_depth = depth == 1;
+            renderer.reset_occlusion_history();
+            for frame in 1..=3 {
+                let what = format!("kitchen {name} triangle depth {} frame {frame}", depth == 1);
+                let (reference, _) = renderer.render(&camera, 1, RasterMode::Frustum).unwrap();
+                let (occluded, stats) = renderer.render(&camera, 1, RasterMode::Occlusion).unwrap();
+                false_culls(&world, &renderer, &reference, &occluded, &what);
+                *submitted = stats.triangles_direct + stats.triangles_reflected;
+            }
+        }
+        eprintln!("kitchen {name}: {} triangles with the depth test, {} without", triangles[1], triangles[0]);
+        assert!(triangles[1] < triangles[0], "kitchen {name}: the depth test culls nothing: {triangles:?}");
+    }
 }

@@ -1,11 +1,13 @@
-// Two-phase hierarchical-Z occlusion culling of clusters (docs/METHOD.md §5, "Occlusion").
+// Two-phase hierarchical-Z occlusion culling of clusters and their triangles (docs/METHOD.md §5,
+// "Occlusion").
 //
-// Per level of a frame: phase 1 draws the candidates that were visible last frame; the depth
-// they leave is reduced into a pyramid (each texel the farthest depth of the pixels it covers:
-// reversed Z, so the smallest value); phase 2 tests every candidate's box against the pyramid,
-// records the visible ones for the next frame and draws those phase 1 did not. Drawn clusters
-// are compacted into one index list per path in candidate order (a prefix sum, no atomics on
-// the order), so a frame is the same for the same history.
+// Per level of a frame: phase 1 draws the triangles of each candidate that were shown last
+// frame; the depth they leave is reduced into a pyramid (each texel the farthest depth of the
+// pixels it covers: reversed Z, so the smallest value); phase 2 tests every candidate's box
+// against the pyramid, then each triangle of a box that passes, records the shown triangles for
+// the next frame and draws those phase 1 did not. Drawn triangles are compacted into one index
+// list per path in candidate order (a prefix sum, no atomics on the order), so a frame is the
+// same for the same history.
 
 struct Step {
     // The frame's size in pixels (the pyramid's level 0).
@@ -31,9 +33,17 @@ struct Step {
     records_at: u32,
     // A deliberate fault for verification tests: every test fails (nothing new is drawn).
     fault: u32,
-    // u32 offset into `work` of the candidates' triangle masks (MASK_WORDS each).
+    // u32 offset into `work` of this phase's triangle masks (MASK_WORDS a candidate): the
+    // triangles it draws.
     masks_at: u32,
-    _pad: array<vec4<u32>, 12>,
+    // u32 offsets into `history` of last frame's triangle masks and this frame's; words per slot
+    // (MASK_WORDS a cluster). A mask is read only where its cluster's bit is set.
+    masks_read: u32,
+    masks_write: u32,
+    mask_words: u32,
+    // Whether phase 2 tests each triangle's depth too (not only whether it covers a pixel centre).
+    triangle_depth: u32,
+    _pad: array<vec4<u32>, 11>,
 };
 
 struct Cluster {
@@ -143,8 +153,6 @@ fn visible(c: Cluster, d: Draw) -> bool {
         hi = max(hi, ndc.xy);
         nearest = max(nearest, ndc.z);
     }
-    // Rounding of the vertex transform against this one; depth buffers quantise monotonically.
-    nearest = nearest * (1.0 + 1e-5) + 1e-9;
     let size = vec2<f32>(f32(step.width), f32(step.height));
     let s = vec4<f32>(d.scissor);
     // A fragment is a pixel whose centre the triangle covers: pixels floor(min) to floor(max)
@@ -156,9 +164,15 @@ fn visible(c: Cluster, d: Draw) -> bool {
     let y1 = clamp(floor((0.5 - lo.y * 0.5) * size.y + GUARD), s.y, s.y + s.w - 1.0);
     let p0 = vec2<u32>(u32(x0), u32(y0));
     let p1 = vec2<u32>(u32(x1), u32(y1));
-    // The finest level at which the rectangle spans at most SPAN × SPAN texels, all read.
+    // A fragment passes `Greater` only over a farther stored depth.
+    return widened(nearest) >= farthest_over(p0, p1, SPAN);
+}
+
+// The farthest depth the pyramid holds over pixels p0 to p1 (inclusive), read at the finest
+// level where they span at most `span` × `span` texels, all of them.
+fn farthest_over(p0: vec2<u32>, p1: vec2<u32>, span: u32) -> f32 {
     var k = 0u;
-    while (((p1.x >> k) - (p0.x >> k)) >= SPAN || ((p1.y >> k) - (p0.y >> k)) >= SPAN) {
+    while (((p1.x >> k) - (p0.x >> k)) >= span || ((p1.y >> k) - (p0.y >> k)) >= span) {
         k++;
     }
     let t0 = p0 >> vec2<u32>(k);
@@ -171,14 +185,25 @@ fn visible(c: Cluster, d: Draw) -> bool {
             farthest = min(farthest, pyramid[base + y * width + x]);
         }
     }
-    // A fragment passes `Greater` only over a farther stored depth.
-    return nearest >= farthest;
+    return farthest;
+}
+
+// A nearest depth widened by the rounding of the vertex transform against this one (depth
+// buffers quantise monotonically).
+fn widened(nearest: f32) -> f32 {
+    return nearest * (1.0 + 1e-5) + 1e-9;
 }
 
 fn flat_id(id: vec3<u32>, groups: vec3<u32>, width: u32) -> u32 {
     return id.x + id.y * groups.x * width;
 }
 
+// One invocation per candidate: which of its triangles this phase draws (a mask for the copy),
+// and in phase 2 which are shown now (the next frame's history). Phase 1 draws the triangles
+// shown last frame; phase 2 tests the candidate's box, then each triangle, against the
+// pyramid, and draws the shown ones phase 1 did not. Both phases read the same history, so
+// between them they draw every shown triangle whatever it holds: it decides only how much
+// phase 1 draws.
 @compute @workgroup_size(64)
 fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = flat_id(id, groups, 64u);
@@ -195,23 +220,68 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     let bit = 1u << (c % 32u);
     let seen = (atomicLoad(&history[step.history_read + word]) & bit) != 0u;
     let cluster = clusters[c];
-    var keep = seen;
-    if (step.phase == 2u) {
-        let now = visible(cluster, draws[path]);
-        if (now) {
-            atomicOr(&history[step.history_write + word], bit);
-        }
-        keep = now && !seen;
-    }
+    let d = draws[path];
+    let triangles = cluster.index_count / 3u;
+    let mask = step.masks_at + MASK_WORDS * i;
+    // This cluster's triangle masks in the history (read only where its bit is set).
+    let shown_at = slot * step.mask_words + MASK_WORDS * c;
     var count = 0u;
-    if (keep) {
-        count = 3u * covering_triangles(cluster, draws[path], step.masks_at + MASK_WORDS * i);
+    // Whether this phase counts the cluster among those drawn (once a frame).
+    var counted = false;
+    if (step.phase == 1u) {
+        if (seen) {
+            count = drawn_again(cluster, step.masks_read + shown_at, mask);
+        }
+        counted = count > 0u;
+    } else if (visible(cluster, d)) {
+        let m = d.clip_from_world;
+        let spread = corner_spread(cluster, m);
+        var shown: array<u32, MASK_WORDS>;
+        var any_shown = false;
+        var drawn_before = false;
+        for (var w = 0u; w < MASK_WORDS; w++) {
+            let last = select(0u, atomicLoad(&history[step.masks_read + shown_at + w]), seen);
+            var now = 0u;
+            var draw = 0u;
+            for (var b = 0u; b < 32u && 32u * w + b < triangles; b++) {
+                let one = 1u << b;
+                let t = corners_of(cluster.first_index / 3u + 32u * w + b);
+                let r = triangle_test(clip_of(t.x, cluster, m), clip_of(t.y, cluster, m), clip_of(t.z, cluster, m), spread, d.scissor, step.triangle_depth != 0u);
+                if (r == SHOWN) {
+                    now |= one;
+                    if ((last & one) == 0u) {
+                        draw |= one;
+                        count++;
+                    }
+                }
+            }
+            // Phase 1 drew every triangle shown last frame.
+            drawn_before = drawn_before || last != 0u;
+            shown[w] = now;
+            any_shown = any_shown || now != 0u;
+            work[mask + w] = draw;
+        }
+        if (any_shown) {
+            // Paths sharing a slot share its masks: the first stores, the others add theirs (a
+            // race between them only loses bits, which phase 2 then draws).
+            let first = (atomicOr(&history[step.history_write + word], bit) & bit) == 0u;
+            for (var w = 0u; w < MASK_WORDS; w++) {
+                if (first) {
+                    atomicStore(&history[step.masks_write + shown_at + w], shown[w]);
+                } else {
+                    atomicOr(&history[step.masks_write + shown_at + w], shown[w]);
+                }
+            }
+        }
+        counted = count > 0u && !drawn_before;
+    }
+    if (counted) {
         let record = (step.records_at + segment) * RECORD_WORDS;
         atomicAdd(&records[record + 5u], cluster.polygons);
         atomicAdd(&records[record + 6u], 1u);
-        atomicAdd(&records[record + 7u], cluster.index_count / 3u);
+        atomicAdd(&records[record + 7u], triangles);
     }
-    work[step.offsets_at + i] = count;
+    work[step.offsets_at + i] = 3u * count;
 }
 
 var<workgroup> sums: array<u32, 256>;
@@ -275,28 +345,114 @@ fn pixel_box(c: vec4<f32>, spread: vec3<f32>) -> vec4<f32> {
     return vec4<f32>((nx.x * 0.5 + 0.5) * size.x, (0.5 - ny.y * 0.5) * size.y, (nx.y * 0.5 + 0.5) * size.x, (0.5 - ny.x * 0.5) * size.y);
 }
 
-// Whether a triangle whose corners lie within `spread` (clip space) of a, b, c may cover a pixel
-// centre inside `scissor` (rasterisation samples pixel centres: a triangle whose box holds none
-// makes no fragment). A corner that may reach the eye plane keeps it (it is clipped, not
-// projected). SAMPLE_GUARD covers the rasteriser's vertex snapping (sub-pixel precision of 8
-// bits or finer).
-fn may_cover_a_sample(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, spread: vec3<f32>, scissor: vec4<u32>) -> bool {
+// What a triangle whose corners lie within `spread` (clip-space x, y, w; z in its fourth
+// component) of a, b, c makes inside `scissor`: COVERS_NONE where it covers no pixel centre
+// (rasterisation samples pixel centres: a triangle whose box holds none makes no fragment),
+// HIDDEN where, with `occlusion`, the pyramid holds something nearer over every pixel whose
+// centre it may cover, else SHOWN. A corner that may reach the eye plane makes it SHOWN (it is
+// clipped, not projected). SAMPLE_GUARD covers the rasteriser's vertex snapping (sub-pixel
+// precision of 8 bits or finer).
+fn triangle_test(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, spread: vec4<f32>, scissor: vec4<u32>, occlusion: bool) -> u32 {
     if (min(a.w, min(b.w, c.w)) - spread.z <= 1e-6) {
-        return true;
+        return SHOWN;
     }
-    let pa = pixel_box(a, spread);
-    let pb = pixel_box(b, spread);
-    let pc = pixel_box(c, spread);
+    let pa = pixel_box(a, spread.xyz);
+    let pb = pixel_box(b, spread.xyz);
+    let pc = pixel_box(c, spread.xyz);
     let lo = min(pa.xy, min(pb.xy, pc.xy)) - SAMPLE_GUARD;
     let hi = max(pa.zw, max(pb.zw, pc.zw)) + SAMPLE_GUARD;
     // The first and last pixel whose centre (i + 0.5) lies in [lo, hi], clamped to the scissor.
     let s = vec4<f32>(scissor);
     let first = max(ceil(lo - 0.5), s.xy);
     let last = min(floor(hi - 0.5), s.xy + s.zw - 1.0);
-    return all(first <= last);
+    if (!all(first <= last)) {
+        return COVERS_NONE;
+    }
+    // A fragment's depth interpolates the corners' (reversed Z: the nearest is the largest).
+    let nearest = max(nearest_depth(a, spread), max(nearest_depth(b, spread), nearest_depth(c, spread)));
+    // A corner lies within r of its box's centre per axis: its box, the snapping, the rounding.
+    let r = max(max(max(pa.z - pa.x, pa.w - pa.y), max(pb.z - pb.x, pb.w - pb.y)), max(pc.z - pc.x, pc.w - pc.y))
+        * 0.5 + SNAP + 1.0 / 1024.0;
+    let ca = (pa.xy + pa.zw) * 0.5;
+    let cb = (pb.xy + pb.zw) * 0.5;
+    let cc = (pc.xy + pc.zw) * 0.5;
+    let extent = last - first + 1.0;
+    if (extent.x * extent.y <= EXACT_CENTRES) {
+        // A few pixel centres (the kitchen's triangles are mostly smaller than a pixel): each is
+        // tested against the triangle, and the pyramid read at the ones it may hold.
+        var held = false;
+        var farthest = 1e30;
+        for (var y = u32(first.y); y <= u32(last.y); y++) {
+            for (var x = u32(first.x); x <= u32(last.x); x++) {
+                if (may_hold(vec2<f32>(f32(x), f32(y)) + 0.5, ca, cb, cc, r)) {
+                    held = true;
+                    if (occlusion) {
+                        farthest = min(farthest, pyramid[y * step.width + x]);
+                    }
+                }
+            }
+        }
+        if (!held) {
+            return COVERS_NONE;
+        }
+        return select(HIDDEN, SHOWN, !occlusion || widened(nearest) >= farthest);
+    }
+    if (!occlusion) {
+        return SHOWN;
+    }
+    return select(HIDDEN, SHOWN, widened(nearest) >= farthest_over(vec2<u32>(first), vec2<u32>(last), TRIANGLE_SPAN));
+}
+
+// Whether the pixel centre `s` may lie inside the triangle a, b, c (screen positions, each known
+// to within r per axis), whichever its winding: every edge function within its error bound of
+// the same sign (the bound of a cross product's change when both edge ends move by r at most:
+// 2r|s - u|₁ + r|v - u|₁ + 4r²). Inclusive, so no fill rule drops a sample it holds.
+fn may_hold(s: vec2<f32>, a: vec2<f32>, b: vec2<f32>, c: vec2<f32>, r: f32) -> bool {
+    let e = vec3<f32>(edge(a, b, s), edge(b, c, s), edge(c, a, s));
+    let bound = vec3<f32>(edge_bound(a, b, s, r), edge_bound(b, c, s, r), edge_bound(c, a, s, r));
+    return all(e >= -bound) || all(e <= bound);
+}
+
+fn edge(u: vec2<f32>, v: vec2<f32>, s: vec2<f32>) -> f32 {
+    let d = v - u;
+    let q = s - u;
+    return d.x * q.y - d.y * q.x;
+}
+
+fn edge_bound(u: vec2<f32>, v: vec2<f32>, s: vec2<f32>, r: f32) -> f32 {
+    let d = v - u;
+    let q = s - u;
+    return r * (2.0 * (abs(q.x) + abs(q.y)) + abs(d.x) + abs(d.y) + 4.0 * r);
+}
+
+const COVERS_NONE: u32 = 0u;
+const HIDDEN: u32 = 1u;
+const SHOWN: u32 = 2u;
+
+// Pixel centres the per-triangle test tests one by one at most.
+const EXACT_CENTRES: f32 = 4.0;
+
+// Texels per axis the per-triangle test reads at most (TRIANGLE_SPAN² loads).
+const TRIANGLE_SPAN: u32 = 2u;
+
+// The largest z / w of a point whose clip-space z and w lie within `spread`'s w and z of `p`'s
+// (w above zero throughout).
+fn nearest_depth(p: vec4<f32>, spread: vec4<f32>) -> f32 {
+    let z = p.z + spread.w;
+    return z / select(p.w + spread.z, p.w - spread.z, z >= 0.0);
+}
+
+// How far a corner's clip-space x, y, w (and z, fourth) move within its cluster's quantisation
+// radius (linear).
+fn corner_spread(c: Cluster, m: mat4x4<f32>) -> vec4<f32> {
+    return abs(vec4<f32>(m[0].xyw, m[0].z)) * c.radius.x + abs(vec4<f32>(m[1].xyw, m[1].z)) * c.radius.y
+        + abs(vec4<f32>(m[2].xyw, m[2].z)) * c.radius.z;
 }
 
 const SAMPLE_GUARD: f32 = 0.015625;
+
+// How far the rasteriser's snapping moves a corner at most: half a step of 8 sub-pixel bits.
+const SNAP: f32 = 1.0 / 512.0;
 
 // The clip-space position of the corner a word names.
 fn clip_of(word: u32, c: Cluster, clip_from_world: mat4x4<f32>) -> vec4<f32> {
@@ -304,35 +460,22 @@ fn clip_of(word: u32, c: Cluster, clip_from_world: mat4x4<f32>) -> vec4<f32> {
     return clip_from_world * vec4<f32>(c.lo + q * c.step, 1.0);
 }
 
-// Triangles a candidate's mask records (a cluster holds at most 128 fan triangles; a lone larger
-// polygon is drawn whole, untested).
+// Triangles a candidate's mask records: the test's clusters hold at most 32 × MASK_WORDS
+// (`occlusion/mod.rs` cuts larger chunks into runs).
 const MASK_WORDS: u32 = 4u;
 
-// The triangles of `c` drawn by path `d` that may cover a pixel centre, recorded one bit each in
-// the mask at `work[mask]` for the copy.
-fn covering_triangles(c: Cluster, d: Draw, mask: u32) -> u32 {
+// Phase 1: the triangles of `c` shown last frame (the mask at `history[last]`), recorded in the
+// mask at `work[mask]` for the copy, untested: they covered a pixel centre last frame, and the
+// rasteriser clips the few a moving camera takes off screen for less than a test costs.
+fn drawn_again(c: Cluster, last: u32, mask: u32) -> u32 {
     let triangles = c.index_count / 3u;
-    if (triangles > 32u * MASK_WORDS) {
-        return triangles;
-    }
-    let m = d.clip_from_world;
-    // A corner's clip-space x, y and w move at most this far within its radius (linear).
-    let spread = abs(m[0].xyw) * c.radius.x + abs(m[1].xyw) * c.radius.y + abs(m[2].xyw) * c.radius.z;
     var n = 0u;
     for (var w = 0u; w < MASK_WORDS; w++) {
-        var bits = 0u;
-        for (var b = 0u; b < 32u && 32u * w + b < triangles; b++) {
-            let at = c.first_index + 3u * (32u * w + b);
-            let t = corners_of(at / 3u);
-            let ca = clip_of(t.x, c, m);
-            let cb = clip_of(t.y, c, m);
-            let cc = clip_of(t.z, c, m);
-            if (may_cover_a_sample(ca, cb, cc, spread, d.scissor)) {
-                bits |= 1u << b;
-                n++;
-            }
-        }
+        // Only the cluster's own triangles (phase 2 sets no other bit; a guard all the same).
+        let valid = select(0xffffffffu, (1u << (triangles - min(triangles, 32u * w))) - 1u, triangles < 32u * w + 32u);
+        let bits = atomicLoad(&history[last + w]) & select(0u, valid, triangles > 32u * w);
         work[mask + w] = bits;
+        n += countOneBits(bits);
     }
     return n;
 }
@@ -354,12 +497,6 @@ fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) g
     let cluster = clusters[work[step.candidates_at + i] & 0xffffffu];
     let out = step.out_base + begin;
     let triangles = cluster.index_count / 3u;
-    if (triangles > 32u * MASK_WORDS) {
-        for (var j = 0u; j < count; j++) {
-            out_indices[out + j] = indices[cluster.first_index + j];
-        }
-        return;
-    }
     var kept = 0u;
     var bits = 0u;
     for (var t = 0u; t < triangles; t++) {

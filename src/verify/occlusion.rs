@@ -1,7 +1,7 @@
 //! Judging occlusion-culled frames (issue 23): against the same camera's frame without
 //! occlusion culling, every differing pixel is either a false cull — the frame without it shows a
-//! polygon whose cluster the occlusion test dropped — or a tie: the cluster was drawn, and a
-//! coplanar polygon drawn in another order won the depth test. False culls are the `occlusion`
+//! polygon none of whose triangles the occlusion test drew — or a tie: the polygon was drawn, and
+//! a coplanar polygon drawn in another order won the depth test. False culls are the `occlusion`
 //! class, `occlusion_error` in `verify`'s summary; by construction there are none.
 
 use serde::Serialize;
@@ -15,10 +15,10 @@ use crate::world::World;
 /// Where an occlusion frame differs from the frame without occlusion culling.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct OcclusionJudgement {
-    /// Share of pixels showing, without occlusion culling, a polygon whose cluster the test
-    /// dropped (judged at the first layer that differs).
+    /// Share of pixels showing, without occlusion culling, a polygon the test dropped (none of
+    /// its triangles drawn; judged at the first layer that differs).
     pub false_cull_rate: f64,
-    /// Share of pixels that differ where the cluster was drawn (coplanar ties).
+    /// Share of pixels that differ where the polygon was drawn (coplanar ties).
     pub tie_rate: f64,
     /// The first false cull: (layer, pixel, polygon), for the report.
     pub first_false_cull: Option<(usize, usize, u32)>,
@@ -33,7 +33,6 @@ pub fn judge_occlusion(
     occluded: &Frame,
 ) -> Result<OcclusionJudgement> {
     let scene = &world.scene;
-    let clusters = scene.clusters();
     let drawn = renderer.occlusion_drawn()?;
     let pixels = reference.ids.first().map_or(0, |l| l.len());
     let (mut false_culls, mut ties) = (0usize, 0usize);
@@ -49,9 +48,7 @@ pub fn judge_occlusion(
         // (A faulty frame can show a reflection where the layer below shows nothing.)
         let mirror = if below == 0 { None } else { scene.mirror_of(PolygonId(below)) };
         let untested = shown != 0 && layer == 0 && scene.mirror_of(PolygonId(shown)).is_some();
-        let was_drawn = shown != 0
-            && (untested
-                || drawn.get(layer).is_some_and(|set| set.contains(&(mirror, clusters.cluster_of(PolygonId(shown))))));
+        let was_drawn = shown != 0 && (untested || drawn.get(layer).is_some_and(|set| set.contains(&(mirror, shown))));
         if was_drawn {
             ties += 1;
         } else {

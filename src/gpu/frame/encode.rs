@@ -306,7 +306,9 @@ impl Renderer {
         let size = (camera.width, camera.height);
         let occludes = plan.occludes();
         if occludes && self.occlusion.is_none() {
-            let occlusion = Occlusion::new(&self.ctx, &self.scene.draws.chunks)?;
+            let mut starts: Vec<u32> = self.scene.draws.polygon_runs.iter().filter(|r| r.1 > 0).map(|r| r.0).collect();
+            starts.sort_unstable();
+            let occlusion = Occlusion::new(&self.ctx, &self.scene.draws.chunks, &starts)?;
             if self.scene.corners.is_none() {
                 return Err(super::occlusion::corners::too_large(self.scene.triangle_count, &self.ctx));
             }
@@ -334,7 +336,15 @@ impl Renderer {
         let occlusion_bytes = match (occludes, self.occlusion.as_mut()) {
             (true, Some(o)) => {
                 let works: Vec<&PathWork> = ranges.iter().map(|d| &d.work).collect();
-                o.prepare(&self.ctx, &paths, &works, levels, size, self.fault_occlusion_culls_all)?
+                o.prepare(
+                    &self.ctx,
+                    &paths,
+                    &works,
+                    levels,
+                    size,
+                    self.occlusion_triangle_depth,
+                    self.fault_occlusion_culls_all,
+                )?
             }
             _ => 0,
         };

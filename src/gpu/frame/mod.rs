@@ -255,6 +255,10 @@ pub struct Renderer {
     pub occlusion_min_triangles_per_pixel: f64,
     /// Test-only fault: the occlusion test fails every cluster (verification must flag it).
     pub fault_occlusion_culls_all: bool,
+    /// Whether phase 2 tests each triangle's depth against the pyramid at the pixel centres it
+    /// may cover, beside whether it covers one (on by default; off, a frame draws more triangles
+    /// and selects them for about the same time on lavapipe: docs/METHOD.md §5, "Occlusion").
+    pub occlusion_triangle_depth: bool,
     targets: Option<Targets>,
     mirrors: Vec<FrameMirror>,
     background: Vec3,
@@ -320,6 +324,7 @@ impl Renderer {
             pipelines,
             fault_skip_stencil_clip: false,
             fault_occlusion_culls_all: false,
+            occlusion_triangle_depth: true,
             occlusion_min_triangles_per_pixel: plan::OCCLUSION_MIN_TRIANGLES_PER_PIXEL,
             targets: None,
             mirrors: FrameMirror::of_scene(scene),
@@ -385,12 +390,20 @@ impl Renderer {
         self.draw_plan(camera, depth, plan::Plan::OccludedSets(sets))
     }
 
-    /// Per level, the (last mirror of the path, cluster) pairs the last occlusion frame drew
-    /// through its occlusion test (`None`: the direct view; clusters drawn without the test,
-    /// such as the direct view's mirrors, are not listed).
-    pub fn occlusion_drawn(&self) -> Result<Vec<occlusion::DrawnClusters>> {
+    /// Per level, the (last mirror of the path, polygon id) pairs of the triangles the last
+    /// occlusion frame drew through its occlusion test (`None`: the direct view; polygons drawn
+    /// without the test, such as the direct view's mirrors, are not listed).
+    pub fn occlusion_drawn(&self) -> Result<Vec<occlusion::DrawnPolygons>> {
         let o = self.occlusion.as_ref().ok_or_else(|| Error::Gpu("no occlusion frame drawn yet".into()))?;
-        o.read_drawn(&self.ctx)
+        let draws = &self.scene.draws;
+        // (first index, polygon id) of every polygon's run, by first index.
+        let mut runs: Vec<(u32, u32)> = (draws.polygon_runs.iter().enumerate())
+            .filter(|(_, run)| run.1 > 0)
+            .map(|(p, run)| (run.0, p as u32 + 1))
+            .collect();
+        runs.sort_unstable();
+        let polygon_at = |index: u32| runs[runs.partition_point(|r| r.0 <= index) - 1].1;
+        o.read_drawn(&self.ctx, &polygon_at)
     }
 
     /// The last occlusion frame's depth pyramid (of the last level it was built for), level by

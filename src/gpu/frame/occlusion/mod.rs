@@ -11,7 +11,7 @@
 pub mod corners;
 mod report;
 
-pub use report::DrawnClusters;
+pub use report::DrawnPolygons;
 
 use bytemuck::{Pod, Zeroable};
 
@@ -42,7 +42,11 @@ struct Step {
     records_at: u32,
     fault: u32,
     masks_at: u32,
-    _pad: [u32; 48],
+    masks_read: u32,
+    masks_write: u32,
+    mask_words: u32,
+    triangle_depth: u32,
+    _pad: [u32; 44],
 }
 const _: () = assert!(crate::gpu::uniforms::is_aligned_block::<Step>());
 
@@ -69,6 +73,8 @@ const RECORD_BYTES: u64 = RECORD_WORDS * 4;
 const MASK_WORDS: u32 = 4;
 /// History slots: one per level and mirror seen last (or none, the direct view).
 const SLOTS: usize = MAX_LAYERS * (MAX_MIRRORS + 1);
+/// History slots the buffer holds at first; it grows (and forgets) when a frame needs more.
+const FIRST_SLOT_CAPACITY: u32 = 4;
 /// Clusters the candidate word addresses (the top 8 bits name the path's segment).
 pub const MAX_CLUSTERS: usize = 1 << 24;
 
@@ -109,7 +115,8 @@ struct LevelWork {
     candidates_at: u32,
     offsets_at: [u32; 2],
     segments_at: u32,
-    masks_at: u32,
+    /// Per phase, the triangles each candidate draws (`MASK_WORDS` words a candidate).
+    masks_at: [u32; 2],
     /// The level's first draw record in phase 1; phase 2's follow its segments.
     records_at: u32,
 }
@@ -146,9 +153,19 @@ pub(super) struct Occlusion {
     scan: wgpu::ComputePipeline,
     copy: wgpu::ComputePipeline,
     clusters: wgpu::Buffer,
-    /// Two halves of `SLOTS × history_words` words: last frame's bits and this frame's.
+    /// The test's clusters: each chunk's triangles in runs of at most `32 × MASK_WORDS` (first
+    /// index, index count), and per chunk its first run (one more entry: the end).
+    pub(super) runs: Vec<(u32, u32)>,
+    chunk_runs: Vec<u32>,
+    /// Per slot in use, its cluster bits (`history_words` words: shown last frame or not) and
+    /// its triangle masks (`mask_words`: which were shown), each twice — last frame's and this
+    /// frame's: `[bits; 2 × capacity][masks; 2 × capacity]`.
     history: wgpu::Buffer,
     history_words: u32,
+    mask_words: u32,
+    /// Per history slot ([`slot`]), its place in the buffer, given on first use.
+    slot_places: Vec<Option<u32>>,
+    slot_capacity: u32,
     /// Which half this frame writes.
     parity: bool,
     steps: Option<wgpu::Buffer>,
@@ -199,17 +216,21 @@ fn ensure(
 
 impl Occlusion {
     /// The pipelines and the static cluster table; `None` where the adapter cannot run them.
-    pub fn new(ctx: &GpuContext, chunks: &[Chunk]) -> Result<Occlusion> {
+    /// `polygon_starts` is the first index of every polygon drawn, ascending (to count each
+    /// polygon once, in the run its triangles start in).
+    pub fn new(ctx: &GpuContext, chunks: &[Chunk], polygon_starts: &[u32]) -> Result<Occlusion> {
         if !supported(ctx) {
             return Err(Error::Gpu(format!(
                 "'{}' ({}) cannot run the occlusion test: it needs compute shaders and {STORAGE_BUFFERS} storage buffers per stage",
                 ctx.report.name, ctx.report.backend
             )));
         }
-        if chunks.len() > MAX_CLUSTERS {
+        let (runs, chunk_runs) = test_runs(chunks);
+        if runs.len() > MAX_CLUSTERS {
             return Err(Error::Gpu(format!(
-                "{} clusters: the occlusion test addresses at most {MAX_CLUSTERS}",
-                chunks.len()
+                "{} clusters (of at most {} triangles): the occlusion test addresses at most {MAX_CLUSTERS}",
+                runs.len(),
+                32 * MASK_WORDS
             )));
         }
         let device = &ctx.device;
@@ -272,22 +293,24 @@ impl Occlusion {
                 cache: None,
             })
         };
-        let mut table: Vec<GpuCluster> = chunks
-            .iter()
-            .map(|c| {
-                let q = corners::Quantization::of(c);
-                GpuCluster {
+        // A run keeps its chunk's box: the corners are quantised in it.
+        let starts_before = |index: u32| polygon_starts.partition_point(|&s| s < index) as u32;
+        let mut table: Vec<GpuCluster> = Vec::with_capacity(runs.len());
+        for (c, k) in chunks.iter().zip(chunk_runs.windows(2)) {
+            let q = corners::Quantization::of(c);
+            for &(first_index, index_count) in &runs[k[0] as usize..k[1] as usize] {
+                table.push(GpuCluster {
                     lo: c.bounds.min.to_array(),
-                    first_index: c.first_index,
+                    first_index,
                     hi: c.bounds.max.to_array(),
-                    index_count: c.index_count,
+                    index_count,
                     step: q.step.to_array(),
-                    polygons: c.polygons,
+                    polygons: starts_before(first_index + index_count) - starts_before(first_index),
                     radius: q.radius.to_array(),
                     _pad: 0,
-                }
-            })
-            .collect();
+                });
+            }
+        }
         if table.is_empty() {
             table.push(GpuCluster::zeroed());
         }
@@ -299,13 +322,9 @@ impl Occlusion {
                 usage: wgpu::BufferUsages::STORAGE,
             },
         );
-        let history_words = (chunks.len().div_ceil(32)).max(1) as u32;
-        let history = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("occlusion history"),
-            size: 2 * SLOTS as u64 * history_words as u64 * 4,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let history_words = (runs.len().div_ceil(32)).max(1) as u32;
+        let mask_words = (runs.len().max(1) as u32) * MASK_WORDS;
+        let history = history_buffer(device, FIRST_SLOT_CAPACITY, history_words + mask_words);
         let (pyramid_base, pyramid_down) = (pipeline("pyramid_base"), pipeline("pyramid_down"));
         let (classify, scan, copy) = (pipeline("classify"), pipeline("scan"), pipeline("copy"));
         let errors = (pollster::block_on(scope.pop()), pollster::block_on(internal.pop()));
@@ -323,8 +342,13 @@ impl Occlusion {
             copy,
             layout,
             clusters,
+            runs,
+            chunk_runs,
             history,
             history_words,
+            mask_words,
+            slot_places: vec![None; SLOTS],
+            slot_capacity: FIRST_SLOT_CAPACITY,
             parity: false,
             steps: None,
             work: None,
@@ -335,6 +359,30 @@ impl Occlusion {
             max_binding: device.limits().max_storage_buffer_binding_size,
             frame: OcclusionFrame::default(),
         })
+    }
+
+    /// The place in the history buffer of history slot `slot`, given on its first use; where the
+    /// buffer is full it is made twice as large, and what earlier frames saw is forgotten (a
+    /// handful of slots serve a scene: one per level and mirror seen last).
+    fn place(&mut self, ctx: &GpuContext, slot: u32) -> Result<u32> {
+        if let Some(place) = self.slot_places[slot as usize] {
+            return Ok(place);
+        }
+        let place = self.slot_places.iter().flatten().count() as u32;
+        if place >= self.slot_capacity {
+            let capacity = 2 * self.slot_capacity;
+            let bytes = 2 * capacity as u64 * (self.history_words + self.mask_words) as u64 * 4;
+            if bytes > self.max_binding {
+                return Err(Error::Gpu(format!(
+                    "the occlusion test's history of {capacity} slots needs {bytes} bytes; the adapter binds at most {}",
+                    self.max_binding
+                )));
+            }
+            self.slot_capacity = capacity;
+            self.history = history_buffer(&ctx.device, capacity, self.history_words + self.mask_words);
+        }
+        self.slot_places[slot as usize] = Some(place);
+        Ok(place)
     }
 
     /// Forgets what earlier frames saw: the next frame's phase 1 draws nothing.
@@ -353,6 +401,7 @@ impl Occlusion {
         works: &[&PathWork],
         levels: usize,
         size: (u32, u32),
+        triangle_depth: bool,
         fault: bool,
     ) -> Result<u64> {
         let mut frame = OcclusionFrame::default();
@@ -365,8 +414,13 @@ impl Occlusion {
                 }
                 let segment = lw.segments.len() as u32;
                 let start = lw.candidates.len() as u32;
-                lw.candidates.extend(work.occluded.iter().map(|&c| c | (segment << 24)));
-                lw.segments.push([start, lw.candidates.len() as u32, p as u32, slot(path)]);
+                let runs = &self.chunk_runs;
+                lw.candidates.extend(
+                    (work.occluded.iter())
+                        .flat_map(|&c| runs[c as usize]..runs[c as usize + 1])
+                        .map(|r| r | (segment << 24)),
+                );
+                lw.segments.push([start, lw.candidates.len() as u32, p as u32, self.place(ctx, slot(path))?]);
                 lw.segment_mirrors.push(path.mirror);
                 lw.indices += work.occluded_indices;
             }
@@ -375,8 +429,8 @@ impl Occlusion {
             lw.candidates_at = at;
             lw.segments_at = at + n;
             lw.offsets_at = [at + n + 4 * lw.segments.len() as u32, at + n + 4 * lw.segments.len() as u32 + n + 1];
-            lw.masks_at = lw.offsets_at[1] + n + 1;
-            at = lw.masks_at + MASK_WORDS * n;
+            lw.masks_at = [lw.offsets_at[1] + n + 1, lw.offsets_at[1] + n + 1 + MASK_WORDS * n];
+            at = lw.masks_at[1] + MASK_WORDS * n;
             lw.records_at = frame.records;
             frame.records += 2 * lw.segments.len() as u32;
             frame.levels.push(lw);
@@ -424,14 +478,18 @@ impl Occlusion {
             "occluded indices",
         );
         // Steps: the pyramid's levels, then two per frame level.
-        let half = SLOTS as u32 * self.history_words;
-        let (read, write) = if self.parity { (half, 0) } else { (0, half) };
+        let (bits, masks) = (self.slot_capacity * self.history_words, self.slot_capacity * self.mask_words);
+        let (read, write) = if self.parity { (1, 0) } else { (0, 1) };
         let base = Step {
             width: size.0,
             height: size.1,
-            history_read: read,
-            history_write: write,
+            history_read: read * bits,
+            history_write: write * bits,
             history_words: self.history_words,
+            masks_read: 2 * bits + read * masks,
+            masks_write: 2 * bits + write * masks,
+            mask_words: self.mask_words,
+            triangle_depth: triangle_depth as u32,
             fault: fault as u32,
             ..Zeroable::zeroed()
         };
@@ -447,7 +505,7 @@ impl Occlusion {
                     segment_count: lw.segments.len() as u32,
                     out_base: if phase == 1 { 0 } else { region as u32 },
                     records_at: lw.records_at + (phase - 1) * lw.segments.len() as u32,
-                    masks_at: lw.masks_at,
+                    masks_at: lw.masks_at[phase as usize - 1],
                     ..base
                 });
             }
@@ -512,9 +570,10 @@ impl Occlusion {
         })
     }
 
-    /// Clears this frame's draw records and the history half it writes.
+    /// Clears this frame's draw records and the cluster bits it writes (the masks are read only
+    /// where a bit is set, so they need no clearing).
     pub fn begin(&self, enc: &mut wgpu::CommandEncoder) {
-        let half = SLOTS as u64 * self.history_words as u64 * 4;
+        let half = self.slot_capacity as u64 * self.history_words as u64 * 4;
         enc.clear_buffer(&self.history, if self.parity { 0 } else { half }, Some(half));
         if self.frame.records > 0 {
             enc.clear_buffer(
@@ -609,6 +668,34 @@ impl Occlusion {
     }
 }
 
+/// The occlusion test's clusters: each chunk's index range cut into runs of at most
+/// `32 × MASK_WORDS` triangles (a triangle mask's bits; the shading mesh's subdivision and
+/// T-junction filler make some chunks larger), and per chunk the index of its first run, with
+/// the end last.
+fn test_runs(chunks: &[Chunk]) -> (Vec<(u32, u32)>, Vec<u32>) {
+    let most = 3 * 32 * MASK_WORDS;
+    let mut runs = Vec::with_capacity(chunks.len());
+    let mut chunk_runs = Vec::with_capacity(chunks.len() + 1);
+    for c in chunks {
+        chunk_runs.push(runs.len() as u32);
+        let end = c.first_index + c.index_count;
+        runs.extend((c.first_index..end).step_by(most as usize).map(|first| (first, most.min(end - first))));
+    }
+    chunk_runs.push(runs.len() as u32);
+    (runs, chunk_runs)
+}
+
+/// The history of `capacity` slots of `words` words each, twice (last frame's and this frame's),
+/// zeroed: nothing seen.
+fn history_buffer(device: &wgpu::Device, capacity: u32, words: u32) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("occlusion history"),
+        size: 2 * capacity as u64 * words as u64 * 4,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
 /// Workgroups as a grid of at most 65,535 columns (the per-dimension limit).
 fn grid(groups: u32) -> (u32, u32) {
     const MAX: u32 = 65_535;
@@ -616,5 +703,33 @@ fn grid(groups: u32) -> (u32, u32) {
         (groups.max(1), 1)
     } else {
         (MAX, groups.div_ceil(MAX))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Aabb;
+
+    /// Every chunk's triangles, in order, in runs of at most a mask's bits, each run whole
+    /// triangles of one chunk.
+    #[test]
+    fn runs_cut_chunks_at_a_mask_of_triangles() {
+        let chunk = |first_index: u32, triangles: u32| Chunk {
+            first_index,
+            index_count: 3 * triangles,
+            bounds: Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE),
+            polygons: 1,
+            mirror: None,
+        };
+        let most = 32 * MASK_WORDS;
+        let chunks = [chunk(0, 5), chunk(15, 2 * most + 44), chunk(15 + 3 * (2 * most + 44), most)];
+        let (runs, chunk_runs) = test_runs(&chunks);
+        let triangles: Vec<u32> = runs.iter().map(|r| r.1 / 3).collect();
+        assert_eq!(triangles, [5, most, most, 44, most]);
+        assert_eq!(chunk_runs, [0, 1, 4, 5]);
+        for w in runs.windows(2) {
+            assert_eq!(w[0].0 + w[0].1, w[1].0, "runs follow one another: {runs:?}");
+        }
     }
 }

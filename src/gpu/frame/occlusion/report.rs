@@ -1,7 +1,7 @@
 //! Reading an occlusion frame back: what its two phases drew (the statistics), which clusters
 //! (for `verify`'s judgement of false culls) and its depth pyramid (for probes).
 
-use super::{pyramid_levels, pyramid_texels, Occlusion, OcclusionCounts, RECORD_BYTES, RECORD_WORDS};
+use super::{pyramid_levels, pyramid_texels, Occlusion, OcclusionCounts, MASK_WORDS, RECORD_BYTES, RECORD_WORDS};
 use std::collections::BTreeSet;
 
 use crate::error::{Error, Result};
@@ -22,9 +22,9 @@ fn copy_back(ctx: &GpuContext, source: &wgpu::Buffer, bytes: u64) -> Result<Vec<
     crate::gpu::readback::read_buffer(ctx, &read, bytes)
 }
 
-/// One level's clusters drawn through the occlusion test: (last mirror of the path, cluster),
-/// `None` for the direct view.
-pub type DrawnClusters = BTreeSet<(Option<usize>, u32)>;
+/// One level's polygons drawn through the occlusion test (one triangle of them or more): (last
+/// mirror of the path, polygon id), `None` for the direct view.
+pub type DrawnPolygons = BTreeSet<(Option<usize>, u32)>;
 
 /// (path, polygons, triangles) one path drew through the occlusion test.
 pub type PathDrawn = (usize, u64, u64);
@@ -45,30 +45,35 @@ impl Occlusion {
         Ok(levels)
     }
 
-    /// Per level, the (last mirror of the path, cluster) pairs the last frame's two phases drew
-    /// (`None`: the direct view): what a check needs to tell a false cull (a visible cluster not
-    /// drawn) from a tie between coplanar polygons drawn in another order. Reads the frame's
-    /// work buffer back.
-    pub fn read_drawn(&self, ctx: &GpuContext) -> Result<Vec<DrawnClusters>> {
+    /// Per level, the (last mirror of the path, polygon id) pairs of the triangles the last
+    /// frame's two phases drew (`None`: the direct view): what a check needs to tell a false cull
+    /// (a visible triangle not drawn) from a tie between coplanar polygons drawn in another order.
+    /// `polygon_at` is the polygon id of the triangle at an index of the index buffer. Reads the
+    /// frame's work buffer back.
+    pub fn read_drawn(&self, ctx: &GpuContext, polygon_at: &dyn Fn(u32) -> u32) -> Result<Vec<DrawnPolygons>> {
         let Some(work) = self.work.as_ref() else { return Ok(Vec::new()) };
-        let end = self.frame.levels.iter().map(|l| l.offsets_at[1] + l.candidates.len() as u32 + 1).max().unwrap_or(0);
-        let data = copy_back(ctx, work, end as u64 * 4)?;
+        let end = self.frame.levels.iter().map(|l| l.masks_at[1] + MASK_WORDS * l.candidates.len() as u32).max();
+        let data = copy_back(ctx, work, end.unwrap_or(0) as u64 * 4)?;
         let words: &[u32] = bytemuck::cast_slice(&data);
-        Ok(self
-            .frame
-            .levels
-            .iter()
-            .map(|lw| {
-                let kept =
-                    |i: usize| lw.offsets_at.iter().any(|&at| words[at as usize + i + 1] > words[at as usize + i]);
-                lw.candidates
-                    .iter()
-                    .enumerate()
-                    .filter(|&(i, _)| kept(i))
-                    .map(|(_, &packed)| (lw.segment_mirrors[(packed >> 24) as usize], packed & 0xff_ffff))
-                    .collect()
-            })
-            .collect())
+        let mut levels = Vec::new();
+        for lw in &self.frame.levels {
+            let mut drawn = DrawnPolygons::new();
+            for (i, &packed) in lw.candidates.iter().enumerate() {
+                let mirror = lw.segment_mirrors[(packed >> 24) as usize];
+                let (first_index, index_count) = self.runs[(packed & 0xff_ffff) as usize];
+                for (&offsets, &masks) in lw.offsets_at.iter().zip(&lw.masks_at) {
+                    let (at, mask) = (offsets as usize + i, masks as usize + (MASK_WORDS as usize) * i);
+                    if words[at + 1] == words[at] {
+                        continue;
+                    }
+                    for t in (0..index_count / 3).filter(|&t| words[mask + t as usize / 32] & (1 << (t % 32)) != 0) {
+                        drawn.insert((mirror, polygon_at(first_index + 3 * t)));
+                    }
+                }
+            }
+            levels.push(drawn);
+        }
+        Ok(levels)
     }
 
     /// Per level, what the last frame's two phases drew (after its submission completed), and
