@@ -41,7 +41,7 @@ fn kitchen_bakes_and_draws_overlay_frames_at_a_million_triangles() {
     let e = id_differing_share(&brute, &overlay);
     assert!(e <= 4.4e-2, "PVS pixel error {e:.2e}");
     // Occlusion culling at a million triangles, inside the overlay and alone: a steady history
-    // (the third frame at the camera), no visible cluster dropped, and fewer triangles drawn —
+    // (the third frame at the camera), no visible polygon dropped, and fewer triangles drawn —
     // most of the kitchen's cover no pixel centre at this size and are left out.
     walk.renderer.occlusion_min_triangles_per_pixel = 0.0;
     for (mode, without) in

@@ -65,7 +65,7 @@ pub struct VerifyArgs {
     pub max_pvs_class_rate: Option<f64>,
     #[arg(long)]
     pub max_flip_mean: Option<f64>,
-    /// Fail where an occlusion-culled frame dropped a visible cluster on more than this share of
+    /// Fail where an occlusion-culled frame dropped a visible polygon on more than this share of
     /// a view's pixels (`occlusion_error`; 0 expects none).
     #[arg(long)]
     pub max_occlusion_error: Option<f64>,
@@ -89,7 +89,7 @@ fn markdown(r: &VerifyReport) -> String {
     );
     let _ = writeln!(
         md,
-        "| occlusion error: pixels a dropped visible cluster changed (worst view) / ties (mean) | {:.2e} / {:.2e} |\n| overlay + occlusion × frustum / ÷ ideal (frame time) | {:.2} / {:.2} |\n| occlusion alone × frustum | {:.2} |\n| overlay + occlusion CPU per frame, worst view | {:.3} ms |",
+        "| occlusion error: pixels a dropped visible polygon changed (worst view) / ties (mean) | {:.2e} / {:.2e} |\n| overlay + occlusion × frustum / ÷ ideal (frame time) | {:.2} / {:.2} |\n| occlusion alone × frustum | {:.2} |\n| overlay + occlusion CPU per frame, worst view | {:.3} ms |",
         s.occlusion_error,
         s.occlusion_tie_rate,
         s.overlay_occlusion_vs_frustum,

@@ -189,7 +189,7 @@ pub struct Summary {
     #[serde(default)]
     pub overlay_cpu_seconds_max: f64,
     /// The largest share over the views of pixels an occlusion-culled frame (overlay +
-    /// occlusion, or occlusion alone) changed by dropping a visible cluster: 0 by construction.
+    /// occlusion, or occlusion alone) changed by dropping a visible polygon: 0 by construction.
     #[serde(default)]
     pub occlusion_error: f64,
     /// Mean share of pixels the occlusion frames changed by coplanar ties (reported, not a gate).

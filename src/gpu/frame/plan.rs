@@ -364,9 +364,9 @@ pub fn path_work(
 /// Triangles a level's occlusion candidates must hold per pixel of its paths' scissors for the
 /// occlusion test to run there: below it, the pyramid, the selection passes and the second
 /// scene pass cost more than the triangles they could cull (measured: benches/README.md,
-/// "Occlusion culling"; lowered from 0.5 when the test went per triangle, "Occlusion per
-/// triangle").
-pub const OCCLUSION_MIN_TRIANGLES_PER_PIXEL: f64 = 0.1;
+/// "Occlusion culling"; 0.1 was tried with the per-triangle test and lost on the small scenes,
+/// "Occlusion per triangle").
+pub const OCCLUSION_MIN_TRIANGLES_PER_PIXEL: f64 = 0.5;
 
 /// Where occlusion culling cannot pay — a level whose candidates hold fewer triangles than
 /// `min_per_pixel` (by default [`OCCLUSION_MIN_TRIANGLES_PER_PIXEL`]) per pixel its paths
