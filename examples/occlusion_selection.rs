@@ -1,21 +1,40 @@
 //! The occlusion test's GPU cost at rest: FRAMES `occlusion` frames at each of the kitchen's
 //! `default` and `cabinets` views (the history of the frames before), without and with the
 //! per-triangle depth test in turn, with the median selection time (`select_seconds`: classify,
-//! scan and copy) and GPU time, and the triangles submitted (benches/README.md).
+//! scan and copy), pyramid time and GPU time, the triangles of the clusters drawn from (each
+//! tested one by one in phase 2) and the triangles submitted; first, how many of the scene's chunks
+//! hold more triangles than a mask's 128, which the test cuts into runs (benches/README.md,
+//! "Occlusion per triangle").
 //! `cargo run --release --example occlusion_selection -- SCENE.toml [FRAMES] [WxH]`
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
 use mirrorvis::{PrepareOptions, World};
+
+#[derive(Default)]
+struct Figures {
+    select_ms: Vec<f64>,
+    pyramid_ms: Vec<f64>,
+    gpu_ms: Vec<f64>,
+    of_clusters: u64,
+    submitted: u64,
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let manifest = std::path::PathBuf::from(&args[1]);
     let frames: usize = args.get(2).map_or(20, |n| n.parse().expect("FRAMES"));
-    let (w, h) = args.get(3).map_or((320, 240), |s| {
-        let (a, b) = s.split_once('x').expect("WxH");
-        (a.parse().expect("width"), b.parse().expect("height"))
-    });
+    let (w, h) = args.get(3).map_or((320, 240), |s| mirrorvis::cli::parse::parse_size(s).expect("WxH"));
     let world = World::load(&manifest, &PrepareOptions::default()).expect("scene");
     let mut r = Renderer::new(GpuContext::new().expect("adapter"), &world).expect("renderer");
+    let chunks = &r.scene.draws.chunks;
+    let large: Vec<u64> = chunks.iter().map(|c| c.index_count as u64 / 3).filter(|&t| t > 128).collect();
+    println!(
+        "{}: {} of {} chunks hold more than 128 triangles, {} triangles of {}",
+        world.scene.name,
+        large.len(),
+        chunks.len(),
+        large.iter().sum::<u64>(),
+        r.scene.triangle_count
+    );
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
@@ -24,26 +43,32 @@ fn main() {
         let cam = view.camera(w, h, world.scene.near);
         // Without and with the per-triangle depth test, frame by frame (each with its own
         // history: two frames of warm-up after each switch).
-        let mut figures = [(Vec::new(), Vec::new(), 0), (Vec::new(), Vec::new(), 0)];
+        let mut figures = [Figures::default(), Figures::default()];
         for _ in 0..frames.max(1) {
-            for (depth, (select, gpu, triangles)) in figures.iter_mut().enumerate() {
+            for (depth, fig) in figures.iter_mut().enumerate() {
                 r.occlusion_triangle_depth = depth == 1;
                 r.reset_occlusion_history();
                 let mut f = r.draw(&cam, 1, RasterMode::Occlusion).expect("frame");
                 for _ in 0..2 {
                     f = r.draw(&cam, 1, RasterMode::Occlusion).expect("frame");
                 }
-                select.push(f.occlusion.as_ref().and_then(|o| o.select_seconds).unwrap_or(0.0) * 1e3);
-                gpu.push(f.gpu_seconds.unwrap_or(0.0) * 1e3);
-                *triangles = f.triangles_direct + f.triangles_reflected;
+                let o = f.occlusion.as_ref().expect("an occlusion frame");
+                fig.select_ms.push(o.select_seconds.unwrap_or(0.0) * 1e3);
+                fig.pyramid_ms.push(o.pyramid_seconds.unwrap_or(0.0) * 1e3);
+                fig.gpu_ms.push(f.gpu_seconds.unwrap_or(0.0) * 1e3);
+                fig.of_clusters = o.levels.iter().map(|l| l.triangles_of_clusters).sum();
+                fig.submitted = f.triangles_direct + f.triangles_reflected;
             }
         }
-        for (depth, (select, gpu, triangles)) in figures.into_iter().enumerate() {
+        for (depth, fig) in figures.into_iter().enumerate() {
             println!(
-                "{name} ({}): selection median {:.1} ms, GPU median {:.1} ms, {triangles} triangles",
+                "{name} ({}): selection median {:.1} ms, pyramid {:.1} ms, GPU {:.1} ms; {} triangles in the clusters drawn, {} submitted",
                 ["coverage", "coverage + triangle depth"][depth],
-                median(select),
-                median(gpu)
+                median(fig.select_ms),
+                median(fig.pyramid_ms),
+                median(fig.gpu_ms),
+                fig.of_clusters,
+                fig.submitted
             );
         }
     }

@@ -214,13 +214,11 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     let c = packed & 0xffffffu;
     let segment = packed >> 24u;
     let seg = step.segments_at + 4u * segment;
-    let path = work[seg + 2u];
     let slot = work[seg + 3u];
     let word = slot * step.history_words + c / 32u;
     let bit = 1u << (c % 32u);
     let seen = (atomicLoad(&history[step.history_read + word]) & bit) != 0u;
     let cluster = clusters[c];
-    let d = draws[path];
     let triangles = cluster.index_count / 3u;
     let mask = step.masks_at + MASK_WORDS * i;
     // This cluster's triangle masks in the history (read only where its bit is set).
@@ -230,50 +228,17 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     var counted = false;
     if (step.phase == 1u) {
         if (seen) {
-            count = drawn_again(cluster, step.masks_read + shown_at, mask);
+            count = drawn_again(step.masks_read + shown_at, mask);
         }
         counted = count > 0u;
-    } else if (visible(cluster, d)) {
-        let m = d.clip_from_world;
-        let spread = corner_spread(cluster, m);
-        var shown: array<u32, MASK_WORDS>;
-        var any_shown = false;
-        var drawn_before = false;
-        for (var w = 0u; w < MASK_WORDS; w++) {
-            let last = select(0u, atomicLoad(&history[step.masks_read + shown_at + w]), seen);
-            var now = 0u;
-            var draw = 0u;
-            for (var b = 0u; b < 32u && 32u * w + b < triangles; b++) {
-                let one = 1u << b;
-                let t = corners_of(cluster.first_index / 3u + 32u * w + b);
-                let r = triangle_test(clip_of(t.x, cluster, m), clip_of(t.y, cluster, m), clip_of(t.z, cluster, m), spread, d.scissor, step.triangle_depth != 0u);
-                if (r == SHOWN) {
-                    now |= one;
-                    if ((last & one) == 0u) {
-                        draw |= one;
-                        count++;
-                    }
-                }
-            }
-            // Phase 1 drew every triangle shown last frame.
-            drawn_before = drawn_before || last != 0u;
-            shown[w] = now;
-            any_shown = any_shown || now != 0u;
-            work[mask + w] = draw;
+    } else {
+        // Phase 2 alone reads the path's block (a CPU driver loads it lane by lane).
+        let d = draws[work[seg + 2u]];
+        if (visible(cluster, d)) {
+            let r = test_triangles(cluster, d, seen, step.masks_read + shown_at, step.masks_write + shown_at, word, bit, mask);
+            count = r.x;
+            counted = count > 0u && r.y == 0u;
         }
-        if (any_shown) {
-            // Paths sharing a slot share its masks: the first stores, the others add theirs (a
-            // race between them only loses bits, which phase 2 then draws).
-            let first = (atomicOr(&history[step.history_write + word], bit) & bit) == 0u;
-            for (var w = 0u; w < MASK_WORDS; w++) {
-                if (first) {
-                    atomicStore(&history[step.masks_write + shown_at + w], shown[w]);
-                } else {
-                    atomicOr(&history[step.masks_write + shown_at + w], shown[w]);
-                }
-            }
-        }
-        counted = count > 0u && !drawn_before;
     }
     if (counted) {
         let record = (step.records_at + segment) * RECORD_WORDS;
@@ -282,6 +247,50 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
         atomicAdd(&records[record + 7u], triangles);
     }
     work[step.offsets_at + i] = 3u * count;
+}
+
+// Phase 2 for a candidate of path `d` whose box passed: tests each triangle of `c`, records the
+// shown ones at `history[shown_at]` (this frame's masks; the cluster's `bit` in `word`) and the
+// shown ones phase 1 did not draw — not in last frame's mask at `history[last_at]`, read where
+// the cluster was `seen` — in the mask at `work[mask]` for the copy. Returns how many it draws,
+// and whether phase 1 drew any of the cluster's.
+fn test_triangles(c: Cluster, d: Draw, seen: bool, last_at: u32, shown_at: u32, word: u32, bit: u32, mask: u32) -> vec2<u32> {
+    let triangles = c.index_count / 3u;
+    let m = d.clip_from_world;
+    let spread = corner_spread(c, m);
+    var shown: array<u32, MASK_WORDS>;
+    var any_shown = false;
+    var count = 0u;
+    var drawn_before = 0u;
+    for (var w = 0u; w < MASK_WORDS; w++) {
+        let last = select(0u, atomicLoad(&history[last_at + w]), seen);
+        var now = 0u;
+        for (var b = 0u; b < 32u && 32u * w + b < triangles; b++) {
+            let t = corners_of(c.first_index / 3u + 32u * w + b);
+            let r = triangle_test(clip_of(t.x, c, m), clip_of(t.y, c, m), clip_of(t.z, c, m), spread, d.scissor, step.triangle_depth != 0u);
+            now |= select(0u, 1u << b, r == SHOWN);
+        }
+        // Phase 1 drew every triangle shown last frame.
+        drawn_before |= last;
+        let draw = now & ~last;
+        count += countOneBits(draw);
+        shown[w] = now;
+        any_shown = any_shown || now != 0u;
+        work[mask + w] = draw;
+    }
+    if (any_shown) {
+        // Paths sharing a slot share its masks: the first stores, the others add theirs (a race
+        // between them only loses bits, which phase 2 then draws).
+        let first = (atomicOr(&history[step.history_write + word], bit) & bit) == 0u;
+        for (var w = 0u; w < MASK_WORDS; w++) {
+            if (first) {
+                atomicStore(&history[shown_at + w], shown[w]);
+            } else {
+                atomicOr(&history[shown_at + w], shown[w]);
+            }
+        }
+    }
+    return vec2<u32>(count, select(0u, 1u, drawn_before != 0u));
 }
 
 var<workgroup> sums: array<u32, 256>;
@@ -369,17 +378,20 @@ fn triangle_test(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, spread: vec4<f32>, sc
         return COVERS_NONE;
     }
     // A fragment's depth interpolates the corners' (reversed Z: the nearest is the largest).
-    let nearest = max(nearest_depth(a, spread), max(nearest_depth(b, spread), nearest_depth(c, spread)));
-    // A corner lies within r of its box's centre per axis: its box, the snapping, the rounding.
-    let r = max(max(max(pa.z - pa.x, pa.w - pa.y), max(pb.z - pb.x, pb.w - pb.y)), max(pc.z - pc.x, pc.w - pc.y))
-        * 0.5 + SNAP + 1.0 / 1024.0;
-    let ca = (pa.xy + pa.zw) * 0.5;
-    let cb = (pb.xy + pb.zw) * 0.5;
-    let cc = (pc.xy + pc.zw) * 0.5;
+    var nearest = 0.0;
+    if (occlusion) {
+        nearest = widened(max(nearest_depth(a, spread), max(nearest_depth(b, spread), nearest_depth(c, spread))));
+    }
     let extent = last - first + 1.0;
     if (extent.x * extent.y <= EXACT_CENTRES) {
         // A few pixel centres (the kitchen's triangles are mostly smaller than a pixel): each is
-        // tested against the triangle, and the pyramid read at the ones it may hold.
+        // tested against the triangle, and the pyramid read at the ones it may hold. A corner
+        // lies within r of its box's centre per axis: its box, the snapping, the rounding.
+        let r = max(max(max(pa.z - pa.x, pa.w - pa.y), max(pb.z - pb.x, pb.w - pb.y)), max(pc.z - pc.x, pc.w - pc.y))
+            * 0.5 + SNAP + 1.0 / 1024.0;
+        let ca = (pa.xy + pa.zw) * 0.5;
+        let cb = (pb.xy + pb.zw) * 0.5;
+        let cc = (pc.xy + pc.zw) * 0.5;
         var held = false;
         var farthest = 1e30;
         for (var y = u32(first.y); y <= u32(last.y); y++) {
@@ -395,12 +407,12 @@ fn triangle_test(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, spread: vec4<f32>, sc
         if (!held) {
             return COVERS_NONE;
         }
-        return select(HIDDEN, SHOWN, !occlusion || widened(nearest) >= farthest);
+        return select(HIDDEN, SHOWN, !occlusion || nearest >= farthest);
     }
     if (!occlusion) {
         return SHOWN;
     }
-    return select(HIDDEN, SHOWN, widened(nearest) >= farthest_over(vec2<u32>(first), vec2<u32>(last), TRIANGLE_SPAN));
+    return select(HIDDEN, SHOWN, nearest >= farthest_over(vec2<u32>(first), vec2<u32>(last), TRIANGLE_SPAN));
 }
 
 // Whether the pixel centre `s` may lie inside the triangle a, b, c (screen positions, each known
@@ -464,16 +476,14 @@ fn clip_of(word: u32, c: Cluster, clip_from_world: mat4x4<f32>) -> vec4<f32> {
 // (`occlusion/mod.rs` cuts larger chunks into runs).
 const MASK_WORDS: u32 = 4u;
 
-// Phase 1: the triangles of `c` shown last frame (the mask at `history[last]`), recorded in the
-// mask at `work[mask]` for the copy, untested: they covered a pixel centre last frame, and the
-// rasteriser clips the few a moving camera takes off screen for less than a test costs.
-fn drawn_again(c: Cluster, last: u32, mask: u32) -> u32 {
-    let triangles = c.index_count / 3u;
+// Phase 1: the triangles shown last frame (the mask at `history[last]`, whose bits phase 2 sets
+// for a cluster's own triangles only), recorded in the mask at `work[mask]` for the copy,
+// untested: they covered a pixel centre last frame (testing them again measured no faster; the
+// rasteriser clips the few a moving camera takes off screen).
+fn drawn_again(last: u32, mask: u32) -> u32 {
     var n = 0u;
     for (var w = 0u; w < MASK_WORDS; w++) {
-        // Only the cluster's own triangles (phase 2 sets no other bit; a guard all the same).
-        let valid = select(0xffffffffu, (1u << (triangles - min(triangles, 32u * w))) - 1u, triangles < 32u * w + 32u);
-        let bits = atomicLoad(&history[last + w]) & select(0u, valid, triangles > 32u * w);
+        let bits = atomicLoad(&history[last + w]);
         work[mask + w] = bits;
         n += countOneBits(bits);
     }

@@ -144,6 +144,17 @@ impl DrawIndex {
         self.runs.iter().find(|r| (r.first..r.first + r.count).contains(&first))?.mirror
     }
 
+    /// `(first index, polygon id)` of every polygon with triangles, by first index: which
+    /// polygon the triangle at an index of the buffer belongs to (the last start at or before it).
+    pub fn polygon_starts(&self) -> Vec<(u32, u32)> {
+        let mut starts: Vec<(u32, u32)> = (self.polygon_runs.iter().enumerate())
+            .filter(|(_, run)| run.1 > 0)
+            .map(|(p, run)| (run.0, p as u32 + 1))
+            .collect();
+        starts.sort_unstable();
+        starts
+    }
+
     /// The index runs of `polygons` (1-based ids, ascending), neighbours merged, and how many
     /// of them have triangles: a polygon-granular set (the `ideal` frame's) as draw ranges.
     pub fn polygon_ranges(&self, polygons: impl IntoIterator<Item = u32>) -> (Vec<IndexRun>, u64) {

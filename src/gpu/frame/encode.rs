@@ -306,9 +306,7 @@ impl Renderer {
         let size = (camera.width, camera.height);
         let occludes = plan.occludes();
         if occludes && self.occlusion.is_none() {
-            let mut starts: Vec<u32> = self.scene.draws.polygon_runs.iter().filter(|r| r.1 > 0).map(|r| r.0).collect();
-            starts.sort_unstable();
-            let occlusion = Occlusion::new(&self.ctx, &self.scene.draws.chunks, &starts)?;
+            let occlusion = Occlusion::new(&self.ctx, &self.scene.draws)?;
             if self.scene.corners.is_none() {
                 return Err(super::occlusion::corners::too_large(self.scene.triangle_count, &self.ctx));
             }

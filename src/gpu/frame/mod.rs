@@ -395,15 +395,7 @@ impl Renderer {
     /// without the test, such as the direct view's mirrors, are not listed).
     pub fn occlusion_drawn(&self) -> Result<Vec<occlusion::DrawnPolygons>> {
         let o = self.occlusion.as_ref().ok_or_else(|| Error::Gpu("no occlusion frame drawn yet".into()))?;
-        let draws = &self.scene.draws;
-        // (first index, polygon id) of every polygon's run, by first index.
-        let mut runs: Vec<(u32, u32)> = (draws.polygon_runs.iter().enumerate())
-            .filter(|(_, run)| run.1 > 0)
-            .map(|(p, run)| (run.0, p as u32 + 1))
-            .collect();
-        runs.sort_unstable();
-        let polygon_at = |index: u32| runs[runs.partition_point(|r| r.0 <= index) - 1].1;
-        o.read_drawn(&self.ctx, &polygon_at)
+        o.read_drawn(&self.ctx, &self.scene.draws.polygon_starts())
     }
 
     /// The last occlusion frame's depth pyramid (of the last level it was built for), level by

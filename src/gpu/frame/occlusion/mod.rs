@@ -21,6 +21,7 @@ use crate::error::{Error, Result};
 use crate::gpu::chunks::Chunk;
 use crate::gpu::context::GpuContext;
 use crate::gpu::uniforms::{block_binding, block_offset, dynamic_entry};
+use crate::gpu::upload::DrawIndex;
 
 /// One compute step's parameters (`Step` in occlusion.wgsl), one dynamic-offset block each.
 #[repr(C)]
@@ -165,7 +166,6 @@ pub(super) struct Occlusion {
     mask_words: u32,
     /// Per history slot ([`slot`]), its place in the buffer, given on first use.
     slot_places: Vec<Option<u32>>,
-    slot_capacity: u32,
     /// Which half this frame writes.
     parity: bool,
     steps: Option<wgpu::Buffer>,
@@ -215,10 +215,10 @@ fn ensure(
 }
 
 impl Occlusion {
-    /// The pipelines and the static cluster table; `None` where the adapter cannot run them.
-    /// `polygon_starts` is the first index of every polygon drawn, ascending (to count each
-    /// polygon once, in the run its triangles start in).
-    pub fn new(ctx: &GpuContext, chunks: &[Chunk], polygon_starts: &[u32]) -> Result<Occlusion> {
+    /// The pipelines and the static cluster table of the scene's `draws`; an error where the
+    /// adapter cannot run them.
+    pub fn new(ctx: &GpuContext, draws: &DrawIndex) -> Result<Occlusion> {
+        let chunks = &draws.chunks;
         if !supported(ctx) {
             return Err(Error::Gpu(format!(
                 "'{}' ({}) cannot run the occlusion test: it needs compute shaders and {STORAGE_BUFFERS} storage buffers per stage",
@@ -293,8 +293,10 @@ impl Occlusion {
                 cache: None,
             })
         };
-        // A run keeps its chunk's box: the corners are quantised in it.
-        let starts_before = |index: u32| polygon_starts.partition_point(|&s| s < index) as u32;
+        // A run keeps its chunk's box: the corners are quantised in it. It counts the polygons
+        // whose triangles start in it (so run sums count each polygon once).
+        let polygon_starts = draws.polygon_starts();
+        let starts_before = |index: u32| polygon_starts.partition_point(|s| s.0 < index) as u32;
         let mut table: Vec<GpuCluster> = Vec::with_capacity(runs.len());
         for (c, k) in chunks.iter().zip(chunk_runs.windows(2)) {
             let q = corners::Quantization::of(c);
@@ -348,7 +350,6 @@ impl Occlusion {
             history_words,
             mask_words,
             slot_places: vec![None; SLOTS],
-            slot_capacity: FIRST_SLOT_CAPACITY,
             parity: false,
             steps: None,
             work: None,
@@ -369,8 +370,8 @@ impl Occlusion {
             return Ok(place);
         }
         let place = self.slot_places.iter().flatten().count() as u32;
-        if place >= self.slot_capacity {
-            let capacity = 2 * self.slot_capacity;
+        if place >= self.slot_capacity() {
+            let capacity = 2 * self.slot_capacity();
             let bytes = 2 * capacity as u64 * (self.history_words + self.mask_words) as u64 * 4;
             if bytes > self.max_binding {
                 return Err(Error::Gpu(format!(
@@ -378,11 +379,15 @@ impl Occlusion {
                     self.max_binding
                 )));
             }
-            self.slot_capacity = capacity;
             self.history = history_buffer(&ctx.device, capacity, self.history_words + self.mask_words);
         }
         self.slot_places[slot as usize] = Some(place);
         Ok(place)
+    }
+
+    /// History slots the buffer holds ([`history_buffer`]'s size).
+    fn slot_capacity(&self) -> u32 {
+        (self.history.size() / (2 * 4 * (self.history_words + self.mask_words) as u64)) as u32
     }
 
     /// Forgets what earlier frames saw: the next frame's phase 1 draws nothing.
@@ -478,7 +483,7 @@ impl Occlusion {
             "occluded indices",
         );
         // Steps: the pyramid's levels, then two per frame level.
-        let (bits, masks) = (self.slot_capacity * self.history_words, self.slot_capacity * self.mask_words);
+        let (bits, masks) = (self.slot_capacity() * self.history_words, self.slot_capacity() * self.mask_words);
         let (read, write) = if self.parity { (1, 0) } else { (0, 1) };
         let base = Step {
             width: size.0,
@@ -573,7 +578,7 @@ impl Occlusion {
     /// Clears this frame's draw records and the cluster bits it writes (the masks are read only
     /// where a bit is set, so they need no clearing).
     pub fn begin(&self, enc: &mut wgpu::CommandEncoder) {
-        let half = self.slot_capacity as u64 * self.history_words as u64 * 4;
+        let half = self.slot_capacity() as u64 * self.history_words as u64 * 4;
         enc.clear_buffer(&self.history, if self.parity { 0 } else { half }, Some(half));
         if self.frame.records > 0 {
             enc.clear_buffer(

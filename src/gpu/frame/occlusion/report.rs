@@ -48,9 +48,10 @@ impl Occlusion {
     /// Per level, the (last mirror of the path, polygon id) pairs of the triangles the last
     /// frame's two phases drew (`None`: the direct view): what a check needs to tell a false cull
     /// (a visible triangle not drawn) from a tie between coplanar polygons drawn in another order.
-    /// `polygon_at` is the polygon id of the triangle at an index of the index buffer. Reads the
-    /// frame's work buffer back.
-    pub fn read_drawn(&self, ctx: &GpuContext, polygon_at: &dyn Fn(u32) -> u32) -> Result<Vec<DrawnPolygons>> {
+    /// `polygon_starts` is [`crate::gpu::upload::DrawIndex::polygon_starts`]. Reads the frame's
+    /// work buffer back.
+    pub fn read_drawn(&self, ctx: &GpuContext, polygon_starts: &[(u32, u32)]) -> Result<Vec<DrawnPolygons>> {
+        let polygon_at = |index: u32| polygon_starts[polygon_starts.partition_point(|s| s.0 <= index) - 1].1;
         let Some(work) = self.work.as_ref() else { return Ok(Vec::new()) };
         let end = self.frame.levels.iter().map(|l| l.masks_at[1] + MASK_WORDS * l.candidates.len() as u32).max();
         let data = copy_back(ctx, work, end.unwrap_or(0) as u64 * 4)?;
