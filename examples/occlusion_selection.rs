@@ -1,10 +1,11 @@
 //! The occlusion test's GPU cost at rest: FRAMES `occlusion` frames at each of the kitchen's
 //! `default` and `cabinets` views (the history of the frames before), without and with the
 //! per-triangle depth test in turn, with the median selection time (`select_seconds`: classify,
-//! scan and copy), pyramid time and GPU time, the triangles of the clusters drawn from (each
-//! tested one by one in phase 2) and the triangles submitted; first, how many of the scene's chunks
-//! hold more triangles than a mask's 128, which the test cuts into runs (benches/README.md,
-//! "Occlusion per triangle").
+//! scan and copy), pyramid time and GPU time, the candidates (clusters after frustum culling),
+//! the triangles of the clusters drawn from (each tested one by one in phase 2) and the triangles
+//! submitted; first, how many of the scene's chunks hold more triangles than a mask's 128, which
+//! the test cuts into runs (benches/README.md, "Occlusion per triangle" and "The selection's lane
+//! loads").
 //! `cargo run --release --example occlusion_selection -- SCENE.toml [FRAMES] [WxH]`
 use mirrorvis::gpu::{GpuContext, RasterMode, Renderer};
 use mirrorvis::{PrepareOptions, World};
@@ -15,6 +16,7 @@ struct Figures {
     pyramid_ms: Vec<f64>,
     gpu_ms: Vec<f64>,
     of_clusters: u64,
+    candidates: u64,
     submitted: u64,
 }
 
@@ -58,15 +60,17 @@ fn main() {
                 fig.gpu_ms.push(f.gpu_seconds.unwrap_or(0.0) * 1e3);
                 fig.of_clusters = o.levels.iter().map(|l| l.triangles_of_clusters).sum();
                 fig.submitted = f.triangles_direct + f.triangles_reflected;
+                fig.candidates = o.levels.iter().map(|l| l.candidates).sum();
             }
         }
         for (depth, fig) in figures.into_iter().enumerate() {
             println!(
-                "{name} ({}): selection median {:.1} ms, pyramid {:.1} ms, GPU {:.1} ms; {} triangles in the clusters drawn, {} submitted",
+                "{name} ({}): selection median {:.1} ms, pyramid {:.1} ms, GPU {:.1} ms; {} candidates, {} triangles in the clusters drawn, {} submitted",
                 ["coverage", "coverage + triangle depth"][depth],
                 median(fig.select_ms),
                 median(fig.pyramid_ms),
                 median(fig.gpu_ms),
+                fig.candidates,
                 fig.of_clusters,
                 fig.submitted
             );

@@ -43,7 +43,11 @@ struct Step {
     mask_words: u32,
     // Whether phase 2 tests each triangle's depth too (not only whether it covers a pixel centre).
     triangle_depth: u32,
-    _pad: array<vec4<u32>, 11>,
+    // Where the level has one path (`segment_count` 1), its clip transform and scissor: every
+    // lane reads them here, at once, not lane by lane from its block in `draws`.
+    path_clip: mat4x4<f32>,
+    path_scissor: vec4<u32>,
+    _pad: array<vec4<u32>, 6>,
 };
 
 struct Cluster {
@@ -131,11 +135,26 @@ fn pyramid_down(@builtin(global_invocation_id) id: vec3<u32>) {
     pyramid[level_offset(step.level) + id.y * size.x + id.x] = min(a, b);
 }
 
+// What the test reads of a path's block.
+struct PathView {
+    clip_from_world: mat4x4<f32>,
+    scissor: vec4<u32>,
+};
+
+// The path of segment `seg` (u32 offset into `work`): the step's where the level has one.
+fn path_view(seg: u32) -> PathView {
+    if (step.segment_count == 1u) {
+        return PathView(step.path_clip, step.path_scissor);
+    }
+    let p = work[seg + 2u];
+    return PathView(draws[p].clip_from_world, draws[p].scissor);
+}
+
 // Whether any fragment of `c`, drawn by path `d`, can pass the depth test against what the
 // pyramid holds: the box's nearest depth (over its corners, where a linear depth's extremes
-// are) against the farthest depth of every pixel the box's projection may touch (a pixel of
-// guard band, clamped to the path's scissor). A box reaching behind the eye is visible.
-fn visible(c: Cluster, d: Draw) -> bool {
+// are) against the farthest depth of every pixel whose centre the box's projection may hold
+// (with a guard band, inside the path's scissor). A box reaching behind the eye is visible.
+fn visible(c: Cluster, d: PathView) -> bool {
     if (step.fault != 0u) {
         return false;
     }
@@ -155,15 +174,19 @@ fn visible(c: Cluster, d: Draw) -> bool {
     }
     let size = vec2<f32>(f32(step.width), f32(step.height));
     let s = vec4<f32>(d.scissor);
-    // A fragment is a pixel whose centre the triangle covers: pixels floor(min) to floor(max)
-    // hold every such centre; GUARD covers the rounding of this transform against the vertex
-    // shader's.
-    let x0 = clamp(floor((lo.x * 0.5 + 0.5) * size.x - GUARD), s.x, s.x + s.z - 1.0);
-    let x1 = clamp(floor((hi.x * 0.5 + 0.5) * size.x + GUARD), s.x, s.x + s.z - 1.0);
-    let y0 = clamp(floor((0.5 - hi.y * 0.5) * size.y - GUARD), s.y, s.y + s.w - 1.0);
-    let y1 = clamp(floor((0.5 - lo.y * 0.5) * size.y + GUARD), s.y, s.y + s.w - 1.0);
-    let p0 = vec2<u32>(u32(x0), u32(y0));
-    let p1 = vec2<u32>(u32(x1), u32(y1));
+    // A fragment is a pixel whose centre a triangle covers, and every triangle of the box lies
+    // within its projection: only the pixels whose centre (i + 0.5) lies in it, inside the
+    // scissor, can take one — where there are none, the cluster makes no fragment. GUARD
+    // covers the rounding of this transform against the vertex shader's, and the snapping.
+    let lo_px = vec2<f32>((lo.x * 0.5 + 0.5) * size.x, (0.5 - hi.y * 0.5) * size.y) - GUARD;
+    let hi_px = vec2<f32>((hi.x * 0.5 + 0.5) * size.x, (0.5 - lo.y * 0.5) * size.y) + GUARD;
+    let first = max(ceil(lo_px - 0.5), s.xy);
+    let last = min(floor(hi_px - 0.5), s.xy + s.zw - 1.0);
+    if (!all(first <= last)) {
+        return false;
+    }
+    let p0 = vec2<u32>(first);
+    let p1 = vec2<u32>(last);
     // A fragment passes `Greater` only over a farther stored depth.
     return widened(nearest) >= farthest_over(p0, p1, SPAN);
 }
@@ -218,8 +241,6 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     let word = slot * step.history_words + c / 32u;
     let bit = 1u << (c % 32u);
     let seen = (atomicLoad(&history[step.history_read + word]) & bit) != 0u;
-    let cluster = clusters[c];
-    let triangles = cluster.index_count / 3u;
     let mask = step.masks_at + MASK_WORDS * i;
     // This cluster's triangle masks in the history (read only where its bit is set).
     let shown_at = slot * step.mask_words + MASK_WORDS * c;
@@ -232,8 +253,10 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
         }
         counted = count > 0u;
     } else {
-        // Phase 2 alone reads the path's block (a CPU driver loads it lane by lane).
-        let d = draws[work[seg + 2u]];
+        // Phase 2 alone reads the cluster and the path's block (a CPU driver loads a storage
+        // buffer lane by lane).
+        let cluster = clusters[c];
+        let d = path_view(seg);
         if (visible(cluster, d)) {
             let r = test_triangles(cluster, d, seen, step.masks_read + shown_at, step.masks_write + shown_at, word, bit, mask);
             count = r.x;
@@ -242,9 +265,9 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     }
     if (counted) {
         let record = (step.records_at + segment) * RECORD_WORDS;
-        atomicAdd(&records[record + 5u], cluster.polygons);
+        atomicAdd(&records[record + 5u], clusters[c].polygons);
         atomicAdd(&records[record + 6u], 1u);
-        atomicAdd(&records[record + 7u], triangles);
+        atomicAdd(&records[record + 7u], clusters[c].index_count / 3u);
     }
     work[step.offsets_at + i] = 3u * count;
 }
@@ -254,7 +277,7 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
 // shown ones phase 1 did not draw — not in last frame's mask at `history[last_at]`, read where
 // the cluster was `seen` — in the mask at `work[mask]` for the copy. Returns how many it draws,
 // and whether phase 1 drew any of the cluster's.
-fn test_triangles(c: Cluster, d: Draw, seen: bool, last_at: u32, shown_at: u32, word: u32, bit: u32, mask: u32) -> vec2<u32> {
+fn test_triangles(c: Cluster, d: PathView, seen: bool, last_at: u32, shown_at: u32, word: u32, bit: u32, mask: u32) -> vec2<u32> {
     let triangles = c.index_count / 3u;
     let m = d.clip_from_world;
     let spread = corner_spread(c, m);
@@ -504,21 +527,19 @@ fn copy(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) g
     if (count == 0u) {
         return;
     }
-    let cluster = clusters[work[step.candidates_at + i] & 0xffffffu];
-    let out = step.out_base + begin;
-    let triangles = cluster.index_count / 3u;
-    var kept = 0u;
-    var bits = 0u;
-    for (var t = 0u; t < triangles; t++) {
-        if (t % 32u == 0u) {
-            bits = work[step.masks_at + MASK_WORDS * i + t / 32u];
-        }
-        if ((bits & (1u << (t % 32u))) != 0u) {
-            let at = cluster.first_index + 3u * t;
-            out_indices[out + kept] = indices[at];
-            out_indices[out + kept + 1u] = indices[at + 1u];
-            out_indices[out + kept + 2u] = indices[at + 2u];
-            kept += 3u;
+    // A CPU driver loads a storage buffer lane by lane: the one field the copy needs.
+    let first_index = clusters[work[step.candidates_at + i] & 0xffffffu].first_index;
+    // The set bits alone, lowest first: a cluster draws few of its triangles.
+    var out = step.out_base + begin;
+    for (var w = 0u; w < MASK_WORDS; w++) {
+        var bits = work[step.masks_at + MASK_WORDS * i + w];
+        while (bits != 0u) {
+            let at = first_index + 3u * (32u * w + firstTrailingBit(bits));
+            bits &= bits - 1u;
+            out_indices[out] = indices[at];
+            out_indices[out + 1u] = indices[at + 1u];
+            out_indices[out + 2u] = indices[at + 2u];
+            out += 3u;
         }
     }
 }

@@ -338,6 +338,7 @@ impl Renderer {
                     &self.ctx,
                     &paths,
                     &works,
+                    &draws,
                     levels,
                     size,
                     self.occlusion_triangle_depth,

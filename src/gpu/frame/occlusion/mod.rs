@@ -16,7 +16,7 @@ pub use report::DrawnPolygons;
 use bytemuck::{Pod, Zeroable};
 
 use super::encode::grown;
-use super::plan::{MirrorPath, PathWork, MAX_LAYERS, MAX_MIRRORS};
+use super::plan::{DrawUniform, MirrorPath, PathWork, MAX_LAYERS, MAX_MIRRORS};
 use crate::error::{Error, Result};
 use crate::gpu::chunks::Chunk;
 use crate::gpu::context::GpuContext;
@@ -47,7 +47,9 @@ struct Step {
     masks_write: u32,
     mask_words: u32,
     triangle_depth: u32,
-    _pad: [u32; 44],
+    path_clip: [[f32; 4]; 4],
+    path_scissor: [u32; 4],
+    _pad: [u32; 24],
 }
 const _: () = assert!(crate::gpu::uniforms::is_aligned_block::<Step>());
 
@@ -404,6 +406,7 @@ impl Occlusion {
         ctx: &GpuContext,
         paths: &[MirrorPath],
         works: &[&PathWork],
+        draws: &[DrawUniform],
         levels: usize,
         size: (u32, u32),
         triangle_depth: bool,
@@ -500,6 +503,8 @@ impl Occlusion {
         };
         let mut steps: Vec<Step> = (0..pyramid_levels(size)).map(|k| Step { level: k, ..base }).collect();
         for lw in &frame.levels {
+            // A level of one path: its transform and scissor in the step (`path_view`).
+            let single = (lw.segments.len() == 1).then(|| &draws[lw.segments[0][2] as usize]);
             for phase in 1..=2u32 {
                 steps.push(Step {
                     count: lw.candidates.len() as u32,
@@ -511,6 +516,8 @@ impl Occlusion {
                     out_base: if phase == 1 { 0 } else { region as u32 },
                     records_at: lw.records_at + (phase - 1) * lw.segments.len() as u32,
                     masks_at: lw.masks_at[phase as usize - 1],
+                    path_clip: single.map_or([[0.0; 4]; 4], |d| d.clip_from_world),
+                    path_scissor: single.map_or([0; 4], |d| d.scissor),
                     ..base
                 });
             }
