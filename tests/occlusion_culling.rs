@@ -168,3 +168,39 @@ fn the_per_triangle_depth_test_culls_inside_visible_clusters_and_drops_nothing_v
         assert!(triangles[1] < triangles[0], "kitchen {name}: the depth test culls nothing: {triangles:?}");
     }
 }
+
+/// Every level culls, whether it holds one path (whose transform and scissor the test reads from
+/// its step) or several (each read from its path's block): paper-hall's rooms at depth 3, where
+/// the hall's two mirrors give two paths at levels 1 and 2. A test that read the wrong transform
+/// for a level of several paths would stay conservative and cull nothing there.
+#[test]
+fn levels_of_one_path_and_of_several_cull_alike() {
+    let world = common::world("paper-hall");
+    let mut renderer = renderer(&world);
+    let mut levels_of_several = 0;
+    for (name, view) in &world.scene.views {
+        let camera = view.camera(160, 120, world.scene.near);
+        renderer.reset_occlusion_history();
+        for frame in 1..=3 {
+            let (_, stats) = renderer.render(&camera, 3, RasterMode::Occlusion).unwrap();
+            if frame < 3 {
+                continue;
+            }
+            let report = stats.occlusion.expect("occlusion figures");
+            for (level, counts) in report.levels.iter().enumerate().filter(|(_, c)| c.candidates >= 100) {
+                let paths = stats.paths.iter().filter(|p| p.level == level).count();
+                levels_of_several += usize::from(paths > 1);
+                eprintln!(
+                    "paper-hall {name} level {level}, {paths} paths: {} of {} clusters drawn",
+                    counts.clusters_drawn, counts.candidates
+                );
+                // At least a tenth of the candidates culled (half to all of them today).
+                assert!(
+                    10 * counts.clusters_drawn < 9 * counts.candidates,
+                    "paper-hall {name} level {level} ({paths} paths): {counts:?}"
+                );
+            }
+        }
+    }
+    assert!(levels_of_several > 0, "no level of several paths was tested");
+}
