@@ -2,7 +2,7 @@
 //! `default` and `cabinets` views (the history of the frames before), without and with the
 //! per-triangle depth test in turn, with the median selection time (`select_seconds`: classify,
 //! scan and copy), pyramid time and GPU time, the candidates (clusters after frustum culling),
-//! the triangles of the clusters drawn from (each tested one by one in phase 2) and the triangles
+//! the triangles phase 2 tested one by one and those of the clusters drawn from, and the triangles
 //! submitted; first, how many of the scene's chunks hold more triangles than a mask's 128, which
 //! the test cuts into runs (benches/README.md, "Occlusion per triangle" and "The selection's lane
 //! loads").
@@ -16,6 +16,7 @@ struct Figures {
     pyramid_ms: Vec<f64>,
     gpu_ms: Vec<f64>,
     of_clusters: u64,
+    tested: u64,
     candidates: u64,
     submitted: u64,
 }
@@ -28,9 +29,10 @@ fn main() {
     let world = World::load(&manifest, &PrepareOptions::default()).expect("scene");
     let mut r = Renderer::new(GpuContext::new().expect("adapter"), &world).expect("renderer");
     let chunks = &r.scene.draws.chunks;
-    let large: Vec<u64> = chunks.iter().map(|c| c.index_count as u64 / 3).filter(|&t| t > 128).collect();
+    let most = mirrorvis::gpu::frame::occlusion::RUN_TRIANGLES as u64;
+    let large: Vec<u64> = chunks.iter().map(|c| c.index_count as u64 / 3).filter(|&t| t > most).collect();
     println!(
-        "{}: {} of {} chunks hold more than 128 triangles, {} triangles of {}",
+        "{}: {} of {} chunks hold more than {most} triangles, {} triangles of {}",
         world.scene.name,
         large.len(),
         chunks.len(),
@@ -59,18 +61,20 @@ fn main() {
                 fig.pyramid_ms.push(o.pyramid_seconds.unwrap_or(0.0) * 1e3);
                 fig.gpu_ms.push(f.gpu_seconds.unwrap_or(0.0) * 1e3);
                 fig.of_clusters = o.levels.iter().map(|l| l.triangles_of_clusters).sum();
+                fig.tested = o.levels.iter().map(|l| l.triangles_tested).sum();
                 fig.submitted = f.triangles_direct + f.triangles_reflected;
                 fig.candidates = o.levels.iter().map(|l| l.candidates).sum();
             }
         }
         for (depth, fig) in figures.into_iter().enumerate() {
             println!(
-                "{name} ({}): selection median {:.1} ms, pyramid {:.1} ms, GPU {:.1} ms; {} candidates, {} triangles in the clusters drawn, {} submitted",
+                "{name} ({}): selection median {:.1} ms, pyramid {:.1} ms, GPU {:.1} ms; {} candidates, {} triangles tested one by one, {} in the clusters drawn, {} submitted",
                 ["coverage", "coverage + triangle depth"][depth],
                 median(fig.select_ms),
                 median(fig.pyramid_ms),
                 median(fig.gpu_ms),
                 fig.candidates,
+                fig.tested,
                 fig.of_clusters,
                 fig.submitted
             );

@@ -71,8 +71,9 @@ const SPAN: u32 = 8u;
 const GUARD: f32 = 0.0625;
 
 // A draw record: DrawIndexedIndirectArgs (5 words, the triangles that may cover a pixel centre),
-// then the polygons, clusters and triangles of the clusters drawn.
-const RECORD_WORDS: u32 = 8u;
+// then the polygons, clusters and triangles of the clusters drawn, and the triangles phase 2
+// tested one by one (those of the boxes that passed).
+const RECORD_WORDS: u32 = 9u;
 
 @group(0) @binding(0) var<uniform> step: Step;
 @group(0) @binding(1) var<storage, read_write> pyramid: array<f32>;
@@ -172,23 +173,28 @@ fn visible(c: Cluster, d: PathView) -> bool {
         hi = max(hi, ndc.xy);
         nearest = max(nearest, ndc.z);
     }
-    let size = vec2<f32>(f32(step.width), f32(step.height));
-    let s = vec4<f32>(d.scissor);
     // A fragment is a pixel whose centre a triangle covers, and every triangle of the box lies
-    // within its projection: only the pixels whose centre (i + 0.5) lies in it, inside the
-    // scissor, can take one — where there are none, the cluster makes no fragment. GUARD
-    // covers the rounding of this transform against the vertex shader's, and the snapping.
-    let lo_px = vec2<f32>((lo.x * 0.5 + 0.5) * size.x, (0.5 - hi.y * 0.5) * size.y) - GUARD;
-    let hi_px = vec2<f32>((hi.x * 0.5 + 0.5) * size.x, (0.5 - lo.y * 0.5) * size.y) + GUARD;
-    let first = max(ceil(lo_px - 0.5), s.xy);
-    let last = min(floor(hi_px - 0.5), s.xy + s.zw - 1.0);
-    if (!all(first <= last)) {
+    // within its projection: only the pixels whose centre lies in it, inside the scissor, can
+    // take one — where there are none, the cluster makes no fragment. GUARD covers the rounding
+    // of this transform against the vertex shader's, and the snapping.
+    let centres = centre_range(pixel_of(vec2<f32>(lo.x, hi.y)) - GUARD, pixel_of(vec2<f32>(hi.x, lo.y)) + GUARD, d.scissor);
+    if (!all(centres.xy <= centres.zw)) {
         return false;
     }
-    let p0 = vec2<u32>(first);
-    let p1 = vec2<u32>(last);
     // A fragment passes `Greater` only over a farther stored depth.
-    return widened(nearest) >= farthest_over(p0, p1, SPAN);
+    return widened(nearest) >= farthest_over(vec2<u32>(centres.xy), vec2<u32>(centres.zw), SPAN);
+}
+
+// The pixel position of a point at `ndc` (x right, y up; pixel rows go down).
+fn pixel_of(ndc: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5) * vec2<f32>(f32(step.width), f32(step.height));
+}
+
+// The first (xy) and last (zw) pixel whose centre (i + 0.5) lies in the pixel rectangle [lo, hi],
+// clamped to `scissor`; none where first > last on an axis.
+fn centre_range(lo: vec2<f32>, hi: vec2<f32>, scissor: vec4<u32>) -> vec4<f32> {
+    let s = vec4<f32>(scissor);
+    return vec4<f32>(max(ceil(lo - 0.5), s.xy), min(floor(hi - 0.5), s.xy + s.zw - 1.0));
 }
 
 // The farthest depth the pyramid holds over pixels p0 to p1 (inclusive), read at the finest
@@ -258,6 +264,7 @@ fn classify(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
         let cluster = clusters[c];
         let d = path_view(seg);
         if (visible(cluster, d)) {
+            atomicAdd(&records[(step.records_at + segment) * RECORD_WORDS + 8u], cluster.index_count / 3u);
             let r = test_triangles(cluster, d, seen, step.masks_read + shown_at, step.masks_write + shown_at, word, bit, mask);
             count = r.x;
             counted = count > 0u && r.y == 0u;
@@ -373,8 +380,7 @@ fn pixel_box(c: vec4<f32>, spread: vec3<f32>) -> vec4<f32> {
     let w = vec2<f32>(c.w - spread.z, c.w + spread.z);
     let nx = vec2<f32>(x.x / select(w.x, w.y, x.x >= 0.0), x.y / select(w.y, w.x, x.y >= 0.0));
     let ny = vec2<f32>(y.x / select(w.x, w.y, y.x >= 0.0), y.y / select(w.y, w.x, y.y >= 0.0));
-    let size = vec2<f32>(f32(step.width), f32(step.height));
-    return vec4<f32>((nx.x * 0.5 + 0.5) * size.x, (0.5 - ny.y * 0.5) * size.y, (nx.y * 0.5 + 0.5) * size.x, (0.5 - ny.x * 0.5) * size.y);
+    return vec4<f32>(pixel_of(vec2<f32>(nx.x, ny.y)), pixel_of(vec2<f32>(nx.y, ny.x)));
 }
 
 // What a triangle whose corners lie within `spread` (clip-space x, y, w; z in its fourth
@@ -391,12 +397,9 @@ fn triangle_test(a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, spread: vec4<f32>, sc
     let pa = pixel_box(a, spread.xyz);
     let pb = pixel_box(b, spread.xyz);
     let pc = pixel_box(c, spread.xyz);
-    let lo = min(pa.xy, min(pb.xy, pc.xy)) - SAMPLE_GUARD;
-    let hi = max(pa.zw, max(pb.zw, pc.zw)) + SAMPLE_GUARD;
-    // The first and last pixel whose centre (i + 0.5) lies in [lo, hi], clamped to the scissor.
-    let s = vec4<f32>(scissor);
-    let first = max(ceil(lo - 0.5), s.xy);
-    let last = min(floor(hi - 0.5), s.xy + s.zw - 1.0);
+    let centres = centre_range(min(pa.xy, min(pb.xy, pc.xy)) - SAMPLE_GUARD, max(pa.zw, max(pb.zw, pc.zw)) + SAMPLE_GUARD, scissor);
+    let first = centres.xy;
+    let last = centres.zw;
     if (!all(first <= last)) {
         return COVERS_NONE;
     }

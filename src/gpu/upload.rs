@@ -133,6 +133,22 @@ impl GpuScene {
     }
 }
 
+/// `(first index, polygon id)` of every polygon with triangles, by first index
+/// ([`DrawIndex::polygon_starts`]).
+pub struct PolygonStarts(Vec<(u32, u32)>);
+
+impl PolygonStarts {
+    /// The polygon the triangle at `index` belongs to (the last start at or before it).
+    pub fn polygon_at(&self, index: u32) -> u32 {
+        self.0[self.0.partition_point(|s| s.0 <= index) - 1].1
+    }
+
+    /// How many polygons start within the indices `range`.
+    pub fn starting_in(&self, range: std::ops::Range<u32>) -> u32 {
+        (self.0.partition_point(|s| s.0 < range.end) - self.0.partition_point(|s| s.0 < range.start)) as u32
+    }
+}
+
 impl DrawIndex {
     /// The mirror whose run holds polygon `id`'s triangles (1-based; `None` for an ordinary
     /// polygon or one without triangles).
@@ -144,15 +160,14 @@ impl DrawIndex {
         self.runs.iter().find(|r| (r.first..r.first + r.count).contains(&first))?.mirror
     }
 
-    /// `(first index, polygon id)` of every polygon with triangles, by first index: which
-    /// polygon the triangle at an index of the buffer belongs to (the last start at or before it).
-    pub fn polygon_starts(&self) -> Vec<(u32, u32)> {
+    /// Where each polygon with triangles starts in the buffer: the one index → polygon lookup.
+    pub fn polygon_starts(&self) -> PolygonStarts {
         let mut starts: Vec<(u32, u32)> = (self.polygon_runs.iter().enumerate())
             .filter(|(_, run)| run.1 > 0)
             .map(|(p, run)| (run.0, p as u32 + 1))
             .collect();
         starts.sort_unstable();
-        starts
+        PolygonStarts(starts)
     }
 
     /// The index runs of `polygons` (1-based ids, ascending), neighbours merged, and how many
@@ -198,4 +213,23 @@ fn cluster_chunks(
             Chunk { polygons, mirror, ..Chunk::over(indices, first, end - first, &position) }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PolygonStarts;
+
+    /// Polygon 2 at indices 0..6, polygon 1 at 6..9 (out of id order, as mirrors are), polygon 3
+    /// at 9..21.
+    #[test]
+    fn polygon_starts_name_each_index_and_count_the_starts_in_a_range() {
+        let starts = PolygonStarts(vec![(0, 2), (6, 1), (9, 3)]);
+        let owners: Vec<u32> = (0..21).step_by(3).map(|i| starts.polygon_at(i)).collect();
+        assert_eq!(owners, [2, 2, 1, 3, 3, 3, 3]);
+        assert_eq!(starts.polygon_at(8), 1);
+        assert_eq!(starts.starting_in(0..21), 3);
+        assert_eq!(starts.starting_in(3..9), 1, "polygon 1 starts at 6; 9 is outside");
+        assert_eq!(starts.starting_in(9..12), 1);
+        assert_eq!(starts.starting_in(12..21), 0, "polygon 3 starts before the range");
+    }
 }

@@ -69,11 +69,13 @@ struct GpuCluster {
 }
 
 /// Words of one draw record: `DrawIndexedIndirectArgs`, then the polygons, clusters and
-/// triangles of the clusters drawn.
-const RECORD_WORDS: u64 = 8;
+/// triangles of the clusters drawn, and the triangles tested one by one.
+const RECORD_WORDS: u64 = 9;
 const RECORD_BYTES: u64 = RECORD_WORDS * 4;
 /// Words of a candidate's triangle mask (`MASK_WORDS` in occlusion.wgsl).
 const MASK_WORDS: u32 = 4;
+/// Triangles of a test cluster at most (a mask's bits): larger chunks are cut into runs.
+pub const RUN_TRIANGLES: u32 = 32 * MASK_WORDS;
 /// History slots: one per level and mirror seen last (or none, the direct view).
 const SLOTS: usize = MAX_LAYERS * (MAX_MIRRORS + 1);
 /// History slots the buffer holds at first; it grows (and forgets) when a frame needs more.
@@ -145,6 +147,9 @@ pub struct OcclusionCounts {
     /// Triangles of the clusters drawn (the rest cover no pixel centre, so they are left out:
     /// no fragment is lost).
     pub triangles_of_clusters: u64,
+    /// Triangles phase 2 tested one by one: those of the candidates whose box passed (the
+    /// selection's main work).
+    pub triangles_tested: u64,
     pub polygons: u64,
 }
 
@@ -156,7 +161,7 @@ pub(super) struct Occlusion {
     scan: wgpu::ComputePipeline,
     copy: wgpu::ComputePipeline,
     clusters: wgpu::Buffer,
-    /// The test's clusters: each chunk's triangles in runs of at most `32 × MASK_WORDS` (first
+    /// The test's clusters: each chunk's triangles in runs of at most [`RUN_TRIANGLES`] (first
     /// index, index count), and per chunk its first run (one more entry: the end).
     pub(super) runs: Vec<(u32, u32)>,
     chunk_runs: Vec<u32>,
@@ -230,9 +235,8 @@ impl Occlusion {
         let (runs, chunk_runs) = test_runs(chunks);
         if runs.len() > MAX_CLUSTERS {
             return Err(Error::Gpu(format!(
-                "{} clusters (of at most {} triangles): the occlusion test addresses at most {MAX_CLUSTERS}",
+                "{} clusters (of at most {RUN_TRIANGLES} triangles): the occlusion test addresses at most {MAX_CLUSTERS}",
                 runs.len(),
-                32 * MASK_WORDS
             )));
         }
         let device = &ctx.device;
@@ -298,7 +302,6 @@ impl Occlusion {
         // A run keeps its chunk's box: the corners are quantised in it. It counts the polygons
         // whose triangles start in it (so run sums count each polygon once).
         let polygon_starts = draws.polygon_starts();
-        let starts_before = |index: u32| polygon_starts.partition_point(|s| s.0 < index) as u32;
         let mut table: Vec<GpuCluster> = Vec::with_capacity(runs.len());
         for (c, k) in chunks.iter().zip(chunk_runs.windows(2)) {
             let q = corners::Quantization::of(c);
@@ -309,7 +312,7 @@ impl Occlusion {
                     hi: c.bounds.max.to_array(),
                     index_count,
                     step: q.step.to_array(),
-                    polygons: starts_before(first_index + index_count) - starts_before(first_index),
+                    polygons: polygon_starts.starting_in(first_index..first_index + index_count),
                     radius: q.radius.to_array(),
                     _pad: 0,
                 });
@@ -374,14 +377,14 @@ impl Occlusion {
         let place = self.slot_places.iter().flatten().count() as u32;
         if place >= self.slot_capacity() {
             let capacity = 2 * self.slot_capacity();
-            let bytes = 2 * capacity as u64 * (self.history_words + self.mask_words) as u64 * 4;
+            let bytes = 2 * capacity as u64 * self.slot_words() as u64 * 4;
             if bytes > self.max_binding {
                 return Err(Error::Gpu(format!(
                     "the occlusion test's history of {capacity} slots needs {bytes} bytes; the adapter binds at most {}",
                     self.max_binding
                 )));
             }
-            self.history = history_buffer(&ctx.device, capacity, self.history_words + self.mask_words);
+            self.history = history_buffer(&ctx.device, capacity, self.slot_words());
         }
         self.slot_places[slot as usize] = Some(place);
         Ok(place)
@@ -389,7 +392,12 @@ impl Occlusion {
 
     /// History slots the buffer holds ([`history_buffer`]'s size).
     fn slot_capacity(&self) -> u32 {
-        (self.history.size() / (2 * 4 * (self.history_words + self.mask_words) as u64)) as u32
+        (self.history.size() / (2 * 4 * self.slot_words() as u64)) as u32
+    }
+
+    /// Words of one history slot: its cluster bits and its triangle masks.
+    fn slot_words(&self) -> u32 {
+        self.history_words + self.mask_words
     }
 
     /// Forgets what earlier frames saw: the next frame's phase 1 draws nothing.
@@ -681,11 +689,10 @@ impl Occlusion {
 }
 
 /// The occlusion test's clusters: each chunk's index range cut into runs of at most
-/// `32 × MASK_WORDS` triangles (a triangle mask's bits; the shading mesh's subdivision and
-/// T-junction filler make some chunks larger), and per chunk the index of its first run, with
-/// the end last.
+/// [`RUN_TRIANGLES`] (a triangle mask's bits; the shading mesh's subdivision and T-junction
+/// filler make some chunks larger), and per chunk the index of its first run, with the end last.
 fn test_runs(chunks: &[Chunk]) -> (Vec<(u32, u32)>, Vec<u32>) {
-    let most = 3 * 32 * MASK_WORDS;
+    let most = 3 * RUN_TRIANGLES;
     let mut runs = Vec::with_capacity(chunks.len());
     let mut chunk_runs = Vec::with_capacity(chunks.len() + 1);
     for c in chunks {
@@ -734,7 +741,7 @@ mod tests {
             polygons: 1,
             mirror: None,
         };
-        let most = 32 * MASK_WORDS;
+        let most = RUN_TRIANGLES;
         let chunks = [chunk(0, 5), chunk(15, 2 * most + 44), chunk(15 + 3 * (2 * most + 44), most)];
         let (runs, chunk_runs) = test_runs(&chunks);
         let triangles: Vec<u32> = runs.iter().map(|r| r.1 / 3).collect();

@@ -6,6 +6,7 @@ use std::collections::BTreeSet;
 
 use crate::error::{Error, Result};
 use crate::gpu::context::GpuContext;
+use crate::gpu::upload::PolygonStarts;
 
 /// A MAP_READ copy of the first `bytes` of `source`, read back.
 fn copy_back(ctx: &GpuContext, source: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>> {
@@ -48,10 +49,8 @@ impl Occlusion {
     /// Per level, the (last mirror of the path, polygon id) pairs of the triangles the last
     /// frame's two phases drew (`None`: the direct view): what a check needs to tell a false cull
     /// (a visible triangle not drawn) from a tie between coplanar polygons drawn in another order.
-    /// `polygon_starts` is [`crate::gpu::upload::DrawIndex::polygon_starts`]. Reads the frame's
-    /// work buffer back.
-    pub fn read_drawn(&self, ctx: &GpuContext, polygon_starts: &[(u32, u32)]) -> Result<Vec<DrawnPolygons>> {
-        let polygon_at = |index: u32| polygon_starts[polygon_starts.partition_point(|s| s.0 <= index) - 1].1;
+    /// Reads the frame's work buffer back.
+    pub fn read_drawn(&self, ctx: &GpuContext, polygon_starts: &PolygonStarts) -> Result<Vec<DrawnPolygons>> {
         let Some(work) = self.work.as_ref() else { return Ok(Vec::new()) };
         let end = self.frame.levels.iter().map(|l| l.masks_at[1] + MASK_WORDS * l.candidates.len() as u32).max();
         let data = copy_back(ctx, work, end.unwrap_or(0) as u64 * 4)?;
@@ -68,7 +67,7 @@ impl Occlusion {
                         continue;
                     }
                     for t in (0..index_count / 3).filter(|&t| words[mask + t as usize / 32] & (1 << (t % 32)) != 0) {
-                        drawn.insert((mirror, polygon_at(first_index + 3 * t)));
+                        drawn.insert((mirror, polygon_starts.polygon_at(first_index + 3 * t)));
                     }
                 }
             }
@@ -105,6 +104,7 @@ impl Occlusion {
                     polygons += rec[5] as u64;
                     c.clusters_drawn += rec[6] as u64;
                     c.triangles_of_clusters += rec[7] as u64;
+                    c.triangles_tested += rec[8] as u64;
                 }
                 c.triangles += triangles;
                 c.polygons += polygons;
